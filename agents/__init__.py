@@ -1,0 +1,43 @@
+"""Tabular TD control agents on numpy alone: Q-learning, SARSA, Expected SARSA,
+Double Q-learning and n-step SARSA, with epsilon-greedy, Boltzmann and UCB exploration."""
+
+from __future__ import annotations
+
+from agents.base import StepOutcome, TDAgent, UpdateRecord
+from agents.double_q import DoubleQLearningAgent
+from agents.expected_sarsa import ExpectedSARSAAgent
+from agents.exploration import (
+    BoltzmannExploration,
+    EpsilonGreedy,
+    ExplorationStrategy,
+    UCBExploration,
+    greedy_actions,
+    make_exploration,
+)
+from agents.factory import AGENTS, agent_names, make_agent, resolve_agent_name
+from agents.nstep_sarsa import NStepSARSAAgent
+from agents.planning import greedy_path, value_iteration
+from agents.qlearning import QLearningAgent
+from agents.qtable import QTable
+from agents.rng import RandomStream
+from agents.sarsa import SARSAAgent
+from agents.schedules import (
+    SCHEDULES,
+    ConstantSchedule,
+    ExponentialSchedule,
+    LinearSchedule,
+    Schedule,
+    StepSchedule,
+    make_schedule,
+)
+from agents.training import StepRecord, TrainingResult, split_seed, stream, train
+
+__all__ = [
+    "AGENTS", "SCHEDULES", "BoltzmannExploration", "ConstantSchedule", "DoubleQLearningAgent",
+    "EpsilonGreedy", "ExpectedSARSAAgent", "ExplorationStrategy", "ExponentialSchedule",
+    "LinearSchedule", "NStepSARSAAgent", "QLearningAgent", "QTable", "RandomStream",
+    "SARSAAgent", "Schedule", "StepOutcome", "StepRecord", "StepSchedule", "TDAgent",
+    "TrainingResult", "UCBExploration", "UpdateRecord", "agent_names", "greedy_actions",
+    "greedy_path", "make_agent", "make_exploration", "make_schedule", "resolve_agent_name",
+    "split_seed", "stream", "train", "value_iteration",
+]

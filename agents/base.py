@@ -1,0 +1,317 @@
+"""What every tabular TD agent shares: tables, step sizes, exploration, the episode protocol.
+
+An algorithm file (``qlearning.py``, ``sarsa.py`` ...) supplies only its update rule, as a
+``_step`` method that reads like the book's formula; acting, step sizes, schedules, masks
+and the record of each update live here.
+
+The episode protocol drives any agent one step at a time::
+
+    action = agent.begin_episode(state)
+    while True:
+        state, reward, terminated, truncated, info = env.step(action)
+        outcome = agent.step(reward, state, terminated, truncated)
+        if outcome.action is None:   # the episode is over
+            break
+        action = outcome.action
+
+Truncation by a time limit bootstraps from the next state; termination does not.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+
+from agents.exploration import EpsilonGreedy, ExplorationStrategy, greedy_actions
+from agents.rng import RandomStream, SeedLike
+from agents.schedules import ConstantSchedule, ExponentialSchedule, Schedule
+from agents.validation import check_int, check_number
+
+Alpha = float | str
+
+
+@dataclass(frozen=True, slots=True)
+class UpdateRecord:
+    """One change to one table entry, with every number that went into it.
+
+    ``target = reward + discount * bootstrap`` and
+    ``new_value = old_value + alpha * (target - old_value)``.
+    """
+
+    state: int
+    action: int
+    reward: float
+    """the reward (n-step: the discounted sum of the n rewards)"""
+    discount: float
+    """gamma (n-step: gamma ** steps); 0 when the episode terminated"""
+    kind: str
+    """how the bootstrap was formed: max, sample, expected, double or terminal"""
+    next_state: int | None
+    next_action: int | None
+    """the action whose value was used (sample, double), else None"""
+    bootstrap: float
+    target: float
+    old_value: float
+    new_value: float
+    alpha: float
+    td_error: float
+    table: int = 0
+    """Double Q-learning: the table updated (1 or 2); 0 otherwise"""
+    steps: int = 1
+    """how many rewards the target sums (n-step SARSA)"""
+
+
+@dataclass(frozen=True, slots=True)
+class StepOutcome:
+    """What :meth:`TDAgent.step` did: the next action (None once the episode is over)
+    and the updates it made, oldest first (n-step SARSA may make none, or several)."""
+
+    action: int | None
+    updates: tuple[UpdateRecord, ...]
+
+
+def _check_alpha(alpha: Alpha) -> Alpha:
+    if isinstance(alpha, str):
+        if alpha != "adaptive":
+            raise ValueError(f"alpha must be in (0, 1] or 'adaptive', got {alpha!r}")
+        return alpha
+    return check_number("alpha", alpha, 0.0, 1.0, low_open=True)
+
+
+class TDAgent:
+    """Base class of the tabular TD control agents."""
+
+    #: the name :func:`agents.make_agent` knows the algorithm by
+    name: ClassVar[str] = ""
+    #: the label the app shows
+    label: ClassVar[str] = ""
+
+    def __init__(
+        self,
+        n_states: int,
+        n_actions: int,
+        alpha: Alpha = 0.1,
+        gamma: float = 0.99,
+        epsilon: float = 0.1,
+        epsilon_decay: float = 1.0,
+        epsilon_min: float = 0.01,
+        *,
+        exploration: ExplorationStrategy | None = None,
+        schedule: Schedule | None = None,
+        init_value: float = 0.0,
+        seed: SeedLike = None,
+    ) -> None:
+        self.n_states = check_int("n_states", n_states, 1)
+        self.n_actions = check_int("n_actions", n_actions, 1)
+        self.alpha: Alpha = _check_alpha(alpha)
+        self.gamma = check_number("gamma", gamma, 0.0, 1.0)
+        check_number("epsilon", epsilon, 0.0, 1.0)
+        self.epsilon_decay = check_number("epsilon_decay", epsilon_decay, 0.0, 1.0, low_open=True)
+        self.epsilon_min = check_number("epsilon_min", epsilon_min, 0.0, 1.0)
+        self.init_value = check_number("init_value", init_value)
+        self.exploration = exploration if exploration is not None else EpsilonGreedy(epsilon)
+        if schedule is None:
+            start = self._exploration_value()
+            if start is None or self.epsilon_decay == 1.0:
+                schedule = ConstantSchedule(start or 0.0)
+            else:
+                schedule = ExponentialSchedule(start, self.epsilon_min, self.epsilon_decay)
+        self.schedule = schedule
+        self._stream = RandomStream(seed)
+        self._all_actions = list(range(self.n_actions))
+        #: whether step() keeps UpdateRecords (train() switches this off for speed)
+        self.record_updates = True
+        self.last_updates: list[UpdateRecord] = []
+        self.reset()
+
+    # -- tables -----------------------------------------------------------------------
+    def reset(self) -> None:
+        """Fresh tables, counts and schedule; the random stream goes on."""
+        self._init_tables(self.init_value)
+        #: N(s, a): how many updates each entry has had (adaptive alpha counts these)
+        self.visit_counts = np.zeros((self.n_states, self.n_actions), dtype=np.int64)
+        #: how often each action was chosen in each state (UCB counts these)
+        self.action_counts = np.zeros((self.n_states, self.n_actions), dtype=np.int64)
+        self.total_steps = 0
+        self.episodes_done = 0
+        self._schedule_t = 0
+        self._set_exploration_value(self.schedule.value(0))
+        self._state = -1
+        self._action = -1
+        self._t = 0
+        self.last_updates = []
+
+    def reseed(self, seed: SeedLike) -> None:
+        """Restart the agent's random stream from ``seed``."""
+        self._stream = RandomStream(seed)
+
+    def _init_tables(self, init_value: float) -> None:
+        self.Q = np.full((self.n_states, self.n_actions), float(init_value))
+
+    def _values(self, state: int) -> list[float]:
+        """The values the behaviour policy acts on in ``state``."""
+        return self.Q[state].tolist()
+
+    def greedy_actions(self, state: int, action_mask: object = None) -> list[int]:
+        """Every greedy action in ``state`` (more than one where values tie)."""
+        return greedy_actions(self._values(state), self._valid(action_mask))
+
+    # -- exploration ------------------------------------------------------------------
+    def _exploration_value(self) -> float | None:
+        name = self.exploration.param_name
+        return None if name is None else float(getattr(self.exploration, name))
+
+    def _set_exploration_value(self, value: float) -> None:
+        name = self.exploration.param_name
+        if name is not None:
+            setattr(self.exploration, name, value)
+
+    @property
+    def exploration_param(self) -> tuple[str, float] | None:
+        """The scheduled exploration parameter, as (name, value), or None (UCB)."""
+        name = self.exploration.param_name
+        return None if name is None else (name, float(getattr(self.exploration, name)))
+
+    @property
+    def epsilon(self) -> float:
+        """The current epsilon of an epsilon-greedy agent."""
+        if not isinstance(self.exploration, EpsilonGreedy):
+            raise AttributeError(f"{type(self).__name__} explores with {self.exploration.describe()}")
+        return self.exploration.epsilon
+
+    @epsilon.setter
+    def epsilon(self, value: float) -> None:
+        if not isinstance(self.exploration, EpsilonGreedy):
+            raise AttributeError(f"{type(self).__name__} explores with {self.exploration.describe()}")
+        self.exploration.epsilon = check_number("epsilon", value, 0.0, 1.0)
+
+    def decay_epsilon(self) -> None:
+        """Move the exploration schedule on by one episode (the chapter's call)."""
+        self._schedule_t += 1
+        self._set_exploration_value(self.schedule.value(self._schedule_t))
+
+    def _valid(self, action_mask: object) -> list[int]:
+        if action_mask is None:
+            return self._all_actions
+        valid: list[int] = np.flatnonzero(np.asarray(action_mask)).tolist()
+        return valid if valid else self._all_actions
+
+    def _select(self, state: int, valid: Sequence[int]) -> int:
+        strategy = self.exploration
+        self.total_steps += 1
+        if strategy.uses_counts:
+            counts = self.action_counts[state].tolist()
+            action = strategy.choose(self._values(state), valid, self._stream, counts,
+                                     self.total_steps)
+        else:
+            action = strategy.choose(self._values(state), valid, self._stream)
+        counts_table = self.action_counts
+        counts_table[state, action] = counts_table.item(state, action) + 1
+        return action
+
+    def select_action(self, state: int, action_mask: object = None) -> int:
+        """An action for ``state`` from the behaviour policy."""
+        return self._select(int(state), self._valid(action_mask))
+
+    def policy(self, state: int, action_mask: object = None) -> np.ndarray:
+        """pi(·|state) of the behaviour policy."""
+        strategy = self.exploration
+        counts = self.action_counts[state].tolist() if strategy.uses_counts else None
+        probs = strategy.policy(
+            self._values(state), self._valid(action_mask), counts, self.total_steps + 1
+        )
+        return np.asarray(probs)
+
+    # -- the update -------------------------------------------------------------------
+    def _max_value(self, table: np.ndarray, state: int, valid: Sequence[int]) -> float:
+        row = table[state].tolist()
+        if valid is self._all_actions:
+            return max(row)
+        return max([row[a] for a in valid])
+
+    def _apply(
+        self,
+        table: np.ndarray,
+        state: int,
+        action: int,
+        reward: float,
+        discount: float,
+        kind: str,
+        next_state: int | None,
+        next_action: int | None,
+        bootstrap: float,
+        table_id: int = 0,
+        steps: int = 1,
+    ) -> float:
+        """Q(s,a) <- Q(s,a) + alpha [reward + discount * bootstrap - Q(s,a)]; returns the TD error."""
+        old = table.item(state, action)
+        n = self.visit_counts.item(state, action)
+        alpha = 1.0 / (1.0 + n) if self.alpha == "adaptive" else self.alpha
+        target = reward + discount * bootstrap
+        td_error = target - old
+        new = old + alpha * td_error
+        table[state, action] = new
+        self.visit_counts[state, action] = n + 1
+        if self.record_updates:
+            self.last_updates.append(
+                UpdateRecord(
+                    state, action, reward, discount, kind, next_state, next_action,
+                    bootstrap, target, old, new, alpha, td_error, table_id, steps,  # type: ignore[arg-type]
+                )
+            )
+        return td_error
+
+    # -- the episode protocol ---------------------------------------------------------
+    def begin_episode(self, state: int, action_mask: object = None) -> int:
+        """Start an episode in ``state``; returns the first action."""
+        self.last_updates = []
+        return self._begin(int(state), self._valid(action_mask))
+
+    def _begin(self, state: int, valid: Sequence[int]) -> int:
+        self._t = 0
+        self._state = state
+        self._action = self._select(state, valid)
+        return self._action
+
+    def step(
+        self,
+        reward: float,
+        next_state: int,
+        terminated: bool,
+        truncated: bool = False,
+        action_mask: object = None,
+    ) -> StepOutcome:
+        """Learn from one transition; returns the next action and the updates made."""
+        self.last_updates = []
+        action = self._step(
+            float(reward), int(next_state), bool(terminated), bool(truncated),
+            self._valid(action_mask),
+        )
+        return StepOutcome(action, tuple(self.last_updates))
+
+    def _step(
+        self, reward: float, next_state: int, terminated: bool, truncated: bool,
+        valid: Sequence[int],
+    ) -> int | None:
+        raise NotImplementedError
+
+    def _continue(self, next_state: int, action: int | None, over: bool, valid: Sequence[int]) -> int | None:
+        """Move on to ``next_state``: end the episode, or choose (or keep) the next action."""
+        self._t += 1
+        if over:
+            self._end_episode()
+            return None
+        self._state = next_state
+        self._action = self._select(next_state, valid) if action is None else action
+        return self._action
+
+    def _end_episode(self) -> None:
+        self.episodes_done += 1
+        self.decay_epsilon()
+
+    def describe(self) -> str:
+        alpha = "adaptive" if self.alpha == "adaptive" else f"{self.alpha:.2f}"
+        return f"{self.label}  α {alpha} γ {self.gamma:.2f} {self.exploration.describe()}"

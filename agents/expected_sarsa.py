@@ -1,0 +1,49 @@
+"""Expected SARSA.
+
+Q(S,A) <- Q(S,A) + alpha [R + gamma sum_a pi(a|S') Q(S',a) - Q(S,A)], where pi is the
+agent's own behaviour policy (epsilon-greedy, Boltzmann or UCB).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+from agents.base import TDAgent
+
+
+class ExpectedSARSAAgent(TDAgent):
+    """SARSA with the sampled next value replaced by its expectation under the policy."""
+
+    name = "expected-sarsa"
+    label = "Expected SARSA"
+
+    def expected_value(self, state: int, valid: Sequence[int] | None = None) -> float:
+        """sum_a pi(a|state) Q(state, a) under the current behaviour policy."""
+        strategy = self.exploration
+        counts = self.action_counts[state].tolist() if strategy.uses_counts else None
+        values = self.Q[state].tolist()
+        probs = strategy.policy(values, valid or self._all_actions, counts, self.total_steps + 1)
+        return sum([p * q for p, q in zip(probs, values, strict=True) if p])
+
+    def _step(
+        self, reward: float, next_state: int, terminated: bool, truncated: bool,
+        valid: Sequence[int],
+    ) -> int | None:
+        s, a = self._state, self._action
+        if terminated:
+            self._apply(self.Q, s, a, reward, 0.0, "terminal", None, None, 0.0)
+        else:
+            value = self.expected_value(next_state, valid)
+            self._apply(self.Q, s, a, reward, self.gamma, "expected", next_state, None, value)
+        return self._continue(next_state, None, terminated or truncated, valid)
+
+    def update(
+        self, state: int, action: int, reward: float, next_state: int, done: bool
+    ) -> float:
+        """One-transition update (Q-learning's signature); returns the TD error."""
+        if done:
+            return self._apply(self.Q, state, action, reward, 0.0, "terminal", None, None, 0.0)
+        value = self.expected_value(next_state)
+        return self._apply(
+            self.Q, state, action, reward, self.gamma, "expected", next_state, None, value
+        )

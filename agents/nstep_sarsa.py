@@ -1,0 +1,108 @@
+"""n-step SARSA (Sutton & Barto section 7.2).
+
+G = R_{t+1} + gamma R_{t+2} + ... + gamma^{n-1} R_{t+n} + gamma^n Q(S_{t+n}, A_{t+n})
+Q(S_t,A_t) <- Q(S_t,A_t) + alpha [G - Q(S_t,A_t)]
+
+Updates lag n steps behind; the pending ones are flushed when the episode ends (without a
+bootstrap on termination, with one on truncation).
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from collections.abc import Sequence
+
+from agents.base import Alpha, TDAgent
+from agents.exploration import ExplorationStrategy
+from agents.rng import SeedLike
+from agents.schedules import Schedule
+from agents.validation import check_int
+
+
+class NStepSARSAAgent(TDAgent):
+    """SARSA with n-step returns; n=1 is plain SARSA."""
+
+    name = "n-step-sarsa"
+    label = "n-step SARSA"
+
+    def __init__(
+        self,
+        n_states: int,
+        n_actions: int,
+        alpha: Alpha = 0.1,
+        gamma: float = 0.99,
+        epsilon: float = 0.1,
+        epsilon_decay: float = 1.0,
+        epsilon_min: float = 0.01,
+        *,
+        n: int = 3,
+        exploration: ExplorationStrategy | None = None,
+        schedule: Schedule | None = None,
+        init_value: float = 0.0,
+        seed: SeedLike = None,
+    ) -> None:
+        self.n = check_int("n", n, 1)
+        self._pending: deque[tuple[int, int, float]] = deque()
+        super().__init__(
+            n_states, n_actions, alpha, gamma, epsilon, epsilon_decay, epsilon_min,
+            exploration=exploration, schedule=schedule, init_value=init_value, seed=seed,
+        )
+
+    def reset(self) -> None:
+        super().reset()
+        self._pending.clear()
+
+    def _begin(self, state: int, valid: Sequence[int]) -> int:
+        self._pending.clear()
+        return super()._begin(state, valid)
+
+    def _update_oldest(self, next_state: int | None, next_action: int | None) -> None:
+        """Update the oldest pending pair from the rewards after it (and Q(S', A') if given)."""
+        s, a, _ = self._pending[0]
+        g, discount = 0.0, 1.0
+        for _, _, r in self._pending:
+            g += discount * r
+            discount *= self.gamma
+        steps = len(self._pending)
+        if next_state is None or next_action is None:
+            self._apply(self.Q, s, a, g, 0.0, "terminal", None, None, 0.0, steps=steps)
+        else:
+            value = self.Q.item(next_state, next_action)
+            self._apply(
+                self.Q, s, a, g, discount, "sample", next_state, next_action, value, steps=steps
+            )
+        self._pending.popleft()
+
+    def _step(
+        self, reward: float, next_state: int, terminated: bool, truncated: bool,
+        valid: Sequence[int],
+    ) -> int | None:
+        self._pending.append((self._state, self._action, reward))
+        if terminated:
+            while self._pending:
+                self._update_oldest(None, None)
+            return self._continue(next_state, None, True, valid)
+        next_action = self._select(next_state, valid)
+        if len(self._pending) == self.n:
+            self._update_oldest(next_state, next_action)
+        if truncated:
+            while self._pending:
+                self._update_oldest(next_state, next_action)
+        return self._continue(next_state, next_action, truncated, valid)
+
+    def update(
+        self,
+        state: int,
+        action: int,
+        reward: float,
+        next_state: int,
+        next_action: int | None,
+        done: bool,
+    ) -> None:
+        """SARSA's call form, fed transition by transition within an episode."""
+        self._pending.append((state, action, float(reward)))
+        if done or next_action is None:
+            while self._pending:
+                self._update_oldest(None, None)
+        elif len(self._pending) == self.n:
+            self._update_oldest(next_state, next_action)

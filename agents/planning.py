@@ -1,0 +1,63 @@
+"""Value iteration over a transition model: the Q* the learners are compared with."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from agents.validation import check_number
+
+
+def value_iteration(
+    env_or_model: Any, gamma: float, tol: float = 1e-10, max_iterations: int = 100_000
+) -> tuple[np.ndarray, np.ndarray]:
+    """(Q*, V*) by value iteration.
+
+    ``env_or_model`` is an env with a transition table or an ``envs.TransitionModel``.
+    Masked actions get Q* = -inf. Time limits are ignored (the infinite-horizon answer).
+    """
+    gamma = check_number("gamma", gamma, 0.0, 1.0)
+    model = env_or_model
+    if not hasattr(model, "probs"):
+        from envs.model import transition_model  # an env: envs knows how to read it
+
+        model = transition_model(env_or_model)
+    probs, rewards = model.probs, model.rewards
+    next_states, continuing = model.next_states, ~model.terminals
+    mask = np.asarray(model.action_mask, dtype=bool).copy()
+    mask[~mask.any(axis=1)] = True
+    expected_reward = (probs * rewards).sum(axis=2)
+    v = np.zeros(probs.shape[0])
+    q = expected_reward.copy()
+    for _ in range(max_iterations):
+        q = expected_reward + gamma * (probs * continuing * v[next_states]).sum(axis=2)
+        q[~mask] = -np.inf
+        v_new = q.max(axis=1)
+        delta = float(np.max(np.abs(v_new - v)))
+        v = v_new
+        if delta < tol:
+            break
+    else:
+        raise RuntimeError(f"value iteration did not converge in {max_iterations} iterations")
+    return q, v
+
+
+def greedy_path(
+    q: np.ndarray, model: Any, start: int | None = None, max_steps: int = 1000
+) -> list[int]:
+    """States visited by the greedy policy of ``q`` from ``start`` under the model's most likely
+    outcomes, until termination (or ``max_steps``, or a repeated state)."""
+    state = int(np.argmax(model.start)) if start is None else start
+    path, seen = [state], {state}
+    for _ in range(max_steps):
+        row = q[state]
+        action = int(np.flatnonzero(row == row.max())[0])
+        k = int(np.argmax(model.probs[state, action]))
+        nxt = int(model.next_states[state, action, k])
+        path.append(nxt)
+        if model.terminals[state, action, k] or nxt in seen:
+            break
+        seen.add(nxt)
+        state = nxt
+    return path

@@ -1,0 +1,245 @@
+"""Driving agents through episodes: ``train`` for results, ``stream`` for step-by-step views.
+
+Both seed once, at the top: ``seed`` is split into one stream for the env and one for the
+agent, so the same seed gives the same numbers. ``train`` steps through the env's
+transition table when sampling from it is exactly what ``env.step`` would do (the
+toy_text envs and ours, behind gymnasium's standard wrappers); otherwise it calls
+``env.step``. The agent's random stream is the same either way.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from agents.base import TDAgent, UpdateRecord
+from agents.rng import RandomStream
+from agents.validation import check_int
+
+_PLAIN_WRAPPERS = {"TimeLimit", "OrderEnforcing", "PassiveEnvChecker"}
+
+
+@dataclass(frozen=True)
+class TrainingResult:
+    """Per-episode returns and lengths of one training run."""
+
+    returns: np.ndarray
+    lengths: np.ndarray
+    elapsed: float
+    """seconds spent"""
+    used_table: bool
+    """whether the run stepped through the transition table rather than env.step"""
+
+    @property
+    def updates(self) -> int:
+        return int(self.lengths.sum())
+
+
+@dataclass(frozen=True)
+class StepRecord:
+    """One step of one episode, as :func:`stream` yields it."""
+
+    episode: int
+    t: int
+    """the step's index within the episode, from 0"""
+    state: int
+    action: int
+    reward: float
+    next_state: int
+    terminated: bool
+    truncated: bool
+    updates: tuple[UpdateRecord, ...]
+    next_action: int | None
+    episode_return: float
+    """the return so far, this step's reward included"""
+    info: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def done(self) -> bool:
+        return self.terminated or self.truncated
+
+
+def split_seed(seed: int | None) -> tuple[int | None, np.random.SeedSequence | None]:
+    """An env seed and an agent seed, independent streams from one ``seed``."""
+    if seed is None:
+        return None, None
+    env_ss, agent_ss = np.random.SeedSequence(seed).spawn(2)
+    return int(env_ss.generate_state(1)[0]), agent_ss
+
+
+def _check_run(n_episodes: int | None, max_steps: int | None) -> None:
+    if n_episodes is not None:
+        check_int("n_episodes", n_episodes, 1)
+    if max_steps is not None:
+        check_int("max_steps", max_steps, 1)
+
+
+def _plain_wrappers(env: Any) -> bool:
+    while hasattr(env, "env") and env is not env.unwrapped:
+        if type(env).__name__ not in _PLAIN_WRAPPERS:
+            return False
+        env = env.env
+    return True
+
+
+def _table(env: Any, use_action_mask: bool, n_actions: int) -> Any:
+    """(P with cumulative probabilities, start distribution, valid lists, time limit) or None."""
+    if not _plain_wrappers(env) or not isinstance(getattr(env.unwrapped, "P", None), dict):
+        return None
+    try:
+        from envs.model import transition_model
+    except ImportError:  # pragma: no cover - envs is part of the distribution
+        return None
+    model = transition_model(env)
+    if not model.exact:
+        return None
+    P = env.unwrapped.P
+    table = []
+    for s in range(model.n_states):
+        row = []
+        for a in range(model.n_actions):
+            acc, outcomes = 0.0, []
+            for p, nxt, r, done in P[s][a]:
+                acc += p
+                outcomes.append((acc, int(nxt), float(r), bool(done)))
+            row.append(outcomes)
+        table.append(row)
+    valid: list[list[int] | None] = [None] * model.n_states
+    if use_action_mask and not model.action_mask.all():
+        valid = [np.flatnonzero(m).tolist() or None for m in model.action_mask]
+    return table, model.start, valid, model.time_limit
+
+
+def train(
+    env: Any,
+    agent: TDAgent,
+    n_episodes: int,
+    *,
+    max_steps: int | None = None,
+    seed: int | None = None,
+    use_action_mask: bool = True,
+) -> TrainingResult:
+    """Run ``n_episodes`` episodes, learning as it goes; returns per-episode returns and lengths.
+
+    ``max_steps`` truncates an episode (as a time limit does: the last update bootstraps).
+    ``use_action_mask`` honours ``info["action_mask"]`` where the env gives one.
+    """
+    _check_run(n_episodes, max_steps)
+    env_seed, agent_seed = split_seed(seed)
+    if agent_seed is not None:
+        agent.reseed(agent_seed)
+    returns = np.zeros(n_episodes)
+    lengths = np.zeros(n_episodes, dtype=np.int64)
+    recording, agent.record_updates = agent.record_updates, False
+    started = time.perf_counter()
+    try:
+        table = _table(env, use_action_mask, agent.n_actions)
+        if table is not None:
+            _run_table(table, agent, returns, lengths, max_steps, env_seed)
+        else:
+            _run_env(env, agent, returns, lengths, max_steps, env_seed, use_action_mask)
+    finally:
+        agent.record_updates = recording
+    return TrainingResult(returns, lengths, time.perf_counter() - started, table is not None)
+
+
+def _run_table(
+    table: Any, agent: TDAgent, returns: np.ndarray, lengths: np.ndarray,
+    max_steps: int | None, env_seed: int | None,
+) -> None:
+    P, start, valid_lists, time_limit = table
+    limits = [x for x in (time_limit, max_steps) if x is not None]
+    limit = min(limits) if limits else -1
+    rng = RandomStream(env_seed)
+    all_actions = agent._all_actions
+    valid = [v if v is not None else all_actions for v in valid_lists]
+    starts = np.flatnonzero(start)
+    start_cum = np.cumsum(start[starts]).tolist()
+    begin, step = agent._begin, agent._step
+    for episode in range(len(returns)):
+        if len(starts) == 1:
+            s = int(starts[0])
+        else:
+            u = rng.uniform()
+            k = int(np.searchsorted(start_cum, u, side="right"))
+            s = int(starts[min(k, len(starts) - 1)])
+        a: int | None = begin(s, valid[s])
+        total, t = 0.0, 0
+        while a is not None:
+            outcomes = P[s][a]
+            if len(outcomes) == 1:
+                _, s, r, term = outcomes[0]
+            else:
+                u = rng.uniform()
+                for cum, s, r, term in outcomes:  # noqa: B007 - the last one is kept
+                    if u < cum:
+                        break
+            t += 1
+            total += r
+            a = step(r, s, term, t == limit, valid[s])
+        returns[episode] = total
+        lengths[episode] = t
+
+
+def _run_env(
+    env: Any, agent: TDAgent, returns: np.ndarray, lengths: np.ndarray,
+    max_steps: int | None, env_seed: int | None, use_action_mask: bool,
+) -> None:
+    for episode in range(len(returns)):
+        total, t = 0.0, 0
+        for record in _episode(env, agent, episode, env_seed if episode == 0 else None,
+                               max_steps, use_action_mask):
+            total, t = record.episode_return, record.t + 1
+        returns[episode] = total
+        lengths[episode] = t
+
+
+def _episode(
+    env: Any, agent: TDAgent, episode: int, reset_seed: int | None,
+    max_steps: int | None, use_action_mask: bool,
+) -> Iterator[StepRecord]:
+    state, info = env.reset(seed=reset_seed)
+    state = int(state)
+    mask = info.get("action_mask") if use_action_mask else None
+    action: int | None = agent._begin(state, agent._valid(mask))
+    total, t = 0.0, 0
+    while action is not None:
+        agent.last_updates = []
+        next_state, reward, terminated, truncated, info = env.step(action)
+        next_state, reward = int(next_state), float(reward)
+        truncated = bool(truncated) or (max_steps is not None and t + 1 >= max_steps)
+        mask = info.get("action_mask") if use_action_mask else None
+        next_action = agent._step(reward, next_state, bool(terminated), truncated,
+                                  agent._valid(mask))
+        total += reward
+        yield StepRecord(episode, t, state, action, reward, next_state, bool(terminated),
+                         truncated, tuple(agent.last_updates), next_action, total, info)
+        state, action, t = next_state, next_action, t + 1
+
+
+def stream(
+    env: Any,
+    agent: TDAgent,
+    *,
+    seed: int | None = None,
+    n_episodes: int | None = None,
+    max_steps: int | None = None,
+    use_action_mask: bool = True,
+) -> Iterator[StepRecord]:
+    """Step records, episode after episode (for ever, or ``n_episodes``), through ``env.step``.
+
+    Each record carries the updates the agent made on that step, with every number used.
+    """
+    _check_run(n_episodes, max_steps)
+    env_seed, agent_seed = split_seed(seed)
+    if agent_seed is not None:
+        agent.reseed(agent_seed)
+    episode = 0
+    while n_episodes is None or episode < n_episodes:
+        yield from _episode(env, agent, episode, env_seed if episode == 0 else None,
+                            max_steps, use_action_mask)
+        episode += 1

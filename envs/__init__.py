@@ -1,0 +1,34 @@
+"""Grid worlds for tabular RL: gymnasium's toy_text envs and the book's own.
+
+``import envs`` registers ``tabrl/WindyGridworld-v0`` and ``tabrl/MaximizationBias-v0``.
+"""
+
+from __future__ import annotations
+
+from gymnasium.envs.registration import register
+from gymnasium.envs.registration import registry as _gym_registry
+
+from envs.layout import Layout, TaxiGeometry, layout
+from envs.maxbias import MaximizationBiasEnv
+from envs.model import TransitionModel, time_limit_of, transition_model
+from envs.registry import (
+    ENVS,
+    MAXBIAS_ID,
+    WINDY_ID,
+    EnvRenamedWarning,
+    UnknownEnvError,
+    available,
+    make,
+)
+from envs.windy import WindyGridworldEnv
+
+if WINDY_ID not in _gym_registry:
+    register(id=WINDY_ID, entry_point="envs.windy:WindyGridworldEnv")
+if MAXBIAS_ID not in _gym_registry:
+    register(id=MAXBIAS_ID, entry_point="envs.maxbias:MaximizationBiasEnv")
+
+__all__ = [
+    "ENVS", "EnvRenamedWarning", "Layout", "MaximizationBiasEnv", "TaxiGeometry",
+    "TransitionModel", "UnknownEnvError", "WindyGridworldEnv", "available", "layout", "make",
+    "time_limit_of", "transition_model",
+]

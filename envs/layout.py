@@ -1,0 +1,185 @@
+"""``layout``: the one place that knows each env's geometry, for any renderer.
+
+Rows and columns, where each state sits, what kind each cell is, a glyph per action in the
+env's own action order, Windy Gridworld's wind, Taxi's walls, depots and state decoding.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import gymnasium as gym
+import numpy as np
+
+# cell kinds
+OPEN, START, GOAL, HOLE, CLIFF, DEPOT = "open", "start", "goal", "hole", "cliff", "depot"
+
+ARROWS = {(-1, 0): "↑", (0, 1): "→", (1, 0): "↓", (0, -1): "←",
+          (-1, 1): "↗", (1, 1): "↘", (1, -1): "↙", (-1, -1): "↖", (0, 0): "·"}
+NAMES = {(-1, 0): "up", (0, 1): "right", (1, 0): "down", (0, -1): "left",
+         (-1, 1): "up-right", (1, 1): "down-right", (1, -1): "down-left",
+         (-1, -1): "up-left", (0, 0): "stay"}
+
+FROZENLAKE_MOVES = ((0, -1), (1, 0), (0, 1), (-1, 0))  # left, down, right, up
+CLIFF_MOVES = ((-1, 0), (0, 1), (1, 0), (0, -1))  # up, right, down, left
+TAXI_MOVES = ((1, 0), (-1, 0), (0, 1), (0, -1))  # south, north, east, west (then pickup, dropoff)
+TAXI_DEPOTS = "RGYB"
+PASSENGER_IN_TAXI = 4
+
+
+@dataclass(frozen=True)
+class TaxiGeometry:
+    """Taxi's 5x5 map: depots, the walls between cells, and how states decode."""
+
+    depots: tuple[tuple[int, int], ...]
+    """(row, col) of R, G, Y, B"""
+    walls_east: frozenset[tuple[int, int]]
+    """cells with a wall on their east side"""
+
+    @staticmethod
+    def decode(state: int) -> tuple[int, int, int, int]:
+        """(taxi row, taxi col, passenger location 0-3 or 4 = in taxi, destination 0-3)."""
+        state, dest = divmod(state, 4)
+        state, passenger = divmod(state, 5)
+        row, col = divmod(state, 5)
+        return row, col, passenger, dest
+
+    @staticmethod
+    def encode(row: int, col: int, passenger: int, dest: int) -> int:
+        return ((row * 5 + col) * 5 + passenger) * 4 + dest
+
+
+@dataclass(frozen=True)
+class Layout:
+    """Geometry of one env. Grid envs have ``rows``/``cols``; others (maxbias) have None."""
+
+    title: str
+    n_states: int
+    n_actions: int
+    rows: int | None
+    cols: int | None
+    cells: tuple[str, ...]
+    """kind of each grid cell, row-major (empty for non-grid envs)"""
+    action_glyphs: tuple[str, ...]
+    """a short glyph per action, in the env's own action order"""
+    action_names: tuple[str, ...]
+    action_moves: tuple[tuple[int, int] | None, ...]
+    """(d_row, d_col) each action intends, None for non-moves (pickup, dropoff)"""
+    wind: tuple[int, ...] | None = None
+    stochastic_wind: bool = False
+    taxi: TaxiGeometry | None = None
+    state_names: tuple[str, ...] = field(default_factory=tuple)
+    """names of states for non-grid envs"""
+    slippery: bool = False
+    """whether the actual move may differ from the intended one"""
+
+    @property
+    def is_grid(self) -> bool:
+        return self.rows is not None and self.cols is not None
+
+    def position(self, state: int) -> tuple[int, int] | None:
+        """(row, col) of ``state``, or None for non-grid envs."""
+        if self.cols is None:
+            return None
+        if self.taxi is not None:
+            row, col, _, _ = self.taxi.decode(state)
+            return row, col
+        return divmod(int(state), self.cols)
+
+    def cell_kind(self, row: int, col: int) -> str:
+        assert self.cols is not None
+        return self.cells[row * self.cols + col]
+
+    def state_name(self, state: int) -> str:
+        if self.state_names:
+            return self.state_names[state]
+        pos = self.position(state)
+        return str(state) if pos is None else f"{state} ({pos[0]},{pos[1]})"
+
+    def actual_move(self, state: int, next_state: int) -> str:
+        """The glyph of the move from ``state`` to ``next_state`` ('·' for none, '?' if unknown)."""
+        a, b = self.position(state), self.position(next_state)
+        if a is None or b is None:
+            return "?"
+        delta = (int(np.sign(b[0] - a[0])), int(np.sign(b[1] - a[1])))
+        if abs(b[0] - a[0]) > 1 or abs(b[1] - a[1]) > 1:
+            return "⤳"  # a jump: the cliff sent the agent back to start, or strong wind
+        return ARROWS.get(delta, "?")
+
+    def states_at(self, row: int, col: int, passenger: int = 0, dest: int = 0) -> int:
+        """The state at (row, col); for Taxi, in the slice (passenger, dest)."""
+        if self.taxi is not None:
+            return self.taxi.encode(row, col, passenger, dest)
+        assert self.cols is not None
+        return row * self.cols + col
+
+
+def _moves_glyphs(moves: tuple[tuple[int, int], ...]) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    return tuple(ARROWS[m] for m in moves), tuple(NAMES[m] for m in moves)
+
+
+def layout(env: gym.Env) -> Layout:
+    """The geometry of ``env`` (any Discrete env; unknown ones get a plain state list)."""
+    from gymnasium.envs.toy_text.cliffwalking import CliffWalkingEnv
+    from gymnasium.envs.toy_text.frozen_lake import FrozenLakeEnv
+    from gymnasium.envs.toy_text.taxi import TaxiEnv
+
+    from envs.maxbias import MaximizationBiasEnv
+    from envs.windy import WindyGridworldEnv
+
+    u = env.unwrapped
+    n_states = int(u.observation_space.n)  # type: ignore[attr-defined]
+    n_actions = int(u.action_space.n)  # type: ignore[attr-defined]
+    if isinstance(u, FrozenLakeEnv):
+        desc = np.asarray(u.desc).astype(str)
+        rows, cols = desc.shape
+        kinds = {"S": START, "G": GOAL, "H": HOLE, "F": OPEN}
+        glyphs, names = _moves_glyphs(FROZENLAKE_MOVES)
+        return Layout(
+            f"FrozenLake {rows}x{cols}", n_states, n_actions, rows, cols,
+            tuple(kinds[c] for c in desc.ravel()), glyphs, names, FROZENLAKE_MOVES,
+            slippery=bool(getattr(u, "is_slippery", False)),
+        )
+    if isinstance(u, CliffWalkingEnv):
+        rows, cols = u.shape
+        cells = [OPEN] * (rows * cols)
+        for c in range(1, cols - 1):
+            cells[(rows - 1) * cols + c] = CLIFF
+        cells[(rows - 1) * cols] = START
+        cells[rows * cols - 1] = GOAL
+        glyphs, names = _moves_glyphs(CLIFF_MOVES)
+        return Layout("Cliff Walking", n_states, n_actions, rows, cols, tuple(cells), glyphs,
+                      names, CLIFF_MOVES, slippery=bool(u.is_slippery))
+    if isinstance(u, WindyGridworldEnv):
+        rows, cols = u.shape
+        cells = [OPEN] * (rows * cols)
+        cells[u.start_state] = START
+        cells[u.goal_state] = GOAL
+        glyphs, names = _moves_glyphs(u.moves)
+        title = "Windy Gridworld" + (" (king's moves)" if u.king_moves else "")
+        return Layout(title, n_states, n_actions, rows, cols, tuple(cells), glyphs, names,
+                      u.moves, wind=u.wind, stochastic_wind=u.stochastic_wind,
+                      slippery=u.stochastic_wind)
+    if isinstance(u, TaxiEnv):
+        desc = np.asarray(u.desc).astype(str)
+        walls = frozenset(
+            (r, c) for r in range(5) for c in range(4) if desc[r + 1, 2 * c + 2] == "|"
+        )
+        depots = tuple((int(r), int(c)) for r, c in u.locs)
+        cells = [OPEN] * 25
+        for r, c in depots:
+            cells[r * 5 + c] = DEPOT
+        glyphs = _moves_glyphs(TAXI_MOVES)[0] + ("P", "D")
+        names = ("south", "north", "east", "west", "pickup", "dropoff")
+        return Layout("Taxi", n_states, n_actions, 5, 5, tuple(cells), glyphs, names,
+                      TAXI_MOVES + (None, None), taxi=TaxiGeometry(depots, walls),
+                      slippery=bool(getattr(u, "is_rainy", False)))
+    if isinstance(u, MaximizationBiasEnv):
+        glyphs = tuple(str(a) for a in range(n_actions))
+        names = ("left (A) / b0", "right (A) / b1") + tuple(f"b{a}" for a in range(2, n_actions))
+        return Layout("Maximization bias", n_states, n_actions, None, None, (), glyphs,
+                      names[:n_actions], (None,) * n_actions, state_names=("A", "B", "end"))
+    title = env.spec.id if env.spec else type(u).__name__
+    return Layout(title, n_states, n_actions, None, None, (),
+                  tuple(str(a) for a in range(n_actions)), tuple(f"a{a}" for a in range(n_actions)),
+                  (None,) * n_actions, state_names=tuple(str(s) for s in range(n_states)))

@@ -1,0 +1,102 @@
+"""``transition_model``: an env's dynamics as dense arrays, for planning and batch runs."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import gymnasium as gym
+import numpy as np
+
+
+@dataclass(frozen=True)
+class TransitionModel:
+    """Dense dynamics: outcome k of action a in state s happens with ``probs[s, a, k]``,
+    leads to ``next_states[s, a, k]`` with ``rewards[s, a, k]`` and ends the episode where
+    ``terminals[s, a, k]``. Actions with fewer outcomes are padded with probability 0."""
+
+    probs: np.ndarray
+    next_states: np.ndarray
+    rewards: np.ndarray
+    terminals: np.ndarray
+    n_outcomes: np.ndarray
+    """(S, A): how many of the K outcome slots are real"""
+    start: np.ndarray
+    """(S,): the start-state distribution"""
+    action_mask: np.ndarray
+    """(S, A) bool: the actions valid in each state (all True where the env has no mask)"""
+    time_limit: int | None
+    """the TimeLimit wrapper's max_episode_steps, or None"""
+    exact: bool
+    """whether sampling from these arrays reproduces the env's dynamics"""
+    note: str = ""
+    """why not exact, where it is not"""
+
+    @property
+    def n_states(self) -> int:
+        return int(self.probs.shape[0])
+
+    @property
+    def n_actions(self) -> int:
+        return int(self.probs.shape[1])
+
+
+def time_limit_of(env: gym.Env) -> int | None:
+    """The max_episode_steps of the innermost TimeLimit wrapper, or None."""
+    current: object = env
+    while isinstance(current, gym.Wrapper):
+        if isinstance(current, gym.wrappers.TimeLimit):
+            return int(current._max_episode_steps)
+        current = current.env
+    return None
+
+
+def _inexact_reason(unwrapped: gym.Env) -> str:
+    from envs.maxbias import MaximizationBiasEnv
+
+    if isinstance(unwrapped, MaximizationBiasEnv):
+        return "B's rewards are drawn from N(-0.1, 1); the model holds their mean"
+    if getattr(unwrapped, "fickle_passenger", False):
+        return "the fickle passenger's change of destination is not in P"
+    return ""
+
+
+def transition_model(env: gym.Env) -> TransitionModel:
+    """The dense model of ``env`` built from its ``P`` table; ValueError where it has none."""
+    unwrapped = env.unwrapped
+    table = getattr(unwrapped, "P", None)
+    if not isinstance(table, dict):
+        name = env.spec.id if env.spec else type(unwrapped).__name__
+        raise ValueError(f"{name} has no transition table P; it cannot be planned over")
+    n_states = int(unwrapped.observation_space.n)  # type: ignore[attr-defined]
+    n_actions = int(unwrapped.action_space.n)  # type: ignore[attr-defined]
+    k = max(len(table[s][a]) for s in range(n_states) for a in range(n_actions))
+    probs = np.zeros((n_states, n_actions, k))
+    next_states = np.zeros((n_states, n_actions, k), dtype=np.int64)
+    rewards = np.zeros((n_states, n_actions, k))
+    terminals = np.zeros((n_states, n_actions, k), dtype=bool)
+    n_outcomes = np.zeros((n_states, n_actions), dtype=np.int64)
+    for s in range(n_states):
+        for a in range(n_actions):
+            outcomes = table[s][a]
+            n_outcomes[s, a] = len(outcomes)
+            for i, (p, nxt, r, done) in enumerate(outcomes):
+                probs[s, a, i] = p
+                next_states[s, a, i] = nxt
+                rewards[s, a, i] = r
+                terminals[s, a, i] = done
+            # padding points at the last real outcome, so a sampled index never escapes
+            next_states[s, a, len(outcomes):] = next_states[s, a, len(outcomes) - 1]
+    start = np.asarray(getattr(unwrapped, "initial_state_distrib", None), dtype=float)
+    if start.shape != (n_states,):
+        start = np.zeros(n_states)
+        start[0] = 1.0
+    mask_fn = getattr(unwrapped, "action_mask", None)
+    if callable(mask_fn):
+        action_mask = np.array([mask_fn(s) for s in range(n_states)], dtype=bool)
+    else:
+        action_mask = np.ones((n_states, n_actions), dtype=bool)
+    note = _inexact_reason(unwrapped)
+    return TransitionModel(
+        probs, next_states, rewards, terminals, n_outcomes, start, action_mask,
+        time_limit_of(env), exact=not note, note=note,
+    )

@@ -1,0 +1,96 @@
+"""``envs.make``: the project's short names, the chapter's old ids, any Discrete gymnasium id."""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass, field
+from typing import Any
+
+import gymnasium as gym
+from gymnasium import spaces
+
+WINDY_ID = "tabrl/WindyGridworld-v0"
+MAXBIAS_ID = "tabrl/MaximizationBias-v0"
+
+
+@dataclass(frozen=True)
+class EnvSpec:
+    """A short name: the gymnasium id it makes, fixed kwargs, and a one-line description."""
+
+    gym_id: str
+    description: str
+    kwargs: dict[str, Any] = field(default_factory=dict)
+
+
+ENVS: dict[str, EnvSpec] = {
+    "frozenlake": EnvSpec("FrozenLake-v1", "FrozenLake 4x4 (slippery unless is_slippery=False)"),
+    "frozenlake8x8": EnvSpec("FrozenLake8x8-v1", "FrozenLake 8x8 (slippery unless is_slippery=False)"),
+    "cliff": EnvSpec("CliffWalking-v1", "Cliff Walking 4x12, Example 6.6"),
+    "cliff-slippery": EnvSpec("CliffWalking-v1", "Cliff Walking, slippery", {"is_slippery": True}),
+    "taxi": EnvSpec("Taxi-v4", "Taxi 5x5, 500 states, pick up and drop off a passenger"),
+    "windy": EnvSpec(WINDY_ID, "Windy Gridworld 7x10, Example 6.5"),
+    "windy-kings": EnvSpec(WINDY_ID, "Windy Gridworld with king's moves, Exercise 6.9",
+                           {"king_moves": True}),
+    "windy-stochastic": EnvSpec(WINDY_ID, "king's moves and stochastic wind, Exercise 6.10",
+                                {"king_moves": True, "stochastic_wind": True}),
+    "maxbias": EnvSpec(MAXBIAS_ID, "the maximization-bias MDP, Example 6.7"),
+}
+
+#: ids the chapter uses that gymnasium 1.x removed
+RENAMED = {"CliffWalking-v0": "CliffWalking-v1", "Taxi-v3": "Taxi-v4"}
+
+
+class UnknownEnvError(ValueError):
+    """An env name ``envs.make`` cannot make."""
+
+
+class EnvRenamedWarning(UserWarning):
+    """A chapter id that gymnasium no longer has was replaced by its successor."""
+
+
+def available() -> dict[str, str]:
+    """The short names with a one-line description each."""
+    return {name: spec.description for name, spec in ENVS.items()}
+
+
+def _valid_names() -> str:
+    return ", ".join(ENVS) + ", or any registered gymnasium id with Discrete spaces"
+
+
+def make(name: str, **kwargs: Any) -> gym.Env:
+    """Make an env by short name or gymnasium id, wrapped as ``gymnasium.make`` wraps."""
+    import envs  # noqa: F401  (registers the tabrl/ ids)
+
+    if not isinstance(name, str) or not name:
+        raise UnknownEnvError(f"env name must be a non-empty string; valid: {_valid_names()}")
+    spec = ENVS.get(name.lower())
+    if spec is not None:
+        gym_id, params = spec.gym_id, {**spec.kwargs, **kwargs}
+    else:
+        gym_id, params = name, kwargs
+        if name in RENAMED:
+            gym_id = RENAMED[name]
+            warnings.warn(
+                f"{name} is gone from gymnasium {gym.__version__}; using {gym_id}",
+                EnvRenamedWarning,
+                stacklevel=2,
+            )
+        elif name not in gym.registry:
+            raise UnknownEnvError(f"unknown env {name!r}; valid: {_valid_names()}")
+    try:
+        env = gym.make(gym_id, **params)
+    except TypeError as exc:
+        raise UnknownEnvError(f"bad arguments for {name!r}: {exc}") from None
+    except gym.error.Error as exc:
+        raise UnknownEnvError(f"cannot make {name!r}: {exc}") from None
+    if not (
+        isinstance(env.observation_space, spaces.Discrete)
+        and isinstance(env.action_space, spaces.Discrete)
+    ):
+        kinds = f"{type(env.observation_space).__name__} observations, " \
+                f"{type(env.action_space).__name__} actions"
+        env.close()
+        raise UnknownEnvError(
+            f"{name!r} has {kinds}; tabular methods need Discrete spaces; valid: {_valid_names()}"
+        )
+    return env
