@@ -78,7 +78,10 @@ def _check_alpha(alpha: Alpha) -> Alpha:
         if alpha != "adaptive":
             raise ValueError(f"alpha must be in (0, 1] or 'adaptive', got {alpha!r}")
         return alpha
-    return check_number("alpha", alpha, 0.0, 1.0, low_open=True)
+    try:
+        return check_number("alpha", alpha, 0.0, 1.0, low_open=True)
+    except ValueError:
+        raise ValueError(f"alpha must be in (0, 1] or 'adaptive', got {alpha!r}") from None
 
 
 class TDAgent:

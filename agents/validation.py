@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import numbers
 
 
 def check_number(
@@ -20,7 +21,7 @@ def check_number(
     left = "(" if low_open or low is None else "["
     right = ")" if high_open or high is None else "]"
     interval = f"{left}{lo}, {hi}{right}"
-    if isinstance(value, bool) or not isinstance(value, int | float):
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
         raise ValueError(f"{name} must be a number in {interval}, got {value!r}")
     x = float(value)
     ok = not math.isnan(x)
@@ -35,7 +36,7 @@ def check_number(
 
 def check_int(name: str, value: object, low: int) -> int:
     """Return ``value`` as an int >= ``low``, or raise ValueError naming ``name``."""
-    if isinstance(value, bool) or not isinstance(value, int):
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
         raise ValueError(f"{name} must be an integer >= {low}, got {value!r}")
     if value < low:
         raise ValueError(f"{name} must be an integer >= {low}, got {value!r}")

@@ -118,6 +118,12 @@ def _moves_glyphs(moves: tuple[tuple[int, int], ...]) -> tuple[tuple[str, ...], 
     return tuple(ARROWS[m] for m in moves), tuple(NAMES[m] for m in moves)
 
 
+def _stochastic(u: object) -> bool:
+    """Whether any action of the toy_text-style env ``u`` has more than one outcome."""
+    table = getattr(u, "P", {})
+    return any(len(outcomes) > 1 for row in table.values() for outcomes in row.values())
+
+
 def layout(env: gym.Env) -> Layout:
     """The geometry of ``env`` (any Discrete env; unknown ones get a plain state list)."""
     from gymnasium.envs.toy_text.cliffwalking import CliffWalkingEnv
@@ -138,7 +144,7 @@ def layout(env: gym.Env) -> Layout:
         return Layout(
             f"FrozenLake {rows}x{cols}", n_states, n_actions, rows, cols,
             tuple(kinds[c] for c in desc.ravel()), glyphs, names, FROZENLAKE_MOVES,
-            slippery=bool(getattr(u, "is_slippery", False)),
+            slippery=_stochastic(u),
         )
     if isinstance(u, CliffWalkingEnv):
         rows, cols = u.shape
@@ -149,7 +155,7 @@ def layout(env: gym.Env) -> Layout:
         cells[rows * cols - 1] = GOAL
         glyphs, names = _moves_glyphs(CLIFF_MOVES)
         return Layout("Cliff Walking", n_states, n_actions, rows, cols, tuple(cells), glyphs,
-                      names, CLIFF_MOVES, slippery=bool(u.is_slippery))
+                      names, CLIFF_MOVES, slippery=_stochastic(u))
     if isinstance(u, WindyGridworldEnv):
         rows, cols = u.shape
         cells = [OPEN] * (rows * cols)
@@ -173,7 +179,7 @@ def layout(env: gym.Env) -> Layout:
         names = ("south", "north", "east", "west", "pickup", "dropoff")
         return Layout("Taxi", n_states, n_actions, 5, 5, tuple(cells), glyphs, names,
                       TAXI_MOVES + (None, None), taxi=TaxiGeometry(depots, walls),
-                      slippery=bool(getattr(u, "is_rainy", False)))
+                      slippery=_stochastic(u))
     if isinstance(u, MaximizationBiasEnv):
         glyphs = tuple(str(a) for a in range(n_actions))
         names = ("left (A) / b0", "right (A) / b1") + tuple(f"b{a}" for a in range(2, n_actions))
