@@ -61,3 +61,19 @@ def greedy_path(
         seen.add(nxt)
         state = nxt
     return path
+
+
+def q_error(q: np.ndarray, q_star: np.ndarray, where: np.ndarray | None = None) -> float:
+    """max |Q - Q*| over the finite entries of Q* (and ``where``, if given); 0 if none."""
+    ok = np.isfinite(q_star)
+    if where is not None:
+        ok &= where
+    if not ok.any():
+        return 0.0
+    return float(np.max(np.abs(q[ok] - q_star[ok])))
+
+
+def optimal_actions(q_star: np.ndarray, state: int, tol: float = 1e-9) -> list[int]:
+    """The actions within ``tol`` of the best in ``state``."""
+    row = q_star[state]
+    return [int(a) for a in np.flatnonzero(row >= row.max() - tol)]

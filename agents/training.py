@@ -10,6 +10,7 @@ toy_text envs and ours, behind gymnasium's standard wrappers); otherwise it call
 from __future__ import annotations
 
 import time
+import weakref
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import Any
@@ -86,10 +87,22 @@ def _plain_wrappers(env: Any) -> bool:
     return True
 
 
-def _table(env: Any, use_action_mask: bool, n_actions: int) -> Any:
-    """(P with cumulative probabilities, start distribution, valid lists, time limit) or None."""
+_TABLES: weakref.WeakKeyDictionary[Any, dict[bool, Any]] = weakref.WeakKeyDictionary()
+
+
+def _table(env: Any, use_action_mask: bool) -> Any:
+    """(P with cumulative probabilities, start distribution, valid lists, time limit) or None.
+
+    Built once per env (and mask setting): the app trains in many short calls."""
     if not _plain_wrappers(env) or not isinstance(getattr(env.unwrapped, "P", None), dict):
         return None
+    cache = _TABLES.setdefault(env, {})
+    if use_action_mask not in cache:
+        cache[use_action_mask] = _build_table(env, use_action_mask)
+    return cache[use_action_mask]
+
+
+def _build_table(env: Any, use_action_mask: bool) -> Any:
     try:
         from envs.model import transition_model
     except ImportError:  # pragma: no cover - envs is part of the distribution
@@ -137,7 +150,7 @@ def train(
     recording, agent.record_updates = agent.record_updates, False
     started = time.perf_counter()
     try:
-        table = _table(env, use_action_mask, agent.n_actions)
+        table = _table(env, use_action_mask)
         if table is not None:
             _run_table(table, agent, returns, lengths, max_steps, env_seed)
         else:

@@ -1,0 +1,306 @@
+"""tabrl-tui: the Textual simulator. Renders what agents/ and envs/ compute."""
+
+from __future__ import annotations
+
+import time
+
+from textual import on
+from textual.app import App, ComposeResult
+from textual.binding import Binding
+from textual.containers import Horizontal, Vertical
+from textual.reactive import reactive
+from textual.timer import Timer
+from textual.widgets import Footer, Static
+
+from tui import format as fmt
+from tui.screens.help import HelpScreen
+from tui.simulation import Simulation
+from tui.widgets.curves import LearningCurves
+from tui.widgets.grid import VIEW_LABELS, VIEWS, GridView
+from tui.widgets.inspector import Inspector
+from tui.widgets.panel import AgentPanel
+from tui.widgets.status import StatusBar
+
+MIN_SIZE = (80, 24)
+SPEED_STEPS = (1, 2, 5, 10, 20, 50, 100, 200, 500, 1000)
+MAX_TICK_RATE = 30
+FAST_TICK = 0.1
+FAST_BUDGET = 0.07
+FAST_CHUNK = 10
+CURVE_INTERVAL = 0.5
+
+
+class TabrlApp(App[None]):
+    """Agents learning side by side on one env, step by step under the keyboard."""
+
+    CSS_PATH = "app.tcss"
+    TITLE = "tabrl"
+    ENABLE_COMMAND_PALETTE = False
+    BINDINGS = [
+        Binding("space", "toggle_run", "Run/Pause", id="toggle-run"),
+        Binding("n", "step", "Step", id="step"),
+        Binding("e", "episode", "Episode", id="episode"),
+        Binding("f", "fast", "Fast", id="fast"),
+        Binding("plus,equals_sign", "faster", "Speed", key_display="+/-", id="faster"),
+        Binding("minus", "slower", "Slower", show=False, id="slower"),
+        Binding("v", "next_view", "View", id="view"),
+        Binding("o", "optimal", "Optimal", id="optimal"),
+        Binding("tab", "next_agent", "Agent", priority=True, id="next-agent"),
+        Binding("up", "cursor(-1, 0)", "Cursor", show=False),
+        Binding("down", "cursor(1, 0)", "Cursor", show=False),
+        Binding("left", "cursor(0, -1)", "Cursor", show=False),
+        Binding("right", "cursor(0, 1)", "Cursor", show=False),
+        Binding("r", "reset", "Reset", id="reset"),
+        Binding("question_mark", "help", "Help", id="help"),
+        Binding("q", "quit", "Quit", id="quit"),
+    ]
+
+    running: reactive[bool] = reactive(False)
+    fast: reactive[bool] = reactive(False)
+    speed: reactive[int] = reactive(20)
+    view: reactive[str] = reactive("policy")
+    show_optimal: reactive[bool] = reactive(False)
+    focused_lane: reactive[int] = reactive(0)
+
+    def __init__(self, simulation: Simulation, *, speed: int = 20, paused: bool = False,
+                 show_rates: bool = True) -> None:
+        super().__init__()
+        self.simulation = simulation
+        self._start_running = not paused
+        self._initial_speed = speed
+        self.show_rates = show_rates
+        self._ticker: Timer | None = None
+        self._fast_timer: Timer | None = None
+        self._owed = 0.0
+        self._curves_dirty = True
+        self._fast_rate = 0.0
+
+    # -- layout --------------------------------------------------------------------
+    def compose(self) -> ComposeResult:
+        n = len(self.simulation.lanes)
+        with Vertical(id="main"):
+            yield StatusBar(id="status")
+            with Horizontal(id="panels", classes="many" if n > 2 else ""):
+                for i in range(n):
+                    yield AgentPanel(i)
+            yield LearningCurves(id="curves")
+            yield Inspector(id="inspector")
+        yield Static(f"make the terminal larger: tabrl needs {MIN_SIZE[0]}x{MIN_SIZE[1]}",
+                     id="too-small")
+        yield Footer()
+
+    def on_mount(self) -> None:
+        self.speed = self._initial_speed
+        self._restart_ticker()
+        self._fast_timer = self.set_interval(FAST_TICK, self._fast_tick, pause=True)
+        self.set_interval(CURVE_INTERVAL, self._curves_tick)
+        self.running = self._start_running
+        self._check_size()
+        self.refresh_all()
+
+    def on_resize(self) -> None:
+        self._check_size()
+
+    def _check_size(self) -> None:
+        w, h = self.size
+        self.screen.set_class(w < MIN_SIZE[0] or h < MIN_SIZE[1], "too-small")
+
+    # -- the simulation loop -------------------------------------------------------
+    def _tick_rate(self) -> float:
+        return float(min(self.speed, MAX_TICK_RATE))
+
+    def _restart_ticker(self) -> None:
+        if self._ticker is not None:
+            self._ticker.stop()
+        self._ticker = self.set_interval(1.0 / self._tick_rate(), self._tick,
+                                         pause=not (self.running and not self.fast))
+
+    def _tick(self) -> None:
+        self._owed += self.speed / self._tick_rate()
+        steps = int(self._owed)
+        self._owed -= steps
+        if steps:
+            self.advance(steps)
+
+    def advance(self, steps: int) -> None:
+        """``steps`` steps for every agent, then redraw."""
+        before = [lane.episode for lane in self.simulation.lanes]
+        self.simulation.step(steps)
+        if [lane.episode for lane in self.simulation.lanes] != before:
+            self._curves_dirty = True
+        self.refresh_all(curves=False)
+
+    def _fast_tick(self) -> None:
+        started = time.perf_counter()
+        steps = 0
+        while time.perf_counter() - started < FAST_BUDGET:
+            steps += self.simulation.fast_forward(FAST_CHUNK)
+        elapsed = time.perf_counter() - started
+        self._fast_rate = steps / elapsed if elapsed > 0 else 0.0
+        self._curves_dirty = True
+        self.refresh_all(curves=False)
+
+    def _curves_tick(self) -> None:
+        if self._curves_dirty:
+            self.redraw_curves()
+
+    def redraw_curves(self) -> None:
+        self._curves_dirty = False
+        self.query_one(LearningCurves).redraw(self.simulation.lanes)
+
+    def watch_running(self) -> None:
+        self._sync_timers()
+
+    def watch_fast(self) -> None:
+        self._sync_timers()
+
+    def _sync_timers(self) -> None:
+        if self._ticker is None or self._fast_timer is None:
+            return
+        if self.running and not self.fast:
+            self._ticker.resume()
+        else:
+            self._ticker.pause()
+        if self.fast:
+            self._fast_timer.resume()
+        else:
+            self._fast_timer.pause()
+        self.refresh_status()
+
+    def watch_speed(self) -> None:
+        if self._ticker is not None:
+            self._restart_ticker()
+        self.refresh_status()
+
+    # -- drawing -------------------------------------------------------------------
+    def refresh_all(self, curves: bool = True) -> None:
+        for panel in self.query(AgentPanel):
+            panel.set_class(panel.index == self.focused_lane, "focused")
+            panel.update_frame()
+        self.refresh_status()
+        self.refresh_inspector()
+        if curves:
+            self.redraw_curves()
+
+    def refresh_status(self) -> None:
+        if not self._is_mounted:
+            return
+        sim = self.simulation
+        left = f"tabrl · {sim.env_id} · seed {sim.config.seed} · {VIEW_LABELS[self.view]}"
+        if sim.env_notice:
+            left += f" · {sim.env_notice}"
+        if self.fast:
+            rate = f" · {self._fast_rate:,.0f} steps/s" if self.show_rates else ""
+            right = f"⏩ fast{rate}"
+        else:
+            state = "▶ running" if self.running else "⏸ paused"
+            right = f"{state} · {self.speed} steps/s"
+        self.query_one(StatusBar).show(left, right)
+
+    def refresh_inspector(self) -> None:
+        sim = self.simulation
+        lane = sim.lanes[self.focused_lane]
+        grid = self._grid(self.focused_lane)
+        inspector = self.query_one(Inspector)
+        inspector.border_title = f"inspector · {lane.agent.label}"
+        lines = []
+        if lane.last_update is not None:
+            lines.append("last update  " + fmt.format_update(lane.last_update, lane.layout))
+        else:
+            lines.append("last update  (none yet: press n to step)")
+        q_star = sim.optimal_q(lane) if self.show_optimal else None
+        state = grid.cursor_state() if grid.show_cursor else lane.position
+        if state is not None:
+            label = "cursor" if grid.show_cursor else "agent at"
+            lines.append(fmt.format_cursor(lane, state, q_star, label))
+        if self.show_optimal:
+            error = sim.q_error(lane)
+            lines.append("optimal policy: not available for this env" if error is None
+                         else f"max |Q − Q*| over updated pairs {error:.2f}")
+        inspector.update("\n".join(lines))
+
+    def _grid(self, index: int) -> GridView:
+        return self.query_one(f"#grid-{index}", GridView)
+
+    # -- actions -------------------------------------------------------------------
+    def action_toggle_run(self) -> None:
+        if self.fast:
+            self.fast = False
+            self.running = False
+        else:
+            self.running = not self.running
+
+    def action_step(self) -> None:
+        self.fast = False
+        self.running = False
+        self.advance(1)
+
+    def action_episode(self) -> None:
+        self.fast = False
+        self.simulation.finish_episodes()
+        self._curves_dirty = True
+        self.refresh_all()
+
+    def action_fast(self) -> None:
+        self.fast = not self.fast
+        if not self.fast:
+            self.refresh_all()
+
+    def _set_speed(self, direction: int) -> None:
+        steps = SPEED_STEPS
+        if direction > 0:
+            self.speed = next((s for s in steps if s > self.speed), steps[-1])
+        else:
+            self.speed = next((s for s in reversed(steps) if s < self.speed), steps[0])
+
+    def action_faster(self) -> None:
+        self._set_speed(+1)
+
+    def action_slower(self) -> None:
+        self._set_speed(-1)
+
+    def action_next_view(self) -> None:
+        self.view = VIEWS[(VIEWS.index(self.view) + 1) % len(VIEWS)]
+
+    def watch_view(self) -> None:
+        for grid in self.query(GridView):
+            grid.view = self.view
+        self.refresh_status()
+
+    def action_optimal(self) -> None:
+        self.show_optimal = not self.show_optimal
+
+    def watch_show_optimal(self) -> None:
+        for grid in self.query(GridView):
+            grid.show_optimal = self.show_optimal
+        if self._is_mounted:
+            self.refresh_inspector()
+
+    def action_next_agent(self) -> None:
+        self.focused_lane = (self.focused_lane + 1) % len(self.simulation.lanes)
+
+    def watch_focused_lane(self) -> None:
+        if self._is_mounted:
+            self.refresh_all(curves=False)
+
+    def action_cursor(self, d_row: int, d_col: int) -> None:
+        grid = self._grid(self.focused_lane)
+        if grid.show_cursor:
+            grid.move_cursor(d_row, d_col)
+        else:
+            grid.show_cursor = True
+        self.refresh_inspector()
+
+    @on(GridView.CellClicked)
+    def _clicked(self, event: GridView.CellClicked) -> None:
+        self.focused_lane = event.index
+        self._grid(event.index).show_cursor = True
+        self.refresh_inspector()
+
+    def action_reset(self) -> None:
+        self.fast = False
+        self.simulation.reset()
+        self.refresh_all()
+
+    def action_help(self) -> None:
+        self.push_screen(HelpScreen())

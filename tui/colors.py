@@ -1,0 +1,46 @@
+"""Colours: the heatmap palette, fixed cell kinds, and one colour per agent."""
+
+from __future__ import annotations
+
+import math
+from functools import lru_cache
+
+from rich.style import Style
+
+#: low -> high, a viridis-like ramp that stays readable in 256-colour terminals too
+PALETTE = ((0x44, 0x01, 0x54), (0x3B, 0x52, 0x8B), (0x21, 0x91, 0x8C),
+           (0x5E, 0xC9, 0x62), (0xFD, 0xE7, 0x25))
+UNSEEN = "#2a2a32"
+KIND_BG = {"cliff": "#5a1717", "hole": "#0d1b33", "goal": "#1e6b33", "wall": "#000000"}
+KIND_FG = {"cliff": "#c0392b", "hole": "#7fa7d9", "goal": "#ffffff"}
+DEPOT_COLORS = ("#e74c3c", "#2ecc71", "#f1c40f", "#3498db")  # R G Y B
+AGENT_MARK = "#ff9f1c"
+TRAIL = "#d0d0d0"
+OPTIMAL = "#ff4fd8"
+CURSOR = "#ffffff"
+AGENT_COLORS = ("#ff9f1c", "#4cc9f0", "#f72585", "#80ed99")
+PLOT_COLORS = ((255, 159, 28), (76, 201, 240), (247, 37, 133), (128, 237, 153))
+
+
+def heat(fraction: float) -> str:
+    """The palette colour at ``fraction`` in [0, 1], as #rrggbb."""
+    if math.isnan(fraction):
+        return UNSEEN
+    x = min(max(fraction, 0.0), 1.0) * (len(PALETTE) - 1)
+    i = min(int(x), len(PALETTE) - 2)
+    t = x - i
+    a, b = PALETTE[i], PALETTE[i + 1]
+    r, g, bl = (round(a[k] + (b[k] - a[k]) * t) for k in range(3))
+    return f"#{r:02x}{g:02x}{bl:02x}"
+
+
+def contrast(background: str) -> str:
+    """Black or white, whichever reads better on ``background``."""
+    r, g, b = (int(background[i:i + 2], 16) for i in (1, 3, 5))
+    return "#000000" if 0.299 * r + 0.587 * g + 0.114 * b > 150 else "#ffffff"
+
+
+@lru_cache(maxsize=4096)
+def style(fg: str | None, bg: str | None, bold: bool = False, dim: bool = False,
+          underline: bool = False) -> Style:
+    return Style(color=fg, bgcolor=bg, bold=bold, dim=dim, underline=underline)

@@ -1,0 +1,104 @@
+"""Words and numbers for the inspector and the status line, from the agent's own records."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from agents.base import UpdateRecord
+from agents.planning import optimal_actions
+from envs.layout import Layout
+from tui.simulation import Lane
+
+SUBSCRIPTS = str.maketrans("0123456789", "₀₁₂₃₄₅₆₇₈₉")
+
+
+def _num(x: float) -> str:
+    return f"{x:.2f}"
+
+
+def _paren(x: float) -> str:
+    return f"({x:.2f})" if x < 0 else f"{x:.2f}"
+
+
+def glyph(layout: Layout, action: int | None) -> str:
+    if action is None:
+        return "·"
+    return layout.action_glyphs[action] if action < len(layout.action_glyphs) else str(action)
+
+
+def state_label(layout: Layout, state: int) -> str:
+    return layout.state_names[state] if layout.state_names else str(state)
+
+
+def format_update(u: UpdateRecord, layout: Layout) -> str:
+    """The update as the book writes it, with the numbers the agent used."""
+    table = f"Q{u.table}" if u.table else "Q"
+    head = f"{table}({state_label(layout, u.state)},{glyph(layout, u.action)})"
+    reward = _num(u.reward) if u.steps == 1 else f"G{str(u.steps).translate(SUBSCRIPTS)} {_num(u.reward)}"
+    if u.kind == "terminal" or u.next_state is None:
+        inner = f"{reward}"
+    else:
+        ns = state_label(layout, u.next_state)
+        if u.kind == "max":
+            term = f"max Q({ns},·)"
+        elif u.kind == "expected":
+            term = f"Σπ Q({ns},·)"
+        elif u.kind == "double":
+            other = "Q2" if u.table == 1 else "Q1"
+            term = f"{other}({ns},argmax {table} = {glyph(layout, u.next_action)})"
+        else:
+            term = f"Q({ns},{glyph(layout, u.next_action)})"
+        inner = f"{reward} + {_num(u.discount)} × {term} = {_num(u.bootstrap)}"
+    return (f"{head} ← {_num(u.old_value)} + {_num(u.alpha)} × [{inner} − {_paren(u.old_value)}]"
+            f" = {_num(u.new_value)}    δ = {_num(u.td_error)}")
+
+
+def format_cursor(lane: Lane, state: int, q_star: np.ndarray | None, label: str = "cursor") -> str:
+    """Q-values, visits and greedy action of ``state``."""
+    layout, agent = lane.layout, lane.agent
+    q = agent.Q[state]
+    best = lane.greedy(state)
+    seen = agent.visit_counts[state].sum() > 0
+    parts = []
+    for a in range(layout.n_actions):
+        star = "*" if seen and a in best else ""
+        parts.append(f"{glyph(layout, a)} {q[a]:.1f}{star}")
+    pos = layout.position(state)
+    where = f"({pos[0]},{pos[1]})" if pos is not None else state_label(layout, state)
+    visits = " / ".join(str(int(v)) for v in agent.visit_counts[state])
+    greedy = "".join(glyph(layout, a) for a in best) if seen else "–"
+    text = f"{label} {where} s={state}  Q = {'  '.join(parts)}   visits {visits}   greedy {greedy}"
+    if q_star is not None:
+        text += "   optimal " + "".join(glyph(layout, a) for a in optimal_actions(q_star, state))
+    return text
+
+
+def format_move(lane: Lane) -> str:
+    """For stochastic envs: the move the agent chose beside the one that happened."""
+    record = lane.last
+    if record is None or not lane.layout.slippery or not lane.layout.is_grid:
+        return ""
+    intended = glyph(lane.layout, record.action)
+    actual = lane.layout.actual_move(record.state, record.next_state)
+    return f"intended {intended}  actual {actual}"
+
+
+def exploration_text(lane: Lane) -> str:
+    param = lane.agent.exploration_param
+    if param is None:
+        return lane.agent.exploration.describe()
+    name, value = param
+    return f"{'ε' if name == 'epsilon' else 'τ'} {value:.3f}"
+
+
+def lane_title(lane: Lane) -> str:
+    agent = lane.agent
+    alpha = "adaptive" if agent.alpha == "adaptive" else f"{agent.alpha:.2f}"
+    extra = f" n {agent.n}" if hasattr(agent, "n") else ""
+    return f"{agent.label}{extra}  α {alpha} γ {agent.gamma:.2f} {exploration_text(lane)}"
+
+
+def lane_stats(lane: Lane) -> str:
+    last = f"{lane.returns[-1]:.0f}" if lane.returns else "–"
+    return (f"episode {lane.episode} · step {lane.t} · return {lane.episode_return:.0f}"
+            f" · last {last} · steps {lane.total_steps}")

@@ -1,0 +1,203 @@
+"""The experiment the app shows: one lane per agent, each with its own env and seeded
+streams, all advancing in lockstep. Plain Python: the widgets only draw what this holds."""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass, field
+
+import numpy as np
+
+import agents
+import envs
+from agents.base import TDAgent, UpdateRecord
+from agents.training import StepRecord
+from envs.layout import Layout
+from tui.config import ExperimentConfig
+
+
+@dataclass
+class Lane:
+    """One agent on its own env instance."""
+
+    def greedy(self, state: int) -> list[int]:
+        """The agent's greedy actions in ``state`` among the valid ones."""
+        mask = None if self.action_mask is None else self.action_mask[state]
+        return self.agent.greedy_actions(state, mask)
+
+    index: int
+    name: str
+    agent: TDAgent
+    env: object
+    layout: Layout
+    seeds: np.random.SeedSequence
+    returns: list[float] = field(default_factory=list)
+    lengths: list[int] = field(default_factory=list)
+    trail: list[int] = field(default_factory=list)
+    position: int | None = None
+    """where the agent stands now (None before the first step)"""
+    action_mask: np.ndarray | None = None
+    """(S, A) bool: the actions valid in each state, where the env says"""
+    last: StepRecord | None = None
+    last_update: UpdateRecord | None = None
+    episode: int = 0
+    t: int = 0
+    episode_return: float = 0.0
+    total_steps: int = 0
+    _stream: object = None
+
+    def _next_seed(self) -> int:
+        return int(self.seeds.spawn(1)[0].generate_state(1)[0])
+
+    def _records(self) -> object:
+        if self._stream is None:
+            self._stream = agents.stream(self.env, self.agent, seed=self._next_seed())
+        return self._stream
+
+    def step(self) -> StepRecord:
+        """One step of the current episode (starting the next one if the last ended)."""
+        record: StepRecord = next(self._records())  # type: ignore[call-overload]
+        if record.t == 0:
+            self.trail = [record.state]
+        self.trail.append(record.next_state)
+        self.last = record
+        if record.updates:
+            self.last_update = record.updates[-1]
+        self.position = record.next_state
+        self.t = record.t + 1
+        self.episode_return = record.episode_return
+        self.total_steps += 1
+        if record.done:
+            self.returns.append(record.episode_return)
+            self.lengths.append(self.t)
+            self.episode += 1
+        return record
+
+    @property
+    def in_episode(self) -> bool:
+        return self.last is not None and not self.last.done
+
+    def finish_episode(self, limit: int = 1_000_000) -> int:
+        """Step until the current episode ends (or start and finish one); returns the steps."""
+        steps = 0
+        while steps < limit:
+            steps += 1
+            if self.step().done:
+                break
+        return steps
+
+    def train_episodes(self, n: int) -> int:
+        """Finish the current episode, then train ``n`` more at full speed; returns steps."""
+        steps = self.finish_episode() if self.in_episode else 0
+        result = agents.train(self.env, self.agent, n, seed=self._next_seed())
+        self.returns.extend(result.returns.tolist())
+        self.lengths.extend(result.lengths.tolist())
+        self.episode += n
+        self.total_steps += result.updates
+        self._stream = None  # the next step starts a fresh, freshly seeded episode
+        self.trail = []
+        self.position = None
+        self.last = None
+        self.t = 0
+        self.episode_return = 0.0
+        return steps + result.updates
+
+
+class Simulation:
+    """All lanes of one experiment."""
+
+    def __init__(self, config: ExperimentConfig) -> None:
+        self.config = config
+        self.env_notice = ""
+        self.lanes: list[Lane] = []
+        self._optimal: dict[int, np.ndarray | None] = {}
+        self.reset()
+
+    def _make_env(self) -> object:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", envs.EnvRenamedWarning)
+            env = envs.make(self.config.env, **self.config.env_kwargs)
+        for w in caught:
+            self.env_notice = str(w.message)
+        return env
+
+    def reset(self) -> None:
+        """Fresh tables, the same seed: the run starts over exactly as before."""
+        children = np.random.SeedSequence(self.config.seed).spawn(len(self.config.agents))
+        self.lanes = []
+        self._optimal = {}
+        for i, name in enumerate(self.config.agents):
+            env = self._make_env()
+            n_s, n_a = env.observation_space.n, env.action_space.n  # type: ignore[attr-defined]
+            agent = self.config.make_agent(name, int(n_s), int(n_a))
+            lane = Lane(i, name, agent, env, envs.layout(env), children[i])  # type: ignore[arg-type]
+            lane.action_mask = _action_mask(env)
+            self.lanes.append(lane)
+        self.title = self.lanes[0].layout.title
+        spec = getattr(self.lanes[0].env, "spec", None)
+        self.env_id = spec.id if spec is not None else self.config.env
+
+    def step(self, n: int = 1) -> None:
+        """``n`` steps for every lane."""
+        for _ in range(n):
+            for lane in self.lanes:
+                lane.step()
+
+    def finish_episodes(self) -> None:
+        for lane in self.lanes:
+            lane.finish_episode()
+
+    def fast_forward(self, episodes: int) -> int:
+        """Train every lane ``episodes`` episodes at full speed; returns the steps taken."""
+        return sum(lane.train_episodes(episodes) for lane in self.lanes)
+
+    @property
+    def total_steps(self) -> int:
+        return sum(lane.total_steps for lane in self.lanes)
+
+    # -- value iteration, for the optimal-policy overlay ------------------------------
+    def optimal_q(self, lane: Lane) -> np.ndarray | None:
+        """Q* for the lane's env and gamma, or None where the env has no model."""
+        if lane.index not in self._optimal:
+            try:
+                model = envs.transition_model(lane.env)  # type: ignore[arg-type]
+                q_star, _ = agents.value_iteration(model, min(lane.agent.gamma, 1.0))
+            except (ValueError, RuntimeError):
+                q_star = None
+            self._optimal[lane.index] = q_star
+        return self._optimal[lane.index]
+
+    def q_error(self, lane: Lane) -> float | None:
+        """max |Q - Q*| over the pairs the agent has updated, or None."""
+        q_star = self.optimal_q(lane)
+        if q_star is None:
+            return None
+        return agents.planning.q_error(lane.agent.Q, q_star, lane.agent.visit_counts > 0)
+
+
+def _action_mask(env: object) -> np.ndarray | None:
+    try:
+        mask = envs.transition_model(env).action_mask  # type: ignore[arg-type]
+    except ValueError:
+        return None
+    return None if mask.all() else mask
+
+
+def moving_average(values: np.ndarray, window: int) -> np.ndarray:
+    """Trailing mean over up to ``window`` values (shorter at the start)."""
+    if values.size == 0:
+        return values.astype(float)
+    cumulative = np.cumsum(np.insert(values.astype(float), 0, 0.0))
+    idx = np.arange(1, values.size + 1)
+    lo = np.maximum(idx - window, 0)
+    return (cumulative[idx] - cumulative[lo]) / (idx - lo)
+
+
+def decimate(x: np.ndarray, y: np.ndarray, max_points: int) -> tuple[np.ndarray, np.ndarray]:
+    """At most ``max_points`` points: means over equal bins of ``x``."""
+    if x.size <= max_points:
+        return x, y
+    edges = np.linspace(0, x.size, max_points + 1).astype(int)
+    xs = np.array([x[a:b].mean() for a, b in zip(edges[:-1], edges[1:], strict=True)])
+    ys = np.array([y[a:b].mean() for a, b in zip(edges[:-1], edges[1:], strict=True)])
+    return xs, ys

@@ -1,0 +1,67 @@
+"""LearningCurves: return per episode and its moving average, one colour per agent."""
+
+from __future__ import annotations
+
+import numpy as np
+from textual_plotext import PlotextPlot
+
+from tui import colors
+from tui.simulation import Lane, decimate, moving_average
+
+WINDOW = 10
+MAX_POINTS = 240
+
+
+class LearningCurves(PlotextPlot):
+    """Drawn with plotext through textual-plotext; redrawn only when asked."""
+
+    DEFAULT_CSS = """
+    LearningCurves { height: 1fr; min-height: 6; border: round $secondary; }
+    """
+
+    def on_mount(self) -> None:
+        self.border_title = f"return per episode (moving average of {WINDOW})"
+
+    def redraw(self, lanes: list[Lane]) -> None:
+        plt = self.plt
+        plt.clear_data()
+        plt.clear_figure()
+        plt.xlabel("episode")
+        drawn = False
+        everything = [r for lane in lanes for r in lane.returns]
+        if everything:
+            # the first random episodes can be a hundred times worse than the rest: keep the
+            # scale for the part of the curve worth reading
+            values = np.asarray(everything, dtype=float)
+            lo, hi = float(np.percentile(values, 5)), float(values.max())
+            if hi > lo:
+                margin = 0.05 * (hi - lo)
+                plt.ylim(lo - margin, hi + margin)
+            n = max(len(lane.returns) for lane in lanes)
+            ticks = nice_ticks(n)
+            plt.xticks([float(t) for t in ticks], [str(t) for t in ticks])
+        for lane in lanes:
+            if not lane.returns:
+                continue
+            y = np.asarray(lane.returns, dtype=float)
+            x = np.arange(1, y.size + 1, dtype=float)
+            color = colors.PLOT_COLORS[lane.index % len(colors.PLOT_COLORS)]
+            xr, yr = decimate(x, y, MAX_POINTS)
+            plt.scatter(xr.tolist(), yr.tolist(), color=color, marker="dot")
+            xa, ya = decimate(x, moving_average(y, WINDOW), MAX_POINTS)
+            plt.plot(xa.tolist(), ya.tolist(), color=color, marker="braille",
+                     label=lane.agent.label)
+            drawn = True
+        if not drawn:
+            plt.title("no episode finished yet")
+        self.refresh()
+
+
+def nice_ticks(n: int, count: int = 6) -> list[int]:
+    """Round episode numbers from 1 to about ``n``."""
+    if n <= 1:
+        return [1]
+    raw = n / count
+    magnitude = 10 ** int(np.floor(np.log10(raw))) if raw >= 1 else 1
+    step = next(m * magnitude for m in (1, 2, 5, 10) if m * magnitude >= raw)
+    return [1] + list(range(step, n + 1, step))

@@ -1,0 +1,11 @@
+"""Inspector: the focused agent's last update in numbers, and the cell under the cursor."""
+
+from __future__ import annotations
+
+from textual.widgets import Static
+
+
+class Inspector(Static):
+    DEFAULT_CSS = """
+    Inspector { height: auto; max-height: 5; border: round $secondary; padding: 0 1; }
+    """

@@ -1,0 +1,51 @@
+"""AgentPanel: a bordered box with one agent's grid and its numbers."""
+
+from __future__ import annotations
+
+from textual.app import ComposeResult
+from textual.containers import Vertical
+from textual.widgets import Static
+
+from tui import format as fmt
+from tui.widgets.grid import GridView
+
+
+class AgentPanel(Vertical):
+    """The grid of one lane, a caption and a line of statistics."""
+
+    DEFAULT_CSS = """
+    AgentPanel { border: round $secondary; height: 1fr; width: 1fr; padding: 0 1; }
+    AgentPanel.focused { border: round $accent; }
+    AgentPanel > .caption { height: auto; color: $text-muted; }
+    AgentPanel > .stats { height: 1; color: $text; }
+    """
+
+    def __init__(self, index: int) -> None:
+        super().__init__(id=f"panel-{index}")
+        self.index = index
+
+    def compose(self) -> ComposeResult:
+        yield GridView(self.index, id=f"grid-{self.index}")
+        yield Static("", classes="caption")
+        yield Static("", classes="stats")
+
+    @property
+    def grid(self) -> GridView:
+        return self.query_one(GridView)
+
+    def update_frame(self, *, moves: bool = True) -> None:
+        lane = self.app.simulation.lanes[self.index]  # type: ignore[attr-defined]
+        self.border_title = fmt.lane_title(lane)
+        self.border_subtitle = "focus" if self.has_class("focused") else ""
+        caption = []
+        layout = lane.layout
+        if layout.taxi is not None:
+            passenger, dest = self.grid._taxi_slice()
+            where = "in the taxi" if passenger == 4 else f"at {'RGYB'[passenger]}"
+            caption.append(f"passenger {where} → {'RGYB'[dest]} · 25 of 500 states")
+        move = fmt.format_move(lane)
+        if move:
+            caption.append(move)
+        self.query_one(".caption", Static).update("  ·  ".join(caption))
+        self.query_one(".stats", Static).update(fmt.lane_stats(lane))
+        self.grid.update_frame()
