@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import time
 
-from textual import on
+from textual import events, on
 from textual.app import App, ComposeResult
 from textual.binding import Binding
 from textual.containers import Horizontal, Vertical
@@ -98,11 +98,11 @@ class TabrlApp(App[None]):
         self._check_size()
         self.refresh_all()
 
-    def on_resize(self) -> None:
-        self._check_size()
+    def on_resize(self, event: events.Resize) -> None:
+        self._check_size(event.size.width, event.size.height)
 
-    def _check_size(self) -> None:
-        w, h = self.size
+    def _check_size(self, width: int | None = None, height: int | None = None) -> None:
+        w, h = (width, height) if width is not None and height is not None else self.size
         self.screen.set_class(w < MIN_SIZE[0] or h < MIN_SIZE[1], "too-small")
 
     # -- the simulation loop -------------------------------------------------------
@@ -191,9 +191,9 @@ class TabrlApp(App[None]):
             left += f" · {sim.env_notice}"
         if self.fast:
             rate = f" · {self._fast_rate:,.0f} steps/s" if self.show_rates else ""
-            right = f"⏩ fast{rate}"
+            right = f"▶▶ fast{rate}"
         else:
-            state = "▶ running" if self.running else "⏸ paused"
+            state = "▶ running" if self.running else "■ paused"
             right = f"{state} · {self.speed} steps/s"
         self.query_one(StatusBar).show(left, right)
 

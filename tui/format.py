@@ -13,11 +13,13 @@ SUBSCRIPTS = str.maketrans("0123456789", "₀₁₂₃₄₅₆₇₈₉")
 
 
 def _num(x: float) -> str:
-    return f"{x:.2f}"
+    text = f"{x:.2f}"
+    return "0.00" if text == "-0.00" else text
 
 
 def _paren(x: float) -> str:
-    return f"({x:.2f})" if x < 0 else f"{x:.2f}"
+    text = _num(x)
+    return f"({text})" if text.startswith("-") else text
 
 
 def glyph(layout: Layout, action: int | None) -> str:
@@ -98,7 +100,11 @@ def lane_title(lane: Lane) -> str:
     return f"{agent.label}{extra}  α {alpha} γ {agent.gamma:.2f} {exploration_text(lane)}"
 
 
-def lane_stats(lane: Lane) -> str:
+def lane_stats(lane: Lane, width: int = 80) -> str:
+    """Episode, step, return so far, last return and total steps (shorter when narrow)."""
     last = f"{lane.returns[-1]:.0f}" if lane.returns else "–"
-    return (f"episode {lane.episode} · step {lane.t} · return {lane.episode_return:.0f}"
+    text = (f"episode {lane.episode} · step {lane.t} · return {lane.episode_return:.0f}"
             f" · last {last} · steps {lane.total_steps}")
+    if len(text) > width:
+        text = f"ep {lane.episode} · t {lane.t} · G {lane.episode_return:.0f} · last {last}"
+    return text

@@ -2,45 +2,54 @@
 
 from __future__ import annotations
 
+from rich.table import Table
+from rich.text import Text
 from textual.app import ComposeResult
 from textual.binding import Binding
 from textual.containers import VerticalScroll
 from textual.screen import ModalScreen
-from textual.widgets import Markdown
+from textual.widgets import Static
 
-HELP = """\
-# tabrl · keys
+KEYS = (
+    ("space", "run / pause"),
+    ("n", "one step for every agent (pauses first)"),
+    ("e", "finish the current episode"),
+    ("f", "fast-forward: train at full speed until f or space"),
+    ("+ / -", "speed, 1 to 1000 steps per second"),
+    ("v", "next view: policy over value, Q-values per action, visit counts"),
+    ("o", "overlay the optimal policy from value iteration"),
+    ("tab", "focus the next agent (the inspector follows it)"),
+    ("arrows, click", "move the cursor over the focused grid"),
+    ("r", "reset: fresh Q tables, the same seed"),
+    ("?  escape", "open / close this help"),
+    ("q", "quit"),
+)
 
-| key | what it does |
-|---|---|
-| `space` | run / pause |
-| `n` | one step for every agent (pauses first) |
-| `e` | finish the current episode |
-| `f` | fast-forward: train at full speed until `f` or `space` |
-| `+` / `-` | speed, 1 to 1000 steps per second |
-| `v` | next view: policy over value · Q-values per action · visit counts |
-| `o` | overlay the optimal policy from value iteration |
-| `tab` | focus the next agent (the inspector follows it) |
-| arrows, mouse | move the cursor over the focused grid |
-| `r` | reset: fresh Q tables, the same seed |
-| `?` | this help; `escape` closes it |
-| `q` | quit |
+COLOURS = (
+    ("cell background", "max Q(s,a) on a purple → teal → yellow ramp, low → high; the legend "
+                        "under each grid gives the scale; grey: never updated"),
+    ("arrow", "the greedy action, in the env's own action order; several arrows are a tie, "
+              "✱ a tie too wide to draw; no arrow before anything is learnt"),
+    ("Q-values view", "each action's value in its own place in the cell (up above, down below, "
+                      "left and right beside), the best one drawn as its arrow"),
+    ("[#c0392b]▒[/] [#7fa7d9]○[/] G S", "the cliff, a hole, the goal, the start"),
+    ("[#ff9f1c]●[/] [#ff9f1c]◉[/] [#d0d0d0]∙[/]", "the agent (◉: the taxi carrying its passenger), "
+                                               "its trail this episode"),
+    ("[#ff4fd8]magenta arrow[/]", "with o: the greedy action is not optimal (the optimal one "
+                                  "beside it where there is room)"),
+    ("Taxi", "depots [#e74c3c]R[/] [#2ecc71]G[/] [#f1c40f]Y[/] [#3498db]B[/], ◎ destination, "
+             "☺ waiting passenger, ┃ wall"),
+    ("Windy", "the row above the grid: · no wind, ↑ one, ⇈ two, ~ stochastic"),
+)
 
-# colours
 
-* **cell background**: max_a Q(s, a) on a purple → teal → yellow ramp (low → high);
-  the legend under each grid gives the scale. Grey: never updated.
-* **arrow**: the greedy action in the env's own action order; several arrows are a tie,
-  `✱` a tie too wide to draw, no arrow when nothing has been learnt.
-* **red ▒**: the cliff · **navy ○**: a hole · **green G**: the goal · **S**: the start.
-* **●** the agent (◉ the taxi with its passenger) · **∙** its trail this episode.
-* **magenta arrow** with `o`: the learned greedy action is not optimal; the optimal one
-  is drawn beside it.
-* Taxi: depots **R G Y B** in their colours, **◎** the destination, **☺** the waiting
-  passenger, **┃** a wall.
-* Windy Gridworld: the row above the grid gives each column's wind (`·` none, `↑` 1,
-  `⇈` 2; `~` stochastic).
-"""
+def _table(rows: tuple[tuple[str, str], ...], key_style: str) -> Table:
+    table = Table(show_header=False, box=None, padding=(0, 1), expand=True)
+    table.add_column(style=key_style, no_wrap=True)
+    table.add_column(ratio=1)
+    for key, what in rows:
+        table.add_row(Text.from_markup(key), Text.from_markup(what))
+    return table
 
 
 class HelpScreen(ModalScreen[None]):
@@ -48,8 +57,9 @@ class HelpScreen(ModalScreen[None]):
 
     DEFAULT_CSS = """
     HelpScreen { align: center middle; }
-    HelpScreen > VerticalScroll { width: 90%; max-width: 100; height: 90%;
+    HelpScreen > VerticalScroll { width: 96; max-width: 96%; height: auto; max-height: 90%;
         border: round $accent; background: $surface; padding: 0 1; }
+    HelpScreen .heading { text-style: bold; color: $accent; margin-top: 1; }
     """
     BINDINGS = [
         Binding("escape,question_mark,q", "close", "Close", show=True),
@@ -57,7 +67,10 @@ class HelpScreen(ModalScreen[None]):
 
     def compose(self) -> ComposeResult:
         with VerticalScroll():
-            yield Markdown(HELP)
+            yield Static("keys", classes="heading")
+            yield Static(_table(KEYS, "bold #ff9f1c"))
+            yield Static("colours", classes="heading")
+            yield Static(_table(COLOURS, "bold"))
 
     def action_close(self) -> None:
         self.dismiss()

@@ -19,7 +19,11 @@ class LearningCurves(PlotextPlot):
     LearningCurves { height: 1fr; min-height: 6; border: round $secondary; }
     """
 
+    #: how many episodes each agent's curve holds, as last drawn
+    points: dict[str, int]
+
     def on_mount(self) -> None:
+        self.points = {}
         self.border_title = f"return per episode (moving average of {WINDOW})"
 
     def redraw(self, lanes: list[Lane]) -> None:
@@ -28,6 +32,7 @@ class LearningCurves(PlotextPlot):
         plt.clear_figure()
         plt.xlabel("episode")
         drawn = False
+        self.points = {lane.agent.label: len(lane.returns) for lane in lanes}
         everything = [r for lane in lanes for r in lane.returns]
         if everything:
             # the first random episodes can be a hundred times worse than the rest: keep the

@@ -33,7 +33,10 @@ class AgentPanel(Vertical):
     def grid(self) -> GridView:
         return self.query_one(GridView)
 
-    def update_frame(self, *, moves: bool = True) -> None:
+    def on_resize(self) -> None:
+        self.update_frame()
+
+    def update_frame(self) -> None:
         lane = self.app.simulation.lanes[self.index]  # type: ignore[attr-defined]
         self.border_title = fmt.lane_title(lane)
         self.border_subtitle = "focus" if self.has_class("focused") else ""
@@ -47,5 +50,6 @@ class AgentPanel(Vertical):
         if move:
             caption.append(move)
         self.query_one(".caption", Static).update("  ·  ".join(caption))
-        self.query_one(".stats", Static).update(fmt.lane_stats(lane))
+        stats = self.query_one(".stats", Static)
+        stats.update(fmt.lane_stats(lane, self.content_size.width or 80))
         self.grid.update_frame()

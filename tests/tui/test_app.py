@@ -1,0 +1,190 @@
+"""Pilot tests: each key does what it says."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from tests.tui.helpers import advance, make_app
+from tui.widgets.curves import LearningCurves
+from tui.widgets.grid import GridView
+from tui.widgets.inspector import Inspector
+
+SIZE = (120, 40)
+
+
+def _steps(app: object) -> list[int]:
+    return [lane.total_steps for lane in app.simulation.lanes]  # type: ignore[attr-defined]
+
+
+async def test_n_is_exactly_one_step_for_every_agent() -> None:
+    app = make_app(agents=("q-learning", "sarsa", "expected-sarsa"))
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.press("n")
+        assert _steps(app) == [1, 1, 1]
+        await pilot.press("n", "n")
+        assert _steps(app) == [3, 3, 3]
+        lane = app.simulation.lanes[0]
+        assert lane.last_update is not None
+        text = str(app.query_one(Inspector).render())
+        assert "last update  Q(" in text and "δ =" in text
+
+
+async def test_space_runs_and_pause_stops_stepping() -> None:
+    app = make_app()
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.press("space")
+        assert app.running
+        await pilot.pause(0.4)
+        await pilot.press("space")
+        assert not app.running
+        moved = _steps(app)
+        assert min(moved) > 0
+        await pilot.pause(0.3)
+        assert _steps(app) == moved
+        await pilot.press("space", "n")  # n pauses first
+        assert not app.running
+
+
+async def test_e_ends_the_episode_and_the_curve_gains_a_point() -> None:
+    app = make_app()
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.press("n", "n")
+        await pilot.press("e")
+        lanes = app.simulation.lanes
+        assert [lane.episode for lane in lanes] == [1, 1]
+        assert all(not lane.in_episode for lane in lanes)
+        assert app.query_one(LearningCurves).points == {"Q-learning": 1, "SARSA": 1}
+        await pilot.press("e")
+        assert app.query_one(LearningCurves).points == {"Q-learning": 2, "SARSA": 2}
+
+
+async def test_r_zeroes_the_tables_and_replays_the_same_run() -> None:
+    app = make_app()
+    async with app.run_test(size=SIZE) as pilot:
+        for _ in range(30):
+            await pilot.press("n")
+        first = [lane.last.state for lane in app.simulation.lanes]  # type: ignore[union-attr]
+        assert any(lane.agent.Q.any() for lane in app.simulation.lanes)
+        await pilot.press("r")
+        for lane in app.simulation.lanes:
+            assert not lane.agent.Q.any() and lane.total_steps == 0 and lane.returns == []
+        for _ in range(30):
+            await pilot.press("n")
+        assert [lane.last.state for lane in app.simulation.lanes] == first  # type: ignore[union-attr]
+
+
+async def test_speed_keys() -> None:
+    app = make_app()
+    async with app.run_test(size=SIZE) as pilot:
+        assert app.speed == 20
+        await pilot.press("plus")
+        assert app.speed == 50
+        await pilot.press("minus", "minus")
+        assert app.speed == 10
+        for _ in range(12):
+            await pilot.press("minus")
+        assert app.speed == 1
+        for _ in range(12):
+            await pilot.press("plus")
+        assert app.speed == 1000
+
+
+async def test_fast_forward_of_1000_episodes_leaves_the_app_responsive() -> None:
+    app = make_app()
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.press("f")
+        assert app.fast
+        for _ in range(600):
+            await pilot.pause(0.05)
+            if min(lane.episode for lane in app.simulation.lanes) >= 1000:
+                break
+        await pilot.press("f")
+        assert not app.fast
+        episodes = [lane.episode for lane in app.simulation.lanes]
+        assert min(episodes) >= 1000
+        before = _steps(app)
+        await pilot.press("n")
+        assert _steps(app) == [b + 1 for b in before]
+        # the learnt Q-learning agent walks the cliff edge
+        assert app.simulation.lanes[0].agent.greedy_actions(36) == [0]
+
+
+async def test_views_optimal_overlay_focus_and_cursor() -> None:
+    app = make_app()
+    async with app.run_test(size=SIZE) as pilot:
+        advance(app, episodes=50)
+        await pilot.press("v")
+        assert app.view == "q" and app.query_one("#grid-0", GridView).view == "q"
+        await pilot.press("v", "v")
+        assert app.view == "policy"
+        await pilot.press("o")
+        assert "max |Q − Q*|" in str(app.query_one(Inspector).render())
+        await pilot.press("tab")
+        assert app.focused_lane == 1 and app.query_one("#panel-1").has_class("focused")
+        await pilot.press("up", "right")
+        grid = app.query_one("#grid-1", GridView)
+        assert grid.show_cursor and grid.cursor == (0, 1)
+        assert "cursor (0,1) s=1" in str(app.query_one(Inspector).render())
+        await pilot.press("tab")
+        assert app.focused_lane == 0
+
+
+async def test_click_moves_the_cursor() -> None:
+    app = make_app()
+    async with app.run_test(size=SIZE) as pilot:
+        grid = app.query_one("#grid-0", GridView)
+        geometry = grid._geometry
+        assert geometry is not None
+        x = geometry.left + geometry.cell_w * 5 + 1
+        y = geometry.top + geometry.cell_h * 2 + 1
+        await pilot.click("#grid-0", offset=(x, y))
+        assert grid.show_cursor and grid.cursor == (2, 5)
+
+
+async def test_help_opens_and_closes() -> None:
+    app = make_app()
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.press("question_mark")
+        assert app.screen.__class__.__name__ == "HelpScreen"
+        await pilot.press("escape")
+        assert app.screen.__class__.__name__ != "HelpScreen"
+
+
+async def test_resizing_keeps_everything_drawn_and_small_terminals_get_a_message() -> None:
+    app = make_app()
+    async with app.run_test(size=SIZE) as pilot:
+        advance(app, episodes=20, steps=2)
+        for size in ((80, 24), (200, 60), (120, 40)):
+            await pilot.resize_terminal(*size)
+            await pilot.pause()
+            assert not app.screen.has_class("too-small")
+            grid = app.query_one("#grid-0", GridView)
+            lines = [grid.render_line(y).text for y in range(grid.size.height)]
+            assert sum("→" in line or "↑" in line for line in lines) >= 1
+            assert any("G" in line for line in lines)
+        await pilot.resize_terminal(70, 20)
+        await pilot.pause()
+        assert app.screen.has_class("too-small")
+        assert app.query_one("#too-small").display
+        await pilot.resize_terminal(100, 30)
+        await pilot.pause()
+        assert not app.screen.has_class("too-small")
+
+
+async def test_q_quits() -> None:
+    app = make_app()
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.press("q")
+        await pilot.pause()
+    assert app.return_code == 0 or app.return_code is None
+
+
+async def test_same_seed_same_screen_numbers() -> None:
+    tables = []
+    for _ in range(2):
+        app = make_app(env="frozenlake")
+        async with app.run_test(size=SIZE) as pilot:
+            advance(app, episodes=50, steps=3)
+            await pilot.press("n")
+            tables.append(np.stack([lane.agent.Q for lane in app.simulation.lanes]))
+    np.testing.assert_array_equal(tables[0], tables[1])

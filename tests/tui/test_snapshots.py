@@ -1,0 +1,69 @@
+"""Pictures of key screens (pytest-textual-snapshot). Each SVG was opened and looked at."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import pytest
+from textual.pilot import Pilot
+
+from tests.tui.helpers import advance, make_app
+
+SIZE = (120, 40)
+
+
+def _before(episodes: int = 0, steps: int = 0, keys: tuple[str, ...] = ()) -> Callable:
+    async def run_before(pilot: Pilot) -> None:
+        advance(pilot.app, episodes, steps)  # type: ignore[arg-type]
+        for key in keys:
+            await pilot.press(key)
+        await pilot.pause()
+
+    return run_before
+
+
+def test_default_screen(snap_compare: Callable) -> None:
+    assert snap_compare(make_app(), terminal_size=SIZE, run_before=_before())
+
+
+def test_default_after_seeded_steps(snap_compare: Callable) -> None:
+    assert snap_compare(make_app(), terminal_size=SIZE, run_before=_before(200, 5))
+
+
+@pytest.mark.parametrize(
+    ("env", "episodes"),
+    [("frozenlake", 300), ("frozenlake8x8", 300), ("taxi", 300), ("windy", 150),
+     ("windy-kings", 150), ("maxbias", 100)],
+)
+def test_every_env(snap_compare: Callable, env: str, episodes: int) -> None:
+    assert snap_compare(make_app(env), terminal_size=SIZE, run_before=_before(episodes, 4))
+
+
+def test_q_values_view(snap_compare: Callable) -> None:
+    assert snap_compare(make_app(), terminal_size=SIZE, run_before=_before(200, 3, ("v",)))
+
+
+def test_visit_counts_view(snap_compare: Callable) -> None:
+    assert snap_compare(make_app(), terminal_size=SIZE, run_before=_before(200, 3, ("v", "v")))
+
+
+def test_optimal_overlay_and_cursor(snap_compare: Callable) -> None:
+    keys = ("o", "up", "up", "right", "right")
+    assert snap_compare(make_app(), terminal_size=SIZE, run_before=_before(60, 2, keys))
+
+
+def test_help_screen(snap_compare: Callable) -> None:
+    assert snap_compare(make_app(), terminal_size=SIZE, run_before=_before(keys=("question_mark",)))
+
+
+def test_small_80x24(snap_compare: Callable) -> None:
+    assert snap_compare(make_app(), terminal_size=(80, 24), run_before=_before(100, 3))
+
+
+def test_large_160x50_four_agents(snap_compare: Callable) -> None:
+    app = make_app(agents=("q-learning", "sarsa", "expected-sarsa", "double-q"))
+    assert snap_compare(app, terminal_size=(160, 50), run_before=_before(150, 3))
+
+
+def test_too_small_terminal(snap_compare: Callable) -> None:
+    assert snap_compare(make_app(), terminal_size=(70, 20), run_before=_before())
