@@ -1,0 +1,33 @@
+"""The README's library example runs and prints the path it promises."""
+
+import ast
+import contextlib
+import io
+import re
+from pathlib import Path
+
+README = Path(__file__).resolve().parent.parent / "README.md"
+
+
+def test_readme_python_example_prints_a_path_to_the_goal() -> None:
+    blocks = re.findall(r"```python\n(.*?)```", README.read_text(), re.S)
+    assert blocks, "the README shows the library in use"
+    code = blocks[0]
+    assert len(code.strip().splitlines()) == 5
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        exec(compile(code, "README.md", "exec"), {})
+    path = ast.literal_eval(out.getvalue().strip())
+    assert path[0] == (3, 0) and path[-1] == (3, 7)
+    assert 15 <= len(path) - 1 <= 20  # the optimum is 15 steps; SARSA's is near it
+
+
+def test_readme_quick_start_has_two_commands() -> None:
+    text = README.read_text()
+    start = text.index("## Quick start")
+    section = text[start:text.index("##", start + 3)]
+    commands = re.findall(r"```sh\n(.*?)```", section, re.S)
+    assert [c.strip() for c in commands] == [
+        "pip install . && tabrl-tui",
+        'pip install ".[test]" && pytest',
+    ]
