@@ -2,9 +2,13 @@
 
 from __future__ import annotations
 
+import threading
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
 
-from textual import events, on
+from textual import events, on, work
 from textual.app import App, ComposeResult
 from textual.binding import Binding
 from textual.containers import Horizontal, Vertical
@@ -25,7 +29,6 @@ MIN_SIZE = (80, 24)
 SPEED_STEPS = (1, 2, 5, 10, 20, 50, 100, 200, 500, 1000)
 MAX_TICK_RATE = 30
 FAST_TICK = 0.1
-FAST_BUDGET = 0.07
 FAST_CHUNK = 10
 CURVE_INTERVAL = 0.5
 
@@ -33,7 +36,7 @@ CURVE_INTERVAL = 0.5
 class TabrlApp(App[None]):
     """Agents learning side by side on one env, step by step under the keyboard."""
 
-    CSS_PATH = "app.tcss"
+    CSS_PATH = Path(__file__).with_name("app.tcss")
     TITLE = "tabrl"
     ENABLE_COMMAND_PALETTE = False
     BINDINGS = [
@@ -74,6 +77,11 @@ class TabrlApp(App[None]):
         self._owed = 0.0
         self._curves_dirty = True
         self._fast_rate = 0.0
+        self._fast_steps = 0
+        self._fast_clock = (0.0, 0)
+        #: held by whoever changes the simulation: the fast-forward thread, or a key
+        self.lock = threading.Lock()
+        self._waiting = 0
 
     # -- layout --------------------------------------------------------------------
     def compose(self) -> ComposeResult:
@@ -125,24 +133,49 @@ class TabrlApp(App[None]):
     def advance(self, steps: int) -> None:
         """``steps`` steps for every agent, then redraw."""
         before = [lane.episode for lane in self.simulation.lanes]
-        self.simulation.step(steps)
+        with self.simulation_access():
+            self.simulation.step(steps)
         if [lane.episode for lane in self.simulation.lanes] != before:
             self._curves_dirty = True
         self.refresh_all(curves=False)
 
+    @work(thread=True, exclusive=True, group="fast")
+    def _fast_forward(self) -> None:
+        """Train in chunks of whole episodes, off the event loop, until fast is switched off.
+
+        The lock is released between chunks, so keys and redraws wait one chunk at most."""
+        while self.fast:
+            while self._waiting:  # let a key or a redraw in before the next chunk
+                time.sleep(0.0005)
+            with self.lock:
+                if not self.fast:
+                    break
+                self._fast_steps += self.simulation.fast_forward(FAST_CHUNK)
+
+    @contextmanager
+    def simulation_access(self) -> Iterator[None]:
+        """The lock, for the event loop: the fast-forward thread stands aside for it."""
+        self._waiting += 1
+        try:
+            with self.lock:
+                yield
+        finally:
+            self._waiting -= 1
+
     def _fast_tick(self) -> None:
-        started = time.perf_counter()
-        steps = 0
-        while time.perf_counter() - started < FAST_BUDGET:
-            steps += self.simulation.fast_forward(FAST_CHUNK)
-        elapsed = time.perf_counter() - started
-        self._fast_rate = steps / elapsed if elapsed > 0 else 0.0
+        now = time.perf_counter()
+        last_time, last_steps = self._fast_clock
+        if last_time:
+            self._fast_rate = (self._fast_steps - last_steps) / max(now - last_time, 1e-9)
+        self._fast_clock = (now, self._fast_steps)
         self._curves_dirty = True
-        self.refresh_all(curves=False)
+        with self.simulation_access():
+            self.refresh_all(curves=False)
 
     def _curves_tick(self) -> None:
         if self._curves_dirty:
-            self.redraw_curves()
+            with self.simulation_access():
+                self.redraw_curves()
 
     def redraw_curves(self) -> None:
         self._curves_dirty = False
@@ -162,7 +195,10 @@ class TabrlApp(App[None]):
         else:
             self._ticker.pause()
         if self.fast:
+            self._fast_clock = (0.0, 0)
+            self._fast_steps = 0
             self._fast_timer.resume()
+            self._fast_forward()
         else:
             self._fast_timer.pause()
         self.refresh_status()
@@ -237,7 +273,8 @@ class TabrlApp(App[None]):
 
     def action_episode(self) -> None:
         self.fast = False
-        self.simulation.finish_episodes()
+        with self.simulation_access():
+            self.simulation.finish_episodes()
         self._curves_dirty = True
         self.refresh_all()
 
@@ -299,7 +336,8 @@ class TabrlApp(App[None]):
 
     def action_reset(self) -> None:
         self.fast = False
-        self.simulation.reset()
+        with self.simulation_access():
+            self.simulation.reset()
         self.refresh_all()
 
     def action_help(self) -> None:

@@ -129,8 +129,8 @@ class GridView(Widget):
         return self.app.simulation.optimal_q(self.lane)  # type: ignore[attr-defined]
 
     def update_frame(self) -> None:
-        """Redraw from the lane's current numbers."""
-        self._lines = None
+        """Redraw from the lane's current numbers (read now, while the caller holds them still)."""
+        self._lines = self._build() if self.size.area else None
         self.refresh()
 
     def watch_view(self) -> None:

@@ -1,0 +1,127 @@
+"""The app's speed, headless: start-up, grid redraw, fast-forward throughput.
+
+Run: ``python benchmarks/bench_tui.py``. Each figure is a median over repeats, printed
+beside a baseline measured in the same run (the machine is shared and noisy).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import statistics
+import subprocess
+import sys
+import time
+
+CHILD = """
+import time, sys
+t0 = float(sys.argv[1])
+from tui.app import TabrlApp
+from tui.config import ExperimentConfig
+from tui.simulation import Simulation
+
+async def first_frame(pilot):
+    await pilot.pause()
+    print(time.time() - t0)
+    pilot.app.exit()
+
+TabrlApp(Simulation(ExperimentConfig()), paused=True).run(headless=True, auto_pilot=first_frame)
+"""
+
+
+def startup(repeats: int) -> tuple[float, float, float]:
+    """Median seconds: bare python, imports alone, launch to first frame."""
+    def timed(code: str, *args: str) -> float:
+        t0 = time.time()
+        out = subprocess.run([sys.executable, "-c", code, str(t0), *args],
+                             capture_output=True, text=True, check=True)
+        return float(out.stdout.strip().splitlines()[-1]) if "print" in code else time.time() - t0
+
+    bare = statistics.median(timed("pass") for _ in range(repeats))
+    imports = statistics.median(
+        timed("import textual.app, gymnasium") for _ in range(repeats))
+    first = statistics.median(timed(CHILD) for _ in range(repeats))
+    return bare, imports, first
+
+
+async def in_app(seconds: float) -> dict[str, float]:
+    import agents
+    import envs
+    from tui.app import TabrlApp
+    from tui.config import ExperimentConfig
+    from tui.simulation import Simulation
+    from tui.widgets.grid import GridView
+
+    # baseline: agents.train alone, the same chunks the app runs
+    env = envs.make("cliff")
+    lanes = [agents.make_agent(n, 48, 4, alpha=0.5, gamma=1.0, epsilon=0.1)
+             for n in ("q-learning", "sarsa")]
+    steps, started = 0, time.perf_counter()
+    seed = 0
+    while time.perf_counter() - started < seconds:
+        for agent in lanes:
+            steps += agents.train(env, agent, 10, seed=seed).updates
+            seed += 1
+    train_rate = steps / (time.perf_counter() - started)
+
+    app = TabrlApp(Simulation(ExperimentConfig()), paused=True, show_rates=False)
+    figures: dict[str, float] = {"train_rate": train_rate}
+    async with app.run_test(size=(120, 40)) as pilot:
+        app.simulation.fast_forward(200)
+        app.refresh_all()
+        await pilot.pause()
+        grids = list(app.query(GridView))
+        times = []
+        for _ in range(200):
+            t = time.perf_counter()
+            for grid in grids:
+                grid._lines = None
+                for y in range(grid.size.height):
+                    grid.render_line(y)
+            times.append(time.perf_counter() - t)
+        figures["redraw_ms"] = statistics.median(times) * 1000
+        # fast-forward with keys pressed while it runs
+        before = app.simulation.total_steps
+        await pilot.press("f")
+        started = time.perf_counter()
+        latencies = []
+        handled: list[float] = []
+        original = app.action_next_view
+
+        def timed_view() -> None:
+            handled.append(time.perf_counter())
+            original()
+
+        app.action_next_view = timed_view  # type: ignore[method-assign]
+        while time.perf_counter() - started < seconds:
+            sent = time.perf_counter()
+            await pilot.press("v")
+            if handled:
+                latencies.append(handled.pop() - sent)
+            await pilot.pause(0.05)
+        elapsed = time.perf_counter() - started
+        await pilot.press("f")
+        figures["fast_rate"] = (app.simulation.total_steps - before) / elapsed
+        figures["key_ms_median"] = statistics.median(latencies) * 1000
+        figures["key_ms_max"] = max(latencies) * 1000
+    return figures
+
+
+def main() -> None:
+    bare, imports, first = startup(5)
+    print("start-up, median of 5 launches")
+    print(f"  python -c pass                     {bare * 1000:7.0f} ms")
+    print(f"  import textual.app, gymnasium      {imports * 1000:7.0f} ms")
+    print(f"  tabrl-tui to its first full frame  {first * 1000:7.0f} ms"
+          f"   ({first / imports:.2f}x the imports; target < 1000 ms)")
+    f = asyncio.run(in_app(3.0))
+    print("in the app at 120x40 (Cliff Walking, Q-learning and SARSA)")
+    print(f"  redraw both grids                  {f['redraw_ms']:7.2f} ms   (target < 5 ms)")
+    print(f"  agents.train alone, same chunks    {f['train_rate']:10,.0f} steps/s   1.00x")
+    print(f"  fast-forward in the app            {f['fast_rate']:10,.0f} steps/s"
+          f"   {f['fast_rate'] / f['train_rate']:.2f}x   (target >= 100,000)")
+    print(f"  key handled during fast-forward    median {f['key_ms_median']:.0f} ms,"
+          f" max {f['key_ms_max']:.0f} ms   (target < 100 ms)")
+
+
+if __name__ == "__main__":
+    main()
