@@ -117,6 +117,7 @@ class GridView(Widget):
         self.cursor = (0, 0)
         self._lines: list[Strip] | None = None
         self._geometry: Geometry | None = None
+        self._last_slice = (4, 0)  # Taxi: passenger in the taxi, bound for R
 
     # -- data ----------------------------------------------------------------------
     @property
@@ -167,9 +168,10 @@ class GridView(Widget):
         if layout.taxi is None:
             return 0, 0
         state = self.lane.position
-        if state is None:
-            return 0, 0
+        if state is None:  # between fast-forward chunks: keep the slice last shown
+            return self._last_slice
         _, _, passenger, dest = layout.taxi.decode(state)
+        self._last_slice = (passenger, dest)
         return passenger, dest
 
     # -- geometry ------------------------------------------------------------------
