@@ -240,8 +240,10 @@ class TabrlApp(App[None]):
         inspector = self.query_one(Inspector)
         inspector.border_title = f"inspector · {lane.agent.label}"
         lines = []
+        move = fmt.format_move(lane)
         if lane.last_update is not None:
-            lines.append("last update  " + fmt.format_update(lane.last_update, lane.layout))
+            lines.append("last update  " + fmt.format_update(lane.last_update, lane.layout)
+                         + (f"  ({move})" if move else ""))
         else:
             lines.append("last update  (none yet: press n to step)")
         q_star = sim.optimal_q(lane) if self.show_optimal else None

@@ -52,7 +52,7 @@ def format_update(u: UpdateRecord, layout: Layout) -> str:
             term = f"Q({ns},{glyph(layout, u.next_action)})"
         inner = f"{reward} + {_num(u.discount)} × {term} = {_num(u.bootstrap)}"
     return (f"{head} ← {_num(u.old_value)} + {_num(u.alpha)} × [{inner} − {_paren(u.old_value)}]"
-            f" = {_num(u.new_value)}    δ = {_num(u.td_error)}")
+            f" = {_num(u.new_value)}   δ = {_num(u.td_error)}")
 
 
 def format_cursor(lane: Lane, state: int, q_star: np.ndarray | None, label: str = "cursor") -> str:
@@ -82,7 +82,7 @@ def format_move(lane: Lane) -> str:
         return ""
     intended = glyph(lane.layout, record.action)
     actual = lane.layout.actual_move(record.state, record.next_state)
-    return f"intended {intended}  actual {actual}"
+    return f"intended {intended} actual {actual}"
 
 
 def exploration_text(lane: Lane) -> str:
@@ -97,7 +97,7 @@ def lane_title(lane: Lane) -> str:
     agent = lane.agent
     alpha = "adaptive" if agent.alpha == "adaptive" else f"{agent.alpha:.2f}"
     extra = f" n {agent.n}" if hasattr(agent, "n") else ""
-    return f"{agent.label}{extra}  α {alpha} γ {agent.gamma:.2f} {exploration_text(lane)}"
+    return f"{agent.label}{extra} · α {alpha} γ {agent.gamma:.2f} {exploration_text(lane)}"
 
 
 def lane_stats(lane: Lane, width: int = 80) -> str:

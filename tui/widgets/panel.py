@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+from rich.text import Text
 from textual.app import ComposeResult
 from textual.containers import Vertical
 from textual.widgets import Static
 
+from tui import colors
 from tui import format as fmt
 from tui.widgets.grid import GridView
 
@@ -38,7 +40,10 @@ class AgentPanel(Vertical):
 
     def update_frame(self) -> None:
         lane = self.app.simulation.lanes[self.index]  # type: ignore[attr-defined]
-        self.border_title = fmt.lane_title(lane)
+        color = colors.AGENT_COLORS[self.index % len(colors.AGENT_COLORS)]
+        title = Text(fmt.lane_title(lane))
+        title.stylize(f"bold {color}", 0, len(lane.agent.label))
+        self.border_title = title
         self.border_subtitle = "focus" if self.has_class("focused") else ""
         caption = []
         layout = lane.layout
@@ -51,5 +56,10 @@ class AgentPanel(Vertical):
             caption.append(move)
         self.query_one(".caption", Static).update("  ·  ".join(caption))
         stats = self.query_one(".stats", Static)
-        stats.update(fmt.lane_stats(lane, self.content_size.width or 80))
+        text = fmt.lane_stats(lane, self.content_size.width or 80)
+        if self.grid.show_optimal:
+            error = self.app.simulation.q_error(lane)  # type: ignore[attr-defined]
+            if error is not None:
+                text += f" · |Q−Q*| {error:.1f}"
+        stats.update(text)
         self.grid.update_frame()
