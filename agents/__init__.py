@@ -4,6 +4,7 @@ Double Q-learning and n-step SARSA, with epsilon-greedy, Boltzmann and UCB explo
 from __future__ import annotations
 
 from agents.base import StepOutcome, TDAgent, UpdateRecord
+from agents.batch import BatchResult, run_batch
 from agents.double_q import DoubleQLearningAgent
 from agents.expected_sarsa import ExpectedSARSAAgent
 from agents.exploration import (
@@ -33,11 +34,11 @@ from agents.schedules import (
 from agents.training import StepRecord, TrainingResult, split_seed, stream, train
 
 __all__ = [
-    "AGENTS", "SCHEDULES", "BoltzmannExploration", "ConstantSchedule", "DoubleQLearningAgent",
+    "AGENTS", "SCHEDULES", "BatchResult", "BoltzmannExploration", "ConstantSchedule", "DoubleQLearningAgent",
     "EpsilonGreedy", "ExpectedSARSAAgent", "ExplorationStrategy", "ExponentialSchedule",
     "LinearSchedule", "NStepSARSAAgent", "QLearningAgent", "QTable", "RandomStream",
     "SARSAAgent", "Schedule", "StepOutcome", "StepRecord", "StepSchedule", "TDAgent",
     "TrainingResult", "UCBExploration", "UpdateRecord", "agent_names", "greedy_actions",
-    "greedy_path", "make_agent", "make_exploration", "make_schedule", "resolve_agent_name",
+    "greedy_path", "make_agent", "make_exploration", "make_schedule", "resolve_agent_name", "run_batch",
     "split_seed", "stream", "train", "value_iteration",
 ]

@@ -108,7 +108,7 @@ def _build_table(env: Any, use_action_mask: bool) -> Any:
     except ImportError:  # pragma: no cover - envs is part of the distribution
         return None
     model = transition_model(env)
-    if not model.exact:
+    if not model.exact or model.reward_std is not None:  # random rewards: env.step draws them
         return None
     P = env.unwrapped.P
     table = []

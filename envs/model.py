@@ -28,8 +28,11 @@ class TransitionModel:
     """the TimeLimit wrapper's max_episode_steps, or None"""
     exact: bool
     """whether sampling from these arrays reproduces the env's dynamics"""
+    reward_std: np.ndarray | None = None
+    """(S, A, K): where rewards are Gaussian, their standard deviation (``rewards`` holds
+    the means); None where every reward is the number in ``rewards``"""
     note: str = ""
-    """why not exact, where it is not"""
+    """what P leaves out, where the env is not fully described by it"""
 
     @property
     def n_states(self) -> int:
@@ -51,13 +54,19 @@ def time_limit_of(env: gym.Env) -> int | None:
 
 
 def _inexact_reason(unwrapped: gym.Env) -> str:
-    from envs.maxbias import MaximizationBiasEnv
-
-    if isinstance(unwrapped, MaximizationBiasEnv):
-        return "B's rewards are drawn from N(-0.1, 1); the model holds their mean"
     if getattr(unwrapped, "fickle_passenger", False):
         return "the fickle passenger's change of destination is not in P"
     return ""
+
+
+def _reward_std(unwrapped: gym.Env, shape: tuple[int, int, int]) -> tuple[np.ndarray | None, str]:
+    from envs.maxbias import STD_B, B, MaximizationBiasEnv
+
+    if isinstance(unwrapped, MaximizationBiasEnv):
+        std = np.zeros(shape)
+        std[B, : unwrapped.n_actions_b, 0] = STD_B
+        return std, "B's rewards are drawn from N(-0.1, 1): P holds the mean, reward_std the spread"
+    return None, ""
 
 
 def transition_model(env: gym.Env) -> TransitionModel:
@@ -96,7 +105,8 @@ def transition_model(env: gym.Env) -> TransitionModel:
     else:
         action_mask = np.ones((n_states, n_actions), dtype=bool)
     note = _inexact_reason(unwrapped)
+    reward_std, std_note = _reward_std(unwrapped, probs.shape)
     return TransitionModel(
         probs, next_states, rewards, terminals, n_outcomes, start, action_mask,
-        time_limit_of(env), exact=not note, note=note,
+        time_limit_of(env), exact=not note, reward_std=reward_std, note=note or std_note,
     )

@@ -128,7 +128,10 @@ def test_maxbias_dynamics_and_mask() -> None:
     assert np.std(rewards) == pytest.approx(1.0, abs=0.05)
     small = envs.make("maxbias", n_actions_b=1)
     assert small.action_space.n == 2
-    assert not envs.transition_model(env).exact
+    model = envs.transition_model(env)
+    assert model.exact and model.reward_std is not None
+    assert model.rewards[1, 3, 0] == -0.1 and model.reward_std[1, 3, 0] == 1.0
+    assert model.reward_std[0].sum() == 0.0
 
 
 def test_make_names_and_pass_through_kwargs() -> None:

@@ -1,0 +1,242 @@
+"""The batch engine: R independent runs x E episodes at compiled speed.
+
+Any built-in agent (all five algorithms; epsilon-greedy, Boltzmann and UCB; every
+schedule; fixed or adaptive alpha; optimistic initial values; action masks) on any env
+that ``envs.transition_model`` describes (stochastic transitions and Gaussian rewards,
+start-state distributions, time limits). The compiled loops live in ``_kernels.py`` and
+need numba, imported only when a batch first runs (and cached on disk after the first
+compile), so nothing else pays for it.
+
+Each run has its own generator seeded from ``numpy.random.SeedSequence(seed)``: the same
+seed gives the same numbers, whatever the number of threads or the chunking.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from agents.base import TDAgent
+from agents.double_q import DoubleQLearningAgent
+from agents.expected_sarsa import ExpectedSARSAAgent
+from agents.exploration import BoltzmannExploration, EpsilonGreedy, UCBExploration
+from agents.factory import make_agent
+from agents.nstep_sarsa import NStepSARSAAgent
+from agents.qlearning import QLearningAgent
+from agents.sarsa import SARSAAgent
+from agents.validation import check_int
+
+_ALGORITHMS: dict[type, int] = {
+    QLearningAgent: 0, SARSAAgent: 1, ExpectedSARSAAgent: 2, DoubleQLearningAgent: 3,
+    NStepSARSAAgent: 4,
+}
+_EXPLORATION: dict[type, int] = {EpsilonGreedy: 0, BoltzmannExploration: 1, UCBExploration: 2}
+_NO_LIMIT_EVAL = 1000
+
+
+@dataclass(frozen=True)
+class BatchResult:
+    """Per run and episode: returns, lengths and whether the episode reached a goal."""
+
+    returns: np.ndarray
+    """(R, E) undiscounted return of each episode"""
+    lengths: np.ndarray
+    """(R, E) steps (= updates) of each episode"""
+    successes: np.ndarray
+    """(R, E) bool: the episode terminated in a goal state"""
+    greedy_returns: np.ndarray
+    """(R,) return of the greedy policy after training (mean over evaluation episodes)"""
+    q: np.ndarray | None
+    """(R, S, A) the final tables, when asked for"""
+    elapsed: float
+    """seconds in the compiled loops"""
+
+    @property
+    def updates(self) -> int:
+        return int(self.lengths.sum())
+
+    @property
+    def updates_per_second(self) -> float:
+        return self.updates / self.elapsed if self.elapsed > 0 else 0.0
+
+
+_kernel: Any = None
+
+
+def _load() -> Any:
+    """The compiled kernel (compiling, or loading from the disk cache, on first use)."""
+    global _kernel
+    if _kernel is None:
+        from agents import _kernels
+
+        _kernel = _kernels.run_batch
+    return _kernel
+
+
+def _model_of(env_or_model: Any) -> Any:
+    if hasattr(env_or_model, "probs"):
+        return env_or_model
+    from envs.model import transition_model
+
+    return transition_model(env_or_model)
+
+
+def _template(agent: TDAgent | str, n_states: int, n_actions: int,
+              params: dict[str, Any]) -> TDAgent:
+    if isinstance(agent, TDAgent):
+        if params:
+            raise ValueError("pass parameters to the agent, or a name with parameters, not both")
+        return agent
+    return make_agent(agent, n_states, n_actions, **params)
+
+
+def run_batch(
+    env_or_model: Any,
+    agent: TDAgent | str,
+    *,
+    runs: int,
+    episodes: int,
+    seed: int = 0,
+    max_steps: int | None = None,
+    use_action_mask: bool = True,
+    goal_states: np.ndarray | None = None,
+    eval_episodes: int | None = None,
+    return_q: bool = False,
+    chunk_runs: int | None = None,
+    progress: Callable[[int], None] | None = None,
+    **params: Any,
+) -> BatchResult:
+    """Run ``runs`` independent copies of ``agent`` for ``episodes`` episodes each.
+
+    ``agent`` is a template agent (its class, step size, discount, exploration, schedule,
+    initial value and n are used; its tables are not touched) or a name for
+    :func:`agents.make_agent` with ``params``. ``goal_states`` (bool per state) says which
+    terminations count as successes. ``progress`` is called with the number of runs
+    finished after each chunk of ``chunk_runs`` runs.
+    """
+    runs = check_int("runs", runs, 1)
+    episodes = check_int("episodes", episodes, 1)
+    if max_steps is not None:
+        check_int("max_steps", max_steps, 1)
+    model = _model_of(env_or_model)
+    if not model.exact:
+        raise ValueError(f"the batch engine needs a full transition model: {model.note}")
+    n_states, n_actions = model.n_states, model.n_actions
+    template = _template(agent, n_states, n_actions, params)
+    if (template.n_states, template.n_actions) != (n_states, n_actions):
+        raise ValueError(
+            f"agent has {template.n_states} states and {template.n_actions} actions; "
+            f"the env has {n_states} and {n_actions}"
+        )
+    algorithm = _ALGORITHMS.get(type(template))
+    kind = _EXPLORATION.get(type(template.exploration))
+    if algorithm is None or kind is None:
+        raise ValueError(f"the batch engine knows the built-in agents only, not {template!r}")
+    schedule = template.schedule
+    exploration_params = np.array([schedule.value(t) for t in range(episodes)], dtype=float)
+    c = float(getattr(template.exploration, "c", 0.0))
+    adaptive = template.alpha == "adaptive"
+    alpha = 1.0 if adaptive else float(template.alpha)
+    n = int(getattr(template, "n", 1))
+
+    cum = np.cumsum(model.probs, axis=2)
+    last = np.maximum(model.n_outcomes - 1, 0)
+    np.put_along_axis(cum, last[..., None], 1.0, axis=2)
+    valid = np.ones((n_states, n_actions), dtype=bool)
+    if use_action_mask:
+        valid = np.asarray(model.action_mask, dtype=bool).copy()
+        valid[~valid.any(axis=1)] = True
+    n_valid = valid.sum(axis=1).astype(np.int64)
+    start_states = np.flatnonzero(model.start).astype(np.int64)
+    start_cum = np.cumsum(model.start[start_states])
+    start_cum[-1] = 1.0
+    limits = [x for x in (model.time_limit, max_steps) if x is not None]
+    limit = min(limits) if limits else -1
+    noisy = model.reward_std is not None
+    reward_std = model.reward_std if noisy else np.zeros((1, 1, 1))
+    goal = np.zeros(n_states, dtype=bool) if goal_states is None else np.asarray(
+        goal_states, dtype=bool)
+    if eval_episodes is None:
+        stochastic = bool((model.n_outcomes > 1).any()) or noisy or len(start_states) > 1
+        eval_episodes = 20 if stochastic else 1
+    eval_limit = limit if limit > 0 else _NO_LIMIT_EVAL
+
+    seeds = np.random.SeedSequence(seed).generate_state(runs, np.uint64) | np.uint64(1)
+    double = algorithm == 3
+    q1 = np.full((runs, n_states, n_actions), float(template.init_value))
+    q2 = q1.copy() if double else np.zeros((1, 1, 1))
+    returns = np.zeros((runs, episodes))
+    lengths = np.zeros((runs, episodes), dtype=np.int64)
+    successes = np.zeros((runs, episodes), dtype=bool)
+    greedy = np.zeros(runs)
+
+    kernel = _load()
+    chunk = runs if chunk_runs is None else max(1, int(chunk_runs))
+    elapsed = 0.0
+    for lo in range(0, runs, chunk):
+        hi = min(lo + chunk, runs)
+        started = time.perf_counter()
+        kernel(
+            algorithm, kind, exploration_params, c, alpha, adaptive, float(template.gamma), n,
+            cum, model.next_states.astype(np.int64), model.rewards.astype(float), reward_std,
+            noisy, model.terminals.astype(bool), model.n_outcomes.astype(np.int64),
+            start_states, start_cum, int(limit), valid, n_valid, seeds[lo:hi],
+            q1[lo:hi], q2[lo:hi] if double else q2, returns[lo:hi], lengths[lo:hi],
+            successes[lo:hi], goal, greedy[lo:hi], int(eval_episodes), int(eval_limit),
+        )
+        elapsed += time.perf_counter() - started
+        if progress is not None:
+            progress(hi)
+    q = ((q1 + q2) / 2.0 if double else q1) if return_q else None
+    return BatchResult(returns, lengths, successes, greedy, q, elapsed)
+
+
+def warm_up() -> None:
+    """Compile (or load) the kernel now, so that timings exclude it."""
+    from agents.schedules import ConstantSchedule
+
+    probs = np.ones((1, 1, 1))
+    model = _TinyModel(probs)
+    run_batch(model, QLearningAgent(1, 1, schedule=ConstantSchedule(0.1)), runs=1, episodes=1)
+
+
+@dataclass(frozen=True)
+class _TinyModel:
+    """A one-state, one-action model that ends at once (for warm_up)."""
+
+    probs: np.ndarray
+
+    @property
+    def next_states(self) -> np.ndarray:
+        return np.zeros((1, 1, 1), dtype=np.int64)
+
+    @property
+    def rewards(self) -> np.ndarray:
+        return np.zeros((1, 1, 1))
+
+    @property
+    def terminals(self) -> np.ndarray:
+        return np.ones((1, 1, 1), dtype=bool)
+
+    @property
+    def n_outcomes(self) -> np.ndarray:
+        return np.ones((1, 1), dtype=np.int64)
+
+    @property
+    def start(self) -> np.ndarray:
+        return np.ones(1)
+
+    @property
+    def action_mask(self) -> np.ndarray:
+        return np.ones((1, 1), dtype=bool)
+
+    time_limit = None
+    exact = True
+    reward_std = None
+    note = ""
+    n_states = 1
+    n_actions = 1
