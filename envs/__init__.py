@@ -8,7 +8,7 @@ from __future__ import annotations
 from gymnasium.envs.registration import register
 from gymnasium.envs.registration import registry as _gym_registry
 
-from envs.layout import Layout, TaxiGeometry, layout
+from envs.layout import Layout, TaxiGeometry, goal_states, layout
 from envs.maxbias import MaximizationBiasEnv
 from envs.model import TransitionModel, time_limit_of, transition_model
 from envs.registry import (
@@ -29,6 +29,6 @@ if MAXBIAS_ID not in _gym_registry:
 
 __all__ = [
     "ENVS", "EnvRenamedWarning", "Layout", "MaximizationBiasEnv", "TaxiGeometry",
-    "TransitionModel", "UnknownEnvError", "WindyGridworldEnv", "available", "layout", "make",
+    "TransitionModel", "UnknownEnvError", "WindyGridworldEnv", "available", "goal_states", "layout", "make",
     "time_limit_of", "transition_model",
 ]

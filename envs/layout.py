@@ -189,3 +189,18 @@ def layout(env: gym.Env) -> Layout:
     return Layout(title, n_states, n_actions, None, None, (),
                   tuple(str(a) for a in range(n_actions)), tuple(f"a{a}" for a in range(n_actions)),
                   (None,) * n_actions, state_names=tuple(str(s) for s in range(n_states)))
+
+
+def goal_states(env: gym.Env) -> np.ndarray | None:
+    """Which states count as reaching the goal (bool per state), or None where the env has
+    no goal (maxbias, unknown envs). Taxi's goal: the passenger delivered."""
+    lay = layout(env)
+    if lay.taxi is not None:
+        goal = np.zeros(lay.n_states, dtype=bool)
+        for s in range(lay.n_states):
+            _, _, passenger, dest = lay.taxi.decode(s)
+            goal[s] = passenger == dest
+        return goal
+    if not lay.is_grid or GOAL not in lay.cells:
+        return None
+    return np.array([kind == GOAL for kind in lay.cells], dtype=bool)

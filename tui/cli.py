@@ -8,17 +8,21 @@ from __future__ import annotations
 
 import argparse
 import sys
-from collections.abc import Sequence
-from typing import NoReturn
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING, NoReturn
 
 from agents.validation import check_int, check_number
+from tui.config import ExperimentConfig
+
+if TYPE_CHECKING:
+    from tui.simulation import Simulation
 
 PROG = "tabrl-tui"
 
 
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> NoReturn:
-        sys.stderr.write(f"{PROG}: error: {message}\n")
+        sys.stderr.write(f"{self.prog}: error: {message}\n")
         raise SystemExit(2)
 
 
@@ -38,10 +42,42 @@ def _alpha(text: str) -> float | str:
         ) from None
 
 
-def add_experiment_options(parser: argparse.ArgumentParser) -> None:
-    """The options the app and the headless commands share."""
+def _listed(parse: Callable[[str], object]) -> Callable[[str], list[object]]:
+    """A type for options that take a comma-separated list (a parameter study)."""
+
+    def convert(text: str) -> list[object]:
+        parts = [p.strip() for p in text.split(",")]
+        if not all(parts):
+            raise argparse.ArgumentTypeError(f"empty value in {text!r}")
+        return [parse(p) for p in parts]
+
+    return convert
+
+
+def _number(kind: type) -> Callable[[str], object]:
+    def convert(text: str) -> object:
+        try:
+            return kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(
+                f"must be {'an integer' if kind is int else 'a number'}, got {text!r}"
+            ) from None
+
+    return convert
+
+
+SWEEPABLE = ("alpha", "gamma", "epsilon", "temperature", "c", "schedule_min", "decay", "rate",
+             "k", "n", "init_value")
+
+
+def add_experiment_options(parser: argparse.ArgumentParser, *, sweep: bool = False) -> None:
+    """The options the app and the headless command share; with ``sweep`` the numeric ones
+    take comma-separated lists."""
     import agents
     import envs
+
+    def typed(parse: Callable[[str], object]) -> Callable[[str], object]:
+        return _listed(parse) if sweep else parse
 
     g = parser.add_argument_group("experiment")
     g.add_argument("--env", default="cliff", metavar="NAME",
@@ -50,28 +86,35 @@ def add_experiment_options(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--agent", action="append", metavar="NAME", dest="agents",
                    help=f"repeatable, 1 to 4: {', '.join(agents.agent_names())} "
                         "(default: q-learning and sarsa)")
-    g.add_argument("--alpha", type=_alpha, default=0.5, help="step size in (0, 1] or 'adaptive'")
-    g.add_argument("--gamma", type=float, default=1.0, help="discount in [0, 1] (default 1)")
-    g.add_argument("--epsilon", type=float, default=0.1, help="epsilon in [0, 1] (default 0.1)")
+    real, whole = typed(_number(float)), typed(_number(int))
+    lists = " (a comma-separated list runs a study over it)" if sweep else ""
+
+    def default(value: object) -> object:
+        return [value] if sweep else value
+
+    g.add_argument("--alpha", type=typed(_alpha), default=default(0.5),
+                   help=f"step size in (0, 1] or 'adaptive'{lists}")
+    g.add_argument("--gamma", type=real, default=default(1.0), help="discount in [0, 1] (default 1)")
+    g.add_argument("--epsilon", type=real, default=default(0.1), help="epsilon in [0, 1] (0.1)")
     g.add_argument("--exploration", choices=("epsilon", "boltzmann", "ucb"), default="epsilon")
-    g.add_argument("--temperature", type=float, default=1.0, help="Boltzmann temperature > 0")
-    g.add_argument("--c", type=float, default=2.0, help="UCB weight >= 0")
+    g.add_argument("--temperature", type=real, default=default(1.0),
+                   help="Boltzmann temperature > 0")
+    g.add_argument("--c", type=real, default=default(2.0), help="UCB weight >= 0")
     g.add_argument("--schedule", choices=agents.SCHEDULES, default="constant",
                    help="epsilon (or temperature) per episode")
-    g.add_argument("--epsilon-min", type=float, default=0.01, dest="schedule_min",
+    g.add_argument("--epsilon-min", type=real, default=default(0.01), dest="schedule_min",
                    help="floor of a decaying schedule")
-    g.add_argument("--decay", type=float, default=0.995, help="exponential: factor in (0, 1]")
-    g.add_argument("--rate", type=float, default=0.001, help="linear: decrease per episode")
-    g.add_argument("--k", type=float, default=100.0, help="step: start / (1 + t / k), k > 0")
-    g.add_argument("--n", type=int, default=3, help="n for n-step SARSA (>= 1)")
-    g.add_argument("--init-value", type=float, default=0.0, help="initial Q values")
+    g.add_argument("--decay", type=real, default=default(0.995),
+                   help="exponential: factor in (0, 1]")
+    g.add_argument("--rate", type=real, default=default(0.001), help="linear: decrease per episode")
+    g.add_argument("--k", type=real, default=default(100.0), help="step: start / (1 + t / k), k > 0")
+    g.add_argument("--n", type=whole, default=default(3), help="n for n-step SARSA (>= 1)")
+    g.add_argument("--init-value", type=real, default=default(0.0), help="initial Q values")
     g.add_argument("--seed", type=int, default=0, help="the one seed (default 0)")
 
 
-def experiment_config(args: argparse.Namespace) -> object:
+def experiment_config(args: argparse.Namespace) -> ExperimentConfig:
     """An ExperimentConfig from parsed options, checked option by option."""
-    from tui.config import ExperimentConfig
-
     checks = [
         ("--gamma", lambda: check_number("--gamma", args.gamma, 0.0, 1.0)),
         ("--epsilon", lambda: check_number("--epsilon", args.epsilon, 0.0, 1.0)),
@@ -124,6 +167,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog=PROG,
         description="A terminal lab for tabular reinforcement learning: agents learn side by "
                     "side on a grid world, step by step under the keyboard.",
+        epilog="headless experiments: tabrl-tui train --help",
     )
     parser.add_argument("--version", action="version", version=f"{PROG} {__version__}")
     add_experiment_options(parser)
@@ -133,12 +177,12 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def build_simulation(config: object) -> object:
+def build_simulation(config: ExperimentConfig) -> Simulation:
     """The Simulation, with env and agent errors reported as one line."""
     from tui.simulation import Simulation
 
     try:
-        return Simulation(config)  # type: ignore[arg-type]
+        return Simulation(config)
     except ValueError as exc:
         text = str(exc)
         option = "--env" if "env" in text or "Discrete" in text else "--agent"
@@ -146,7 +190,13 @@ def build_simulation(config: object) -> object:
 
 
 def main(argv: Sequence[str] | None = None) -> None:
-    """Entry point of ``tabrl-tui``."""
+    """Entry point of ``tabrl-tui`` (and of ``tabrl-tui train``)."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv[:1] == ["train"]:
+        from tui.headless import train_main
+
+        train_main(argv[1:])
+        return
     args = build_parser().parse_args(argv)
     config = experiment_config(args)
     try:
@@ -157,7 +207,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     simulation = build_simulation(config)
     from tui.app import TabrlApp
 
-    TabrlApp(simulation, speed=args.speed, paused=args.paused).run()  # type: ignore[arg-type]
+    TabrlApp(simulation, speed=args.speed, paused=args.paused).run()
 
 
 if __name__ == "__main__":

@@ -1,0 +1,143 @@
+"""``tabrl-tui train``: tables, JSON, CSV, studies, plots, errors and Ctrl-C."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import gymnasium as gym
+import pytest
+
+from tui.cli import main
+
+BASE = ["train", "--env", "cliff", "--agent", "q-learning", "--agent", "sarsa",
+        "--alpha", "0.5", "--gamma", "1", "--epsilon", "0.1", "--seed", "0"]
+
+
+def _json(capsys: pytest.CaptureFixture[str], *extra: str) -> dict:
+    main([*BASE, *extra, "--json"])
+    return json.loads(capsys.readouterr().out)
+
+
+def test_the_books_cliff_numbers_from_the_command(capsys: pytest.CaptureFixture[str]) -> None:
+    out = _json(capsys, "--episodes", "500", "--runs", "100")
+    assert set(out) == {"env", "episodes", "runs", "seed", "results"}
+    assert (out["env"], out["episodes"], out["runs"], out["seed"]) == ("CliffWalking-v1", 500, 100, 0)
+    q, sarsa = out["results"]
+    assert (q["agent"], sarsa["agent"]) == ("q-learning", "sarsa")
+    for row in (q, sarsa):
+        assert {"agent", "params", "mean_return_last_100", "ci95_last_100", "returns_mean",
+                "lengths_mean", "greedy_return", "updates_per_second"} <= set(row)
+        assert len(row["returns_mean"]) == len(row["lengths_mean"]) == 500
+        lo, hi = row["ci95_last_100"]
+        assert lo < row["mean_return_last_100"] < hi
+    assert q["params"] == {"alpha": 0.5, "gamma": 1.0, "exploration": "epsilon",
+                           "schedule": "constant", "epsilon": 0.1}
+    assert -55 < q["mean_return_last_100"] < -45 and -30 < sarsa["mean_return_last_100"] < -22
+    assert q["greedy_return"] == -13.0 and q["success_rate_last_100"] == 1.0
+
+
+def test_same_seed_same_numbers_to_the_last_digit(capsys: pytest.CaptureFixture[str]) -> None:
+    a = _json(capsys, "--episodes", "50", "--runs", "20")
+    b = _json(capsys, "--episodes", "50", "--runs", "20")
+    for row in a["results"] + b["results"]:
+        row.pop("updates_per_second")
+    assert a == b
+    c = _json(capsys, "--episodes", "50", "--runs", "20", "--seed", "1")
+    assert c["results"][0]["returns_mean"] != a["results"][0]["returns_mean"]
+
+
+def test_table_and_parameter_study(capsys: pytest.CaptureFixture[str]) -> None:
+    main(["train", "--env", "windy", "--agent", "sarsa", "--alpha", "0.1,0.5", "--runs", "10",
+          "--episodes", "100"])
+    out = capsys.readouterr().out
+    assert "tabrl/WindyGridworld-v0 · 10 runs × 100 episodes" in out
+    assert out.count("SARSA") == 2 and "alpha" in out and "0.1" in out and "0.5" in out
+    study = _json(capsys, "--alpha", "0.1,0.5,1.0", "--runs", "5", "--episodes", "30")
+    assert [r["params"]["alpha"] for r in study["results"]] == [0.1, 0.1, 0.5, 0.5, 1.0, 1.0]
+
+
+def test_csv_is_written_whole(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    path = tmp_path / "curves.csv"
+    main([*BASE, "--runs", "8", "--episodes", "40", "--csv", str(path)])
+    capsys.readouterr()
+    lines = path.read_text().splitlines()
+    assert lines[0].startswith("agent,episode,return_mean,return_std,return_ci95_low")
+    assert len(lines) == 1 + 2 * 40
+    assert lines[1].startswith("q-learning,1,")
+    assert [p.name for p in tmp_path.iterdir()] == ["curves.csv"]  # no temporary left
+
+
+def test_plot_draws_curves(capsys: pytest.CaptureFixture[str]) -> None:
+    main([*BASE, "--runs", "5", "--episodes", "60", "--plot"])
+    out = capsys.readouterr().out
+    assert "mean return per episode" in out and "Q-learning" in out and "episode" in out
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--episodes", "0"], "--episodes must be an integer >= 1, got 0"),
+        (["--runs", "0"], "--runs must be an integer >= 1, got 0"),
+        (["--env", "nope"], "--env: unknown env 'nope'"),
+        (["--env", "CartPole-v1"], "--env: 'CartPole-v1' has Box observations"),
+        (["--agent", "td-lambda"], "--agent: unknown agent 'td-lambda'"),
+        (["--alpha", "0.5,7"], "--alpha must be in (0, 1] or 'adaptive', got 7.0"),
+        (["--gamma", "x"], "argument --gamma: must be a number, got 'x'"),
+        (["--csv", "/nonexistent-folder/out.csv"], "--csv: folder /nonexistent-folder does not exist"),
+        (["--csv", "/"], "--csv: / is a directory"),
+    ],
+)
+def test_bad_values_exit_2_with_one_line(args: list[str], message: str) -> None:
+    out = subprocess.run([sys.executable, "-m", "tui", "train", "--runs", "2", "--episodes", "2",
+                          *args], capture_output=True, text=True, timeout=300,
+                         stdin=subprocess.DEVNULL)
+    assert out.returncode == 2, out.stderr
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in out.stderr, out.stderr
+    assert message in lines[0]
+
+
+class _NoTable(gym.Env):
+    """A Discrete env with no P: the batch engine cannot describe it."""
+
+    observation_space = gym.spaces.Discrete(2)
+    action_space = gym.spaces.Discrete(2)
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple:
+        super().reset(seed=seed)
+        return 0, {}
+
+    def step(self, action: int) -> tuple:
+        return 1, 0.0, True, False, {}
+
+
+def test_an_env_without_a_full_model_is_refused(capsys: pytest.CaptureFixture[str]) -> None:
+    if "tabrl-test/NoTable-v0" not in gym.registry:
+        gym.register("tabrl-test/NoTable-v0", entry_point=_NoTable)
+    with pytest.raises(SystemExit) as exit_info:
+        main(["train", "--env", "tabrl-test/NoTable-v0"])
+    assert exit_info.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "no transition table P" in err[0]
+
+
+def test_ctrl_c_stops_cleanly_with_status_130(tmp_path: Path) -> None:
+    path = tmp_path / "never.csv"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "tui", "train", "--env", "taxi", "--runs", "2000", "--episodes",
+         "3000", "--csv", str(path)],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, stdin=subprocess.DEVNULL,
+        env={**os.environ, "PYTHONUNBUFFERED": "1"},
+    )
+    time.sleep(6)
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    assert err.strip().splitlines() == ["tabrl-tui train: interrupted"]
+    assert list(tmp_path.iterdir()) == []  # no half-written file
