@@ -79,31 +79,6 @@ def _greedy(q1: np.ndarray, q2: np.ndarray, double: bool, valid: np.ndarray, s: 
 
 
 @njit(inline="always")
-def _greedy1(q: np.ndarray, valid: np.ndarray, s: int, rng: np.ndarray) -> int:
-    """argmax of one table over valid actions, ties broken uniformly."""
-    best = -np.inf
-    count = 0
-    choice = 0
-    for a in range(q.shape[1]):
-        if valid[s, a]:
-            v = q[s, a]
-            if v > best:
-                best = v
-                count = 1
-                choice = a
-            elif v == best:
-                count += 1
-    if count > 1:
-        k = _below(rng, count)
-        for a in range(q.shape[1]):
-            if valid[s, a] and q[s, a] == best:
-                if k == 0:
-                    return a
-                k -= 1
-    return choice
-
-
-@njit(inline="always")
 def _max_valid(q: np.ndarray, valid: np.ndarray, s: int) -> float:
     best = -np.inf
     for a in range(q.shape[1]):
@@ -173,9 +148,7 @@ def _select(q1: np.ndarray, q2: np.ndarray, double: bool, valid: np.ndarray,
     if kind == EPSILON_GREEDY:
         if _uniform(rng) < param:
             return _random_valid(valid, n_valid, s, rng)
-        if double:
-            return _greedy(q1, q2, True, valid, s, rng)
-        return _greedy1(q1, valid, s, rng)
+        return _greedy(q1, q2, double, valid, s, rng)
     if kind == BOLTZMANN:
         best = -np.inf
         for a in range(q1.shape[1]):
@@ -360,7 +333,7 @@ def _run_one(run: int, algorithm: int, kind: int, params: np.ndarray, c: float, 
                 if term:
                     target = r
                 else:
-                    best = _greedy1(upd, valid, s2, rng)
+                    best = _greedy(upd, upd, False, valid, s2, rng)
                     target = r + gamma * ev[s2, best]
                 _apply(upd, updates, adaptive, alpha, s, a, target)
             else:  # n-step SARSA
