@@ -197,46 +197,15 @@ def run_batch(
 
 def warm_up() -> None:
     """Compile (or load) the kernel now, so that timings exclude it."""
+    from types import SimpleNamespace
+
     from agents.schedules import ConstantSchedule
 
-    probs = np.ones((1, 1, 1))
-    model = _TinyModel(probs)
-    run_batch(model, QLearningAgent(1, 1, schedule=ConstantSchedule(0.1)), runs=1, episodes=1)
-
-
-@dataclass(frozen=True)
-class _TinyModel:
-    """A one-state, one-action model that ends at once (for warm_up)."""
-
-    probs: np.ndarray
-
-    @property
-    def next_states(self) -> np.ndarray:
-        return np.zeros((1, 1, 1), dtype=np.int64)
-
-    @property
-    def rewards(self) -> np.ndarray:
-        return np.zeros((1, 1, 1))
-
-    @property
-    def terminals(self) -> np.ndarray:
-        return np.ones((1, 1, 1), dtype=bool)
-
-    @property
-    def n_outcomes(self) -> np.ndarray:
-        return np.ones((1, 1), dtype=np.int64)
-
-    @property
-    def start(self) -> np.ndarray:
-        return np.ones(1)
-
-    @property
-    def action_mask(self) -> np.ndarray:
-        return np.ones((1, 1), dtype=bool)
-
-    time_limit = None
-    exact = True
-    reward_std = None
-    note = ""
-    n_states = 1
-    n_actions = 1
+    one = np.ones((1, 1, 1))
+    tiny = SimpleNamespace(  # one state, one action, over at once
+        probs=one, next_states=np.zeros((1, 1, 1), dtype=np.int64), rewards=np.zeros_like(one),
+        terminals=one.astype(bool), n_outcomes=np.ones((1, 1), dtype=np.int64), start=np.ones(1),
+        action_mask=np.ones((1, 1), dtype=bool), time_limit=None, exact=True, reward_std=None,
+        note="", n_states=1, n_actions=1,
+    )
+    run_batch(tiny, QLearningAgent(1, 1, schedule=ConstantSchedule(0.1)), runs=1, episodes=1)

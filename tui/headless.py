@@ -7,6 +7,7 @@ batch engine; the results come back as a rich table, JSON, a CSV file or plotext
 from __future__ import annotations
 
 import argparse
+import contextlib
 import csv
 import itertools
 import json
@@ -117,8 +118,8 @@ def _params(config: Any, name: str) -> dict[str, Any]:
         p["c"] = config.c
     if config.schedule != "constant":
         p["schedule_min"] = config.schedule_min
-        p[{"exponential": "decay", "linear": "rate", "step": "k"}[config.schedule]] = getattr(
-            config, {"exponential": "decay", "linear": "rate", "step": "k"}[config.schedule])
+        shape = {"exponential": "decay", "linear": "rate", "step": "k"}[config.schedule]
+        p[shape] = getattr(config, shape)
     if name == "n-step-sarsa":
         p["n"] = config.n
     if config.init_value:
@@ -282,17 +283,9 @@ def write_csv(path: Path, rows: list[Row]) -> None:
                     writer.writerow([row.agent, *(row.swept[n] for n in swept), e + 1, *values])
         os.replace(tmp, path)
     except BaseException:
-        with _suppress():
+        with contextlib.suppress(OSError):
             os.unlink(tmp)
         raise
-
-
-class _suppress:
-    def __enter__(self) -> None:
-        return None
-
-    def __exit__(self, *exc: object) -> bool:
-        return True
 
 
 def _columns(values: np.ndarray) -> tuple[np.ndarray, ...]:

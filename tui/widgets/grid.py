@@ -230,7 +230,7 @@ class GridView(Widget):
         lines = self._build_grid(layout) if layout.is_grid else self._build_table(layout)
         return [Strip(line).crop_extend(0, width, None) for line in lines]
 
-    def _legend(self, label: str, lo: float, hi: float, width: int) -> list[Segment]:
+    def _legend(self, label: str, lo: float, hi: float) -> list[Segment]:
         ramp = [Segment("█", colors.style(colors.heat(i / 11), None)) for i in range(12)]
         text = [Segment(f"{label}  {compact(lo)} ", colors.style("#bbbbbb", None))]
         text += ramp + [Segment(f" {compact(hi)}", colors.style("#bbbbbb", None))]
@@ -248,11 +248,10 @@ class GridView(Widget):
         states = [[layout.states_at(r, c, passenger, dest) for c in range(layout.cols)]
                   for r in range(layout.rows)]
         flat = np.array(states).ravel()
-        mask = np.ones_like(q, dtype=bool)
         if self.view == "visits":
             values = np.log1p(visits.astype(float))
             lo, hi = self._scale(values[flat], np.ones(flat.size, dtype=bool))
-            legend = self._legend("visits", float(np.expm1(lo)), float(np.expm1(hi)), self.size.width)
+            legend = self._legend("visits", float(np.expm1(lo)), float(np.expm1(hi)))
         elif self.view == "q":
             valid = np.isfinite(q) & seen_state[:, None]
             if self.lane.action_mask is not None:
@@ -261,11 +260,11 @@ class GridView(Widget):
             picked = q[flat][valid[flat]]
             if picked.size > 10:  # a few disastrous moves (the cliff) would flatten the rest
                 lo = float(np.percentile(picked, 10))
-            legend = self._legend("Q(s,a)", lo, hi, self.size.width)
+            legend = self._legend("Q(s,a)", lo, hi)
         else:
             values = q.max(axis=1)
             lo, hi = self._scale(values[flat], seen_state[flat])
-            legend = self._legend("value", lo, hi, self.size.width)
+            legend = self._legend("value", lo, hi)
         trail = set(lane.trail)
         lines: list[list[Segment]] = []
         pad = [Segment(" " * g.left)] if g.left else []
@@ -282,7 +281,7 @@ class GridView(Widget):
             for c in range(layout.cols):
                 s = states[r][c]
                 kind = layout.cell_kind(r, c)
-                cell = self._cell(layout, g, s, kind, r, c, q, visits, mask, lo, hi,
+                cell = self._cell(layout, g, s, kind, r, c, q, visits, lo, hi,
                                   trail, q_star, passenger, dest)
                 cells.append(cell)
             for row in range(g.cell_h):
@@ -294,7 +293,7 @@ class GridView(Widget):
         return lines
 
     def _cell(self, layout: Layout, g: Geometry, s: int, kind: str, r: int, c: int,
-              q: np.ndarray, visits: np.ndarray, mask: np.ndarray, lo: float, hi: float,
+              q: np.ndarray, visits: np.ndarray, lo: float, hi: float,
               trail: set[int], q_star: np.ndarray | None, passenger: int, dest: int) -> Cell:
         w, h = g.cell_w, g.cell_h
         mid = h // 2
@@ -472,5 +471,5 @@ class GridView(Widget):
         label = "visits" if self.view == "visits" else "Q(s,a)"
         if self.view == "visits":
             lo, hi = float(np.expm1(lo)), float(np.expm1(hi))
-        lines.append(self._legend(label, lo, hi, self.size.width))
+        lines.append(self._legend(label, lo, hi))
         return lines
