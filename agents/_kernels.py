@@ -213,11 +213,11 @@ def _expected(q: np.ndarray, valid: np.ndarray, n_valid: np.ndarray, s: int, kin
 
 
 @njit(inline="always")
-def _apply(q: np.ndarray, updates: np.ndarray, adaptive: bool, alpha: float, s: int, a: int,
-           target: float) -> None:
+def _apply(q: np.ndarray, updates: np.ndarray, counting: bool, adaptive: bool, alpha: float,
+           s: int, a: int, target: float) -> None:
     step = 1.0 / (1.0 + updates[s, a]) if adaptive else alpha
     q[s, a] += step * (target - q[s, a])
-    if adaptive:
+    if counting:
         updates[s, a] += 1
 
 
@@ -238,24 +238,25 @@ def _run_one(run: int, algorithm: int, kind: int, params: np.ndarray, c: float, 
              rewards: np.ndarray, reward_std: np.ndarray, noisy: bool, terminals: np.ndarray,
              n_outcomes: np.ndarray, start_states: np.ndarray, start_cum: np.ndarray,
              limit: int, valid: np.ndarray, n_valid: np.ndarray, seeds: np.ndarray,
-             q1_all: np.ndarray, q2_all: np.ndarray, returns: np.ndarray, lengths: np.ndarray,
-             successes: np.ndarray, goal: np.ndarray, greedy: np.ndarray, eval_episodes: int,
-             eval_limit: int) -> None:
-    n_states, n_actions = q1_all.shape[1], q1_all.shape[2]
+             q1_all: np.ndarray, q2_all: np.ndarray, updates_all: np.ndarray,
+             counts_all: np.ndarray, totals: np.ndarray, count_updates: bool,
+             returns: np.ndarray, lengths: np.ndarray, successes: np.ndarray, goal: np.ndarray,
+             greedy: np.ndarray, eval_episodes: int, eval_limit: int) -> None:
+    n_actions = q1_all.shape[2]
     double = algorithm == DOUBLE_Q
     ucb = kind == UCB
     q1 = q1_all[run]
     q2 = q2_all[run] if double else q1_all[run]
     rng = np.empty(1, dtype=np.uint64)
     rng[0] = seeds[run]
-    updates = np.zeros((n_states, n_actions), dtype=np.int64) if adaptive else np.zeros(
-        (1, 1), dtype=np.int64)
-    counts = np.zeros((n_states, n_actions) if kind == UCB else (1, 1), dtype=np.int64)
+    counting = adaptive or count_updates
+    updates = updates_all[run]
+    counts = counts_all[run]
     scores = np.zeros(n_actions)
     buf_s = np.zeros(max(n, 1), dtype=np.int64)
     buf_a = np.zeros(max(n, 1), dtype=np.int64)
     buf_r = np.zeros(max(n, 1))
-    total = 0
+    total = totals[run]
     for episode in range(params.shape[0]):
         param = params[episode]
         s = _start(start_states, start_cum, rng)
@@ -287,7 +288,7 @@ def _run_one(run: int, algorithm: int, kind: int, params: np.ndarray, c: float, 
             a2 = -1
             if algorithm == Q_LEARNING:
                 if term:
-                    _apply(q1, updates, adaptive, alpha, s, a, r)
+                    _apply(q1, updates, counting, adaptive, alpha, s, a, r)
                 else:
                     # one pass over Q(s', ·) gives the max for the target and, when s' != s
                     # and nothing ties, the greedy action the next selection would find
@@ -303,28 +304,28 @@ def _run_one(run: int, algorithm: int, kind: int, params: np.ndarray, c: float, 
                                 choice = b
                             elif v == best:
                                 ties += 1
-                    _apply(q1, updates, adaptive, alpha, s, a, r + gamma * best)
+                    _apply(q1, updates, counting, adaptive, alpha, s, a, r + gamma * best)
                     if kind == EPSILON_GREEDY and ties == 1 and s2 != s and not (term or trunc):
                         total += 1
                         a2 = _random_valid(valid, n_valid, s2, rng) if _uniform(rng) < param \
                             else choice
             elif algorithm == SARSA:
                 if term:
-                    _apply(q1, updates, adaptive, alpha, s, a, r)
+                    _apply(q1, updates, counting, adaptive, alpha, s, a, r)
                 else:
                     total += 1
                     a2 = _select(q1, q2, False, valid, n_valid, s2, kind, param, c, counts,
                                  total, scores, rng)
                     if ucb:
                         counts[s2, a2] += 1
-                    _apply(q1, updates, adaptive, alpha, s, a, r + gamma * q1[s2, a2])
+                    _apply(q1, updates, counting, adaptive, alpha, s, a, r + gamma * q1[s2, a2])
             elif algorithm == EXPECTED_SARSA:
                 if term:
                     target = r
                 else:
                     target = r + gamma * _expected(q1, valid, n_valid, s2, kind, param, c,
                                                    counts, total + 1, scores)
-                _apply(q1, updates, adaptive, alpha, s, a, target)
+                _apply(q1, updates, counting, adaptive, alpha, s, a, target)
             elif algorithm == DOUBLE_Q:
                 if _uniform(rng) < 0.5:
                     upd, ev = q1, q2
@@ -335,7 +336,7 @@ def _run_one(run: int, algorithm: int, kind: int, params: np.ndarray, c: float, 
                 else:
                     best = _greedy(upd, upd, False, valid, s2, rng)
                     target = r + gamma * ev[s2, best]
-                _apply(upd, updates, adaptive, alpha, s, a, target)
+                _apply(upd, updates, counting, adaptive, alpha, s, a, target)
             else:  # n-step SARSA
                 slot = (head + pending) % n
                 buf_s[slot] = s
@@ -356,7 +357,7 @@ def _run_one(run: int, algorithm: int, kind: int, params: np.ndarray, c: float, 
                         disc *= gamma
                     if not term:
                         ret += disc * q1[s2, a2]
-                    _apply(q1, updates, adaptive, alpha, buf_s[head], buf_a[head], ret)
+                    _apply(q1, updates, counting, adaptive, alpha, buf_s[head], buf_a[head], ret)
                     head = (head + 1) % n
                     pending -= 1
                     if not (term or trunc):
@@ -374,6 +375,7 @@ def _run_one(run: int, algorithm: int, kind: int, params: np.ndarray, c: float, 
         returns[run, episode] = g
         lengths[run, episode] = t
         successes[run, episode] = term and goal[s2]
+    totals[run] = total
     # the greedy policy's return after training
     acc = 0.0
     for _ in range(eval_episodes):
@@ -398,18 +400,21 @@ def _run_one(run: int, algorithm: int, kind: int, params: np.ndarray, c: float, 
     greedy[run] = acc / max(eval_episodes, 1)
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=True, cache=True, nogil=True)
 def run_batch(algorithm: int, kind: int, params: np.ndarray, c: float, alpha: float,
               adaptive: bool, gamma: float, n: int, cum: np.ndarray, next_states: np.ndarray,
               rewards: np.ndarray, reward_std: np.ndarray, noisy: bool, terminals: np.ndarray,
               n_outcomes: np.ndarray, start_states: np.ndarray, start_cum: np.ndarray,
               limit: int, valid: np.ndarray, n_valid: np.ndarray, seeds: np.ndarray,
-              q1_all: np.ndarray, q2_all: np.ndarray, returns: np.ndarray, lengths: np.ndarray,
-              successes: np.ndarray, goal: np.ndarray, greedy: np.ndarray, eval_episodes: int,
-              eval_limit: int) -> None:
-    """R runs in parallel; results go into the arrays passed in."""
+              q1_all: np.ndarray, q2_all: np.ndarray, updates_all: np.ndarray,
+              counts_all: np.ndarray, totals: np.ndarray, count_updates: bool,
+              returns: np.ndarray, lengths: np.ndarray, successes: np.ndarray, goal: np.ndarray,
+              greedy: np.ndarray, eval_episodes: int, eval_limit: int) -> None:
+    """R runs in parallel, each from the tables, counts and step total passed in (which it
+    leaves as it finishes them); results go into the arrays passed in. Releases the GIL."""
     for run in prange(seeds.shape[0]):
         _run_one(run, algorithm, kind, params, c, alpha, adaptive, gamma, n, cum, next_states,
                  rewards, reward_std, noisy, terminals, n_outcomes, start_states, start_cum,
-                 limit, valid, n_valid, seeds, q1_all, q2_all, returns, lengths, successes,
-                 goal, greedy, eval_episodes, eval_limit)
+                 limit, valid, n_valid, seeds, q1_all, q2_all, updates_all, counts_all, totals,
+                 count_updates, returns, lengths, successes, goal, greedy, eval_episodes,
+                 eval_limit)

@@ -94,6 +94,30 @@ def _template(agent: TDAgent | str, n_states: int, n_actions: int,
     return make_agent(agent, n_states, n_actions, **params)
 
 
+@dataclass
+class _Tables:
+    """What a run starts from and leaves behind: tables, counts, steps taken so far."""
+
+    q1: np.ndarray
+    q2: np.ndarray
+    updates: np.ndarray
+    counts: np.ndarray
+    totals: np.ndarray
+
+
+def _fresh_tables(template: TDAgent, runs: int, n_states: int, n_actions: int) -> _Tables:
+    double = isinstance(template, DoubleQLearningAgent)
+    q1 = np.full((runs, n_states, n_actions), float(template.init_value))
+    adaptive = template.alpha == "adaptive"
+    ucb = isinstance(template.exploration, UCBExploration)
+    return _Tables(
+        q1, q1.copy() if double else np.zeros((runs, 1, 1)),
+        np.zeros((runs, n_states, n_actions) if adaptive else (runs, 1, 1), dtype=np.int64),
+        np.zeros((runs, n_states, n_actions) if ucb else (runs, 1, 1), dtype=np.int64),
+        np.zeros(runs, dtype=np.int64),
+    )
+
+
 def run_batch(
     env_or_model: Any,
     agent: TDAgent | str,
@@ -119,14 +143,77 @@ def run_batch(
     finished after each chunk of ``chunk_runs`` runs.
     """
     runs = check_int("runs", runs, 1)
+    model = _model_of(env_or_model)
+    template = _template(agent, model.n_states, model.n_actions, params)
+    tables = _fresh_tables(template, runs, model.n_states, model.n_actions)
+    result = _run(model, template, tables, episodes=episodes, seed=seed, first_episode=0,
+                  max_steps=max_steps, use_action_mask=use_action_mask, goal_states=goal_states,
+                  eval_episodes=eval_episodes, count_updates=False, chunk_runs=chunk_runs,
+                  progress=progress)
+    if return_q:
+        q = (tables.q1 + tables.q2) / 2.0 if isinstance(template, DoubleQLearningAgent) \
+            else tables.q1
+        result = BatchResult(result.returns, result.lengths, result.successes,
+                             result.greedy_returns, q, result.elapsed)
+    return result
+
+
+def advance(
+    env_or_model: Any,
+    agent: TDAgent,
+    episodes: int,
+    *,
+    seed: int = 0,
+    max_steps: int | None = None,
+    use_action_mask: bool = True,
+) -> BatchResult:
+    """Train ``agent`` itself for ``episodes`` more episodes at compiled speed.
+
+    Its tables, visit counts, step count and place in its exploration schedule carry on
+    from where they are (the agent must be between episodes) and are written back. The
+    random choices come from the engine's generator seeded by ``seed``, not the agent's.
+    """
+    model = _model_of(env_or_model)
+    double = isinstance(agent, DoubleQLearningAgent)
+    ucb = isinstance(agent.exploration, UCBExploration)
+    tables = _Tables(
+        (agent.Q1 if double else agent.Q)[None].copy(),  # type: ignore[attr-defined]
+        agent.Q2[None].copy() if double else np.zeros((1, 1, 1)),  # type: ignore[attr-defined]
+        agent.visit_counts[None].copy(),
+        agent.action_counts[None].copy() if ucb else np.zeros((1, 1, 1), dtype=np.int64),
+        np.array([agent.total_steps], dtype=np.int64),
+    )
+    result = _run(model, agent, tables, episodes=episodes, seed=seed,
+                  first_episode=agent._schedule_t, max_steps=max_steps,
+                  use_action_mask=use_action_mask, goal_states=None, eval_episodes=0,
+                  count_updates=True)
+    if double:
+        agent.Q1[...] = tables.q1[0]  # type: ignore[attr-defined]
+        agent.Q2[...] = tables.q2[0]  # type: ignore[attr-defined]
+    else:
+        agent.Q[...] = tables.q1[0]
+    agent.visit_counts[...] = tables.updates[0]
+    if ucb:
+        agent.action_counts[...] = tables.counts[0]
+    agent.total_steps = int(tables.totals[0])
+    agent.episodes_done += episodes
+    for _ in range(episodes):
+        agent.decay_epsilon()
+    return result
+
+
+def _run(
+    model: Any, template: TDAgent, tables: _Tables, *, episodes: int, seed: int,
+    first_episode: int, max_steps: int | None, use_action_mask: bool,
+    goal_states: np.ndarray | None, eval_episodes: int | None, count_updates: bool,
+    chunk_runs: int | None = None, progress: Callable[[int], None] | None = None,
+) -> BatchResult:
     episodes = check_int("episodes", episodes, 1)
     if max_steps is not None:
         check_int("max_steps", max_steps, 1)
-    model = _model_of(env_or_model)
     if not model.exact:
         raise ValueError(f"the batch engine needs a full transition model: {model.note}")
     n_states, n_actions = model.n_states, model.n_actions
-    template = _template(agent, n_states, n_actions, params)
     if (template.n_states, template.n_actions) != (n_states, n_actions):
         raise ValueError(
             f"agent has {template.n_states} states and {template.n_actions} actions; "
@@ -137,7 +224,8 @@ def run_batch(
     if algorithm is None or kind is None:
         raise ValueError(f"the batch engine knows the built-in agents only, not {template!r}")
     schedule = template.schedule
-    exploration_params = np.array([schedule.value(t) for t in range(episodes)], dtype=float)
+    exploration_params = np.array(
+        [schedule.value(first_episode + t) for t in range(episodes)], dtype=float)
     c = float(getattr(template.exploration, "c", 0.0))
     adaptive = template.alpha == "adaptive"
     alpha = 1.0 if adaptive else float(template.alpha)
@@ -165,14 +253,16 @@ def run_batch(
         eval_episodes = 20 if stochastic else 1
     eval_limit = limit if limit > 0 else _NO_LIMIT_EVAL
 
+    runs = tables.q1.shape[0]
     seeds = np.random.SeedSequence(seed).generate_state(runs, np.uint64) | np.uint64(1)
-    double = algorithm == 3
-    q1 = np.full((runs, n_states, n_actions), float(template.init_value))
-    q2 = q1.copy() if double else np.zeros((1, 1, 1))
     returns = np.zeros((runs, episodes))
     lengths = np.zeros((runs, episodes), dtype=np.int64)
     successes = np.zeros((runs, episodes), dtype=bool)
     greedy = np.zeros(runs)
+    next_states = model.next_states.astype(np.int64)
+    rewards = model.rewards.astype(float)
+    terminals = model.terminals.astype(bool)
+    n_outcomes = model.n_outcomes.astype(np.int64)
 
     kernel = _load()
     chunk = runs if chunk_runs is None else max(1, int(chunk_runs))
@@ -182,17 +272,21 @@ def run_batch(
         started = time.perf_counter()
         kernel(
             algorithm, kind, exploration_params, c, alpha, adaptive, float(template.gamma), n,
-            cum, model.next_states.astype(np.int64), model.rewards.astype(float), reward_std,
-            noisy, model.terminals.astype(bool), model.n_outcomes.astype(np.int64),
-            start_states, start_cum, int(limit), valid, n_valid, seeds[lo:hi],
-            q1[lo:hi], q2[lo:hi] if double else q2, returns[lo:hi], lengths[lo:hi],
+            cum, next_states, rewards, reward_std, noisy, terminals, n_outcomes, start_states,
+            start_cum, int(limit), valid, n_valid, seeds[lo:hi], tables.q1[lo:hi],
+            tables.q2[lo:hi], tables.updates[lo:hi], tables.counts[lo:hi],
+            tables.totals[lo:hi], count_updates, returns[lo:hi], lengths[lo:hi],
             successes[lo:hi], goal, greedy[lo:hi], int(eval_episodes), int(eval_limit),
         )
         elapsed += time.perf_counter() - started
         if progress is not None:
             progress(hi)
-    q = ((q1 + q2) / 2.0 if double else q1) if return_q else None
-    return BatchResult(returns, lengths, successes, greedy, q, elapsed)
+    return BatchResult(returns, lengths, successes, greedy, None, elapsed)
+
+
+def ready() -> bool:
+    """Whether the compiled kernel is loaded (after :func:`warm_up`)."""
+    return _kernel is not None
 
 
 def warm_up() -> None:

@@ -63,6 +63,9 @@ async def in_app(seconds: float) -> dict[str, float]:
             seed += 1
     train_rate = steps / (time.perf_counter() - started)
 
+    from agents.batch import warm_up
+
+    warm_up()  # fast-forward uses the batch engine once it is loaded
     app = TabrlApp(Simulation(ExperimentConfig()), paused=True, show_rates=False)
     figures: dict[str, float] = {"train_rate": train_rate}
     async with app.run_test(size=(120, 40)) as pilot:
@@ -116,8 +119,8 @@ def main() -> None:
     f = asyncio.run(in_app(3.0))
     print("in the app at 120x40 (Cliff Walking, Q-learning and SARSA)")
     print(f"  redraw both grids                  {f['redraw_ms']:7.2f} ms   (target < 5 ms)")
-    print(f"  agents.train alone, same chunks    {f['train_rate']:10,.0f} steps/s   1.00x")
-    print(f"  fast-forward in the app            {f['fast_rate']:10,.0f} steps/s"
+    print(f"  agents.train alone, 10-episode chunks {f['train_rate']:10,.0f} steps/s   1.00x")
+    print(f"  fast-forward in the app (batch)    {f['fast_rate']:10,.0f} steps/s"
           f"   {f['fast_rate'] / f['train_rate']:.2f}x   (target >= 100,000)")
     print(f"  key handled during fast-forward    median {f['key_ms_median']:.0f} ms,"
           f" max {f['key_ms_max']:.0f} ms   (target < 100 ms)")

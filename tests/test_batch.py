@@ -136,3 +136,40 @@ def test_batch_refuses_what_it_cannot_run() -> None:
         run_batch(envs.make("cliff"), "q-learning", runs=0, episodes=2)
     with pytest.raises(ValueError, match="states"):
         run_batch(envs.make("cliff"), agents.QLearningAgent(16, 4), runs=2, episodes=2)
+
+
+@pytest.mark.parametrize("name", agents.agent_names())
+def test_advance_trains_the_agent_itself_like_the_reference(name: str) -> None:
+    from agents.batch import advance
+
+    env = envs.make("cliff")
+    params = {"alpha": 0.5, "gamma": 1.0, "epsilon": 0.1}
+    ref = _reference("cliff", name, 60, **params)
+    ours = []
+    for seed in range(RUNS):
+        agent = agents.make_agent(name, 48, 4, **params)
+        first = advance(env, agent, 20, seed=seed)  # in two calls: the state carries on
+        second = advance(env, agent, 40, seed=10_000 + seed)
+        ours.append(np.concatenate([first.returns[0], second.returns[0]]))
+        assert agent.episodes_done == 60
+        assert agent.visit_counts.sum() == first.updates + second.updates
+    _agree(ref, np.array(ours), 6)
+
+
+def test_advance_carries_schedules_counts_and_double_tables() -> None:
+    from agents.batch import advance
+
+    env = envs.make("cliff")
+    agent = agents.DoubleQLearningAgent(48, 4, alpha=0.5, gamma=1.0, epsilon=1.0,
+                                        epsilon_decay=0.99, epsilon_min=0.05)
+    advance(env, agent, 300, seed=0)
+    assert agent.epsilon == pytest.approx(max(0.05, 0.99**300))
+    assert agent.Q1.any() and agent.Q2.any() and not np.array_equal(agent.Q1, agent.Q2)
+    assert agents.greedy_path(agent.Q, envs.transition_model(env))[-1] == 47
+    ucb = agents.SARSAAgent(48, 4, alpha=0.5, gamma=1.0, exploration=agents.UCBExploration(1.0))
+    result = advance(env, ucb, 30, seed=1)
+    # SARSA chooses once at the start and once after every step but the last of an episode
+    assert ucb.action_counts.sum() == ucb.total_steps == result.updates
+    # the reference agent goes on stepping from where the engine left it
+    more = agents.train(env, ucb, 5, seed=2)
+    assert ucb.episodes_done == 35 and more.returns.shape == (5,)

@@ -16,6 +16,7 @@ from textual.reactive import reactive
 from textual.timer import Timer
 from textual.widgets import Footer, Static
 
+import agents.batch
 from tui import format as fmt
 from tui.screens.help import HelpScreen
 from tui.simulation import Simulation
@@ -30,6 +31,9 @@ SPEED_STEPS = (1, 2, 5, 10, 20, 50, 100, 200, 500, 1000)
 MAX_TICK_RATE = 30
 FAST_TICK = 0.1
 FAST_CHUNK = 10
+"""episodes per chunk in Python (agents.train)"""
+COMPILED_CHUNK = 100
+"""episodes per chunk once the batch engine is ready"""
 CURVE_INTERVAL = 0.5
 
 
@@ -147,10 +151,20 @@ class TabrlApp(App[None]):
         while self.fast:
             while self._waiting:  # let a key or a redraw in before the next chunk
                 time.sleep(0.0005)
+            compiled = agents.batch.ready()
             with self.lock:
                 if not self.fast:
                     break
-                self._fast_steps += self.simulation.fast_forward(FAST_CHUNK)
+                self._fast_steps += self.simulation.fast_forward(
+                    COMPILED_CHUNK if compiled else FAST_CHUNK, compiled)
+
+    @work(thread=True, exclusive=True, group="warm-up")
+    def _warm_up(self) -> None:
+        """Load (or, the first time ever, compile) the batch engine for fast-forward."""
+        try:
+            agents.batch.warm_up()
+        except Exception as exc:  # numba missing or broken: Python fast-forward goes on
+            self.log.warning(f"batch engine unavailable: {exc}")
 
     @contextmanager
     def simulation_access(self) -> Iterator[None]:
@@ -198,6 +212,8 @@ class TabrlApp(App[None]):
             self._fast_clock = (0.0, 0)
             self._fast_steps = 0
             self._fast_timer.resume()
+            if not agents.batch.ready():
+                self._warm_up()
             self._fast_forward()
         else:
             self._fast_timer.pause()

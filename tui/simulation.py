@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 import agents
+import agents.batch
 import envs
 from agents.base import TDAgent, UpdateRecord
 from agents.training import StepRecord
@@ -45,6 +46,8 @@ class Lane:
     episode_return: float = 0.0
     total_steps: int = 0
     _stream: object = None
+    _model: envs.TransitionModel | bool | None = None
+    """the env's model once looked up (False: it has none)"""
 
     def _next_seed(self) -> int:
         return int(self.seeds.spawn(1)[0].generate_state(1)[0])
@@ -73,6 +76,16 @@ class Lane:
             self.episode += 1
         return record
 
+    def model(self) -> envs.TransitionModel | None:
+        """The env's transition model, where it describes the env fully (else None)."""
+        if self._model is None:
+            try:
+                model = envs.transition_model(self.env)  # type: ignore[arg-type]
+                self._model = model if model.exact else False
+            except ValueError:
+                self._model = False
+        return self._model if isinstance(self._model, envs.TransitionModel) else None
+
     @property
     def in_episode(self) -> bool:
         return self.last is not None and not self.last.done
@@ -86,12 +99,20 @@ class Lane:
                 break
         return steps
 
-    def train_episodes(self, n: int) -> int:
-        """Finish the current episode, then train ``n`` more at full speed; returns steps."""
+    def train_episodes(self, n: int, compiled: bool = False) -> int:
+        """Finish the current episode, then train ``n`` more at full speed; returns steps.
+
+        ``compiled`` uses the batch engine (where the env has a full model), else
+        ``agents.train``."""
         steps = self.finish_episode() if self.in_episode else 0
-        result = agents.train(self.env, self.agent, n, seed=self._next_seed())
-        self.returns.extend(result.returns.tolist())
-        self.lengths.extend(result.lengths.tolist())
+        model = self.model() if compiled else None
+        if model is not None:
+            result: agents.TrainingResult | agents.BatchResult = agents.batch.advance(
+                model, self.agent, n, seed=self._next_seed())
+        else:
+            result = agents.train(self.env, self.agent, n, seed=self._next_seed())
+        self.returns.extend(np.ravel(result.returns).tolist())
+        self.lengths.extend(np.ravel(result.lengths).tolist())
         self.episode += n
         self.total_steps += result.updates
         self._stream = None  # the next step starts a fresh, freshly seeded episode
@@ -147,9 +168,9 @@ class Simulation:
         for lane in self.lanes:
             lane.finish_episode()
 
-    def fast_forward(self, episodes: int) -> int:
+    def fast_forward(self, episodes: int, compiled: bool = False) -> int:
         """Train every lane ``episodes`` episodes at full speed; returns the steps taken."""
-        return sum(lane.train_episodes(episodes) for lane in self.lanes)
+        return sum(lane.train_episodes(episodes, compiled) for lane in self.lanes)
 
     @property
     def total_steps(self) -> int:

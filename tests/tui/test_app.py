@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from tests.tui.helpers import advance, make_app
 from tui.widgets.curves import LearningCurves
@@ -89,12 +90,22 @@ async def test_speed_keys() -> None:
         assert app.speed == 1000
 
 
-async def test_fast_forward_of_1000_episodes_leaves_the_app_responsive() -> None:
+@pytest.mark.parametrize("compiled", [False, True], ids=["python", "batch-engine"])
+async def test_fast_forward_of_1000_episodes_leaves_the_app_responsive(
+    compiled: bool, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import agents.batch
+
+    if compiled:
+        agents.batch.warm_up()
+    else:
+        monkeypatch.setattr(agents.batch, "ready", lambda: False)
+        monkeypatch.setattr(agents.batch, "warm_up", lambda: None)
     app = make_app()
     async with app.run_test(size=SIZE) as pilot:
         await pilot.press("f")
         assert app.fast
-        for _ in range(600):
+        for _ in range(2400):
             await pilot.pause(0.05)
             if min(lane.episode for lane in app.simulation.lanes) >= 1000:
                 break
@@ -105,8 +116,11 @@ async def test_fast_forward_of_1000_episodes_leaves_the_app_responsive() -> None
         before = _steps(app)
         await pilot.press("n")
         assert _steps(app) == [b + 1 for b in before]
-        # the learnt Q-learning agent walks the cliff edge
+        # the learnt Q-learning agent walks the cliff edge; the curve holds every episode
         assert app.simulation.lanes[0].agent.greedy_actions(36) == [0]
+        lane = app.simulation.lanes[0]
+        assert len(lane.returns) == lane.episode and all(isinstance(r, float) for r in lane.returns)
+        assert sum(lane.lengths) == lane.total_steps - 1
 
 
 async def test_views_optimal_overlay_focus_and_cursor() -> None:
