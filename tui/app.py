@@ -329,7 +329,7 @@ class TabrlApp(App[None]):
         for grid in self.query(GridView):
             grid.show_optimal = self.show_optimal
         if self._is_mounted:
-            self.refresh_inspector()
+            self.refresh_all(curves=False)
 
     def action_next_agent(self) -> None:
         self.focused_lane = (self.focused_lane + 1) % len(self.simulation.lanes)

@@ -309,6 +309,7 @@ class GridView(Widget):
         else:
             bg = colors.UNSEEN
         cell = Cell(w, h, bg)
+        slot = w - 1  # where the agent or its trail is marked
         if kind == "cliff":
             for row in range(h):
                 cell.fill(row, 0, w - 1 if w > 3 else w, bg, "▒", colors.KIND_FG["cliff"])
@@ -323,13 +324,12 @@ class GridView(Widget):
                 text = compact(float(visits[s]))[: max(w - 2, 1)]
                 cell.put(mid, max((w - len(text)) // 2, 1 if w > 3 else 0), text)
         else:
-            self._arrows(cell, layout, s, seen, q_star, mid, centre)
+            slot = min(self._arrows(cell, layout, s, seen, q_star, mid, centre), w - 1)
         if kind == "start":
-            cell.put(mid, max(centre - 1, 0) if self.view == "policy" else 0, "S", bold=True)
+            cell.put(mid, 0, "S", bold=True)
         if layout.taxi is not None:
             self._taxi_marks(cell, layout, r, c, passenger, dest, mid, centre)
         lane = self.lane
-        slot = min(centre + 1, w - 1) if self.view == "policy" else w - 1
         if lane.position == s:
             glyph = "◉" if layout.taxi is not None and passenger == 4 else "●"
             cell.put(mid, slot, glyph, colors.AGENT_MARK, bold=True)
@@ -341,28 +341,25 @@ class GridView(Widget):
         return cell
 
     def _arrows(self, cell: Cell, layout: Layout, s: int, seen: bool,
-                q_star: np.ndarray | None, mid: int, centre: int) -> None:
+                q_star: np.ndarray | None, mid: int, centre: int) -> int:
+        """Draw the greedy action(s) of ``s``; returns the first column after them."""
         if not seen:
-            return
+            return centre
         best = self.lane.greedy(s)
-        moves = [a for a in best if a < len(layout.action_glyphs)]
         n_valid = layout.n_actions if self.lane.action_mask is None else int(
             self.lane.action_mask[s].sum())
-        if len(moves) >= n_valid:
-            return  # every action ties: no preference to show
-        text = "".join(layout.action_glyphs[a] for a in moves)
-        room = max(cell.w - 2, 1)
-        if len(text) > room:
-            text = "✱"
-        wrong = False
-        if q_star is not None:
-            optimal = optimal_actions(q_star, s)
-            wrong = not set(best) & set(optimal)
-        cell.put(cell.h // 2, centre - (len(text) - 1) // 2, text,
-                 colors.OPTIMAL if wrong else None, bold=True)
-        if wrong and q_star is not None and cell.w >= 5:
+        if len(best) >= n_valid:
+            return centre  # every action ties: no preference to show
+        text = "".join(layout.action_glyphs[a] for a in best)
+        if len(text) > min(2, max(cell.w - 2, 1)):
+            text = "✱"  # a tie of three or more
+        wrong = q_star is not None and not set(best) & set(optimal_actions(q_star, s))
+        start = centre - len(text) // 2
+        cell.put(mid, start, text, colors.OPTIMAL if wrong else None, bold=True)
+        if wrong and q_star is not None and cell.w >= 6:
             glyph = layout.action_glyphs[optimal_actions(q_star, s)[0]]
-            cell.put(cell.h // 2, cell.w - 2, glyph, colors.OPTIMAL)
+            cell.put(mid, cell.w - 1, glyph, colors.OPTIMAL)
+        return start + len(text)
 
     def _q_slots(self, cell: Cell, layout: Layout, s: int, q: np.ndarray, lo: float, hi: float,
                  seen: bool) -> None:

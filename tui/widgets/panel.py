@@ -56,10 +56,10 @@ class AgentPanel(Vertical):
             caption.append(move)
         self.query_one(".caption", Static).update("  ·  ".join(caption))
         stats = self.query_one(".stats", Static)
-        text = fmt.lane_stats(lane, self.content_size.width or 80)
+        extra = ""
         if self.grid.show_optimal:
             error = self.app.simulation.q_error(lane)  # type: ignore[attr-defined]
             if error is not None:
-                text += f" · |Q−Q*| {error:.1f}"
-        stats.update(text)
+                extra = f" · |Q−Q*| {error:.1f}"
+        stats.update(fmt.lane_stats(lane, (self.content_size.width or 80) - len(extra)) + extra)
         self.grid.update_frame()
