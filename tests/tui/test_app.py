@@ -202,3 +202,13 @@ async def test_same_seed_same_screen_numbers() -> None:
             await pilot.press("n")
             tables.append(np.stack([lane.agent.Q for lane in app.simulation.lanes]))
     np.testing.assert_array_equal(tables[0], tables[1])
+
+
+def test_counts_are_rounded_never_cut() -> None:
+    from tui.widgets.grid import fit_count
+
+    assert [fit_count(x, 3) for x in (7, 359, 999, 1000, 1234, 12345, 999_999)] == [
+        "7", "359", "999", "1k", "1k", "12k", "1M"]
+    assert fit_count(1234, 4) == "1234" and fit_count(12345, 4) == "12k"
+    assert fit_count(2_500_000, 4) == "2.5M" and fit_count(5, 1) == "5"
+    assert fit_count(10**13, 3) == "+++"

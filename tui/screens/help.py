@@ -32,7 +32,8 @@ COLOURS = (
               "✱ a tie too wide to draw; no arrow before anything is learnt"),
     ("Q-values view", "each action's value in its own place in the cell (up above, down below, "
                       "left and right beside), the best one drawn as its arrow"),
-    ("[#c0392b]▒[/] [#7fa7d9]○[/] G S", "the cliff, a hole, the goal, the start"),
+    ("[#c0392b]▒[/] [#7fa7d9]○[/] G S", "the cliff, a hole, the goal, the start (in the visit "
+                                       "counts view: its count underlined)"),
     ("[#ff9f1c]●[/] [#ff9f1c]◉[/] [#d0d0d0]∙[/]", "the agent (◉: the taxi carrying its passenger), "
                                                "its trail this episode"),
     ("[#ff4fd8]magenta arrow[/]", "with o: the greedy action is not optimal (the optimal one "

@@ -45,6 +45,16 @@ def compact(x: float) -> str:
     return f"{x:.2f}"
 
 
+def fit_count(x: float, width: int) -> str:
+    """A count in at most ``width`` characters, rounded (12345 -> '12k'), never cut."""
+    n = int(round(x))
+    for text in (str(n), f"{n / 1e3:.1f}k", f"{n / 1e3:.0f}k", f"{n / 1e6:.1f}M",
+                 f"{n / 1e6:.0f}M", f"{n / 1e9:.0f}G"):
+        if len(text) <= width and not (text.startswith("0") and n >= 1000):
+            return text
+    return "+" * max(width, 1)
+
+
 @dataclass
 class Geometry:
     cell_w: int
@@ -66,7 +76,7 @@ class Cell:
         self.styles = [[base] * w for _ in range(h)]
 
     def put(self, row: int, col: int, text: str, fg: str | None = None, bg: str | None = None,
-            bold: bool = False, dim: bool = False) -> None:
+            bold: bool = False, dim: bool = False, underline: bool = False) -> None:
         for i, ch in enumerate(text):
             c = col + i
             if 0 <= row < self.h and 0 <= c < self.w:
@@ -74,7 +84,7 @@ class Cell:
                 back = bg or (old.bgcolor.name if old.bgcolor else None)
                 fore = fg or (colors.contrast(back) if back else None)
                 self.chars[row][c] = ch
-                self.styles[row][c] = colors.style(fore, back, bold, dim)
+                self.styles[row][c] = colors.style(fore, back, bold, dim, underline)
 
     def fill(self, row: int, start: int, end: int, bg: str, text: str = " ",
              fg: str | None = None, bold: bool = False) -> None:
@@ -321,12 +331,17 @@ class GridView(Widget):
             self._q_slots(cell, layout, s, q, lo, hi, seen)
         elif self.view == "visits":
             if seen:
-                text = compact(float(visits[s]))[: max(w - 2, 1)]
-                cell.put(mid, max((w - len(text)) // 2, 1 if w > 3 else 0), text)
+                room = max(w - 1, 1)  # the last column is the agent's
+                text = fit_count(float(visits[s]), room)
+                # the start is marked by underlining its count: an S would hide a digit
+                cell.put(mid, max((room - len(text) + 1) // 2, 0), text,
+                         bold=kind == "start", underline=kind == "start")
         else:
             slot = min(self._arrows(cell, layout, s, seen, q_star, mid, centre), w - 1)
-        if kind == "start":
+        if kind == "start" and self.view == "policy":
             cell.put(mid, 0, "S", bold=True)
+        elif kind == "start" and self.view == "q":
+            cell.put(mid, w // 2, "S", bold=True)  # the centre mark, between left and right
         if layout.taxi is not None:
             self._taxi_marks(cell, layout, r, c, passenger, dest, mid, centre)
         lane = self.lane
