@@ -54,6 +54,24 @@ def _listed(parse: Callable[[str], object]) -> Callable[[str], list[object]]:
     return convert
 
 
+def _env_arg(text: str) -> tuple[str, object]:
+    """KEY=VALUE for the env's constructor; VALUE is read as a bool, int, float or string."""
+    key, sep, raw = text.partition("=")
+    if not sep or not key.strip() or not key.strip().isidentifier():
+        raise argparse.ArgumentTypeError(f"must be KEY=VALUE, got {text!r}")
+    value: object = raw
+    if raw.lower() in ("true", "false"):
+        value = raw.lower() == "true"
+    else:
+        for kind in (int, float):
+            try:
+                value = kind(raw)
+                break
+            except ValueError:
+                continue
+    return key.strip(), value
+
+
 def _number(kind: type) -> Callable[[str], object]:
     def convert(text: str) -> object:
         try:
@@ -83,6 +101,9 @@ def add_experiment_options(parser: argparse.ArgumentParser, *, sweep: bool = Fal
     g.add_argument("--env", default="cliff", metavar="NAME",
                    help=f"an env: {', '.join(envs.ENVS)} or a Discrete gymnasium id "
                         "(default: cliff)")
+    g.add_argument("--env-arg", action="append", type=_env_arg, metavar="KEY=VALUE",
+                   dest="env_args", default=[],
+                   help="repeatable: passed to the env, e.g. is_slippery=false")
     g.add_argument("--agent", action="append", metavar="NAME", dest="agents",
                    help=f"repeatable, 1 to 4: {', '.join(agents.agent_names())} "
                         "(default: q-learning and sarsa)")
@@ -146,7 +167,8 @@ def experiment_config(args: argparse.Namespace) -> ExperimentConfig:
         except ValueError as exc:
             _fail(f"--agent: {exc}")
     return ExperimentConfig(
-        env=args.env, agents=names, alpha=args.alpha, gamma=args.gamma, epsilon=args.epsilon,
+        env=args.env, env_kwargs=dict(args.env_args), agents=names, alpha=args.alpha,
+        gamma=args.gamma, epsilon=args.epsilon,
         exploration=args.exploration, temperature=args.temperature, c=args.c,
         schedule=args.schedule, schedule_min=args.schedule_min, decay=args.decay,
         rate=args.rate, k=args.k, n=args.n, init_value=args.init_value, seed=args.seed,

@@ -143,7 +143,7 @@ def run(args: argparse.Namespace) -> tuple[str, list[Row]]:
         scalar = argparse.Namespace(**{**vars(args), **combo})
         configs.append((combo, experiment_config(scalar)))
     try:
-        env = envs.make(args.env)
+        env = envs.make(args.env, **dict(args.env_args))
     except ValueError as exc:
         _fail(f"--env: {exc}")
     try:
@@ -335,7 +335,7 @@ def train_main(argv: Sequence[str]) -> None:
         env_id, rows = run(args)
         import envs
 
-        has_goal = envs.goal_states(envs.make(args.env)) is not None
+        has_goal = envs.goal_states(envs.make(args.env, **dict(args.env_args))) is not None
         if args.json:
             print(to_json(env_id, args, rows, has_goal))
         else:

@@ -31,6 +31,8 @@ def _run(*args: str) -> subprocess.CompletedProcess[str]:
         (("--agent", "td-lambda"), "--agent: unknown agent 'td-lambda'; valid: q-learning"),
         (("--agent", "sarsa",) * 5, "--agent takes 1 to 4 agents, got 5"),
         (("--schedule", "cosine"), "argument --schedule: invalid choice"),
+        (("--env-arg", "slippery"), "argument --env-arg: must be KEY=VALUE, got 'slippery'"),
+        (("--env", "frozenlake", "--env-arg", "bogus=1"), "--env: bad arguments for 'frozenlake'"),
     ],
 )
 def test_bad_values_exit_2_with_one_line(args: tuple[str, ...], message: str) -> None:
@@ -63,3 +65,14 @@ def test_options_build_the_experiment() -> None:
     assert agent.exploration_param == ("temperature", 2.0)
     agent.decay_epsilon()
     assert agent.exploration_param == ("temperature", pytest.approx(1.8))
+
+
+def test_env_args_reach_the_env() -> None:
+    from tui.simulation import Simulation
+
+    args = build_parser().parse_args(["--env", "frozenlake", "--env-arg", "is_slippery=false",
+                                      "--env-arg", "map_name=8x8"])
+    config = experiment_config(args)
+    assert config.env_kwargs == {"is_slippery": False, "map_name": "8x8"}
+    lane = Simulation(config).lanes[0]
+    assert lane.layout.rows == 8 and not lane.layout.slippery
