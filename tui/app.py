@@ -15,6 +15,7 @@ from textual.containers import Horizontal, Vertical
 from textual.reactive import reactive
 from textual.timer import Timer
 from textual.widgets import Footer, Static
+from textual.worker import get_current_worker
 
 import agents.batch
 from tui import format as fmt
@@ -89,14 +90,19 @@ class TabrlApp(App[None]):
 
     # -- layout --------------------------------------------------------------------
     def compose(self) -> ComposeResult:
+        # the main screen's widgets, kept by reference: queries would search whichever
+        # screen is on top (the help screen, say)
         n = len(self.simulation.lanes)
+        self._status = StatusBar(id="status")
+        self._panels = [AgentPanel(i) for i in range(n)]
+        self._curves = LearningCurves(id="curves")
+        self._inspector = Inspector(id="inspector")
         with Vertical(id="main"):
-            yield StatusBar(id="status")
+            yield self._status
             with Horizontal(id="panels", classes="many" if n > 2 else ""):
-                for i in range(n):
-                    yield AgentPanel(i)
-            yield LearningCurves(id="curves")
-            yield Inspector(id="inspector")
+                yield from self._panels
+            yield self._curves
+            yield self._inspector
         yield Static(f"make the terminal larger: tabrl needs {MIN_SIZE[0]}x{MIN_SIZE[1]}",
                      id="too-small")
         yield Footer()
@@ -148,7 +154,8 @@ class TabrlApp(App[None]):
         """Train in chunks of whole episodes, off the event loop, until fast is switched off.
 
         The lock is released between chunks, so keys and redraws wait one chunk at most."""
-        while self.fast:
+        worker = get_current_worker()
+        while self.fast and not worker.is_cancelled:  # cancelled when the app exits
             while self._waiting:  # let a key or a redraw in before the next chunk
                 time.sleep(0.0005)
             compiled = agents.batch.ready()
@@ -193,7 +200,8 @@ class TabrlApp(App[None]):
 
     def redraw_curves(self) -> None:
         self._curves_dirty = False
-        self.query_one(LearningCurves).redraw(self.simulation.lanes)
+        if self._curves.is_mounted:
+            self._curves.redraw(self.simulation.lanes)
 
     def watch_running(self) -> None:
         self._sync_timers()
@@ -226,7 +234,9 @@ class TabrlApp(App[None]):
 
     # -- drawing -------------------------------------------------------------------
     def refresh_all(self, curves: bool = True) -> None:
-        for panel in self.query(AgentPanel):
+        if not self._status.is_mounted:  # starting up, or shutting down
+            return
+        for panel in self._panels:
             panel.set_class(panel.index == self.focused_lane, "focused")
             panel.update_frame()
         self.refresh_status()
@@ -235,7 +245,7 @@ class TabrlApp(App[None]):
             self.redraw_curves()
 
     def refresh_status(self) -> None:
-        if not self._is_mounted:
+        if not self._status.is_mounted:
             return
         sim = self.simulation
         left = f"tabrl · {sim.env_id} · seed {sim.config.seed} · {VIEW_LABELS[self.view]}"
@@ -247,13 +257,13 @@ class TabrlApp(App[None]):
         else:
             state = "▶ running" if self.running else "■ paused"
             right = f"{state} · {self.speed} steps/s"
-        self.query_one(StatusBar).show(left, right)
+        self._status.show(left, right)
 
     def refresh_inspector(self) -> None:
         sim = self.simulation
         lane = sim.lanes[self.focused_lane]
         grid = self._grid(self.focused_lane)
-        inspector = self.query_one(Inspector)
+        inspector = self._inspector
         inspector.border_title = f"inspector · {lane.agent.label}"
         lines = []
         move = fmt.format_move(lane)
@@ -274,7 +284,7 @@ class TabrlApp(App[None]):
         inspector.update("\n".join(lines))
 
     def _grid(self, index: int) -> GridView:
-        return self.query_one(f"#grid-{index}", GridView)
+        return self._panels[index].grid
 
     # -- actions -------------------------------------------------------------------
     def action_toggle_run(self) -> None:
@@ -318,7 +328,7 @@ class TabrlApp(App[None]):
         self.view = VIEWS[(VIEWS.index(self.view) + 1) % len(VIEWS)]
 
     def watch_view(self) -> None:
-        for grid in self.query(GridView):
+        for grid in (panel.grid for panel in self._panels):
             grid.view = self.view
         self.refresh_status()
 
@@ -326,7 +336,7 @@ class TabrlApp(App[None]):
         self.show_optimal = not self.show_optimal
 
     def watch_show_optimal(self) -> None:
-        for grid in self.query(GridView):
+        for grid in (panel.grid for panel in self._panels):
             grid.show_optimal = self.show_optimal
         if self._is_mounted:
             self.refresh_all(curves=False)

@@ -102,7 +102,8 @@ def lane_title(lane: Lane) -> str:
 
 def lane_stats(lane: Lane, width: int = 80) -> str:
     """Episode, step, return so far, last return and total steps (shorter when narrow)."""
-    last = f"{lane.returns[-1]:.0f}" if lane.returns else "–"
+    last_return = lane.history.last_return
+    last = "–" if last_return is None else f"{last_return:.0f}"
     text = (f"episode {lane.episode} · step {lane.t} · return {lane.episode_return:.0f}"
             f" · last {last} · steps {lane.total_steps}")
     if len(text) > width:

@@ -17,6 +17,77 @@ from envs.layout import Layout
 from tui.config import ExperimentConfig
 
 
+class EpisodeHistory:
+    """Return and length of every episode, in bounded memory.
+
+    Fast-forward can finish hundreds of thousands of episodes a second, so past
+    ``capacity`` points neighbouring points are merged (averaged) and each point stands for
+    twice as many episodes as before: the curve keeps its shape, the memory stays fixed.
+    Totals (episodes, steps) stay exact."""
+
+    def __init__(self, capacity: int = 100_000) -> None:
+        self.capacity = capacity - capacity % 2
+        self.clear()
+
+    def clear(self) -> None:
+        self._returns = np.zeros(self.capacity)
+        self._lengths = np.zeros(self.capacity)
+        self._n = 0  # points stored
+        self._stride = 1  # episodes per point
+        self._partial: list[tuple[float, int]] = []  # episodes not yet a whole point
+        self.episodes = 0
+        self.steps = 0
+        self.last_return: float | None = None
+
+    def __len__(self) -> int:
+        return self.episodes
+
+    def extend(self, returns: np.ndarray, lengths: np.ndarray) -> None:
+        returns = np.ravel(returns).astype(float)
+        lengths = np.ravel(lengths).astype(float)
+        if returns.size == 0:
+            return
+        self.episodes += returns.size
+        self.steps += int(lengths.sum())
+        self.last_return = float(returns[-1])
+        pending = self._partial + list(zip(returns.tolist(), lengths.tolist(), strict=True))
+        self._partial = []
+        while pending:
+            if self._n == self.capacity:
+                self._compact()
+            take = len(pending) - len(pending) % self._stride
+            if take == 0:
+                self._partial = pending
+                return
+            room = (self.capacity - self._n) * self._stride
+            take = min(take, room)
+            block = np.array(pending[:take]).reshape(-1, self._stride, 2).mean(axis=1)
+            k = block.shape[0]
+            self._returns[self._n:self._n + k] = block[:, 0]
+            self._lengths[self._n:self._n + k] = block[:, 1]
+            self._n += k
+            pending = pending[take:]
+
+    def append(self, episode_return: float, length: int) -> None:
+        self.extend(np.array([episode_return]), np.array([length]))
+
+    def _compact(self) -> None:
+        half = self._n // 2
+        self._returns[:half] = self._returns[: 2 * half].reshape(half, 2).mean(axis=1)
+        self._lengths[:half] = self._lengths[: 2 * half].reshape(half, 2).mean(axis=1)
+        self._n = half
+        self._stride *= 2
+
+    def series(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(episode number at each point's centre, mean return, mean length)."""
+        x = (np.arange(self._n) * self._stride + (self._stride + 1) / 2).astype(float)
+        return x, self._returns[: self._n].copy(), self._lengths[: self._n].copy()
+
+    @property
+    def stride(self) -> int:
+        return self._stride
+
+
 @dataclass
 class Lane:
     """One agent on its own env instance."""
@@ -32,8 +103,7 @@ class Lane:
     env: object
     layout: Layout
     seeds: np.random.SeedSequence
-    returns: list[float] = field(default_factory=list)
-    lengths: list[int] = field(default_factory=list)
+    history: EpisodeHistory = field(default_factory=EpisodeHistory)
     trail: list[int] = field(default_factory=list)
     position: int | None = None
     """where the agent stands now (None before the first step)"""
@@ -71,8 +141,7 @@ class Lane:
         self.episode_return = record.episode_return
         self.total_steps += 1
         if record.done:
-            self.returns.append(record.episode_return)
-            self.lengths.append(self.t)
+            self.history.append(record.episode_return, self.t)
             self.episode += 1
         return record
 
@@ -111,8 +180,7 @@ class Lane:
                 model, self.agent, n, seed=self._next_seed())
         else:
             result = agents.train(self.env, self.agent, n, seed=self._next_seed())
-        self.returns.extend(np.ravel(result.returns).tolist())
-        self.lengths.extend(np.ravel(result.lengths).tolist())
+        self.history.extend(result.returns, result.lengths)
         self.episode += n
         self.total_steps += result.updates
         self._stream = None  # the next step starts a fresh, freshly seeded episode

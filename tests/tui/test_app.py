@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import asyncio
+
 import numpy as np
 import pytest
 
@@ -68,7 +70,7 @@ async def test_r_zeroes_the_tables_and_replays_the_same_run() -> None:
         assert any(lane.agent.Q.any() for lane in app.simulation.lanes)
         await pilot.press("r")
         for lane in app.simulation.lanes:
-            assert not lane.agent.Q.any() and lane.total_steps == 0 and lane.returns == []
+            assert not lane.agent.Q.any() and lane.total_steps == 0 and len(lane.history) == 0
         for _ in range(30):
             await pilot.press("n")
         assert [lane.last.state for lane in app.simulation.lanes] == first  # type: ignore[union-attr]
@@ -119,8 +121,7 @@ async def test_fast_forward_of_1000_episodes_leaves_the_app_responsive(
         # the learnt Q-learning agent walks the cliff edge; the curve holds every episode
         assert app.simulation.lanes[0].agent.greedy_actions(36) == [0]
         lane = app.simulation.lanes[0]
-        assert len(lane.returns) == lane.episode and all(isinstance(r, float) for r in lane.returns)
-        assert sum(lane.lengths) == lane.total_steps - 1
+        assert len(lane.history) == lane.episode and lane.history.steps == lane.total_steps - 1
 
 
 async def test_views_optimal_overlay_focus_and_cursor() -> None:
@@ -212,3 +213,45 @@ def test_counts_are_rounded_never_cut() -> None:
     assert fit_count(1234, 4) == "1234" and fit_count(12345, 4) == "12k"
     assert fit_count(2_500_000, 4) == "2.5M" and fit_count(5, 1) == "5"
     assert fit_count(10**13, 3) == "+++"
+
+
+def test_episode_history_stays_bounded_and_keeps_totals() -> None:
+    from tui.simulation import EpisodeHistory
+
+    history = EpisodeHistory(capacity=100)
+    returns = np.arange(1000, dtype=float)
+    for chunk in np.array_split(returns, 37):  # uneven chunks, as fast-forward delivers them
+        history.extend(chunk, np.full(chunk.size, 2))
+    assert len(history) == 1000 and history.steps == 2000 and history.last_return == 999.0
+    x, y, lengths = history.series()
+    assert len(y) <= 100 and history.stride == 16
+    # each point is the mean of the episodes it stands for, placed at their centre
+    np.testing.assert_allclose(y, x - 1)
+    np.testing.assert_allclose(lengths, 2.0)
+    small = EpisodeHistory()
+    small.append(-13.0, 13)
+    assert small.series()[1].tolist() == [-13.0] and small.stride == 1
+
+
+async def test_help_over_a_running_and_fast_forwarding_app() -> None:
+    app = make_app()
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.press("plus", "plus", "space", "question_mark")
+        await pilot.pause(0.5)  # the simulation goes on under the help screen
+        assert app.screen.__class__.__name__ == "HelpScreen"
+        await pilot.press("escape", "f", "question_mark")
+        await pilot.pause(0.5)
+        await pilot.press("escape", "f")
+        assert not app.fast and min(lane.episode for lane in app.simulation.lanes) > 0
+
+
+async def test_leaving_during_fast_forward_stops_the_worker() -> None:
+    app = make_app()
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.press("f")
+        await pilot.pause(0.5)
+        assert app.simulation.total_steps > 0
+    await asyncio.sleep(0.2)
+    after_exit = app.simulation.total_steps
+    await asyncio.sleep(0.5)
+    assert app.simulation.total_steps == after_exit  # nothing trains once the app is gone

@@ -32,28 +32,27 @@ class LearningCurves(PlotextPlot):
         plt.clear_figure()
         plt.xlabel("episode")
         drawn = False
-        self.points = {lane.agent.label: len(lane.returns) for lane in lanes}
-        everything = [r for lane in lanes for r in lane.returns]
-        if everything:
+        self.points = {lane.agent.label: len(lane.history) for lane in lanes}
+        series = [lane.history.series() for lane in lanes]
+        everything = np.concatenate([y for _, y, _ in series]) if series else np.zeros(0)
+        if everything.size:
             # the first random episodes can be a hundred times worse than the rest: keep the
             # scale for the part of the curve worth reading
-            values = np.asarray(everything, dtype=float)
-            lo, hi = float(np.percentile(values, 5)), float(values.max())
+            lo, hi = float(np.percentile(everything, 5)), float(everything.max())
             if hi > lo:
                 margin = 0.05 * (hi - lo)
                 plt.ylim(lo - margin, hi + margin)
-            n = max(len(lane.returns) for lane in lanes)
-            ticks = nice_ticks(n)
+            ticks = nice_ticks(max(len(lane.history) for lane in lanes))
             plt.xticks([float(t) for t in ticks], [str(t) for t in ticks])
-        for lane in lanes:
-            if not lane.returns:
+        for lane, (x, y, _) in zip(lanes, series, strict=True):
+            if not y.size:
                 continue
-            y = np.asarray(lane.returns, dtype=float)
-            x = np.arange(1, y.size + 1, dtype=float)
             color = colors.PLOT_COLORS[lane.index % len(colors.PLOT_COLORS)]
             xr, yr = decimate(x, y, MAX_POINTS)
             plt.scatter(xr.tolist(), yr.tolist(), color=color, marker="dot")
-            xa, ya = decimate(x, moving_average(y, WINDOW), MAX_POINTS)
+            # a point may stand for several episodes (see EpisodeHistory)
+            window = max(1, WINDOW // lane.history.stride)
+            xa, ya = decimate(x, moving_average(y, window), MAX_POINTS)
             plt.plot(xa.tolist(), ya.tolist(), color=color, marker="braille",
                      label=lane.agent.label)
             drawn = True
