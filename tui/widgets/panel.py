@@ -25,20 +25,21 @@ class AgentPanel(Vertical):
     def __init__(self, index: int) -> None:
         super().__init__(id=f"panel-{index}")
         self.index = index
+        self.grid = GridView(index, id=f"grid-{index}")
+        self._caption = Static("", classes="caption")
+        self._stats = Static("", classes="stats")
 
     def compose(self) -> ComposeResult:
-        yield GridView(self.index, id=f"grid-{self.index}")
-        yield Static("", classes="caption")
-        yield Static("", classes="stats")
-
-    @property
-    def grid(self) -> GridView:
-        return self.query_one(GridView)
+        yield self.grid
+        yield self._caption
+        yield self._stats
 
     def on_resize(self) -> None:
         self.update_frame()
 
     def update_frame(self) -> None:
+        if not self._stats.is_mounted:  # a timer can fire before the panel is complete
+            return
         lane = self.app.simulation.lanes[self.index]  # type: ignore[attr-defined]
         color = colors.AGENT_COLORS[self.index % len(colors.AGENT_COLORS)]
         title = Text(fmt.lane_title(lane))
@@ -54,12 +55,12 @@ class AgentPanel(Vertical):
         move = fmt.format_move(lane)
         if move:
             caption.append(move)
-        self.query_one(".caption", Static).update("  ·  ".join(caption))
-        stats = self.query_one(".stats", Static)
+        self._caption.update("  ·  ".join(caption))
         extra = ""
         if self.grid.show_optimal:
             error = self.app.simulation.q_error(lane)  # type: ignore[attr-defined]
             if error is not None:
                 extra = f" · |Q−Q*| {error:.1f}"
-        stats.update(fmt.lane_stats(lane, (self.content_size.width or 80) - len(extra)) + extra)
+        self._stats.update(
+            fmt.lane_stats(lane, (self.content_size.width or 80) - len(extra)) + extra)
         self.grid.update_frame()
