@@ -130,8 +130,10 @@ def test_an_env_without_a_full_model_is_refused(capsys: pytest.CaptureFixture[st
 def test_ctrl_c_stops_cleanly_with_status_130(tmp_path: Path) -> None:
     path = tmp_path / "never.csv"
     proc = subprocess.Popen(
-        [sys.executable, "-m", "tui", "train", "--env", "taxi", "--runs", "2000", "--episodes",
-         "3000", "--csv", str(path)],
+        # a tiny step size keeps Taxi's episodes at their 200-step limit: a long run on any
+        # machine (about 1.6e9 updates), in chunks of a few seconds
+        [sys.executable, "-m", "tui", "train", "--env", "taxi", "--alpha", "0.001", "--runs",
+         "400", "--episodes", "20000", "--csv", str(path)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, stdin=subprocess.DEVNULL,
         env={**os.environ, "PYTHONUNBUFFERED": "1"},
     )
