@@ -95,6 +95,12 @@ def main() -> None:
                 rate = median(batch, runs)
                 print(f"  batch engine, {runs:4d} runs         {rate:14,.0f} updates/s "
                       f"{rate / base:8.1f}x")
+    print("\nCliffWalking, every algorithm, batch engine at 1000 runs (vs Q-learning)")
+    rates = {name: statistics.median(batch("cliff", {}, name, args.episodes, seed, 1000)
+                                     for seed in range(args.repeats))
+             for name in agents.agent_names()}
+    for name, rate in rates.items():
+        print(f"  {name:15s}  {rate:14,.0f} updates/s {rate / rates['q-learning']:8.2f}x")
 
 
 if __name__ == "__main__":
