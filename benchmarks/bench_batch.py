@@ -95,10 +95,14 @@ def main() -> None:
                 rate = median(batch, runs)
                 print(f"  batch engine, {runs:4d} runs         {rate:14,.0f} updates/s "
                       f"{rate / base:8.1f}x")
-    print("\nCliffWalking, every algorithm, batch engine at 1000 runs (vs Q-learning)")
-    rates = {name: statistics.median(batch("cliff", {}, name, args.episodes, seed, 1000)
-                                     for seed in range(args.repeats))
-             for name in agents.agent_names()}
+    # gamma 1 as in Example 6.6: with gamma 0.99 and no time limit, Double Q-learning at
+    # alpha 0.5 has runs with episodes of millions of steps (agents.train too)
+    print("\nCliffWalking, gamma 1, every algorithm, batch engine at 1000 runs (vs Q-learning)")
+    rates = {name: statistics.median(
+        run_batch(envs.transition_model(envs.make("cliff")), name, runs=1000,
+                  episodes=args.episodes, seed=seed, alpha=ALPHA, gamma=1.0,
+                  epsilon=EPSILON).updates_per_second
+        for seed in range(args.repeats)) for name in agents.agent_names()}
     for name, rate in rates.items():
         print(f"  {name:15s}  {rate:14,.0f} updates/s {rate / rates['q-learning']:8.2f}x")
 

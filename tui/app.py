@@ -190,13 +190,19 @@ class TabrlApp(App[None]):
             self._fast_rate = (self._fast_steps - last_steps) / max(now - last_time, 1e-9)
         self._fast_clock = (now, self._fast_steps)
         self._curves_dirty = True
-        with self.simulation_access():
-            self.refresh_all(curves=False)
+        # never wait for a chunk here: the event loop must stay free for keys
+        if self.lock.acquire(blocking=False):
+            try:
+                self.refresh_all(curves=False)
+            finally:
+                self.lock.release()
 
     def _curves_tick(self) -> None:
-        if self._curves_dirty:
-            with self.simulation_access():
+        if self._curves_dirty and self.lock.acquire(blocking=False):
+            try:
                 self.redraw_curves()
+            finally:
+                self.lock.release()
 
     def redraw_curves(self) -> None:
         self._curves_dirty = False

@@ -88,6 +88,9 @@ class EpisodeHistory:
         return self._stride
 
 
+FAST_EPISODE_CAP = 100_000
+
+
 @dataclass
 class Lane:
     """One agent on its own env instance."""
@@ -172,14 +175,17 @@ class Lane:
         """Finish the current episode, then train ``n`` more at full speed; returns steps.
 
         ``compiled`` uses the batch engine (where the env has a full model), else
-        ``agents.train``."""
+        ``agents.train``. Episodes longer than FAST_EPISODE_CAP steps are truncated (as a
+        time limit would): on envs without one, an unlucky agent can otherwise wander for
+        hundreds of millions of steps."""
         steps = self.finish_episode() if self.in_episode else 0
         model = self.model() if compiled else None
         if model is not None:
             result: agents.TrainingResult | agents.BatchResult = agents.batch.advance(
-                model, self.agent, n, seed=self._next_seed())
+                model, self.agent, n, seed=self._next_seed(), max_steps=FAST_EPISODE_CAP)
         else:
-            result = agents.train(self.env, self.agent, n, seed=self._next_seed())
+            result = agents.train(self.env, self.agent, n, seed=self._next_seed(),
+                                  max_steps=FAST_EPISODE_CAP)
         self.history.extend(result.returns, result.lengths)
         self.episode += n
         self.total_steps += result.updates
