@@ -95,11 +95,6 @@ FAST_EPISODE_CAP = 100_000
 class Lane:
     """One agent on its own env instance."""
 
-    def greedy(self, state: int) -> list[int]:
-        """The agent's greedy actions in ``state`` among the valid ones."""
-        mask = None if self.action_mask is None else self.action_mask[state]
-        return self.agent.greedy_actions(state, mask)
-
     index: int
     name: str
     agent: TDAgent
@@ -110,8 +105,8 @@ class Lane:
     trail: list[int] = field(default_factory=list)
     position: int | None = None
     """where the agent stands now (None before the first step)"""
-    action_mask: np.ndarray | None = None
-    """(S, A) bool: the actions valid in each state, where the env says"""
+    transition: envs.TransitionModel | None = None
+    """the env's transition model, looked up once (None where the env has no P)"""
     last: StepRecord | None = None
     last_update: UpdateRecord | None = None
     episode: int = 0
@@ -119,8 +114,17 @@ class Lane:
     episode_return: float = 0.0
     total_steps: int = 0
     _stream: object = None
-    _model: envs.TransitionModel | bool | None = None
-    """the env's model once looked up (False: it has none)"""
+    action_mask: np.ndarray | None = field(init=False, default=None)
+    """(S, A) bool: the actions valid in each state, where the env restricts them"""
+
+    def __post_init__(self) -> None:
+        mask = None if self.transition is None else self.transition.action_mask
+        self.action_mask = None if mask is None or mask.all() else mask
+
+    def greedy(self, state: int) -> list[int]:
+        """The agent's greedy actions in ``state`` among the valid ones."""
+        mask = self.action_mask
+        return self.agent.greedy_actions(state, None if mask is None else mask[state])
 
     def _next_seed(self) -> int:
         return int(self.seeds.spawn(1)[0].generate_state(1)[0])
@@ -150,13 +154,8 @@ class Lane:
 
     def model(self) -> envs.TransitionModel | None:
         """The env's transition model, where it describes the env fully (else None)."""
-        if self._model is None:
-            try:
-                model = envs.transition_model(self.env)  # type: ignore[arg-type]
-                self._model = model if model.exact else False
-            except ValueError:
-                self._model = False
-        return self._model if isinstance(self._model, envs.TransitionModel) else None
+        return self.transition if self.transition is not None and self.transition.exact \
+            else None
 
     @property
     def in_episode(self) -> bool:
@@ -225,9 +224,8 @@ class Simulation:
             env = self._make_env()
             n_s, n_a = env.observation_space.n, env.action_space.n  # type: ignore[attr-defined]
             agent = self.config.make_agent(name, int(n_s), int(n_a))
-            lane = Lane(i, name, agent, env, envs.layout(env), children[i])  # type: ignore[arg-type]
-            lane.action_mask = _action_mask(env)
-            self.lanes.append(lane)
+            self.lanes.append(Lane(i, name, agent, env, envs.layout(env),  # type: ignore[arg-type]
+                                   children[i], transition=_transition(env)))
         self.title = self.lanes[0].layout.title
         spec = getattr(self.lanes[0].env, "spec", None)
         self.env_id = spec.id if spec is not None else self.config.env
@@ -254,11 +252,13 @@ class Simulation:
     def optimal_q(self, lane: Lane) -> np.ndarray | None:
         """Q* for the lane's env and gamma, or None where the env has no model."""
         if lane.index not in self._optimal:
-            try:
-                model = envs.transition_model(lane.env)  # type: ignore[arg-type]
-                q_star, _ = agents.value_iteration(model, min(lane.agent.gamma, 1.0))
-            except (ValueError, RuntimeError):
-                q_star = None
+            q_star = None
+            if lane.transition is not None:
+                try:
+                    q_star, _ = agents.value_iteration(lane.transition,
+                                                       min(lane.agent.gamma, 1.0))
+                except RuntimeError:  # did not converge
+                    q_star = None
             self._optimal[lane.index] = q_star
         return self._optimal[lane.index]
 
@@ -270,12 +270,11 @@ class Simulation:
         return agents.planning.q_error(lane.agent.Q, q_star, lane.agent.visit_counts > 0)
 
 
-def _action_mask(env: object) -> np.ndarray | None:
+def _transition(env: object) -> envs.TransitionModel | None:
     try:
-        mask = envs.transition_model(env).action_mask  # type: ignore[arg-type]
-    except ValueError:
+        return envs.transition_model(env)  # type: ignore[arg-type]
+    except ValueError:  # no P: nothing to plan over, no masks to read
         return None
-    return None if mask.all() else mask
 
 
 def moving_average(values: np.ndarray, window: int) -> np.ndarray:
