@@ -26,8 +26,9 @@ class _Parser(argparse.ArgumentParser):
         raise SystemExit(2)
 
 
-def _fail(message: str) -> NoReturn:
-    sys.stderr.write(f"{PROG}: error: {message}\n")
+def _fail(message: str, prog: str = PROG) -> NoReturn:
+    """One line naming what is wrong, and exit status 2."""
+    sys.stderr.write(f"{prog}: error: {message}\n")
     raise SystemExit(2)
 
 
@@ -134,38 +135,38 @@ def add_experiment_options(parser: argparse.ArgumentParser, *, sweep: bool = Fal
     g.add_argument("--seed", type=int, default=0, help="the one seed (default 0)")
 
 
-def experiment_config(args: argparse.Namespace) -> ExperimentConfig:
-    """An ExperimentConfig from parsed options, checked option by option."""
-    checks = [
-        ("--gamma", lambda: check_number("--gamma", args.gamma, 0.0, 1.0)),
-        ("--epsilon", lambda: check_number("--epsilon", args.epsilon, 0.0, 1.0)),
-        ("--temperature", lambda: check_number("--temperature", args.temperature, 0.0, None,
-                                               low_open=True)),
-        ("--c", lambda: check_number("--c", args.c, 0.0, None)),
-        ("--epsilon-min", lambda: check_number("--epsilon-min", args.schedule_min, 0.0, 1.0)),
-        ("--decay", lambda: check_number("--decay", args.decay, 0.0, 1.0, low_open=True)),
-        ("--rate", lambda: check_number("--rate", args.rate, 0.0, None)),
-        ("--k", lambda: check_number("--k", args.k, 0.0, None, low_open=True)),
-        ("--n", lambda: check_int("--n", args.n, 1)),
-        ("--init-value", lambda: check_number("--init-value", args.init_value)),
+def experiment_config(args: argparse.Namespace, prog: str = PROG) -> ExperimentConfig:
+    """An ExperimentConfig from parsed options, checked option by option (a bad one ends
+    the program with a line from ``prog``)."""
+    checks: list[Callable[[], object]] = [
+        lambda: check_number("--gamma", args.gamma, 0.0, 1.0),
+        lambda: check_number("--epsilon", args.epsilon, 0.0, 1.0),
+        lambda: check_number("--temperature", args.temperature, 0.0, None, low_open=True),
+        lambda: check_number("--c", args.c, 0.0, None),
+        lambda: check_number("--epsilon-min", args.schedule_min, 0.0, 1.0),
+        lambda: check_number("--decay", args.decay, 0.0, 1.0, low_open=True),
+        lambda: check_number("--rate", args.rate, 0.0, None),
+        lambda: check_number("--k", args.k, 0.0, None, low_open=True),
+        lambda: check_int("--n", args.n, 1),
+        lambda: check_number("--init-value", args.init_value),
     ]
     if args.alpha != "adaptive":
-        checks.insert(0, ("--alpha", lambda: _check_alpha(args.alpha)))
-    for _, check in checks:
+        checks.insert(0, lambda: _check_alpha(args.alpha))
+    for check in checks:
         try:
             check()
         except ValueError as exc:
-            _fail(str(exc))
+            _fail(str(exc), prog)
     names = tuple(args.agents or ("q-learning", "sarsa"))
     if not 1 <= len(names) <= 4:
-        _fail(f"--agent takes 1 to 4 agents, got {len(names)}")
+        _fail(f"--agent takes 1 to 4 agents, got {len(names)}", prog)
     import agents
 
     for name in names:
         try:
             agents.resolve_agent_name(name)
         except ValueError as exc:
-            _fail(f"--agent: {exc}")
+            _fail(f"--agent: {exc}", prog)
     return ExperimentConfig(
         env=args.env, env_kwargs=dict(args.env_args), agents=names, alpha=args.alpha,
         gamma=args.gamma, epsilon=args.epsilon,

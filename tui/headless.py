@@ -23,14 +23,14 @@ from typing import Any, NoReturn
 import numpy as np
 
 from tui.cli import PROG, SWEEPABLE, _Parser, add_experiment_options, experiment_config
+from tui.cli import _fail as fail
 
 LAST = 100
 Z95 = 1.959963984540054
 
 
 def _fail(message: str) -> NoReturn:
-    sys.stderr.write(f"{PROG} train: error: {message}\n")
-    raise SystemExit(2)
+    fail(message, f"{PROG} train")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -141,7 +141,7 @@ def run(args: argparse.Namespace) -> tuple[str, list[Row]]:
     configs = []
     for combo in combos:
         scalar = argparse.Namespace(**{**vars(args), **combo})
-        configs.append((combo, experiment_config(scalar)))
+        configs.append((combo, experiment_config(scalar, f"{PROG} train")))
     try:
         env = envs.make(args.env, **dict(args.env_args))
     except ValueError as exc:
