@@ -31,6 +31,8 @@ ENVS: dict[str, EnvSpec] = {
     "windy": EnvSpec(WINDY_ID, "Windy Gridworld 7x10, Example 6.5"),
     "windy-kings": EnvSpec(WINDY_ID, "Windy Gridworld with king's moves, Exercise 6.9",
                            {"king_moves": True}),
+    "windy-kings-stay": EnvSpec(WINDY_ID, "king's moves and a ninth action that stays, Exercise 6.9",
+                                {"king_moves": True, "stop_action": True}),
     "windy-stochastic": EnvSpec(WINDY_ID, "king's moves and stochastic wind, Exercise 6.10",
                                 {"king_moves": True, "stochastic_wind": True}),
     "maxbias": EnvSpec(MAXBIAS_ID, "the maximization-bias MDP, Example 6.7"),

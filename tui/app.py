@@ -270,7 +270,7 @@ class TabrlApp(App[None]):
         lane = sim.lanes[self.focused_lane]
         grid = self._grid(self.focused_lane)
         inspector = self._inspector
-        inspector.border_title = f"inspector · {lane.agent.label}"
+        inspector.border_title = f"inspector · {lane.label}"
         lines = []
         move = fmt.format_move(lane)
         if lane.last_update is not None:

@@ -1,30 +1,40 @@
-"""What an experiment is made of: the env, the agents and their parameters, the seed.
+"""What an experiment is made of: the env, the agents and each one's settings, the seed.
 
-Shared by the app and the headless commands; building from it validates everything, so a
-bad value is reported before any screen is drawn.
+Shared by the app and ``train``. The shared settings are every agent's defaults; an agent
+spec overrides some of them for that agent alone (``--agent sarsa:alpha=0.1``), and may
+put the agent on its own env. Everything is checked on construction, through the one
+table in :mod:`tui.settings`, so a bad value is reported before any screen is drawn.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
 import agents
 from agents.base import TDAgent
 from agents.schedules import Schedule, make_schedule
-from agents.validation import check_number
+from tui.settings import (
+    AGENT_SETTINGS,
+    BY_KEY,
+    FIELD_TO_KEY,
+    SPEC_KEYS,
+    SettingError,
+    coerce,
+    did_you_mean,
+    format_value,
+    normal_key,
+)
 
 DEFAULT_AGENTS = ("q-learning", "sarsa")
+APP_MAX_AGENTS = 4
 
 
 @dataclass(frozen=True)
-class ExperimentConfig:
-    """One experiment: an env and up to four agents with shared hyperparameters."""
+class AgentSettings:
+    """The learning settings of one agent (every field checked in ``__post_init__``)."""
 
-    env: str = "cliff"
-    """a name envs.make accepts"""
-    agents: tuple[str, ...] = DEFAULT_AGENTS
-    """agent names, 1 to 4"""
     alpha: float | str = 0.5
     """step size in (0, 1], or 'adaptive' for 1 / (1 + N(s, a))"""
     gamma: float = 1.0
@@ -51,27 +61,192 @@ class ExperimentConfig:
     """n for n-step SARSA"""
     init_value: float = 0.0
     """initial Q values (optimistic when above the returns)"""
-    seed: int = 0
-    """the one seed everything random is drawn from"""
-    env_kwargs: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        if not 1 <= len(self.agents) <= 4:
-            raise ValueError(f"--agent takes 1 to 4 agents, got {len(self.agents)}")
-        for name in self.agents:
-            agents.resolve_agent_name(name)
+        for setting in AGENT_SETTINGS:
+            object.__setattr__(self, setting.field, coerce(setting, getattr(self, setting.field)))
+
+    @classmethod
+    def from_keys(cls, values: Mapping[str, Any], base: AgentSettings | None = None) -> AgentSettings:
+        """``base`` (or the defaults) with the settings named by key (``epsilon-min``)."""
+        changes = {BY_KEY[key].field: value for key, value in values.items() if key in BY_KEY}
+        return replace(base or cls(), **changes)
+
+    def by_key(self) -> dict[str, Any]:
+        """Every setting, by key, in the table's order."""
+        return {s.key: getattr(self, s.field) for s in AGENT_SETTINGS}
+
+    def relevant(self, algorithm: str) -> dict[str, Any]:
+        """The settings this algorithm actually uses, by field name (as ``train`` has
+        always reported them): epsilon only for epsilon-greedy, rate only for a linear
+        schedule, n only for n-step SARSA, init_value only when it is not 0."""
+        p: dict[str, Any] = {"alpha": self.alpha, "gamma": self.gamma,
+                             "exploration": self.exploration, "schedule": self.schedule}
+        strength = {"epsilon": "epsilon", "boltzmann": "temperature", "ucb": "c"}[self.exploration]
+        p[strength] = getattr(self, strength)
+        if self.schedule != "constant":
+            p["schedule_min"] = self.schedule_min
+            shape = {"exponential": "decay", "linear": "rate", "step": "k"}[self.schedule]
+            p[shape] = getattr(self, shape)
+        if algorithm == "n-step-sarsa":
+            p["n"] = self.n
+        if self.init_value:
+            p["init_value"] = self.init_value
+        return p
 
     def schedule_for(self) -> Schedule:
         start = self.temperature if self.exploration == "boltzmann" else self.epsilon
         if self.schedule == "constant":
             return make_schedule("constant", start)
-        check_number("schedule_min", self.schedule_min, 0.0, None)
         return make_schedule(self.schedule, start, minimum=self.schedule_min, rate=self.rate,
                              decay=self.decay, k=self.k)
 
-    def make_agent(self, name: str, n_states: int, n_actions: int) -> TDAgent:
+    def make_agent(self, algorithm: str, n_states: int, n_actions: int) -> TDAgent:
         return agents.make_agent(
-            name, n_states, n_actions, alpha=self.alpha, gamma=self.gamma, epsilon=self.epsilon,
-            exploration=self.exploration, temperature=self.temperature, c=self.c,
-            schedule=self.schedule_for(), n=self.n, init_value=self.init_value,
+            algorithm, n_states, n_actions, alpha=self.alpha, gamma=self.gamma,
+            epsilon=self.epsilon, exploration=self.exploration, temperature=self.temperature,
+            c=self.c, schedule=self.schedule_for(), n=self.n, init_value=self.init_value,
         )
+
+
+@dataclass(frozen=True)
+class AgentSpec:
+    """One agent as written: its algorithm and the keys it sets (by key, checked)."""
+
+    algorithm: str
+    overrides: Mapping[str, Any] = field(default_factory=dict)
+    """learning settings by key (``epsilon-min``), plus ``label`` and ``env``"""
+    env_args: Mapping[str, Any] | None = None
+    """constructor arguments for this agent's own env (scenario files only)"""
+
+    def __post_init__(self) -> None:
+        try:
+            name = agents.resolve_agent_name(self.algorithm)
+        except ValueError:
+            raise SettingError("algorithm", f"{self.algorithm!r} is not an algorithm; valid: "
+                               f"{', '.join(agents.agent_names())}"
+                               + did_you_mean(self.algorithm, agents.agent_names()),
+                               sep=": ") from None
+        object.__setattr__(self, "algorithm", name)
+        checked = {}
+        for raw_key, value in self.overrides.items():
+            key = normal_key(raw_key)
+            if key not in SPEC_KEYS:
+                raise SettingError(key, "is not a setting; valid: " + ", ".join(SPEC_KEYS)
+                                   + did_you_mean(key, SPEC_KEYS), sep=" ")
+            checked[key] = coerce(SPEC_KEYS[key], value)
+        object.__setattr__(self, "overrides", checked)
+        if self.env_args is not None and "env" not in checked:
+            raise SettingError("env-args", "needs env: the shared env takes the shared env-args")
+
+    def text(self) -> str:
+        """The spec as ``--agent`` takes it: ``sarsa:alpha=0.1,label=slow``."""
+        keys = ",".join(f"{k}={format_value(v)}" for k, v in self.overrides.items())
+        return self.algorithm + (f":{keys}" if keys else "")
+
+
+@dataclass(frozen=True)
+class ResolvedAgent:
+    """What one lane (app) or row (train) runs: an agent spec over the shared settings."""
+
+    algorithm: str
+    label: str
+    env: str
+    env_args: Mapping[str, Any]
+    settings: AgentSettings
+
+    def make_agent(self, n_states: int, n_actions: int) -> TDAgent:
+        return self.settings.make_agent(self.algorithm, n_states, n_actions)
+
+    def spec(self) -> dict[str, Any]:
+        """Every setting by key, algorithm, label and env included: one [[agent]] table
+        (or one JSON row) that reruns this agent on its own."""
+        out: dict[str, Any] = {"algorithm": self.algorithm, "label": self.label, "env": self.env}
+        if self.env_args:
+            out["env-args"] = dict(self.env_args)
+        out.update(self.settings.by_key())
+        return out
+
+
+def base_label(algorithm: str, settings: AgentSettings) -> str:
+    """The algorithm's own name; n-step SARSA names its n (3-step SARSA)."""
+    if algorithm == "n-step-sarsa":
+        return f"{settings.n}-step SARSA"
+    return agents.AGENTS[algorithm].label
+
+
+@dataclass(frozen=True)
+class ExperimentConfig:
+    """One experiment: the shared env and settings, and one spec per agent."""
+
+    env: str = "cliff"
+    """a name envs.make accepts (every agent's, unless its spec names its own)"""
+    agents: tuple[AgentSpec, ...] = tuple(AgentSpec(a) for a in DEFAULT_AGENTS)
+    shared: AgentSettings = field(default_factory=AgentSettings)
+    """every agent's settings unless its spec says otherwise"""
+    seed: int = 0
+    """the one seed everything random is drawn from"""
+    env_kwargs: Mapping[str, Any] = field(default_factory=dict)
+    max_agents: int | None = APP_MAX_AGENTS
+    """the app shows four at most; train takes any number (None)"""
+
+    def __post_init__(self) -> None:
+        specs = tuple(a if isinstance(a, AgentSpec) else AgentSpec(a) for a in self.agents)
+        object.__setattr__(self, "agents", specs)
+        if not specs:
+            raise SettingError("agent", "no agent: give at least one", sep=": ")
+        if self.max_agents is not None and len(specs) > self.max_agents:
+            raise SettingError("agent", f"the app shows 1 to {self.max_agents} agents, "
+                               f"got {len(specs)}", sep=": ")
+        from tui.settings import RUN_BY_KEY
+
+        object.__setattr__(self, "seed", coerce(RUN_BY_KEY["seed"], self.seed))
+        object.__setattr__(self, "env", coerce(RUN_BY_KEY["env"], self.env))
+
+    @property
+    def algorithms(self) -> tuple[str, ...]:
+        return tuple(a.algorithm for a in self.agents)
+
+    def resolved(self) -> tuple[ResolvedAgent, ...]:
+        """Each agent's complete settings, and a label no other agent has."""
+        out = []
+        for spec in self.agents:
+            settings = AgentSettings.from_keys(spec.overrides, self.shared)
+            env = spec.overrides.get("env", self.env)
+            env_args = dict(spec.env_args or {}) if "env" in spec.overrides else dict(self.env_kwargs)
+            label = spec.overrides.get("label") or self._default_label(spec, settings, env)
+            out.append(ResolvedAgent(spec.algorithm, label, env, env_args, settings))
+        return tuple(_unique_labels(out))
+
+    def _default_label(self, spec: AgentSpec, settings: AgentSettings, env: str) -> str:
+        """The algorithm's name plus what differs from the shared options."""
+        shared = self.shared.by_key()
+        mine = settings.by_key()
+        differs = [f"{key}={format_value(mine[key])}" for key in spec.overrides
+                   if key in shared and mine[key] != shared[key]
+                   and not (key == "n" and spec.algorithm == "n-step-sarsa")]
+        if env != self.env or spec.env_args:
+            differs.append(f"env={env}")
+        name = base_label(spec.algorithm, settings)
+        return name + (" · " + ", ".join(differs) if differs else "")
+
+    def with_shared(self, **changes: Any) -> ExperimentConfig:
+        """The same experiment with some shared settings changed (by field name)."""
+        unknown = set(changes) - {f.name for f in fields(AgentSettings)}
+        if unknown:
+            raise ValueError(f"not shared settings: {', '.join(sorted(unknown))}")
+        return replace(self, shared=replace(self.shared, **changes))
+
+
+def _unique_labels(resolved: Sequence[ResolvedAgent]) -> list[ResolvedAgent]:
+    seen: dict[str, int] = {}
+    out = []
+    for agent in resolved:
+        count = seen.get(agent.label, 0) + 1
+        seen[agent.label] = count
+        out.append(agent if count == 1 else replace(agent, label=f"{agent.label} #{count}"))
+    return out
+
+
+__all__ = ["AgentSettings", "AgentSpec", "ExperimentConfig", "ResolvedAgent", "FIELD_TO_KEY",
+           "base_label"]

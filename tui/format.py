@@ -96,8 +96,7 @@ def exploration_text(lane: Lane) -> str:
 def lane_title(lane: Lane) -> str:
     agent = lane.agent
     alpha = "adaptive" if agent.alpha == "adaptive" else f"{agent.alpha:.2f}"
-    extra = f" n {agent.n}" if hasattr(agent, "n") else ""
-    return f"{agent.label}{extra} · α {alpha} γ {agent.gamma:.2f} {exploration_text(lane)}"
+    return f"{lane.label} · α {alpha} γ {agent.gamma:.2f} {exploration_text(lane)}"
 
 
 def lane_stats(lane: Lane, width: int = 80) -> str:

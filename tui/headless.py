@@ -1,7 +1,8 @@
 """``tabrl-tui train``: the book's averaged experiments from the command line.
 
-Every agent (and every value of a listed parameter) is run R times for E episodes by the
-batch engine; the results come back as a rich table, JSON, a CSV file or plotext curves.
+Every agent (and every combination of listed settings) is run R times for E episodes by
+the batch engine; the results come back as a rich table, JSON, a CSV file or plotext
+curves. The options, agent specs and scenario files are the app's (:mod:`tui.options`).
 """
 
 from __future__ import annotations
@@ -9,7 +10,6 @@ from __future__ import annotations
 import argparse
 import contextlib
 import csv
-import itertools
 import json
 import math
 import os
@@ -22,29 +22,43 @@ from typing import Any, NoReturn
 
 import numpy as np
 
-from tui.cli import PROG, SWEEPABLE, _Parser, add_experiment_options, experiment_config
-from tui.cli import _fail as fail
+from tui.config import ResolvedAgent
+from tui.options import (
+    PROG,
+    Parser,
+    Study,
+    add_experiment_options,
+    add_run_options,
+    build,
+    fail,
+    print_scenario,
+    read_draft,
+)
+from tui.settings import AGENT_SETTINGS, FIELD_TO_KEY, format_value
 
 LAST = 100
 Z95 = 1.959963984540054
+TRAIN = f"{PROG} train"
+TRAIN_RUN_KEYS = ("episodes", "runs", "max-steps")
+#: more varied settings than this share one "settings" column in the table
+MAX_SETTING_COLUMNS = 3
 
 
 def _fail(message: str) -> NoReturn:
-    fail(message, f"{PROG} train")
+    fail(message, TRAIN)
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(
-        prog=f"{PROG} train",
+    parser = Parser(
+        prog=TRAIN,
         description="Run agents R times for E episodes each at compiled speed and report "
-                    "averaged results. A comma-separated list for a numeric parameter "
-                    "(--alpha 0.1,0.2,0.5) runs a parameter study over it.",
+                    "averaged results. A comma-separated list for any setting "
+                    "(--alpha 0.1,0.2,0.5, --schedule linear,step, --env windy,windy-kings) "
+                    "runs a study over every combination.",
     )
-    add_experiment_options(parser, sweep=True)
+    add_experiment_options(parser, study=True)
     run = parser.add_argument_group("experiment size and output")
-    run.add_argument("--episodes", type=int, default=500, help="episodes per run (500)")
-    run.add_argument("--runs", type=int, default=100, help="independent runs per agent (100)")
-    run.add_argument("--max-steps", type=int, default=None, help="truncate longer episodes")
+    add_run_options(run, TRAIN_RUN_KEYS)
     run.add_argument("--no-mask", action="store_true", help="ignore the env's action mask")
     out = run.add_mutually_exclusive_group()
     out.add_argument("--json", action="store_true", help="one JSON object on stdout")
@@ -55,17 +69,36 @@ def build_parser() -> argparse.ArgumentParser:
 
 @dataclass
 class Row:
-    """One agent with one set of parameter values, and its results."""
+    """One agent with one combination of settings, and its results."""
 
-    agent: str
-    label: str
-    params: dict[str, Any]
-    swept: dict[str, Any]
+    spec: ResolvedAgent
+    env_id: str
+    seed: int
+    """the batch engine's seed for this row: run_batch(..., seed=seed) gives it again"""
     returns: np.ndarray
     lengths: np.ndarray
     successes: np.ndarray
+    has_goal: bool
     greedy: np.ndarray
+    start_value: float
+    """the learned value of the start state, max_a Q(s0, a), averaged over runs"""
+    start_optimal: float | None
+    """V*(s0) by value iteration with the agent's gamma (None where it does not converge)"""
     updates_per_second: float
+    varied: dict[str, Any]
+    """the settings that differ between rows, by key (None where this row has no use for it)"""
+
+    @property
+    def agent(self) -> str:
+        return self.spec.algorithm
+
+    @property
+    def label(self) -> str:
+        return self.spec.label
+
+    @property
+    def params(self) -> dict[str, Any]:
+        return self.spec.settings.relevant(self.spec.algorithm)
 
     def last(self) -> np.ndarray:
         """Per run: the mean return over the last (up to) 100 episodes."""
@@ -76,6 +109,9 @@ class Row:
 
     def ci_last(self) -> tuple[float, float]:
         return _ci(self.last())
+
+    def success_last(self) -> float | None:
+        return float(self.successes[:, -LAST:].mean()) if self.has_goal else None
 
 
 def _ci(values: np.ndarray) -> tuple[float, float]:
@@ -99,87 +135,118 @@ def _check_csv(path: str) -> Path:
     return target
 
 
-def _combinations(args: argparse.Namespace) -> list[dict[str, Any]]:
-    """Every combination of the listed parameter values, as scalar option values."""
-    lists = {name: getattr(args, name) for name in SWEEPABLE}
-    names = list(lists)
-    return [dict(zip(names, values, strict=True))
-            for values in itertools.product(*(lists[n] for n in names))]
+@dataclass
+class _World:
+    """One env as the batch engine needs it, made once per (env, env-args)."""
+
+    env_id: str
+    model: Any
+    goal: np.ndarray | None
+    optimal: dict[float, float | None]
 
 
-def _params(config: Any, name: str) -> dict[str, Any]:
-    p = {"alpha": config.alpha, "gamma": config.gamma, "exploration": config.exploration,
-         "schedule": config.schedule}
-    if config.exploration == "epsilon":
-        p["epsilon"] = config.epsilon
-    elif config.exploration == "boltzmann":
-        p["temperature"] = config.temperature
-    else:
-        p["c"] = config.c
-    if config.schedule != "constant":
-        p["schedule_min"] = config.schedule_min
-        shape = {"exponential": "decay", "linear": "rate", "step": "k"}[config.schedule]
-        p[shape] = getattr(config, shape)
-    if name == "n-step-sarsa":
-        p["n"] = config.n
-    if config.init_value:
-        p["init_value"] = config.init_value
-    return p
-
-
-def run(args: argparse.Namespace) -> tuple[str, list[Row]]:
-    import agents
+def _world(agent: ResolvedAgent) -> _World:
+    """The env's transition model (ValueError where it has none the engine can run)."""
     import envs
+
+    env = envs.make(agent.env, **agent.env_args)
+    model = envs.transition_model(env)
+    if not model.exact:
+        raise ValueError(f"the batch engine needs a full transition model: {model.note}")
+    env_id = env.spec.id if env.spec is not None else agent.env
+    return _World(env_id, model, envs.goal_states(env), {})
+
+
+def _start_value(q: np.ndarray, model: Any) -> float:
+    """Mean over runs of sum_s start(s) max_a Q(s, a) over the valid actions."""
+    masked = np.where(model.action_mask[None], q, -np.inf)
+    best = masked.max(axis=2)
+    best[~np.isfinite(best)] = 0.0
+    return float((best @ model.start).mean())
+
+
+def _optimal_start(world: _World, gamma: float) -> float | None:
+    if gamma not in world.optimal:
+        from agents.planning import value_iteration
+
+        try:
+            _, v_star = value_iteration(world.model, gamma)
+            world.optimal[gamma] = float(v_star @ world.model.start)
+        except RuntimeError:  # did not converge (gamma 1 on an env that need not end)
+            world.optimal[gamma] = None
+    return world.optimal[gamma]
+
+
+def _jobs(study: Study) -> list[ResolvedAgent]:
+    """Every agent of every combination, each distinct one once (an agent that sets a
+    studied setting itself would otherwise run once per value)."""
+    out: list[ResolvedAgent] = []
+    seen: set[str] = set()
+    for _, config in study.configs:
+        for agent in config.resolved():
+            key = repr((agent.algorithm, agent.env, sorted(agent.env_args.items()),
+                        agent.settings, agent.label))
+            if key not in seen:
+                seen.add(key)
+                out.append(agent)
+    return out
+
+
+def _varied(jobs: Sequence[ResolvedAgent]) -> list[str]:
+    """The keys whose used values differ between jobs (env first)."""
+    keys = ["env"] + [s.key for s in AGENT_SETTINGS]
+    return [k for k in keys if len({repr(_used(job, k)) for job in jobs}) > 1]
+
+
+def _used(job: ResolvedAgent, key: str) -> Any:
+    if key == "env":
+        return job.env + (f" {dict(job.env_args)}" if job.env_args else "")
+    used = {FIELD_TO_KEY[f]: v for f, v in job.settings.relevant(job.algorithm).items()}
+    return used.get(key)
+
+
+def run(study: Study, args: argparse.Namespace) -> list[Row]:
     from agents.batch import run_batch, warm_up
 
-    for option, value in (("--episodes", args.episodes), ("--runs", args.runs)):
-        if value < 1:
-            _fail(f"{option} must be an integer >= 1, got {value}")
-    if args.max_steps is not None and args.max_steps < 1:
-        _fail(f"--max-steps must be an integer >= 1, got {args.max_steps}")
-    combos = _combinations(args)
-    configs = []
-    for combo in combos:
-        scalar = argparse.Namespace(**{**vars(args), **combo})
-        configs.append((combo, experiment_config(scalar, f"{PROG} train")))
-    try:
-        env = envs.make(args.env, **dict(args.env_args))
-    except ValueError as exc:
-        _fail(f"--env: {exc}")
-    try:
-        model = envs.transition_model(env)
-    except ValueError as exc:
-        _fail(f"--env: {exc}")
-    if not model.exact:
-        _fail(f"--env: the batch engine needs a full transition model: {model.note}")
-    goal = envs.goal_states(env)
-    env_id = env.spec.id if env.spec is not None else args.env
-    swept = [n for n in SWEEPABLE if len(getattr(args, n)) > 1]
-    names = configs[0][1].agents
-    jobs = [(name, combo, config) for combo, config in configs for name in names]
-    total = len(jobs) * args.runs
+    draft = study.draft
+    episodes = int(draft.values.get("episodes", 500))
+    runs = int(draft.values.get("runs", 100))
+    max_steps = draft.values.get("max-steps")
+    seed = int(draft.values.get("seed", 0))
+    worlds: dict[str, _World] = {}
+
+    def world_of(agent: ResolvedAgent) -> _World:
+        key = repr((agent.env, sorted(agent.env_args.items())))
+        if key not in worlds:
+            worlds[key] = _world(agent)
+        return worlds[key]
+
+    jobs = _jobs(study)
+    varied = _varied(jobs)
     rows: list[Row] = []
-    with _Progress(total) as progress:
+    with _Progress(len(jobs) * runs) as progress:
         progress.note("compiling the batch engine (once; cached afterwards)")
         warm_up()
-        for index, (name, combo, config) in enumerate(jobs):
-            template = config.make_agent(name, model.n_states, model.n_actions)
-            label = template.label + (f" n={config.n}" if name == "n-step-sarsa" else "")
-            progress.note(f"{label} {' '.join(f'{k}={combo[k]}' for k in swept)}")
-            seed = int(np.random.SeedSequence([args.seed, index]).generate_state(1)[0])
-            done = len(rows) * args.runs
+        for index, job in enumerate(jobs):
+            world = world_of(job)
+            template = job.make_agent(world.model.n_states, world.model.n_actions)
+            progress.note(job.label + "".join(f" {k}={_used(job, k)}" for k in varied))
+            row_seed = int(np.random.SeedSequence([seed, index]).generate_state(1)[0])
             result = run_batch(
-                model, template, runs=args.runs, episodes=args.episodes, seed=seed,
-                max_steps=args.max_steps, use_action_mask=not args.no_mask, goal_states=goal,
-                chunk_runs=max(1, args.runs // 20),
-                progress=_offset(progress, done),
+                world.model, template, runs=runs, episodes=episodes, seed=row_seed,
+                max_steps=max_steps, use_action_mask=not args.no_mask, goal_states=world.goal,
+                chunk_runs=max(1, runs // 20), progress=_offset(progress, index * runs),
+                return_q=True,
             )
+            assert result.q is not None
             rows.append(Row(
-                agents.resolve_agent_name(name), label, _params(config, name),
-                {k: combo[k] for k in swept}, result.returns, result.lengths,
-                result.successes, result.greedy_returns, result.updates_per_second,
+                job, world.env_id, row_seed, result.returns, result.lengths, result.successes,
+                world.goal is not None, result.greedy_returns,
+                _start_value(result.q, world.model),
+                _optimal_start(world, min(job.settings.gamma, 1.0)), result.updates_per_second,
+                {k: _used(job, k) for k in varied},
             ))
-    return env_id, rows
+    return rows
 
 
 def _offset(progress: _Progress, done: int) -> Callable[[int], None]:
@@ -218,51 +285,80 @@ class _Progress:
             self._bar.__exit__(*exc)
 
 
-def _fmt(x: float, digits: int = 2) -> str:
-    return "—" if not math.isfinite(x) else f"{x:.{digits}f}"
+def _fmt(x: float | None, digits: int = 2) -> str:
+    return "—" if x is None or not math.isfinite(x) else f"{x:.{digits}f}"
 
 
-def print_table(env_id: str, args: argparse.Namespace, rows: list[Row], has_goal: bool) -> None:
+def _shown(value: Any) -> str:
+    return "—" if value is None else format_value(value)
+
+
+def _title(rows: list[Row], runs: int, episodes: int, seed: int) -> str:
+    envs_ = list(dict.fromkeys(row.env_id for row in rows))
+    where = envs_[0] if len(envs_) == 1 else f"{len(envs_)} envs"
+    return f"{where} · {runs} runs × {episodes} episodes · seed {seed}"
+
+
+def print_table(rows: list[Row], runs: int, episodes: int, seed: int) -> None:
     from rich.console import Console
     from rich.table import Table
 
-    table = Table(title=f"{env_id} · {args.runs} runs × {args.episodes} episodes · seed {args.seed}")
+    table = Table(title=_title(rows, runs, episodes, seed))
     table.add_column("agent")
-    swept = list(rows[0].swept) if rows else []
-    for name in swept:
-        table.add_column(name, justify="right")
-    table.add_column(f"return, last {min(LAST, args.episodes)}", justify="right")
+    varied = list(rows[0].varied) if rows else []
+    together = len(varied) > MAX_SETTING_COLUMNS
+    if together:
+        table.add_column("settings")
+    else:
+        for name in varied:
+            table.add_column(name, justify="right")
+    table.add_column(f"return, last {min(LAST, episodes)}", justify="right")
     table.add_column("95% CI", justify="right")
     table.add_column("success", justify="right")
     table.add_column("greedy", justify="right")
+    table.add_column("V(s₀) / V*", justify="right")
     table.add_column("updates/s", justify="right")
     for row in rows:
         lo, hi = row.ci_last()
-        success = f"{row.successes[:, -LAST:].mean():.1%}" if has_goal else "—"
+        success = row.success_last()
         half = "—" if not math.isfinite(lo) else f"± {(hi - lo) / 2:.2f}"
-        table.add_row(row.label, *(str(row.swept[n]) for n in swept), _fmt(row.mean_last()),
-                      half, success, _fmt(float(row.greedy.mean())),
+        if together:
+            settings = [", ".join(f"{k}={_shown(v)}" for k, v in row.varied.items() if v is not None)]
+        else:
+            settings = [_shown(row.varied[n]) for n in varied]
+        table.add_row(row.label, *settings, _fmt(row.mean_last()), half,
+                      "—" if success is None else f"{success:.1%}", _fmt(float(row.greedy.mean())),
+                      f"{_fmt(row.start_value)} / {_fmt(row.start_optimal)}",
                       f"{row.updates_per_second:.3g}")
-    Console().print(table)
+    # a pipe or a file gets 120 columns, not rich's 80: the table stays one line a row
+    Console(width=None if sys.stdout.isatty() else 120).print(table)
 
 
-def to_json(env_id: str, args: argparse.Namespace, rows: list[Row], has_goal: bool) -> str:
+def to_json(rows: list[Row], env: str, runs: int, episodes: int, seed: int) -> str:
     results = []
     for row in rows:
         lo, hi = row.ci_last()
         results.append({
             "agent": row.agent,
+            "label": row.label,
+            "env": row.env_id,
+            "settings": row.spec.spec(),
             "params": row.params,
+            "varied": row.varied,
+            "seed": row.seed,
             "mean_return_last_100": row.mean_last(),
             "ci95_last_100": [lo, hi] if math.isfinite(lo) else None,
-            "success_rate_last_100": float(row.successes[:, -LAST:].mean()) if has_goal else None,
+            "success_rate_last_100": row.success_last(),
             "returns_mean": row.returns.mean(axis=0).tolist(),
             "lengths_mean": row.lengths.mean(axis=0).tolist(),
             "greedy_return": float(row.greedy.mean()),
+            "start_value": row.start_value,
+            "start_value_optimal": row.start_optimal,
             "updates_per_second": row.updates_per_second,
         })
-    return json.dumps({"env": env_id, "episodes": args.episodes, "runs": args.runs,
-                       "seed": args.seed, "results": results})
+    envs_ = list(dict.fromkeys(row.env_id for row in rows))
+    return json.dumps({"env": envs_[0] if len(envs_) == 1 else env, "episodes": episodes,
+                       "runs": runs, "seed": seed, "results": results})
 
 
 def write_csv(path: Path, rows: list[Row]) -> None:
@@ -272,15 +368,17 @@ def write_csv(path: Path, rows: list[Row]) -> None:
     try:
         with os.fdopen(fd, "w", newline="") as handle:
             writer = csv.writer(handle)
-            swept = list(rows[0].swept) if rows else []
-            writer.writerow(["agent", *swept, "episode",
+            varied = list(rows[0].varied) if rows else []
+            writer.writerow(["agent", *varied, "episode",
                              "return_mean", "return_std", "return_ci95_low", "return_ci95_high",
-                             "length_mean", "length_std", "length_ci95_low", "length_ci95_high"])
+                             "length_mean", "length_std", "length_ci95_low", "length_ci95_high",
+                             "label"])
             for row in rows:
                 stats = [_columns(row.returns), _columns(row.lengths.astype(float))]
                 for e in range(row.returns.shape[1]):
                     values = [f"{col[e]:.6g}" for block in stats for col in block]
-                    writer.writerow([row.agent, *(row.swept[n] for n in swept), e + 1, *values])
+                    writer.writerow([row.agent, *(_shown(row.varied[n]) for n in varied), e + 1,
+                                     *values, row.label])
         os.replace(tmp, path)
     except BaseException:
         with contextlib.suppress(OSError):
@@ -300,8 +398,8 @@ def plot(rows: list[Row], stream: Any) -> None:
     import plotext as plt
 
     from tui.colors import PLOT_COLORS
+    from tui.plotting import nice_ticks
     from tui.simulation import moving_average
-    from tui.widgets.curves import nice_ticks
 
     plt.clear_figure()
     plt.theme("clear")
@@ -312,7 +410,8 @@ def plot(rows: list[Row], stream: Any) -> None:
         x = list(range(1, mean.size + 1))
         color = PLOT_COLORS[i % len(PLOT_COLORS)]
         window = max(1, mean.size // 50)
-        label = row.label + "".join(f" {k}={v}" for k, v in row.swept.items())
+        label = row.label + "".join(f" {k}={_shown(v)}" for k, v in row.varied.items()
+                                    if v is not None and f"{k}=" not in row.label)
         if row.returns.shape[0] > 1:
             plt.plot(x, moving_average(lo, window).tolist(), color=color, marker="dot")
             plt.plot(x, moving_average(hi, window).tolist(), color=color, marker="dot")
@@ -328,22 +427,32 @@ def plot(rows: list[Row], stream: Any) -> None:
     stream.write(text + "\n")
 
 
+def _check_world(agent: ResolvedAgent) -> None:
+    _world(agent)
+
+
 def train_main(argv: Sequence[str]) -> None:
     args = build_parser().parse_args(list(argv))
+    draft = read_draft(args, study=True, run_keys=TRAIN_RUN_KEYS, prog=TRAIN)
+    study = build(draft, study=True, prog=TRAIN, check_env=_check_world)
+    if args.print_scenario:
+        print_scenario(draft)
+        return
     csv_path = _check_csv(args.csv) if args.csv else None
+    episodes = int(draft.values.get("episodes", 500))
+    runs = int(draft.values.get("runs", 100))
+    seed = int(draft.values.get("seed", 0))
     try:
-        env_id, rows = run(args)
-        import envs
-
-        has_goal = envs.goal_states(envs.make(args.env, **dict(args.env_args))) is not None
+        rows = run(study, args)
         if args.json:
-            print(to_json(env_id, args, rows, has_goal))
+            env = ",".join(map(str, draft.values.get("env", ["cliff"])))
+            print(to_json(rows, env, runs, episodes, seed))
         else:
-            print_table(env_id, args, rows, has_goal)
+            print_table(rows, runs, episodes, seed)
         if args.plot:
             plot(rows, sys.stderr if args.json else sys.stdout)
         if csv_path is not None:
             write_csv(csv_path, rows)
     except KeyboardInterrupt:
-        sys.stderr.write(f"{PROG} train: interrupted\n")
+        sys.stderr.write(f"{TRAIN}: interrupted\n")
         raise SystemExit(130) from None

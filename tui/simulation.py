@@ -14,7 +14,7 @@ import envs
 from agents.base import TDAgent, UpdateRecord
 from agents.training import StepRecord
 from envs.layout import Layout
-from tui.config import ExperimentConfig
+from tui.config import ExperimentConfig, ResolvedAgent
 
 
 class EpisodeHistory:
@@ -96,7 +96,8 @@ class Lane:
     """One agent on its own env instance."""
 
     index: int
-    name: str
+    spec: ResolvedAgent
+    """the agent's complete settings, its label and its env"""
     agent: TDAgent
     env: object
     layout: Layout
@@ -120,6 +121,10 @@ class Lane:
     def __post_init__(self) -> None:
         mask = None if self.transition is None else self.transition.action_mask
         self.action_mask = None if mask is None or mask.all() else mask
+
+    @property
+    def label(self) -> str:
+        return self.spec.label
 
     def greedy(self, state: int) -> list[int]:
         """The agent's greedy actions in ``state`` among the valid ones."""
@@ -207,28 +212,34 @@ class Simulation:
         self._optimal: dict[int, np.ndarray | None] = {}
         self.reset()
 
-    def _make_env(self) -> object:
+    def _make_env(self, spec: ResolvedAgent) -> object:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", envs.EnvRenamedWarning)
-            env = envs.make(self.config.env, **self.config.env_kwargs)
+            env = envs.make(spec.env, **spec.env_args)
         for w in caught:
             self.env_notice = str(w.message)
         return env
 
     def reset(self) -> None:
         """Fresh tables, the same seed: the run starts over exactly as before."""
-        children = np.random.SeedSequence(self.config.seed).spawn(len(self.config.agents))
+        specs = self.config.resolved()
+        children = np.random.SeedSequence(self.config.seed).spawn(len(specs))
         self.lanes = []
         self._optimal = {}
-        for i, name in enumerate(self.config.agents):
-            env = self._make_env()
+        for i, spec in enumerate(specs):
+            env = self._make_env(spec)
             n_s, n_a = env.observation_space.n, env.action_space.n  # type: ignore[attr-defined]
-            agent = self.config.make_agent(name, int(n_s), int(n_a))
-            self.lanes.append(Lane(i, name, agent, env, envs.layout(env),  # type: ignore[arg-type]
+            agent = spec.make_agent(int(n_s), int(n_a))
+            self.lanes.append(Lane(i, spec, agent, env, envs.layout(env),  # type: ignore[arg-type]
                                    children[i], transition=_transition(env)))
         self.title = self.lanes[0].layout.title
-        spec = getattr(self.lanes[0].env, "spec", None)
-        self.env_id = spec.id if spec is not None else self.config.env
+        ids = []
+        for lane in self.lanes:
+            gym_spec = getattr(lane.env, "spec", None)
+            ids.append(gym_spec.id if gym_spec is not None else lane.spec.env)
+        distinct = list(dict.fromkeys(ids))
+        self.env_id = distinct[0] if len(distinct) == 1 else \
+            " + ".join(distinct) if len(distinct) == 2 else f"{len(distinct)} envs"
 
     def step(self, n: int = 1) -> None:
         """``n`` steps for every lane."""

@@ -6,6 +6,7 @@ import numpy as np
 from textual_plotext import PlotextPlot
 
 from tui import colors
+from tui.plotting import nice_ticks
 from tui.simulation import Lane, decimate, moving_average
 
 WINDOW = 10
@@ -32,7 +33,7 @@ class LearningCurves(PlotextPlot):
         plt.clear_figure()
         plt.xlabel("episode")
         drawn = False
-        self.points = {lane.agent.label: len(lane.history) for lane in lanes}
+        self.points = {lane.label: len(lane.history) for lane in lanes}
         series = [lane.history.series() for lane in lanes]
         everything = np.concatenate([y for _, y, _ in series]) if series else np.zeros(0)
         if everything.size:
@@ -54,18 +55,8 @@ class LearningCurves(PlotextPlot):
             window = max(1, WINDOW // lane.history.stride)
             xa, ya = decimate(x, moving_average(y, window), MAX_POINTS)
             plt.plot(xa.tolist(), ya.tolist(), color=color, marker="braille",
-                     label=lane.agent.label)
+                     label=lane.label)
             drawn = True
         if not drawn:
             plt.title("no episode finished yet")
         self.refresh()
-
-
-def nice_ticks(n: int, count: int = 6) -> list[int]:
-    """Round episode numbers from 1 to about ``n``."""
-    if n <= 1:
-        return [1]
-    raw = n / count
-    magnitude = 10 ** int(np.floor(np.log10(raw))) if raw >= 1 else 1
-    step = next(m * magnitude for m in (1, 2, 5, 10) if m * magnitude >= raw)
-    return [1] + list(range(step, n + 1, step))

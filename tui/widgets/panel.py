@@ -43,7 +43,7 @@ class AgentPanel(Vertical):
         lane = self.app.simulation.lanes[self.index]  # type: ignore[attr-defined]
         color = colors.AGENT_COLORS[self.index % len(colors.AGENT_COLORS)]
         title = Text(fmt.lane_title(lane))
-        title.stylize(f"bold {color}", 0, len(lane.agent.label))
+        title.stylize(f"bold {color}", 0, len(lane.label))
         self.border_title = title
         self.border_subtitle = "focus" if self.has_class("focused") else ""
         caption = []

@@ -1,0 +1,249 @@
+"""The options the app and ``train`` share, read once: flags, agent specs, scenario files,
+presets. Everything is layered into a :class:`~tui.scenario.Draft` (a preset or a scenario
+file first, then the command line over it) and built into experiments; any bad value
+ends the program with one line naming the flag, the agent spec or the file and place.
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import sys
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any, NoReturn
+
+from tui.config import DEFAULT_AGENTS, AgentSettings, AgentSpec, ExperimentConfig, ResolvedAgent
+from tui.scenario import STUDY_KEYS, Draft, ScenarioError, load, preset_path
+from tui.settings import (
+    AGENT_SETTINGS,
+    RUN_BY_KEY,
+    SPEC_KEYS,
+    SettingError,
+    coerce,
+    did_you_mean,
+    normal_key,
+)
+
+PROG = "tabrl-tui"
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse, with its errors as one line and status 2."""
+
+    def error(self, message: str) -> NoReturn:
+        fail(message, self.prog)
+
+
+def fail(message: str, prog: str = PROG) -> NoReturn:
+    """One line naming what is wrong, and exit status 2."""
+    sys.stderr.write(f"{prog}: error: {message}\n")
+    raise SystemExit(2)
+
+
+def _env_arg(text: str) -> tuple[str, object]:
+    """KEY=VALUE for the env's constructor; VALUE is read as a bool, int, float or string."""
+    key, sep, raw = text.partition("=")
+    if not sep or not key.strip() or not key.strip().isidentifier():
+        raise argparse.ArgumentTypeError(f"must be KEY=VALUE, got {text!r}")
+    value: object = raw
+    if raw.lower() in ("true", "false"):
+        value = raw.lower() == "true"
+    else:
+        for kind in (int, float):
+            try:
+                value = kind(raw)
+                break
+            except ValueError:
+                continue
+    return key.strip(), value
+
+
+def add_experiment_options(parser: argparse.ArgumentParser, *, study: bool = False) -> None:
+    """The options both commands take; with ``study`` every setting (and ``--env``) takes a
+    comma-separated list. Defaults are None here: what nobody set comes from the scenario
+    file, then from the settings table."""
+    import agents
+    import envs
+
+    lists = " (a comma-separated list runs a study)" if study else ""
+    g = parser.add_argument_group("experiment")
+    g.add_argument("--scenario", metavar="FILE", help="a scenario TOML file (options given "
+                   "here override it)")
+    g.add_argument("--preset", metavar="NAME", help="a built-in scenario: tabrl-tui presets")
+    g.add_argument("--print-scenario", action="store_true",
+                   help="print the scenario this command line describes, as TOML, and exit")
+    g.add_argument("--env", metavar="NAME",
+                   help=f"an env: {', '.join(envs.ENVS)} or a Discrete gymnasium id "
+                        f"(default: cliff){lists}")
+    g.add_argument("--env-arg", action="append", type=_env_arg, metavar="KEY=VALUE",
+                   dest="env_args", default=[],
+                   help="repeatable: passed to the env, e.g. is_slippery=false")
+    g.add_argument("--agent", action="append", metavar="NAME[:KEY=VALUE,...]", dest="agents",
+                   help=f"repeatable: {', '.join(agents.agent_names())}, each with its own "
+                        "settings (sarsa:alpha=0.1,label=slow); default: q-learning and sarsa")
+    for setting in AGENT_SETTINGS:
+        default = setting.default
+        shown = f" (default {default})" if default not in (None, "") else ""
+        g.add_argument(setting.flag, dest=setting.field, metavar=setting.key.upper().replace("-", "_"),
+                       help=f"{setting.help}{shown}{lists}")
+    g.add_argument("--seed", help="the one seed (default 0)")
+
+
+def add_run_options(parser: argparse._ActionsContainer, keys: Sequence[str]) -> None:
+    """The run settings one command takes (speed for the app; episodes ... for train)."""
+    for key in keys:
+        setting = RUN_BY_KEY[key]
+        default = f" (default {setting.default})" if setting.default is not None else ""
+        parser.add_argument(setting.flag, dest=setting.field, metavar="N",
+                            help=f"{setting.help.split(': ', 1)[-1]}{default}")
+
+
+# -- from the command line to a draft -------------------------------------------------------
+def read_draft(args: argparse.Namespace, *, study: bool, run_keys: Sequence[str],
+               prog: str) -> Draft:
+    """The preset or scenario file, then the command line over it."""
+    if args.preset and args.scenario:
+        fail("--preset and --scenario: give one of them", prog)
+    try:
+        if args.preset:
+            draft = load(preset_path(args.preset), label=f"preset {args.preset}")
+        elif args.scenario:
+            draft = load(args.scenario)
+        else:
+            draft = Draft()
+    except ScenarioError as exc:
+        fail(str(exc), prog)
+    for setting in (RUN_BY_KEY["env"], *AGENT_SETTINGS):
+        text = getattr(args, setting.field, None)
+        if text is None:
+            continue
+        if not study and "," in text:
+            fail(f"{setting.flag}: a comma-separated list runs a study, in {PROG} train", prog)
+        try:
+            values = [coerce(setting, t, from_text=True) for t in _split(text, study)]
+        except SettingError as exc:
+            fail(exc.named(setting.flag), prog)
+        draft.set(setting.key, values, setting.flag)
+    for key in ("seed", *run_keys):
+        setting = RUN_BY_KEY[key]
+        text = getattr(args, setting.field, None)
+        if text is not None:
+            try:
+                draft.set(key, coerce(setting, text, from_text=True), setting.flag)
+            except SettingError as exc:
+                fail(exc.named(setting.flag), prog)
+    if args.env_args:
+        draft.env_args = {**draft.env_args, **dict(args.env_args)}
+        draft.env_args_origin = "--env-arg"
+    if args.agents:
+        draft.agents = [parse_agent(text, prog) for text in args.agents]
+        draft.agent_origin = [f"--agent {text!r}" for text in args.agents]
+    if draft.agents is None:
+        draft.agents = [AgentSpec(name) for name in DEFAULT_AGENTS]
+        draft.agent_origin = ["--agent"] * len(DEFAULT_AGENTS)
+    return draft
+
+
+def _split(text: str, study: bool) -> list[str]:
+    parts = [p.strip() for p in text.split(",")] if study else [text]
+    if not all(parts):
+        raise SettingError("", f"has an empty value in {text!r}")
+    return parts
+
+
+def parse_agent(text: str, prog: str = PROG) -> AgentSpec:
+    """``NAME[:KEY=VALUE[,KEY=VALUE...]]`` as an AgentSpec; a bad one ends the program with
+    a line naming the spec, the key and what it takes."""
+    where = f"--agent {text!r}"
+    name, colon, rest = text.partition(":")
+    if colon and not rest.strip():
+        fail(f"{where}: nothing after ':'; write NAME:KEY=VALUE", prog)
+    overrides: dict[str, Any] = {}
+    for item in (p.strip() for p in rest.split(",") if p.strip()):
+        key, sep, value = item.partition("=")
+        if not sep:
+            fail(f"{where}: {item!r} is not KEY=VALUE (a list of values goes in the shared "
+                 f"option, e.g. --alpha 0.1,0.5)", prog)
+        key = normal_key(key)
+        if key not in SPEC_KEYS:
+            fail(f"{where}: unknown key {key!r}; valid: {', '.join(SPEC_KEYS)}"
+                 + did_you_mean(key, SPEC_KEYS), prog)
+        try:
+            overrides[key] = coerce(SPEC_KEYS[key], value, from_text=True)
+        except SettingError as exc:
+            fail(f"{where}: {exc}", prog)
+    try:
+        return AgentSpec(name.strip(), overrides)
+    except SettingError as exc:
+        fail(f"{where}: {exc.detail if exc.key == 'algorithm' else exc}", prog)
+
+
+# -- from a draft to experiments --------------------------------------------------------------
+@dataclass(frozen=True)
+class Study:
+    """The experiments a draft describes: one per combination of listed values."""
+
+    configs: list[tuple[dict[str, Any], ExperimentConfig]]
+    """(the values of this combination by key, the experiment)"""
+    varied: list[str]
+    """the keys with more than one value"""
+    draft: Draft
+
+
+def build(draft: Draft, *, study: bool, prog: str,
+          check_env: Callable[[ResolvedAgent], None] | None = None) -> Study:
+    """Every combination of the draft's lists as an ExperimentConfig (one unless ``study``);
+    ``check_env`` is called once per distinct env, its ValueError reported where that env
+    was written."""
+    lists = {key: draft.values.get(key, [_default(key)]) for key in STUDY_KEYS}
+    varied = [key for key in STUDY_KEYS if len(lists[key]) > 1]
+    if varied and not study:
+        key = varied[0]
+        fail(f"{draft.where(key)}: {key} has {len(lists[key])} values; a list runs a study, "
+             f"in tabrl-tui train", prog)
+    configs = []
+    checked: set[tuple[str, str]] = set()
+    for values in itertools.product(*(lists[k] for k in STUDY_KEYS)):
+        combo = dict(zip(STUDY_KEYS, values, strict=True))
+        shared = {k: v for k, v in combo.items() if k != "env"}
+        try:
+            config = ExperimentConfig(
+                env=combo["env"], agents=tuple(draft.agents or ()),
+                shared=AgentSettings.from_keys(shared), seed=draft.values.get("seed", 0),
+                env_kwargs=dict(draft.env_args), max_agents=None if study else 4)
+        except SettingError as exc:
+            where = draft.where(exc.key) if exc.key != "agent" else _agents_where(draft)
+            fail(f"{where}: {exc.detail}" if exc.sep == ": " else exc.named(where), prog)
+        if check_env is not None:
+            for index, agent in enumerate(config.resolved()):
+                made = (agent.env, repr(sorted(agent.env_args.items())))
+                if made in checked:
+                    continue
+                checked.add(made)
+                try:
+                    check_env(agent)
+                except ValueError as exc:
+                    own = "env" in config.agents[index].overrides
+                    where = draft.agent_origin[index] if own else draft.where("env")
+                    fail(f"{where}: {exc}", prog)
+        configs.append((combo, config))
+    return Study(configs, varied, draft)
+
+
+def _agents_where(draft: Draft) -> str:
+    """The flag or the file the agents came from."""
+    first = draft.agent_origin[0] if draft.agent_origin else "--agent"
+    return "--agent" if first.startswith("--agent") else first.split(": [[agent]]")[0]
+
+
+def _default(key: str) -> Any:
+    from tui.settings import BY_KEY
+
+    return (BY_KEY.get(key) or RUN_BY_KEY[key]).default
+
+
+def print_scenario(draft: Draft) -> None:
+    from tui.scenario import dump
+
+    sys.stdout.write(dump(draft))

@@ -1,0 +1,244 @@
+"""Scenario files: an experiment written down as TOML, and the presets shipped as such files.
+
+A scenario holds ``env``, ``env-args``, ``seed``, ``speed`` (the app), ``episodes``,
+``runs`` and ``max-steps`` (``train``), the shared settings by key, and one ``[[agent]]``
+table per agent with the keys of an agent spec (``algorithm`` first). In ``train`` a
+shared setting (and ``env``) may be a list: a parameter study over its values.
+
+:func:`load` reads a file into a :class:`Draft` (every value checked, every error one line
+naming the file and the place); :func:`dump` writes a draft back as TOML.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from tui.config import AgentSpec
+from tui.settings import (
+    AGENT_SETTINGS,
+    BY_KEY,
+    RUN_BY_KEY,
+    RUN_SETTINGS,
+    SPEC_KEYS,
+    SettingError,
+    coerce,
+    did_you_mean,
+)
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - Python 3.10
+    import tomli as tomllib
+
+PRESET_DIR = Path(__file__).with_name("presets")
+#: the presets, in the order `tabrl-tui presets` lists them
+PRESETS = ("cliff", "frozenlake", "windy", "windy-moves", "maxbias", "epsilon-schedules",
+           "double-q", "n-step", "adaptive-alpha", "exploration")
+#: keys that may hold a list of values (a study, in train)
+STUDY_KEYS = ("env", *(s.key for s in AGENT_SETTINGS))
+TOP_KEYS = ("description", "env-args", "agent", *RUN_BY_KEY, *BY_KEY)
+AGENT_KEYS = ("algorithm", "env-args", *SPEC_KEYS)
+
+
+class ScenarioError(ValueError):
+    """A scenario that cannot be used; the message is the whole line to show."""
+
+
+@dataclass
+class Draft:
+    """An experiment as written, before it is built: values by key, with where each came
+    from, so that an error names the flag or the file (and the ``[[agent]]``) to fix."""
+
+    values: dict[str, Any] = field(default_factory=dict)
+    """run settings and shared settings by key; study keys hold lists"""
+    origin: dict[str, str] = field(default_factory=dict)
+    """key -> the flag (``--alpha``) or the file it was set by"""
+    env_args: dict[str, Any] = field(default_factory=dict)
+    env_args_origin: str = "--env-arg"
+    agents: list[AgentSpec] | None = None
+    agent_origin: list[str] = field(default_factory=list)
+    """per agent: ``--agent 'sarsa:alpha=0.1'`` or ``FILE: [[agent]] 2``"""
+    description: str = ""
+
+    def set(self, key: str, value: Any, origin: str) -> None:
+        self.values[key] = value
+        self.origin[key] = origin
+
+    def where(self, key: str) -> str:
+        """Where a shared value was written: its flag when nobody wrote it."""
+        return self.origin.get(key, f"--{key}")
+
+
+def preset_path(name: str) -> Path:
+    """The file of a built-in preset, or ScenarioError naming the valid ones."""
+    if name not in PRESETS:
+        raise ScenarioError(f"--preset: unknown preset {name!r}; valid: {', '.join(PRESETS)}"
+                            + did_you_mean(name, PRESETS))
+    return PRESET_DIR / f"{name}.toml"
+
+
+def presets() -> dict[str, str]:
+    """Each preset's one-line description."""
+    out = {}
+    for name in PRESETS:
+        data = tomllib.loads(preset_path(name).read_text(encoding="utf-8"))
+        out[name] = str(data.get("description", ""))
+    return out
+
+
+def load(path: str | Path, draft: Draft | None = None, *, label: str | None = None) -> Draft:
+    """Read a scenario file into ``draft`` (a new one by default); ScenarioError on any
+    problem, naming the file (``label``, if given, instead of its path)."""
+    path = Path(path)
+    name = label or str(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ScenarioError(f"--scenario: {name}: no such file") from None
+    except IsADirectoryError:
+        raise ScenarioError(f"--scenario: {name} is a directory") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ScenarioError(f"--scenario: cannot read {name}: {exc}") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{name}: not valid TOML: {exc}") from None
+    return from_mapping(data, name, draft)
+
+
+def from_mapping(data: dict[str, Any], name: str, draft: Draft | None = None) -> Draft:
+    """A parsed scenario into ``draft``, every key and value checked."""
+    draft = draft if draft is not None else Draft()
+    for key, value in data.items():
+        if key not in TOP_KEYS:
+            kind = "table" if isinstance(value, dict) else "key"
+            shown = f"[{key}]" if kind == "table" else repr(key)
+            raise ScenarioError(f"{name}: unknown {kind} {shown}" + did_you_mean(key, TOP_KEYS))
+        if key == "description":
+            if not isinstance(value, str):
+                raise ScenarioError(f"{name}: description must be a string, got {value!r}")
+            draft.description = value
+        elif key == "env-args":
+            draft.env_args = {**draft.env_args, **_env_args(value, name)}
+            draft.env_args_origin = name
+        elif key == "agent":
+            draft.agents, draft.agent_origin = _agents(value, name)
+        else:
+            draft.set(key, _value(key, value, name), name)
+    return draft
+
+
+def _value(key: str, value: Any, name: str) -> Any:
+    setting = RUN_BY_KEY.get(key) or BY_KEY[key]
+    try:
+        if key in STUDY_KEYS:
+            items = value if isinstance(value, list) else [value]
+            if not items:
+                raise SettingError(key, "is an empty list")
+            return [coerce(setting, v) for v in items]
+        return coerce(setting, value)
+    except SettingError as exc:
+        raise ScenarioError(f"{name}: {exc}") from None
+
+
+def _env_args(value: Any, where: str) -> dict[str, Any]:
+    if not isinstance(value, dict):
+        raise ScenarioError(f"{where}: env-args must be a table of constructor arguments, "
+                            f"got {value!r}")
+    for k, v in value.items():
+        if isinstance(v, dict | list):
+            raise ScenarioError(f"{where}: env-args.{k} must be a number, string or boolean")
+    return dict(value)
+
+
+def _agents(value: Any, name: str) -> tuple[list[AgentSpec], list[str]]:
+    if not isinstance(value, list) or not all(isinstance(t, dict) for t in value):
+        raise ScenarioError(f"{name}: agent must be an array of tables: write [[agent]]")
+    specs, origins = [], []
+    for i, table in enumerate(value, start=1):
+        where = f"{name}: [[agent]] {i}"
+        table = dict(table)
+        for key in table:
+            if key not in AGENT_KEYS:
+                raise ScenarioError(f"{where}: unknown key {key!r}" + did_you_mean(key, AGENT_KEYS))
+        if "algorithm" not in table:
+            raise ScenarioError(f"{where}: algorithm is missing (q-learning, sarsa, ...)")
+        algorithm = table.pop("algorithm")
+        env_args = _env_args(table.pop("env-args"), where) if "env-args" in table else None
+        for key, v in table.items():
+            if isinstance(v, list):
+                raise ScenarioError(f"{where}: {key} must be one value; a list runs a study "
+                                    f"in the shared settings")
+        try:
+            specs.append(AgentSpec(str(algorithm), table, env_args))
+        except SettingError as exc:
+            raise ScenarioError(f"{where}: {exc.detail if exc.key == 'algorithm' else exc}") from None
+        origins.append(where)
+    return specs, origins
+
+
+# -- writing ------------------------------------------------------------------------------
+def toml_value(value: Any) -> str:
+    """One value as TOML (strings, numbers, booleans, lists and inline tables)."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        if math.isnan(value):
+            return "nan"
+        if math.isinf(value):
+            return "inf" if value > 0 else "-inf"
+        return repr(value)
+    if isinstance(value, str):
+        return json.dumps(value, ensure_ascii=False)
+    if isinstance(value, list | tuple):
+        return "[" + ", ".join(toml_value(v) for v in value) + "]"
+    if isinstance(value, dict):
+        return "{ " + ", ".join(f"{_toml_key(k)} = {toml_value(v)}" for k, v in value.items()) + " }"
+    raise TypeError(f"cannot write {value!r} as TOML")
+
+
+def _toml_key(key: str) -> str:
+    bare = key.replace("-", "").replace("_", "").isalnum() and key.isascii()
+    return key if bare else json.dumps(key)
+
+
+def dump(draft: Draft) -> str:
+    """The draft as a scenario file: every run and shared setting, then the agents."""
+    lines = ["# A tabrl scenario: tabrl-tui --scenario FILE, or tabrl-tui train --scenario FILE.",
+             "# Options on the command line override what is written here."]
+    if draft.description:
+        lines.append(f"description = {toml_value(draft.description)}")
+    for setting in RUN_SETTINGS:
+        value = draft.values.get(setting.key, [setting.default] if setting.key in STUDY_KEYS
+                                 else setting.default)
+        if value is None:
+            continue
+        lines.append(f"{setting.key} = {toml_value(_scalar(setting.key, value))}")
+    lines.append("")
+    lines.append("# the shared settings: every agent's, unless its [[agent]] table says otherwise")
+    for setting in AGENT_SETTINGS:
+        value = draft.values.get(setting.key, [setting.default])
+        lines.append(f"{setting.key} = {toml_value(_scalar(setting.key, value))}")
+    if draft.env_args:
+        lines += ["", "[env-args]"]
+        lines += [f"{_toml_key(k)} = {toml_value(v)}" for k, v in draft.env_args.items()]
+    for spec in draft.agents or []:
+        lines += ["", "[[agent]]", f"algorithm = {toml_value(spec.algorithm)}"]
+        lines += [f"{k} = {toml_value(v)}" for k, v in spec.overrides.items()]
+        if spec.env_args is not None:
+            lines.append(f"env-args = {toml_value(dict(spec.env_args))}")
+    return "\n".join(lines) + "\n"
+
+
+def _scalar(key: str, value: Any) -> Any:
+    """A one-value list is written as the value itself."""
+    if key in STUDY_KEYS and isinstance(value, list) and len(value) == 1:
+        return value[0]
+    return value
