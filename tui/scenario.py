@@ -159,6 +159,8 @@ def _env_args(value: Any, where: str) -> dict[str, Any]:
 def _agents(value: Any, name: str) -> tuple[list[AgentSpec], list[str]]:
     if not isinstance(value, list) or not all(isinstance(t, dict) for t in value):
         raise ScenarioError(f"{name}: agent must be an array of tables: write [[agent]]")
+    if not value:
+        raise ScenarioError(f"{name}: no agent: write at least one [[agent]] table")
     specs, origins = [], []
     for i, table in enumerate(value, start=1):
         where = f"{name}: [[agent]] {i}"

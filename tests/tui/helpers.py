@@ -3,14 +3,23 @@
 from __future__ import annotations
 
 from tui.app import TabrlApp
-from tui.config import ExperimentConfig
+from tui.config import AgentSettings, ExperimentConfig
 from tui.simulation import Simulation
 
 
 def make_app(env: str = "cliff", agents: tuple[str, ...] = ("q-learning", "sarsa"),
-             seed: int = 0, **params: object) -> TabrlApp:
-    config = ExperimentConfig(env=env, agents=agents, seed=seed, **params)  # type: ignore[arg-type]
+             seed: int = 0, **shared: object) -> TabrlApp:
+    config = ExperimentConfig(env=env, agents=agents, seed=seed,  # type: ignore[arg-type]
+                              shared=AgentSettings(**shared))  # type: ignore[arg-type]
     return TabrlApp(Simulation(config), paused=True, show_rates=False)
+
+
+def preset_app(name: str) -> TabrlApp:
+    """The app as ``tabrl-tui --preset NAME --paused`` opens it."""
+    from tui.cli import app_config, build_parser
+
+    config, speed = app_config(build_parser().parse_args(["--preset", name]))
+    return TabrlApp(Simulation(config), speed=speed, paused=True, show_rates=False)
 
 
 def advance(app: TabrlApp, episodes: int = 0, steps: int = 0) -> None:

@@ -7,7 +7,7 @@ from collections.abc import Callable
 import pytest
 from textual.pilot import Pilot
 
-from tests.tui.helpers import advance, make_app
+from tests.tui.helpers import advance, make_app, preset_app
 
 SIZE = (120, 40)
 
@@ -67,3 +67,9 @@ def test_large_160x50_four_agents(snap_compare: Callable) -> None:
 
 def test_too_small_terminal(snap_compare: Callable) -> None:
     assert snap_compare(make_app(), terminal_size=(70, 20), run_before=_before())
+
+
+@pytest.mark.parametrize(("preset", "episodes"),
+                         [("windy-moves", 150), ("epsilon-schedules", 300), ("n-step", 100)])
+def test_presets(snap_compare: Callable, preset: str, episodes: int) -> None:
+    assert snap_compare(preset_app(preset), terminal_size=SIZE, run_before=_before(episodes, 3))

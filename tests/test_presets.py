@@ -1,0 +1,116 @@
+"""Every preset: it opens in the app, and ``train --preset NAME`` shows the claim its file
+states, averaged over the preset's runs and asserted as a range."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from tests.tui.helpers import preset_app
+from tui.cli import main
+from tui.scenario import PRESET_DIR, PRESETS, presets
+
+
+def _train(capsys: pytest.CaptureFixture[str], name: str) -> dict[str, dict]:
+    main(["train", "--preset", name, "--json"])
+    out = json.loads(capsys.readouterr().out)
+    return {row["label"]: row for row in out["results"]}
+
+
+def _mean(row: dict, key: str, part: slice) -> float:
+    return float(np.mean(row[key][part]))
+
+
+def test_the_preset_files_are_the_listed_ones() -> None:
+    assert sorted(p.stem for p in PRESET_DIR.glob("*.toml")) == sorted(PRESETS)
+    for name, description in presets().items():
+        text = (PRESET_DIR / f"{name}.toml").read_text()
+        assert description and "# Claim (tested)" in text and "# Watch for" in text, name
+
+
+@pytest.mark.parametrize("name", PRESETS)
+async def test_every_preset_opens_in_the_app(name: str) -> None:
+    app = preset_app(name)
+    async with app.run_test(size=(120, 40)) as pilot:
+        await pilot.press("n", "n")
+        lanes = app.simulation.lanes
+        assert 1 <= len(lanes) <= 4
+        assert all(lane.total_steps == 2 for lane in lanes)
+        assert len({lane.label for lane in lanes}) == len(lanes)
+
+
+def test_cliff(capsys: pytest.CaptureFixture[str]) -> None:
+    rows = _train(capsys, "cliff")
+    q, sarsa = rows["Q-learning"], rows["SARSA"]
+    assert sarsa["mean_return_last_100"] > q["mean_return_last_100"] + 10
+    assert -30 < sarsa["mean_return_last_100"] < -20 and -55 < q["mean_return_last_100"] < -45
+    assert q["greedy_return"] == -13.0
+
+
+def test_frozenlake(capsys: pytest.CaptureFixture[str]) -> None:
+    for row in _train(capsys, "frozenlake").values():
+        assert row["success_rate_last_100"] >= 0.95 and row["greedy_return"] >= 0.95
+
+
+def test_windy(capsys: pytest.CaptureFixture[str]) -> None:
+    row = _train(capsys, "windy")["SARSA"]
+    done_by_8000 = int((np.cumsum(row["lengths_mean"]) <= 8000).sum())
+    assert 145 <= done_by_8000 <= 180
+    assert -19 < row["start_value"] < -15.5 and row["start_value_optimal"] == -15.0
+
+
+def test_windy_moves(capsys: pytest.CaptureFixture[str]) -> None:
+    rows = _train(capsys, "windy-moves")
+    last = {label: _mean(row, "lengths_mean", slice(-100, None)) for label, row in rows.items()}
+    assert last["king's moves"] < last["four moves"] - 5
+    assert last["king's moves + stay"] < last["four moves"] - 5
+    assert last["stochastic wind"] > last["king's moves"] + 10
+    assert rows["four moves"]["start_value_optimal"] == -15.0
+    assert rows["king's moves"]["start_value_optimal"] == -7.0
+
+
+def test_maxbias(capsys: pytest.CaptureFixture[str]) -> None:
+    rows = _train(capsys, "maxbias")
+    # an episode is 2 steps when the agent went left from A, 1 when it went right
+    left = {label: _mean(row, "lengths_mean", slice(0, 50)) - 1 for label, row in rows.items()}
+    assert left["Q-learning"] > 0.7 and left["Double Q"] < 0.4
+    late = {label: _mean(row, "lengths_mean", slice(-100, None)) - 1 for label, row in rows.items()}
+    assert late["Double Q"] < 0.12 and late["Q-learning"] < 0.25
+
+
+def test_epsilon_schedules(capsys: pytest.CaptureFixture[str]) -> None:
+    rows = _train(capsys, "epsilon-schedules")
+    constant = rows["constant 0.1"]["mean_return_last_100"]
+    for label in ("linear", "exponential", "step"):
+        assert rows[label]["mean_return_last_100"] > constant + 10, label
+
+
+def test_double_q(capsys: pytest.CaptureFixture[str]) -> None:
+    rows = _train(capsys, "double-q")
+    q, double = rows["Q-learning"], rows["Double Q"]
+    assert q["start_value_optimal"] == double["start_value_optimal"] == 0.0
+    assert q["start_value"] > 0.05
+    assert abs(double["start_value"]) < q["start_value"] / 4
+
+
+def test_n_step(capsys: pytest.CaptureFixture[str]) -> None:
+    rows = _train(capsys, "n-step")
+    early = {label: _mean(row, "returns_mean", slice(0, 200)) for label, row in rows.items()}
+    assert early["3-step SARSA"] > early["1-step SARSA"] + 0.1
+    assert early["5-step SARSA"] > early["1-step SARSA"] + 0.1
+
+
+def test_adaptive_alpha(capsys: pytest.CaptureFixture[str]) -> None:
+    rows = _train(capsys, "adaptive-alpha")
+    fixed, adaptive = rows["fixed alpha 0.1"], rows["adaptive alpha"]
+    assert _mean(adaptive, "returns_mean", slice(0, 200)) > _mean(fixed, "returns_mean", slice(0, 200)) + 20
+    assert fixed["mean_return_last_100"] > adaptive["mean_return_last_100"] + 10
+
+
+def test_exploration(capsys: pytest.CaptureFixture[str]) -> None:
+    rows = _train(capsys, "exploration")
+    eps = rows["epsilon-greedy 0.1"]["mean_return_last_100"]
+    for label in ("Boltzmann 0.5", "UCB 2"):
+        assert rows[label]["mean_return_last_100"] > eps + 20, label
