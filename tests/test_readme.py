@@ -31,3 +31,18 @@ def test_readme_quick_start_has_two_commands() -> None:
         "pip install . && tabrl-tui",
         'pip install ".[test]" && pytest',
     ]
+
+
+def test_readme_scenario_example_opens_and_every_preset_is_listed(tmp_path: Path) -> None:
+    from tui.cli import app_config, build_parser
+    from tui.scenario import PRESETS
+
+    text = README.read_text()
+    (block,) = re.findall(r"```toml\n(.*?)```", text, re.S)
+    path = tmp_path / "readme.toml"
+    path.write_text(block)
+    config, _ = app_config(build_parser().parse_args(["--scenario", str(path)]))
+    assert [a.label for a in config.resolved()] == ["four moves", "king's moves"]
+    assert [a.env for a in config.resolved()] == ["windy", "windy-kings"]
+    rows = re.findall(r"^\| `([a-z0-9-]+)` \|", text[text.index("### The chapter's experiments"):], re.M)
+    assert rows[:len(PRESETS)] == list(PRESETS)
