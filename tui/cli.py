@@ -89,7 +89,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     args = build_parser().parse_args(argv)
     if args.print_scenario:
         draft = read_draft(args, study=False, run_keys=APP_RUN_KEYS, prog=PROG)
-        build(draft, study=False, prog=PROG)  # refuse what would not run
+        build(draft, study=False, prog=PROG, check_env=check_env)  # refuse what would not run
         _print_scenario(draft)
         return
     config, speed = app_config(args)

@@ -9,7 +9,7 @@ table in :mod:`tui.settings`, so a bad value is reported before any screen is dr
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import agents
@@ -18,7 +18,7 @@ from agents.schedules import Schedule, make_schedule
 from tui.settings import (
     AGENT_SETTINGS,
     BY_KEY,
-    FIELD_TO_KEY,
+    RUN_BY_KEY,
     SPEC_KEYS,
     SettingError,
     coerce,
@@ -198,8 +198,6 @@ class ExperimentConfig:
         if self.max_agents is not None and len(specs) > self.max_agents:
             raise SettingError("agent", f"the app shows 1 to {self.max_agents} agents, "
                                f"got {len(specs)}", sep=": ")
-        from tui.settings import RUN_BY_KEY
-
         object.__setattr__(self, "seed", coerce(RUN_BY_KEY["seed"], self.seed))
         object.__setattr__(self, "env", coerce(RUN_BY_KEY["env"], self.env))
 
@@ -230,13 +228,6 @@ class ExperimentConfig:
         name = base_label(spec.algorithm, settings)
         return name + (" · " + ", ".join(differs) if differs else "")
 
-    def with_shared(self, **changes: Any) -> ExperimentConfig:
-        """The same experiment with some shared settings changed (by field name)."""
-        unknown = set(changes) - {f.name for f in fields(AgentSettings)}
-        if unknown:
-            raise ValueError(f"not shared settings: {', '.join(sorted(unknown))}")
-        return replace(self, shared=replace(self.shared, **changes))
-
 
 def _unique_labels(resolved: Sequence[ResolvedAgent]) -> list[ResolvedAgent]:
     seen: dict[str, int] = {}
@@ -247,6 +238,3 @@ def _unique_labels(resolved: Sequence[ResolvedAgent]) -> list[ResolvedAgent]:
         out.append(agent if count == 1 else replace(agent, label=f"{agent.label} #{count}"))
     return out
 
-
-__all__ = ["AgentSettings", "AgentSpec", "ExperimentConfig", "ResolvedAgent", "FIELD_TO_KEY",
-           "base_label"]

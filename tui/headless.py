@@ -427,14 +427,10 @@ def plot(rows: list[Row], stream: Any) -> None:
     stream.write(text + "\n")
 
 
-def _check_world(agent: ResolvedAgent) -> None:
-    _world(agent)
-
-
 def train_main(argv: Sequence[str]) -> None:
     args = build_parser().parse_args(list(argv))
     draft = read_draft(args, study=True, run_keys=TRAIN_RUN_KEYS, prog=TRAIN)
-    study = build(draft, study=True, prog=TRAIN, check_env=_check_world)
+    study = build(draft, study=True, prog=TRAIN, check_env=_world)
     if args.print_scenario:
         print_scenario(draft)
         return

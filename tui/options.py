@@ -17,6 +17,7 @@ from tui.config import DEFAULT_AGENTS, AgentSettings, AgentSpec, ExperimentConfi
 from tui.scenario import STUDY_KEYS, Draft, ScenarioError, load, preset_path
 from tui.settings import (
     AGENT_SETTINGS,
+    BY_KEY,
     RUN_BY_KEY,
     SPEC_KEYS,
     SettingError,
@@ -192,7 +193,7 @@ class Study:
 
 
 def build(draft: Draft, *, study: bool, prog: str,
-          check_env: Callable[[ResolvedAgent], None] | None = None) -> Study:
+          check_env: Callable[[ResolvedAgent], object] | None = None) -> Study:
     """Every combination of the draft's lists as an ExperimentConfig (one unless ``study``);
     ``check_env`` is called once per distinct env, its ValueError reported where that env
     was written."""
@@ -238,8 +239,6 @@ def _agents_where(draft: Draft) -> str:
 
 
 def _default(key: str) -> Any:
-    from tui.settings import BY_KEY
-
     return (BY_KEY.get(key) or RUN_BY_KEY[key]).default
 
 
