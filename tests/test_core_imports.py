@@ -30,14 +30,15 @@ def test_agents_alone_needs_only_numpy() -> None:
     assert out.stdout.strip() == "False"
 
 
-def test_train_runs_a_preset_without_textual(tmp_path: object) -> None:
+def test_train_runs_a_preset_without_textual() -> None:
     """`tabrl-tui train` (its options, scenarios and presets included) never imports textual."""
     code = (
         "import sys, contextlib, io\n"
         "from tui.cli import main\n"
         "with contextlib.redirect_stdout(io.StringIO()):\n"
         "    main(['train', '--preset', 'cliff', '--runs', '2', '--episodes', '5', '--json'])\n"
-        "print(','.join(sorted(m for m in sys.modules if m.split('.')[0] in ('textual', 'textual_plotext'))))\n"
+        "ui = ('textual', 'textual_plotext')\n"
+        "print(','.join(sorted(m for m in sys.modules if m.split('.')[0] in ui)))\n"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == ""
