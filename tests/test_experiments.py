@@ -65,6 +65,11 @@ alpha = 0.2
         ("alpha = [0.1, 0.5]\n", "alpha has 2 values; a list runs a study, in tabrl-tui train"),
         ("env = 'nope'\n", "unknown env 'nope'"),
         ("[[agent]]\nalgorithm='sarsa'\n" * 5, "the app shows 1 to 4 agents, got 5"),
+        ("[[agent]]\nalgorithm = 'sarsa'\nenv-args = { is_slippery = false }\n",
+         "[[agent]] 1: env-args needs env"),
+        ("[[agent]]\nalgorithm = 'sarsa'\nenv = 'frozenlake'\nenv-args = { bogus = 1 }\n",
+         "[[agent]] 1: bad arguments for 'frozenlake'"),
+        ("speed = 0\n", "speed must be an integer in [1, 1000], got 0"),
     ],
 )
 def test_bad_scenarios_give_one_line_naming_the_file(tmp_path: Path, text: str, message: str) -> None:
@@ -182,3 +187,19 @@ def test_train_bad_specs_and_files(tmp_path: Path) -> None:
     path.write_text("[[agent]]\nalgorithm = 'sarsa'\nalpha = [0.1, 0.2]\n")
     line = _one_line_error(_run("train", "--scenario", str(path)))
     assert "[[agent]] 1: alpha must be one value; a list runs a study in the shared settings" in line
+
+
+def test_an_agent_on_its_own_env_takes_its_own_env_args(tmp_path: Path) -> None:
+    from tui.cli import app_config, build_parser
+    from tui.simulation import Simulation
+
+    path = tmp_path / "own.toml"
+    path.write_text("env = 'frozenlake'\n[env-args]\nmap_name = '8x8'\n"
+                    "[[agent]]\nalgorithm = 'sarsa'\n"
+                    "[[agent]]\nalgorithm = 'sarsa'\nenv = 'frozenlake'\n"
+                    "env-args = { is_slippery = false }\n")
+    config, _ = app_config(build_parser().parse_args(["--scenario", str(path)]))
+    shared, own = Simulation(config).lanes
+    assert shared.layout.rows == 8 and shared.layout.slippery
+    assert own.layout.rows == 4 and not own.layout.slippery
+    assert own.label == "SARSA · env=frozenlake"
