@@ -46,7 +46,3 @@ class RandomStream:
             return items[0]
         return items[self.below(len(items))]
 
-
-def as_stream(seed: SeedLike | RandomStream) -> RandomStream:
-    """A stream for ``seed``; a stream passed in is used as it is."""
-    return seed if isinstance(seed, RandomStream) else RandomStream(seed)

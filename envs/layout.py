@@ -90,12 +90,6 @@ class Layout:
         assert self.cols is not None
         return self.cells[row * self.cols + col]
 
-    def state_name(self, state: int) -> str:
-        if self.state_names:
-            return self.state_names[state]
-        pos = self.position(state)
-        return str(state) if pos is None else f"{state} ({pos[0]},{pos[1]})"
-
     def actual_move(self, state: int, next_state: int) -> str:
         """The glyph of the move from ``state`` to ``next_state`` ('·' for none, '?' if unknown)."""
         a, b = self.position(state), self.position(next_state)

@@ -130,5 +130,12 @@ def test_chapter_style_loop_runs_with_our_classes() -> None:
         rewards.append(total)
     assert agent.epsilon == pytest.approx(0.995**800)
     assert np.mean(rewards[-100:]) > 0.9
-    policy = [int(np.argmax(agent.Q[s])) for s in range(16)]
-    assert len(policy) == 16
+    # the chapter's argmax policy walks the frozen lake to the goal in the shortest 6 steps
+    state, _ = env.reset(seed=1)
+    path = [state]
+    while len(path) <= 16:
+        state, reward, terminated, _, _ = env.step(int(np.argmax(agent.Q[state])))
+        path.append(state)
+        if terminated:
+            break
+    assert (path[-1], reward, len(path) - 1) == (15, 1.0, 6)

@@ -232,7 +232,6 @@ class Simulation:
             agent = spec.make_agent(int(n_s), int(n_a))
             self.lanes.append(Lane(i, spec, agent, env, envs.layout(env),  # type: ignore[arg-type]
                                    children[i], transition=_transition(env)))
-        self.title = self.lanes[0].layout.title
         ids = []
         for lane in self.lanes:
             gym_spec = getattr(lane.env, "spec", None)

@@ -191,7 +191,7 @@ async def test_q_quits() -> None:
     async with app.run_test(size=SIZE) as pilot:
         await pilot.press("q")
         await pilot.pause()
-    assert app.return_code == 0 or app.return_code is None
+    assert app.return_code == 0 and not app.is_running
 
 
 async def test_same_seed_same_screen_numbers() -> None:
