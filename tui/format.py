@@ -93,10 +93,16 @@ def exploration_text(lane: Lane) -> str:
     return f"{'ε' if name == 'epsilon' else 'τ'} {value:.3f}"
 
 
-def lane_title(lane: Lane) -> str:
+def lane_title(lane: Lane, width: int | None = None) -> str:
+    """Label, step size, discount and the exploration value now; where ``width`` is too
+    narrow for all of it, α and γ give way first (the label names what differs, and the
+    exploration value is the one that changes as it learns)."""
     agent = lane.agent
     alpha = "adaptive" if agent.alpha == "adaptive" else f"{agent.alpha:.2f}"
-    return f"{lane.label} · α {alpha} γ {agent.gamma:.2f} {exploration_text(lane)}"
+    full = f"{lane.label} · α {alpha} γ {agent.gamma:.2f} {exploration_text(lane)}"
+    if width is None or len(full) <= width:
+        return full
+    return f"{lane.label} · {exploration_text(lane)}"
 
 
 def lane_stats(lane: Lane, width: int = 80) -> str:

@@ -180,3 +180,14 @@ def test_presets_command_lists_every_preset() -> None:
     assert names == ["cliff", "frozenlake", "windy", "windy-moves", "maxbias", "epsilon-schedules",
                      "double-q", "n-step", "adaptive-alpha", "exploration"]
     assert "Example 6.6" in out.stdout
+
+
+def test_a_narrow_panel_title_keeps_the_label_and_the_exploration_value() -> None:
+    from tui.format import lane_title
+    from tui.simulation import Simulation
+
+    config, _ = _config("--agent", "q-learning:schedule=linear,rate=0.004", "--epsilon", "1")
+    lane = Simulation(config).lanes[0]
+    full = "Q-learning · schedule=linear, rate=0.004 · α 0.50 γ 1.00 ε 1.000"
+    assert lane_title(lane) == lane_title(lane, len(full)) == full
+    assert lane_title(lane, 50) == "Q-learning · schedule=linear, rate=0.004 · ε 1.000"

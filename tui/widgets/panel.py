@@ -42,7 +42,7 @@ class AgentPanel(Vertical):
             return
         lane = self.app.simulation.lanes[self.index]  # type: ignore[attr-defined]
         color = colors.AGENT_COLORS[self.index % len(colors.AGENT_COLORS)]
-        title = Text(fmt.lane_title(lane))
+        title = Text(fmt.lane_title(lane, (self.outer_size.width or 80) - 6))
         title.stylize(f"bold {color}", 0, len(lane.label))
         self.border_title = title
         self.border_subtitle = "focus" if self.has_class("focused") else ""
