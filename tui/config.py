@@ -139,11 +139,6 @@ class AgentSpec:
         if self.env_args is not None and "env" not in checked:
             raise SettingError("env-args", "needs env: the shared env takes the shared env-args")
 
-    def text(self) -> str:
-        """The spec as ``--agent`` takes it: ``sarsa:alpha=0.1,label=slow``."""
-        keys = ",".join(f"{k}={format_value(v)}" for k, v in self.overrides.items())
-        return self.algorithm + (f":{keys}" if keys else "")
-
 
 @dataclass(frozen=True)
 class ResolvedAgent:
