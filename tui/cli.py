@@ -52,7 +52,7 @@ def app_config(args: argparse.Namespace) -> tuple[ExperimentConfig, int]:
     """The experiment and the speed the command line (and its scenario) describe."""
     draft = read_draft(args, study=False, run_keys=APP_RUN_KEYS, prog=PROG)
     study = build(draft, study=False, prog=PROG, check_env=check_env)
-    return study.configs[0][1], int(draft.values.get("speed", 20))
+    return study.configs[0][1], draft.get("speed")
 
 
 def build_simulation(config: ExperimentConfig) -> Simulation:

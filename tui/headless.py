@@ -209,10 +209,8 @@ def run(study: Study, args: argparse.Namespace) -> list[Row]:
     from agents.batch import run_batch, warm_up
 
     draft = study.draft
-    episodes = int(draft.values.get("episodes", 500))
-    runs = int(draft.values.get("runs", 100))
-    max_steps = draft.values.get("max-steps")
-    seed = int(draft.values.get("seed", 0))
+    episodes, runs, seed = draft.get("episodes"), draft.get("runs"), draft.get("seed")
+    max_steps = draft.get("max-steps")
     worlds: dict[str, _World] = {}
 
     def world_of(agent: ResolvedAgent) -> _World:
@@ -435,13 +433,11 @@ def train_main(argv: Sequence[str]) -> None:
         print_scenario(draft)
         return
     csv_path = _check_csv(args.csv) if args.csv else None
-    episodes = int(draft.values.get("episodes", 500))
-    runs = int(draft.values.get("runs", 100))
-    seed = int(draft.values.get("seed", 0))
+    episodes, runs, seed = draft.get("episodes"), draft.get("runs"), draft.get("seed")
     try:
         rows = run(study, args)
         if args.json:
-            env = ",".join(map(str, draft.values.get("env", ["cliff"])))
+            env = ",".join(map(str, draft.get("env")))
             print(to_json(rows, env, runs, episodes, seed))
         else:
             print_table(rows, runs, episodes, seed)

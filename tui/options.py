@@ -17,7 +17,6 @@ from tui.config import DEFAULT_AGENTS, AgentSettings, AgentSpec, ExperimentConfi
 from tui.scenario import STUDY_KEYS, Draft, ScenarioError, load, preset_path
 from tui.settings import (
     AGENT_SETTINGS,
-    BY_KEY,
     RUN_BY_KEY,
     SPEC_KEYS,
     SettingError,
@@ -197,7 +196,7 @@ def build(draft: Draft, *, study: bool, prog: str,
     """Every combination of the draft's lists as an ExperimentConfig (one unless ``study``);
     ``check_env`` is called once per distinct env, its ValueError reported where that env
     was written."""
-    lists = {key: draft.values.get(key, [_default(key)]) for key in STUDY_KEYS}
+    lists = {key: draft.get(key) for key in STUDY_KEYS}
     varied = [key for key in STUDY_KEYS if len(lists[key]) > 1]
     if varied and not study:
         key = varied[0]
@@ -211,7 +210,7 @@ def build(draft: Draft, *, study: bool, prog: str,
         try:
             config = ExperimentConfig(
                 env=combo["env"], agents=tuple(draft.agents or ()),
-                shared=AgentSettings.from_keys(shared), seed=draft.values.get("seed", 0),
+                shared=AgentSettings.from_keys(shared), seed=draft.get("seed"),
                 env_kwargs=dict(draft.env_args), max_agents=None if study else 4)
         except SettingError as exc:
             where = draft.where(exc.key) if exc.key != "agent" else _agents_where(draft)
@@ -236,10 +235,6 @@ def _agents_where(draft: Draft) -> str:
     """The flag or the file the agents came from."""
     first = draft.agent_origin[0] if draft.agent_origin else "--agent"
     return "--agent" if first.startswith("--agent") else first.split(": [[agent]]")[0]
-
-
-def _default(key: str) -> Any:
-    return (BY_KEY.get(key) or RUN_BY_KEY[key]).default
 
 
 def print_scenario(draft: Draft) -> None:

@@ -69,6 +69,14 @@ class Draft:
         self.values[key] = value
         self.origin[key] = origin
 
+    def get(self, key: str) -> Any:
+        """A run or shared setting as written, else its default from the settings table
+        (a one-value list for the keys a study may list)."""
+        if key in self.values:
+            return self.values[key]
+        default = (RUN_BY_KEY.get(key) or BY_KEY[key]).default
+        return [default] if key in STUDY_KEYS else default
+
     def where(self, key: str) -> str:
         """Where a shared value was written: its flag when nobody wrote it."""
         return self.origin.get(key, f"--{key}")
@@ -218,15 +226,14 @@ def dump(draft: Draft) -> str:
     if draft.description:
         lines.append(f"description = {toml_value(draft.description)}")
     for setting in RUN_SETTINGS:
-        value = draft.values.get(setting.key, [setting.default] if setting.key in STUDY_KEYS
-                                 else setting.default)
+        value = draft.get(setting.key)
         if value is None:
             continue
         lines.append(f"{setting.key} = {toml_value(_scalar(setting.key, value))}")
     lines.append("")
     lines.append("# the shared settings: every agent's, unless its [[agent]] table says otherwise")
     for setting in AGENT_SETTINGS:
-        value = draft.values.get(setting.key, [setting.default])
+        value = draft.get(setting.key)
         lines.append(f"{setting.key} = {toml_value(_scalar(setting.key, value))}")
     if draft.env_args:
         lines += ["", "[env-args]"]
