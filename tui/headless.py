@@ -157,6 +157,19 @@ def _world(agent: ResolvedAgent) -> _World:
     return _World(env_id, model, envs.goal_states(env), {})
 
 
+class _Worlds:
+    """Each (env, env-args) made once: checked while the study is built, run afterwards."""
+
+    def __init__(self) -> None:
+        self._made: dict[str, _World] = {}
+
+    def __call__(self, agent: ResolvedAgent) -> _World:
+        key = repr((agent.env, sorted(agent.env_args.items())))
+        if key not in self._made:
+            self._made[key] = _world(agent)
+        return self._made[key]
+
+
 def _start_value(q: np.ndarray, model: Any) -> float:
     """Mean over runs of sum_s start(s) max_a Q(s, a) over the valid actions."""
     masked = np.where(model.action_mask[None], q, -np.inf)
@@ -205,20 +218,13 @@ def _used(job: ResolvedAgent, key: str) -> Any:
     return used.get(key)
 
 
-def run(study: Study, args: argparse.Namespace) -> list[Row]:
+def run(study: Study, args: argparse.Namespace, world_of: _Worlds | None = None) -> list[Row]:
     from agents.batch import run_batch, warm_up
 
     draft = study.draft
     episodes, runs, seed = draft.get("episodes"), draft.get("runs"), draft.get("seed")
     max_steps = draft.get("max-steps")
-    worlds: dict[str, _World] = {}
-
-    def world_of(agent: ResolvedAgent) -> _World:
-        key = repr((agent.env, sorted(agent.env_args.items())))
-        if key not in worlds:
-            worlds[key] = _world(agent)
-        return worlds[key]
-
+    world_of = world_of or _Worlds()
     jobs = _jobs(study)
     varied = _varied(jobs)
     rows: list[Row] = []
@@ -428,14 +434,15 @@ def plot(rows: list[Row], stream: Any) -> None:
 def train_main(argv: Sequence[str]) -> None:
     args = build_parser().parse_args(list(argv))
     draft = read_draft(args, study=True, run_keys=TRAIN_RUN_KEYS, prog=TRAIN)
-    study = build(draft, study=True, prog=TRAIN, check_env=_world)
+    worlds = _Worlds()
+    study = build(draft, study=True, prog=TRAIN, check_env=worlds)
     if args.print_scenario:
         print_scenario(draft)
         return
     csv_path = _check_csv(args.csv) if args.csv else None
     episodes, runs, seed = draft.get("episodes"), draft.get("runs"), draft.get("seed")
     try:
-        rows = run(study, args)
+        rows = run(study, args, worlds)
         if args.json:
             env = ",".join(map(str, draft.get("env")))
             print(to_json(rows, env, runs, episodes, seed))
