@@ -135,7 +135,6 @@ def read_draft(args: argparse.Namespace, *, study: bool, run_keys: Sequence[str]
                 fail(exc.named(setting.flag), prog)
     if args.env_args:
         draft.env_args = {**draft.env_args, **dict(args.env_args)}
-        draft.env_args_origin = "--env-arg"
     if args.agents:
         draft.agents = [parse_agent(text, prog) for text in args.agents]
         draft.agent_origin = [f"--agent {text!r}" for text in args.agents]

@@ -59,7 +59,7 @@ class Draft:
     origin: dict[str, str] = field(default_factory=dict)
     """key -> the flag (``--alpha``) or the file it was set by"""
     env_args: dict[str, Any] = field(default_factory=dict)
-    env_args_origin: str = "--env-arg"
+    """constructor arguments of the shared env (a bad one is reported at ``env``)"""
     agents: list[AgentSpec] | None = None
     agent_origin: list[str] = field(default_factory=list)
     """per agent: ``--agent 'sarsa:alpha=0.1'`` or ``FILE: [[agent]] 2``"""
@@ -133,7 +133,6 @@ def from_mapping(data: dict[str, Any], name: str, draft: Draft | None = None) ->
             draft.description = value
         elif key == "env-args":
             draft.env_args = {**draft.env_args, **_env_args(value, name)}
-            draft.env_args_origin = name
         elif key == "agent":
             draft.agents, draft.agent_origin = _agents(value, name)
         else:

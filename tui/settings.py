@@ -20,16 +20,14 @@ from agents.schedules import SCHEDULES
 
 
 class SettingError(ValueError):
-    """A bad value: ``key`` names the setting, ``detail`` says what is wrong.
+    """A bad value: ``key`` names the setting, ``detail`` says what is wrong. Whoever
+    reports it knows where the value was written (a flag, an agent spec, a file and place)
+    and puts that in front."""
 
-    ``agent`` is the index of the agent spec it belongs to (None for a shared setting);
-    whoever reports it knows where the value was written and puts that in front."""
-
-    def __init__(self, key: str, detail: str, agent: int | None = None, sep: str = " ") -> None:
+    def __init__(self, key: str, detail: str, sep: str = " ") -> None:
         super().__init__(f"{key}{sep}{detail}")
         self.key = key
         self.detail = detail
-        self.agent = agent
         self.sep = sep
 
     def named(self, name: str) -> str:
