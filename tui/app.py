@@ -4,14 +4,14 @@ from __future__ import annotations
 
 import threading
 import time
-from collections.abc import Iterator
-from contextlib import contextmanager
+from dataclasses import dataclass
 from pathlib import Path
 
 from textual import events, on, work
 from textual.app import App, ComposeResult
 from textual.binding import Binding
 from textual.containers import Horizontal, Vertical
+from textual.message import Message
 from textual.reactive import reactive
 from textual.timer import Timer
 from textual.widgets import Footer, Static
@@ -78,15 +78,16 @@ class TabrlApp(App[None]):
         self._initial_speed = speed
         self.show_rates = show_rates
         self._ticker: Timer | None = None
-        self._fast_timer: Timer | None = None
         self._owed = 0.0
         self._curves_dirty = True
         self._fast_rate = 0.0
-        self._fast_steps = 0
         self._fast_clock = (0.0, 0)
-        #: held by whoever changes the simulation: the fast-forward thread, or a key
-        self.lock = threading.Lock()
-        self._waiting = 0
+        self._curves_drawn = 0.0
+        self._in_frame = False
+        #: set to ask the fast-forward worker to stop; set by it when it has stopped
+        self._fast_stop = threading.Event()
+        self._fast_done = threading.Event()
+        self._fast_done.set()
 
     # -- layout --------------------------------------------------------------------
     def compose(self) -> ComposeResult:
@@ -110,7 +111,6 @@ class TabrlApp(App[None]):
     def on_mount(self) -> None:
         self.speed = self._initial_speed
         self._restart_ticker()
-        self._fast_timer = self.set_interval(FAST_TICK, self._fast_tick, pause=True)
         self.set_interval(CURVE_INTERVAL, self._curves_tick)
         self.running = self._start_running
         self._check_size()
@@ -142,28 +142,66 @@ class TabrlApp(App[None]):
 
     def advance(self, steps: int) -> None:
         """``steps`` steps for every agent, then redraw."""
+        self._stop_fast()
         before = [lane.episode for lane in self.simulation.lanes]
-        with self.simulation_access():
-            self.simulation.step(steps)
+        self.simulation.step(steps)
         if [lane.episode for lane in self.simulation.lanes] != before:
             self._curves_dirty = True
         self.refresh_all(curves=False)
 
+    # -- fast-forward: the worker owns the simulation while it runs ------------------------
+    @dataclass
+    class FastFrame(Message):
+        """The worker's news after a chunk: ``steps`` trained so far. The worker waits on
+        ``drawn`` until the screen has drawn the simulation as it is, so nothing else ever
+        touches the simulation while the worker has it."""
+
+        steps: int
+        drawn: threading.Event
+
     @work(thread=True, exclusive=True, group="fast")
     def _fast_forward(self) -> None:
-        """Train in chunks of whole episodes, off the event loop, until fast is switched off.
+        """Train in chunks of whole episodes, off the event loop, until asked to stop.
 
-        The lock is released between chunks, so keys and redraws wait one chunk at most."""
+        Every FAST_TICK the worker hands the simulation to the screen for one frame (a
+        message, and a wait until it is drawn); stopping waits for the chunk under way."""
         worker = get_current_worker()
-        while self.fast and not worker.is_cancelled:  # cancelled when the app exits
-            while self._waiting:  # let a key or a redraw in before the next chunk
-                time.sleep(0.0005)
-            compiled = agents.batch.ready()
-            with self.lock:
-                if not self.fast:
-                    break
-                self._fast_steps += self.simulation.fast_forward(
+        steps, last_frame = 0, time.perf_counter()
+        try:
+            while not self._fast_stop.is_set() and not worker.is_cancelled:
+                compiled = agents.batch.ready()
+                steps += self.simulation.fast_forward(
                     COMPILED_CHUNK if compiled else FAST_CHUNK, compiled)
+                if time.perf_counter() - last_frame >= FAST_TICK:
+                    drawn = threading.Event()
+                    self.post_message(self.FastFrame(steps, drawn))
+                    while not drawn.wait(0.02):
+                        if self._fast_stop.is_set() or worker.is_cancelled:
+                            return
+                    last_frame = time.perf_counter()
+        finally:
+            self._fast_done.set()
+
+    def _stop_fast(self) -> None:
+        """Take the simulation back from the fast-forward worker (after its chunk)."""
+        self._fast_stop.set()
+        self._fast_done.wait()
+
+    @on(FastFrame)
+    def _fast_frame(self, message: FastFrame) -> None:
+        try:
+            if not self._fast_done.is_set():  # the worker is waiting: the simulation is ours
+                now = time.perf_counter()
+                last_time, last_steps = self._fast_clock
+                if last_time:
+                    self._fast_rate = (message.steps - last_steps) / max(now - last_time, 1e-9)
+                self._fast_clock = (now, message.steps)
+                self._curves_dirty = True
+                self._in_frame = True
+                self.refresh_all(curves=now - self._curves_drawn >= CURVE_INTERVAL)
+        finally:
+            self._in_frame = False
+            message.drawn.set()
 
     @work(thread=True, exclusive=True, group="warm-up")
     def _warm_up(self) -> None:
@@ -173,39 +211,18 @@ class TabrlApp(App[None]):
         except Exception as exc:  # numba missing or broken: Python fast-forward goes on
             self.log.warning(f"batch engine unavailable: {exc}")
 
-    @contextmanager
-    def simulation_access(self) -> Iterator[None]:
-        """The lock, for the event loop: the fast-forward thread stands aside for it."""
-        self._waiting += 1
-        try:
-            with self.lock:
-                yield
-        finally:
-            self._waiting -= 1
-
-    def _fast_tick(self) -> None:
-        now = time.perf_counter()
-        last_time, last_steps = self._fast_clock
-        if last_time:
-            self._fast_rate = (self._fast_steps - last_steps) / max(now - last_time, 1e-9)
-        self._fast_clock = (now, self._fast_steps)
-        self._curves_dirty = True
-        # never wait for a chunk here: the event loop must stay free for keys
-        if self.lock.acquire(blocking=False):
-            try:
-                self.refresh_all(curves=False)
-            finally:
-                self.lock.release()
+    @property
+    def fast_running(self) -> bool:
+        """Whether the fast-forward worker has the simulation now."""
+        return not self._fast_done.is_set()
 
     def _curves_tick(self) -> None:
-        if self._curves_dirty and self.lock.acquire(blocking=False):
-            try:
-                self.redraw_curves()
-            finally:
-                self.lock.release()
+        if self._curves_dirty and not self.fast_running:
+            self.redraw_curves()
 
     def redraw_curves(self) -> None:
         self._curves_dirty = False
+        self._curves_drawn = time.perf_counter()
         if self._curves.is_mounted:
             self._curves.redraw(self.simulation.lanes)
 
@@ -216,21 +233,21 @@ class TabrlApp(App[None]):
         self._sync_timers()
 
     def _sync_timers(self) -> None:
-        if self._ticker is None or self._fast_timer is None:
+        if self._ticker is None:
             return
         if self.running and not self.fast:
             self._ticker.resume()
         else:
             self._ticker.pause()
-        if self.fast:
+        if self.fast and not self.fast_running:
             self._fast_clock = (0.0, 0)
-            self._fast_steps = 0
-            self._fast_timer.resume()
+            self._fast_stop.clear()
+            self._fast_done.clear()
             if not agents.batch.ready():
                 self._warm_up()
             self._fast_forward()
-        else:
-            self._fast_timer.pause()
+        elif not self.fast:
+            self._stop_fast()
         self.refresh_status()
 
     def watch_speed(self) -> None:
@@ -239,8 +256,17 @@ class TabrlApp(App[None]):
         self.refresh_status()
 
     # -- drawing -------------------------------------------------------------------
+    @property
+    def simulation_free(self) -> bool:
+        """Whether the screen may read the simulation now: no fast-forward worker has it, or
+        the worker is waiting for the frame being drawn."""
+        return not self.fast_running or self._in_frame
+
     def refresh_all(self, curves: bool = True) -> None:
         if not self._status.is_mounted:  # starting up, or shutting down
+            return
+        if not self.simulation_free:  # the next frame of the fast-forward draws it
+            self.refresh_status()
             return
         for panel in self._panels:
             panel.set_class(panel.index == self.focused_lane, "focused")
@@ -266,6 +292,8 @@ class TabrlApp(App[None]):
         self._status.show(left, right)
 
     def refresh_inspector(self) -> None:
+        if not self.simulation_free:
+            return
         sim = self.simulation
         lane = sim.lanes[self.focused_lane]
         grid = self._grid(self.focused_lane)
@@ -307,8 +335,8 @@ class TabrlApp(App[None]):
 
     def action_episode(self) -> None:
         self.fast = False
-        with self.simulation_access():
-            self.simulation.finish_episodes()
+        self._stop_fast()
+        self.simulation.finish_episodes()
         self._curves_dirty = True
         self.refresh_all()
 
@@ -370,8 +398,8 @@ class TabrlApp(App[None]):
 
     def action_reset(self) -> None:
         self.fast = False
-        with self.simulation_access():
-            self.simulation.reset()
+        self._stop_fast()
+        self.simulation.reset()
         self.refresh_all()
 
     def action_help(self) -> None:

@@ -255,3 +255,33 @@ async def test_leaving_during_fast_forward_stops_the_worker() -> None:
     after_exit = app.simulation.total_steps
     await asyncio.sleep(0.5)
     assert app.simulation.total_steps == after_exit  # nothing trains once the app is gone
+
+
+def _episode_on_screen(app: object) -> int:
+    """The episode number the first panel's statistics line shows."""
+    import re
+
+    text = str(app._panels[0]._stats.render())  # type: ignore[attr-defined]
+    match = re.search(r"\b(?:episode|ep) (\d+)", text)
+    return int(match.group(1)) if match else -1
+
+
+async def test_f_moves_the_episode_count_on_screen_within_a_second_ten_launches() -> None:
+    """The frames come from the worker (it hands the simulation over for each), so no race
+    can leave the screen at episode 0 while it trains."""
+    import time
+
+    for _ in range(10):
+        app = make_app(env="frozenlake")
+        async with app.run_test(size=SIZE) as pilot:
+            assert _episode_on_screen(app) == 0
+            await pilot.press("f")
+            started = time.perf_counter()
+            while _episode_on_screen(app) <= 0 and time.perf_counter() - started < 1.0:
+                await pilot.pause(0.02)
+            assert _episode_on_screen(app) > 0
+            assert app.fast_running and "▶▶ fast" in str(app._status.render())
+            await pilot.press("f")
+            assert not app.fast_running  # stopping waits for the chunk: the screen has it back
+            shown = _episode_on_screen(app)
+            assert shown == app.simulation.lanes[0].episode

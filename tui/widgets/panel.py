@@ -40,6 +40,8 @@ class AgentPanel(Vertical):
     def update_frame(self) -> None:
         if not self._stats.is_mounted:  # a timer can fire before the panel is complete
             return
+        if not self.app.simulation_free:  # type: ignore[attr-defined]
+            return  # the fast-forward worker has it: its next frame redraws this
         lane = self.app.simulation.lanes[self.index]  # type: ignore[attr-defined]
         color = colors.AGENT_COLORS[self.index % len(colors.AGENT_COLORS)]
         title = Text(fmt.lane_title(lane, (self.outer_size.width or 80) - 6))
