@@ -241,7 +241,7 @@ def _run_one(run: int, algorithm: int, kind: int, params: np.ndarray, c: float, 
              q1_all: np.ndarray, q2_all: np.ndarray, updates_all: np.ndarray,
              counts_all: np.ndarray, totals: np.ndarray, count_updates: bool,
              returns: np.ndarray, lengths: np.ndarray, successes: np.ndarray, goal: np.ndarray,
-             greedy: np.ndarray, eval_episodes: int, eval_limit: int) -> None:
+             greedy: np.ndarray, eval_episodes: int, eval_limit: int, stop: np.ndarray) -> None:
     n_actions = q1_all.shape[2]
     double = algorithm == DOUBLE_Q
     ucb = kind == UCB
@@ -258,6 +258,8 @@ def _run_one(run: int, algorithm: int, kind: int, params: np.ndarray, c: float, 
     buf_r = np.zeros(max(n, 1))
     total = totals[run]
     for episode in range(params.shape[0]):
+        if stop[0]:
+            return
         param = params[episode]
         s = _start(start_states, start_cum, rng)
         total += 1
@@ -364,6 +366,8 @@ def _run_one(run: int, algorithm: int, kind: int, params: np.ndarray, c: float, 
                         break
             if term or trunc:
                 break
+            if (t & 1023) == 0 and stop[0]:  # asked to stop (Ctrl-C), even mid-episode
+                return
             if a2 < 0:
                 total += 1
                 a2 = _select(q1, q2, double, valid, n_valid, s2, kind, param, c, counts,
@@ -409,12 +413,13 @@ def run_batch(algorithm: int, kind: int, params: np.ndarray, c: float, alpha: fl
               q1_all: np.ndarray, q2_all: np.ndarray, updates_all: np.ndarray,
               counts_all: np.ndarray, totals: np.ndarray, count_updates: bool,
               returns: np.ndarray, lengths: np.ndarray, successes: np.ndarray, goal: np.ndarray,
-              greedy: np.ndarray, eval_episodes: int, eval_limit: int) -> None:
+              greedy: np.ndarray, eval_episodes: int, eval_limit: int, stop: np.ndarray) -> None:
     """R runs in parallel, each from the tables, counts and step total passed in (which it
-    leaves as it finishes them); results go into the arrays passed in. Releases the GIL."""
+    leaves as it finishes them); results go into the arrays passed in. Releases the GIL.
+    Setting ``stop[0]`` ends every run within about a thousand steps (results incomplete)."""
     for run in prange(seeds.shape[0]):
         _run_one(run, algorithm, kind, params, c, alpha, adaptive, gamma, n, cum, next_states,
                  rewards, reward_std, noisy, terminals, n_outcomes, start_states, start_cum,
                  limit, valid, n_valid, seeds, q1_all, q2_all, updates_all, counts_all, totals,
                  count_updates, returns, lengths, successes, goal, greedy, eval_episodes,
-                 eval_limit)
+                 eval_limit, stop)

@@ -13,6 +13,7 @@ seed gives the same numbers, whatever the number of threads or the chunking.
 
 from __future__ import annotations
 
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -270,10 +271,10 @@ def _run(
     for lo in range(0, runs, chunk):
         hi = min(lo + chunk, runs)
         started = time.perf_counter()
-        kernel(
-            algorithm, kind, exploration_params, c, alpha, adaptive, float(template.gamma), n,
-            cum, next_states, rewards, reward_std, noisy, terminals, n_outcomes, start_states,
-            start_cum, int(limit), valid, n_valid, seeds[lo:hi], tables.q1[lo:hi],
+        _interruptible(
+            kernel, algorithm, kind, exploration_params, c, alpha, adaptive,
+            float(template.gamma), n, cum, next_states, rewards, reward_std, noisy, terminals,
+            n_outcomes, start_states, start_cum, int(limit), valid, n_valid, seeds[lo:hi], tables.q1[lo:hi],
             tables.q2[lo:hi], tables.updates[lo:hi], tables.counts[lo:hi],
             tables.totals[lo:hi], count_updates, returns[lo:hi], lengths[lo:hi],
             successes[lo:hi], goal, greedy[lo:hi], int(eval_episodes), int(eval_limit),
@@ -282,6 +283,32 @@ def _run(
         if progress is not None:
             progress(hi)
     return BatchResult(returns, lengths, successes, greedy, None, elapsed)
+
+
+def _interruptible(kernel: Any, *args: Any) -> None:
+    """Run the kernel (which releases the GIL) in a thread while this one waits in short
+    joins, so that Ctrl-C lands here at once; it then sets the kernel's stop flag, waits
+    the few microseconds the kernel needs to notice, and raises KeyboardInterrupt."""
+    stop = np.zeros(1, dtype=np.bool_)
+    failure: list[BaseException] = []
+
+    def call() -> None:
+        try:
+            kernel(*args, stop)
+        except BaseException as exc:  # re-raised in the caller's thread
+            failure.append(exc)
+
+    thread = threading.Thread(target=call, name="tabrl-batch", daemon=True)
+    thread.start()
+    try:
+        while thread.is_alive():
+            thread.join(0.05)
+    except KeyboardInterrupt:
+        stop[0] = True
+        thread.join()
+        raise
+    if failure:
+        raise failure[0]
 
 
 def ready() -> bool:

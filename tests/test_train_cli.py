@@ -143,3 +143,63 @@ def test_ctrl_c_stops_cleanly_with_status_130(tmp_path: Path) -> None:
     assert proc.returncode == 130, err
     assert err.strip().splitlines() == ["tabrl-tui train: interrupted"]
     assert list(tmp_path.iterdir()) == []  # no half-written file
+
+
+ENDLESS = '''
+import gymnasium as gym
+
+class Endless(gym.Env):
+    """Two states, both actions stay put: an episode never ends by itself."""
+
+    observation_space = gym.spaces.Discrete(2)
+    action_space = gym.spaces.Discrete(2)
+
+    def __init__(self):
+        self.P = {s: {a: [(1.0, s, -1.0, False)] for a in range(2)} for s in range(2)}
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        return 0, {}
+
+    def step(self, action):
+        return 0, -1.0, False, False, {}
+
+if "tabrl-test/Endless-v0" not in gym.registry:
+    gym.register("tabrl-test/Endless-v0", entry_point=Endless)
+'''
+
+
+def test_max_steps_cuts_endless_episodes_and_says_so(capsys: pytest.CaptureFixture[str]) -> None:
+    exec(ENDLESS, {})
+    main(["train", "--env", "tabrl-test/Endless-v0", "--agent", "q-learning", "--runs", "3",
+          "--episodes", "4", "--max-steps", "50", "--json"])
+    captured = capsys.readouterr()
+    (row,) = json.loads(captured.out)["results"]
+    assert row["episodes_cut"] == 12 and row["lengths_mean"] == [50.0] * 4
+    assert captured.err.strip() == ("tabrl-tui train: episodes cut at 50 steps (--max-steps): "
+                                    "Q-learning 12")
+    main(["train", "--agent", "q-learning", "--runs", "3", "--episodes", "20", "--json"])
+    captured = capsys.readouterr()
+    assert json.loads(captured.out)["results"][0]["episodes_cut"] == 0 and captured.err == ""
+    main(["train", "--print-scenario"])
+    assert "max-steps = 100000" in capsys.readouterr().out  # the default, written down
+
+
+def test_ctrl_c_inside_one_endless_episode_stops_at_once() -> None:
+    """One episode of a trillion steps: the kernel itself must notice Ctrl-C."""
+    code = ENDLESS + (
+        "from tui.cli import main\n"
+        "main(['train', '--env', 'tabrl-test/Endless-v0', '--runs', '1', '--episodes', '1',"
+        " '--max-steps', '1000000000000'])\n"
+    )
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, stdin=subprocess.DEVNULL)
+    time.sleep(8)  # imports, the kernel loaded from its cache, well into the episode
+    assert proc.poll() is None
+    proc.send_signal(signal.SIGINT)
+    sent = time.perf_counter()
+    out, err = proc.communicate(timeout=60)
+    waited = time.perf_counter() - sent
+    assert proc.returncode == 130, err
+    assert err.strip().splitlines() == ["tabrl-tui train: interrupted"]
+    assert waited < 5  # 0.1-0.3 s here, exit included; the bound tells "stopped" from "ran on"

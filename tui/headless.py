@@ -87,6 +87,8 @@ class Row:
     updates_per_second: float
     varied: dict[str, Any]
     """the settings that differ between rows, by key (None where this row has no use for it)"""
+    cut: int
+    """episodes that ran into --max-steps (0 where the env's own time limit comes first)"""
 
     @property
     def agent(self) -> str:
@@ -249,8 +251,25 @@ def run(study: Study, args: argparse.Namespace, world_of: _Worlds | None = None)
                 _start_value(result.q, world.model),
                 _optimal_start(world, min(job.settings.gamma, 1.0)), result.updates_per_second,
                 {k: _used(job, k) for k in varied},
+                _cut(result.lengths, max_steps, world.model.time_limit),
             ))
     return rows
+
+
+def _cut(lengths: np.ndarray, max_steps: int, time_limit: int | None) -> int:
+    """How many episodes --max-steps cut (an episode that ended on its last allowed step
+    is counted too: the lengths cannot tell the two apart)."""
+    if time_limit is not None and time_limit <= max_steps:
+        return 0
+    return int((lengths >= max_steps).sum())
+
+
+def report_cuts(rows: list[Row], max_steps: int) -> None:
+    """One line on stderr naming the agents whose episodes --max-steps cut."""
+    cut = [f"{row.label} {row.cut}" for row in rows if row.cut]
+    if cut:
+        sys.stderr.write(f"{TRAIN}: episodes cut at {max_steps:,} steps (--max-steps): "
+                         f"{', '.join(cut)}\n")
 
 
 def _offset(progress: _Progress, done: int) -> Callable[[int], None]:
@@ -358,6 +377,7 @@ def to_json(rows: list[Row], env: str, runs: int, episodes: int, seed: int) -> s
             "greedy_return": float(row.greedy.mean()),
             "start_value": row.start_value,
             "start_value_optimal": row.start_optimal,
+            "episodes_cut": row.cut,
             "updates_per_second": row.updates_per_second,
         })
     envs_ = list(dict.fromkeys(row.env_id for row in rows))
@@ -448,6 +468,7 @@ def train_main(argv: Sequence[str]) -> None:
             print(to_json(rows, env, runs, episodes, seed))
         else:
             print_table(rows, runs, episodes, seed)
+        report_cuts(rows, draft.get("max-steps"))
         if args.plot:
             plot(rows, sys.stderr if args.json else sys.stdout)
         if csv_path is not None:

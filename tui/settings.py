@@ -18,6 +18,10 @@ from typing import Any
 
 from agents.schedules import SCHEDULES
 
+EPISODE_CAP = 100_000
+"""the longest episode train runs and the app fast-forwards, unless told otherwise: an
+unlucky agent on an env without a time limit can wander for millions of steps"""
+
 
 class SettingError(ValueError):
     """A bad value: ``key`` names the setting, ``detail`` says what is wrong. Whoever
@@ -136,7 +140,8 @@ RUN_SETTINGS: tuple[Setting, ...] = (
     Setting("speed", "speed", "int", 20, "app: steps per second, 1 to 1000", Range(1.0, 1000.0)),
     Setting("episodes", "episodes", "int", 500, "train: episodes per run", Range(1.0)),
     Setting("runs", "runs", "int", 100, "train: independent runs per agent", Range(1.0)),
-    Setting("max-steps", "max_steps", "int", None, "train: truncate longer episodes", Range(1.0)),
+    Setting("max-steps", "max_steps", "int", EPISODE_CAP,
+            "train: cut episodes longer than this (as the app's fast-forward does)", Range(1.0)),
 )
 
 #: keys of an agent spec beyond the learning settings

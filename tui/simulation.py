@@ -15,6 +15,7 @@ from agents.base import TDAgent, UpdateRecord
 from agents.training import StepRecord
 from envs.layout import Layout
 from tui.config import ExperimentConfig, ResolvedAgent
+from tui.settings import EPISODE_CAP
 
 
 class EpisodeHistory:
@@ -88,7 +89,7 @@ class EpisodeHistory:
         return self._stride
 
 
-FAST_EPISODE_CAP = 100_000
+FAST_EPISODE_CAP = EPISODE_CAP
 
 
 @dataclass
