@@ -315,7 +315,7 @@ class TabrlApp(App[None]):
             error = sim.q_error(lane)
             lines.append("optimal policy: not available for this env" if error is None
                          else f"max |Q − Q*| over updated pairs {error:.2f}")
-        inspector.update("\n".join(lines))
+        inspector.show("\n".join(lines))
 
     def _grid(self, index: int) -> GridView:
         return self._panels[index].grid

@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
-from textual.widgets import Static
+from tui.widgets.textbox import TextBox
 
 
-class Inspector(Static):
+class Inspector(TextBox):
     DEFAULT_CSS = """
     Inspector { height: auto; max-height: 5; border: round $secondary; padding: 0 1; }
     """

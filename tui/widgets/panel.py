@@ -5,11 +5,11 @@ from __future__ import annotations
 from rich.text import Text
 from textual.app import ComposeResult
 from textual.containers import Vertical
-from textual.widgets import Static
 
 from tui import colors
 from tui import format as fmt
 from tui.widgets.grid import GridView
+from tui.widgets.textbox import TextBox
 
 
 class AgentPanel(Vertical):
@@ -26,8 +26,9 @@ class AgentPanel(Vertical):
         super().__init__(id=f"panel-{index}")
         self.index = index
         self.grid = GridView(index, id=f"grid-{index}")
-        self._caption = Static("", classes="caption")
-        self._stats = Static("", classes="stats")
+        self._caption = TextBox("", classes="caption")
+        self._stats = TextBox("", classes="stats")
+        self._title: Text | None = None
 
     def compose(self) -> ComposeResult:
         yield self.grid
@@ -46,8 +47,11 @@ class AgentPanel(Vertical):
         color = colors.AGENT_COLORS[self.index % len(colors.AGENT_COLORS)]
         title = Text(fmt.lane_title(lane, (self.outer_size.width or 80) - 6))
         title.stylize(f"bold {color}", 0, len(lane.label))
-        self.border_title = title
-        self.border_subtitle = "focus" if self.has_class("focused") else ""
+        if title != self._title:  # a new title repaints the whole panel: only when it changed
+            self.border_title = self._title = title
+        subtitle = "focus" if self.has_class("focused") else ""
+        if subtitle != self.border_subtitle:
+            self.border_subtitle = subtitle
         caption = []
         layout = lane.layout
         if layout.taxi is not None:
@@ -57,12 +61,12 @@ class AgentPanel(Vertical):
         move = fmt.format_move(lane)
         if move:
             caption.append(move)
-        self._caption.update("  ·  ".join(caption))
+        self._caption.show("  ·  ".join(caption))
         extra = ""
         if self.grid.show_optimal:
             error = self.app.simulation.q_error(lane)  # type: ignore[attr-defined]
             if error is not None:
                 extra = f" · |Q−Q*| {error:.1f}"
-        self._stats.update(
+        self._stats.show(
             fmt.lane_stats(lane, (self.content_size.width or 80) - len(extra)) + extra)
         self.grid.update_frame()

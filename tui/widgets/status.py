@@ -17,8 +17,9 @@ class StatusBar(Widget):
         self._right = ""
 
     def show(self, left: str, right: str) -> None:
-        self._left, self._right = left, right
-        self.refresh()
+        if (left, right) != (self._left, self._right):
+            self._left, self._right = left, right
+            self.refresh()
 
     def render(self) -> Text:
         width = self.content_size.width
