@@ -48,6 +48,19 @@ class TaxiGeometry:
     def encode(row: int, col: int, passenger: int, dest: int) -> int:
         return ((row * 5 + col) * 5 + passenger) * 4 + dest
 
+    @staticmethod
+    def carrying(passenger: int) -> bool:
+        """Whether the passenger location ``passenger`` means: in the taxi."""
+        return passenger == PASSENGER_IN_TAXI
+
+    @staticmethod
+    def depot_letter(depot: int) -> str:
+        return TAXI_DEPOTS[depot]
+
+    def where(self, passenger: int) -> str:
+        """The passenger's place in words: "in the taxi" or "at R"."""
+        return "in the taxi" if self.carrying(passenger) else f"at {TAXI_DEPOTS[passenger]}"
+
 
 @dataclass(frozen=True)
 class Layout:
@@ -99,6 +112,19 @@ class Layout:
         if abs(b[0] - a[0]) > 1 or abs(b[1] - a[1]) > 1:
             return "⤳"  # a jump: the cliff sent the agent back to start, or strong wind
         return ARROWS.get(delta, "?")
+
+    def slice_caption(self, passenger: int, dest: int) -> str:
+        """Taxi: which slice of the states one grid shows (one passenger place, one
+        destination); '' for other envs."""
+        if self.taxi is None or self.rows is None or self.cols is None:
+            return ""
+        return (f"passenger {self.taxi.where(passenger)} → {TAXI_DEPOTS[dest]}"
+                f" · {self.rows * self.cols} of {self.n_states} states")
+
+    @property
+    def other_actions(self) -> tuple[int, ...]:
+        """The actions that are not moves (Taxi's pickup and dropoff), in action order."""
+        return tuple(a for a, move in enumerate(self.action_moves) if move is None)
 
     def states_at(self, row: int, col: int, passenger: int = 0, dest: int = 0) -> int:
         """The state at (row, col); for Taxi, in the slice (passenger, dest)."""

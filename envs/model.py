@@ -42,6 +42,14 @@ class TransitionModel:
     def n_actions(self) -> int:
         return int(self.probs.shape[1])
 
+    def absorbing_states(self) -> np.ndarray:
+        """(S,) bool: states whose every action ends the episode where it stands (maxbias's
+        end state): nothing is ever learned there."""
+        s = np.arange(self.n_states)[:, None]
+        single = self.n_outcomes == 1
+        stays = self.next_states[:, :, 0] == s
+        return np.asarray((single & stays & self.terminals[:, :, 0]).all(axis=1))
+
 
 def time_limit_of(env: gym.Env) -> int | None:
     """The max_episode_steps of the innermost TimeLimit wrapper, or None."""

@@ -22,10 +22,12 @@ from tui import format as fmt
 from tui.screens.help import HelpScreen
 from tui.simulation import Simulation
 from tui.widgets.curves import LearningCurves
-from tui.widgets.grid import VIEW_LABELS, VIEWS, GridView
+from tui.widgets.grid import GridView
 from tui.widgets.inspector import Inspector
+from tui.widgets.lane_view import VIEW_LABELS, VIEWS, LaneView
 from tui.widgets.panel import AgentPanel
 from tui.widgets.status import StatusBar
+from tui.widgets.table import TableView
 
 MIN_SIZE = (80, 24)
 SPEED_STEPS = (1, 2, 5, 10, 20, 50, 100, 200, 500, 1000)
@@ -95,7 +97,8 @@ class TabrlApp(App[None]):
         # screen is on top (the help screen, say)
         n = len(self.simulation.lanes)
         self._status = StatusBar(id="status")
-        self._panels = [AgentPanel(i) for i in range(n)]
+        self._panels = [AgentPanel(i, GridView if lane.layout.is_grid else TableView)
+                        for i, lane in enumerate(self.simulation.lanes)]
         self._curves = LearningCurves(id="curves")
         self._inspector = Inspector(id="inspector")
         with Vertical(id="main"):
@@ -317,7 +320,7 @@ class TabrlApp(App[None]):
                          else f"max |Q − Q*| over updated pairs {error:.2f}")
         inspector.show("\n".join(lines))
 
-    def _grid(self, index: int) -> GridView:
+    def _grid(self, index: int) -> LaneView:
         return self._panels[index].grid
 
     # -- actions -------------------------------------------------------------------
@@ -390,8 +393,8 @@ class TabrlApp(App[None]):
             grid.show_cursor = True
         self.refresh_inspector()
 
-    @on(GridView.CellClicked)
-    def _clicked(self, event: GridView.CellClicked) -> None:
+    @on(LaneView.CellClicked)
+    def _clicked(self, event: LaneView.CellClicked) -> None:
         self.focused_lane = event.index
         self._grid(event.index).show_cursor = True
         self.refresh_inspector()

@@ -8,7 +8,7 @@ from textual.containers import Vertical
 
 from tui import colors
 from tui import format as fmt
-from tui.widgets.grid import GridView
+from tui.widgets.lane_view import LaneView
 from tui.widgets.textbox import TextBox
 
 
@@ -22,10 +22,10 @@ class AgentPanel(Vertical):
     AgentPanel > .stats { height: 1; color: $text; }
     """
 
-    def __init__(self, index: int) -> None:
+    def __init__(self, index: int, view: type[LaneView]) -> None:
         super().__init__(id=f"panel-{index}")
         self.index = index
-        self.grid = GridView(index, id=f"grid-{index}")
+        self.grid = view(index, id=f"grid-{index}")
         self._caption = TextBox("", classes="caption")
         self._stats = TextBox("", classes="stats")
         self._title: Text | None = None
@@ -52,15 +52,7 @@ class AgentPanel(Vertical):
         subtitle = "focus" if self.has_class("focused") else ""
         if subtitle != self.border_subtitle:
             self.border_subtitle = subtitle
-        caption = []
-        layout = lane.layout
-        if layout.taxi is not None:
-            passenger, dest = self.grid._taxi_slice()
-            where = "in the taxi" if passenger == 4 else f"at {'RGYB'[passenger]}"
-            caption.append(f"passenger {where} → {'RGYB'[dest]} · 25 of 500 states")
-        move = fmt.format_move(lane)
-        if move:
-            caption.append(move)
+        caption = [text for text in (self.grid.caption(), fmt.format_move(lane)) if text]
         self._caption.show("  ·  ".join(caption))
         extra = ""
         if self.grid.show_optimal:

@@ -1,0 +1,122 @@
+"""LaneView: what the grid and the table of one lane share.
+
+The views (``policy``, ``q``, ``visits``), the optimal overlay, the cursor, clicks, and the
+redraw: a subclass builds its lines of segments from the lane; only the lines that differ
+from the last frame are repainted.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from rich.segment import Segment
+from textual.geometry import Region
+from textual.message import Message
+from textual.reactive import reactive
+from textual.strip import Strip
+from textual.widget import Widget
+
+from tui.simulation import Lane
+
+VIEWS = ("policy", "q", "visits")
+VIEW_LABELS = {"policy": "policy over value", "q": "Q-values per action", "visits": "visit counts"}
+
+Line = tuple[Segment, ...]
+
+
+class LaneView(Widget):
+    """One lane drawn line by line (``render_line``), repainting only what changed."""
+
+    DEFAULT_CSS = """
+    LaneView { height: 1fr; width: 1fr; }
+    """
+
+    view: reactive[str] = reactive("policy", layout=False)
+    show_optimal: reactive[bool] = reactive(False, layout=False)
+    show_cursor: reactive[bool] = reactive(False, layout=False)
+
+    class CellClicked(Message):
+        """The user clicked the cell at (row, col) of lane ``index``."""
+
+        def __init__(self, index: int, row: int, col: int) -> None:
+            super().__init__()
+            self.index, self.row, self.col = index, row, col
+
+    def __init__(self, index: int, **kwargs: object) -> None:
+        super().__init__(**kwargs)  # type: ignore[arg-type]
+        self.index = index
+        self.cursor = (0, 0)
+        self._lines: list[Line] | None = None
+        self._strips: list[Strip] = []
+
+    # -- data ----------------------------------------------------------------------
+    @property
+    def lane(self) -> Lane:
+        return self.app.simulation.lanes[self.index]  # type: ignore[attr-defined]
+
+    def q_star(self) -> np.ndarray | None:
+        if not self.show_optimal:
+            return None
+        return self.app.simulation.optimal_q(self.lane)  # type: ignore[attr-defined]
+
+    def cursor_state(self) -> int | None:
+        raise NotImplementedError
+
+    def move_cursor(self, d_row: int, d_col: int) -> None:
+        raise NotImplementedError
+
+    def caption(self) -> str:
+        """A line about what the view shows (Taxi's slice), or ''."""
+        return ""
+
+    # -- drawing -------------------------------------------------------------------
+    def build(self) -> list[Line]:
+        """The lines to show, from the lane's numbers as they are now."""
+        raise NotImplementedError
+
+    def update_frame(self) -> None:
+        """Redraw from the lane's current numbers (read now, while the caller holds them
+        still); only the lines that changed are repainted."""
+        if not self.size.area:
+            self._lines = None
+            return
+        lines = self.build()
+        old = self._lines
+        self._lines = lines
+        width = self.size.width
+        self._strips = [Strip(line).crop_extend(0, width, None) for line in lines]
+        if old is None or len(old) != len(lines):
+            self.refresh()
+            return
+        changed = [y for y, (a, b) in enumerate(zip(old, lines, strict=True)) if a != b]
+        if changed:
+            self.refresh(*(Region(0, y, width, 1) for y in changed))
+
+    def render_line(self, y: int) -> Strip:
+        if self._lines is None and self.size.area:
+            self._lines = self.build()
+            width = self.size.width
+            self._strips = [Strip(line).crop_extend(0, width, None) for line in self._lines]
+        if y < len(self._strips):
+            return self._strips[y]
+        return Strip.blank(self.size.width)
+
+    def watch_view(self) -> None:
+        self.update_frame()
+
+    def watch_show_optimal(self) -> None:
+        self.update_frame()
+
+    def watch_show_cursor(self) -> None:
+        self.update_frame()
+
+    def on_resize(self) -> None:
+        self._lines = None
+        self.refresh()
+
+    @staticmethod
+    def scale(values: np.ndarray, seen: np.ndarray) -> tuple[float, float]:
+        """The lowest and highest of the seen, finite values (0, 0 where there are none)."""
+        finite = values[seen & np.isfinite(values)]
+        if finite.size == 0:
+            return 0.0, 0.0
+        return float(finite.min()), float(finite.max())
