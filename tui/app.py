@@ -31,7 +31,9 @@ from tui.widgets.table import TableView
 
 MIN_SIZE = (80, 24)
 SPEED_STEPS = (1, 2, 5, 10, 20, 50, 100, 200, 500, 1000)
-MAX_TICK_RATE = 30
+MAX_TICK_RATE = 12
+"""frames per second at most while running: faster speeds take several steps a frame (a
+person reads no more, and each frame costs the terminal a screen update)"""
 FAST_TICK = 0.1
 FAST_CHUNK = 10
 """episodes per chunk in Python (agents.train)"""

@@ -80,22 +80,27 @@ class LaneView(Widget):
             self._lines = None
             return
         lines = self.build()
-        old = self._lines
+        old, strips = self._lines, self._strips
         self._lines = lines
         width = self.size.width
-        self._strips = [Strip(line).crop_extend(0, width, None) for line in lines]
-        if old is None or len(old) != len(lines):
+        if old is None or len(old) != len(lines) or len(strips) != len(lines):
+            self._strips = [self._strip(line, width) for line in lines]
             self.refresh()
             return
         changed = [y for y, (a, b) in enumerate(zip(old, lines, strict=True)) if a != b]
+        for y in changed:
+            strips[y] = self._strip(lines[y], width)
         if changed:
             self.refresh(*(Region(0, y, width, 1) for y in changed))
+
+    @staticmethod
+    def _strip(line: Line, width: int) -> Strip:
+        return Strip(line).crop_extend(0, width, None)
 
     def render_line(self, y: int) -> Strip:
         if self._lines is None and self.size.area:
             self._lines = self.build()
-            width = self.size.width
-            self._strips = [Strip(line).crop_extend(0, width, None) for line in self._lines]
+            self._strips = [self._strip(line, self.size.width) for line in self._lines]
         if y < len(self._strips):
             return self._strips[y]
         return Strip.blank(self.size.width)

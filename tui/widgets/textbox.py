@@ -35,6 +35,9 @@ class TextBox(Static):
         width = self.content_size.width
         if width <= 0:
             return -1  # not laid out yet: the next show lays out again
+        lines = text.split("\n")
+        if all(len(line) <= width for line in lines):  # nothing wraps: the common case
+            return len(lines)
         return len(Text(text).wrap(self.app.console, width))
 
     def on_resize(self) -> None:
