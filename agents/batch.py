@@ -288,8 +288,14 @@ def _run(
 def _interruptible(kernel: Any, *args: Any) -> None:
     """Run the kernel (which releases the GIL) in a thread while this one waits in short
     joins, so that Ctrl-C lands here at once; it then sets the kernel's stop flag, waits
-    the few microseconds the kernel needs to notice, and raises KeyboardInterrupt."""
+    the few microseconds the kernel needs to notice, and raises KeyboardInterrupt.
+
+    Off the main thread (the app's fast-forward worker) no Ctrl-C can arrive, and a thread
+    per call would cost more than the app's short chunks: the kernel is called directly."""
     stop = np.zeros(1, dtype=np.bool_)
+    if threading.current_thread() is not threading.main_thread():
+        kernel(*args, stop)
+        return
     failure: list[BaseException] = []
 
     def call() -> None:
