@@ -4,7 +4,7 @@ Double Q-learning and n-step SARSA, with epsilon-greedy, Boltzmann and UCB explo
 from __future__ import annotations
 
 from agents.base import StepOutcome, TDAgent, UpdateRecord
-from agents.batch import BatchResult, run_batch
+from agents.batch import BatchResult, run_batch, run_seed
 from agents.double_q import DoubleQLearningAgent
 from agents.expected_sarsa import ExpectedSARSAAgent
 from agents.exploration import (
@@ -39,6 +39,6 @@ __all__ = [
     "LinearSchedule", "NStepSARSAAgent", "QLearningAgent", "QTable", "RandomStream",
     "SARSAAgent", "Schedule", "StepOutcome", "StepRecord", "StepSchedule", "TDAgent",
     "TrainingResult", "UCBExploration", "UpdateRecord", "agent_names", "greedy_actions",
-    "greedy_path", "make_agent", "make_exploration", "make_schedule", "resolve_agent_name", "run_batch",
+    "greedy_path", "make_agent", "make_exploration", "make_schedule", "resolve_agent_name", "run_batch", "run_seed",
     "split_seed", "stream", "train", "value_iteration",
 ]

@@ -1,425 +1,334 @@
 """Compiled loops for the batch engine (numba; imported only when a batch runs).
 
-One run is one agent learning from scratch on the transition model; ``run_batch`` runs R
-of them in parallel (numba's prange over runs). Each run draws from its own xorshift64*
-generator, seeded from a numpy SeedSequence by the caller, so the same seeds give the
-same numbers whatever the thread count. The update rules are the ones in qlearning.py,
-sarsa.py, expected_sarsa.py, double_q.py and nstep_sarsa.py, written again for speed:
-tests/test_batch.py checks them against those reference agents.
+The loop here is only the episode protocol; every rule it applies (acting, the updates,
+sampling the env) is a function of ``agents/rules.py``, compiled from the same source the
+reference agents run as Python, with :func:`agents.rules.uniform` bound to an inline
+SFC64 step (bit for bit numpy's ``Generator(SFC64)``). Each run carries two streams, the
+agent's and the env's, exactly as ``agents.train`` does, so run r of a batch is
+``agents.train(..., seed=(seed, r))`` to the last bit.
 """
 
 from __future__ import annotations
 
-import math
+import types
+from typing import Any
 
 import numpy as np
-from numba import njit, prange
+from numba import carray, njit, prange
+from numba import types as nbtypes
+from numba.extending import intrinsic
+
+from agents import rules
+
+#: sha256 of rules.py, first 16 hex digits. numba's disk cache only notices changes to this
+#: file, so a change to rules.py must change this line (tests/test_batch.py checks it).
+RULES_DIGEST = "c12a4b6eb3fc3b02"
 
 Q_LEARNING, SARSA, EXPECTED_SARSA, DOUBLE_Q, N_STEP_SARSA = 0, 1, 2, 3, 4
 EPSILON_GREEDY, BOLTZMANN, UCB = 0, 1, 2
 
-_MULT = np.uint64(2685821657736338717)
-_TO_UNIT = 1.0 / 9007199254740992.0  # 2**-53
+_TO_UNIT = 1.0 / 9007199254740992.0  # 2**-53, as numpy's random() turns 64 bits into a double
 
 
 @njit(inline="always")
-def _uniform(rng: np.ndarray) -> float:
-    """xorshift64*: the next number in [0, 1)."""
-    x = rng[0]
-    x ^= x >> np.uint64(12)
-    x ^= x << np.uint64(25)
-    x ^= x >> np.uint64(27)
-    rng[0] = x
-    return float((x * _MULT) >> np.uint64(11)) * _TO_UNIT
+def sfc64_uniform(state: np.ndarray) -> float:
+    """numpy's SFC64 step and ``Generator.random()``'s conversion, on a 4-word state."""
+    a = state[0]
+    b = state[1]
+    c = state[2]
+    w = state[3]
+    tmp = a + b + w
+    state[3] = w + np.uint64(1)
+    state[0] = b ^ (b >> np.uint64(11))
+    state[1] = c + (c << np.uint64(3))
+    state[2] = ((c << np.uint64(24)) | (c >> np.uint64(40))) + tmp
+    return float(tmp >> np.uint64(11)) * _TO_UNIT
+
+
+@intrinsic
+def _data_pointer(typingctx: Any, array: Any) -> Any:
+    """An array's data as a typed pointer."""
+    signature = nbtypes.CPointer(array.dtype)(array)
+
+    def codegen(context: Any, builder: Any, sig: Any, args: Any) -> Any:
+        return context.make_array(sig.args[0])(context, builder, args[0]).data
+
+    return signature, codegen
 
 
 @njit(inline="always")
-def _below(rng: np.ndarray, n: int) -> int:
-    k = int(_uniform(rng) * n)
-    return k if k < n else n - 1
+def unowned(array: np.ndarray) -> np.ndarray:
+    """The same (C-contiguous) memory as an array that owns nothing.
+
+    Every array numba passes to an inlined rule, and every row view (``q1[s]``), has its
+    reference count raised and lowered, atomically, and numba cannot prune those pairs
+    around a rule with loops and branches: on this loop they cost more than half the time
+    (37M against 86M updates per second, Q-learning on the cliff, one thread). An array
+    made by ``carray`` over a bare pointer has no count to change. The memory stays owned
+    by the caller's arrays, alive until the kernel returns."""
+    return carray(_data_pointer(array), array.shape)  # type: ignore[call-arg]
+
+
+def _compile_rules() -> dict[str, Any]:
+    """Every function of agents.rules, jitted (inline) against each other and the SFC64 draw."""
+    namespace: dict[str, Any] = dict(vars(rules))
+    namespace["uniform"] = sfc64_uniform
+    for name, value in vars(rules).items():
+        if isinstance(value, types.FunctionType) and value.__module__ == rules.__name__ \
+                and name != "uniform":
+            copy = types.FunctionType(value.__code__, namespace, name, value.__defaults__,
+                                      value.__closure__)
+            namespace[name] = njit(inline="always")(copy)
+    return namespace
+
+
+_r = _compile_rules()
+sample_index = _r["sample_index"]
+normal = _r["normal"]
+greedy = _r["greedy"]
+argmax_ties = _r["argmax_ties"]
+epsilon_greedy_known = _r["epsilon_greedy_known"]
+epsilon_greedy = _r["epsilon_greedy"]
+boltzmann = _r["boltzmann"]
+ucb = _r["ucb"]
+epsilon_greedy_policy = _r["epsilon_greedy_policy"]
+boltzmann_policy = _r["boltzmann_policy"]
+ucb_policy = _r["ucb_policy"]
+expectation = _r["expectation"]
+step_size = _r["step_size"]
+td_update = _r["td_update"]
+td_target = _r["td_target"]
+double_q_pick = _r["double_q_pick"]
+double_q_bootstrap = _r["double_q_bootstrap"]
+n_step_return = _r["n_step_return"]
 
 
 @njit(inline="always")
-def _normal(rng: np.ndarray) -> float:
-    u1 = 1.0 - _uniform(rng)
-    u2 = _uniform(rng)
-    return math.sqrt(-2.0 * math.log(u1)) * math.cos(2.0 * math.pi * u2)
-
-
-@njit(inline="always")
-def _value(q1: np.ndarray, q2: np.ndarray, double: bool, s: int, a: int) -> float:
-    return q1[s, a] + q2[s, a] if double else q1[s, a]
-
-
-@njit(inline="always")
-def _greedy(q1: np.ndarray, q2: np.ndarray, double: bool, valid: np.ndarray, s: int,
-            rng: np.ndarray) -> int:
-    """argmax over valid actions, ties broken uniformly."""
-    n_actions = q1.shape[1]
-    best = -np.inf
-    count = 0
-    choice = 0
-    for a in range(n_actions):
-        if valid[s, a]:
-            v = _value(q1, q2, double, s, a)
-            if v > best:
-                best = v
-                count = 1
-                choice = a
-            elif v == best:
-                count += 1
-    if count > 1:
-        k = _below(rng, count)
-        for a in range(n_actions):
-            if valid[s, a] and _value(q1, q2, double, s, a) == best:
-                if k == 0:
-                    return a
-                k -= 1
-    return choice
-
-
-@njit(inline="always")
-def _max_valid(q: np.ndarray, valid: np.ndarray, s: int) -> float:
-    best = -np.inf
-    for a in range(q.shape[1]):
-        if valid[s, a] and q[s, a] > best:
-            best = q[s, a]
-    return best
-
-
-@njit(inline="always")
-def _random_valid(valid: np.ndarray, n_valid: np.ndarray, s: int, rng: np.ndarray) -> int:
-    k = _below(rng, n_valid[s])
-    for a in range(valid.shape[1]):
-        if valid[s, a]:
-            if k == 0:
-                return a
-            k -= 1
-    return 0
-
-
-@njit
-def _ucb_scores(q1: np.ndarray, q2: np.ndarray, double: bool, valid: np.ndarray, s: int,
-                counts: np.ndarray, total: int, c: float, scores: np.ndarray) -> int:
-    """Fill ``scores`` (−inf where not a candidate); returns how many actions are untried."""
-    n_actions = q1.shape[1]
-    untried = 0
-    for a in range(n_actions):
-        if valid[s, a] and counts[s, a] == 0:
-            untried += 1
-    log_t = math.log(max(total, 1))
-    for a in range(n_actions):
-        if not valid[s, a]:
-            scores[a] = -np.inf
-        elif untried > 0:
-            scores[a] = 0.0 if counts[s, a] == 0 else -np.inf
-        else:
-            scores[a] = _value(q1, q2, double, s, a) + c * math.sqrt(log_t / counts[s, a])
-    return untried
-
-
-@njit
-def _pick_best(scores: np.ndarray, rng: np.ndarray) -> int:
-    best = -np.inf
-    count = 0
-    choice = 0
-    for a in range(scores.shape[0]):
-        if scores[a] > best:
-            best = scores[a]
-            count = 1
-            choice = a
-        elif scores[a] == best:
-            count += 1
-    if count > 1:
-        k = _below(rng, count)
-        for a in range(scores.shape[0]):
-            if scores[a] == best:
-                if k == 0:
-                    return a
-                k -= 1
-    return choice
-
-
-@njit(inline="always")
-def _select(q1: np.ndarray, q2: np.ndarray, double: bool, valid: np.ndarray,
-            n_valid: np.ndarray, s: int, kind: int, param: float, c: float,
-            counts: np.ndarray, total: int, scores: np.ndarray, rng: np.ndarray) -> int:
-    """The behaviour policy: epsilon-greedy, Boltzmann or UCB."""
+def _act(kind: int, values: np.ndarray, counts: np.ndarray, valid: np.ndarray, n_valid: int,
+         param: float, c: float, total: int, scratch: np.ndarray, rng: np.ndarray) -> int:
+    """The behaviour policy's choice (exploration.py's strategies dispatch the same way)."""
     if kind == EPSILON_GREEDY:
-        if _uniform(rng) < param:
-            return _random_valid(valid, n_valid, s, rng)
-        return _greedy(q1, q2, double, valid, s, rng)
+        return epsilon_greedy(values, valid, n_valid, param, rng)
     if kind == BOLTZMANN:
-        best = -np.inf
-        for a in range(q1.shape[1]):
-            if valid[s, a]:
-                best = max(best, _value(q1, q2, double, s, a))
-        total_w = 0.0
-        for a in range(q1.shape[1]):
-            if valid[s, a]:
-                scores[a] = math.exp((_value(q1, q2, double, s, a) - best) / param)
-                total_w += scores[a]
-            else:
-                scores[a] = 0.0
-        threshold = _uniform(rng) * total_w
-        acc = 0.0
-        last = 0
-        for a in range(q1.shape[1]):
-            if valid[s, a]:
-                acc += scores[a]
-                last = a
-                if threshold < acc:
-                    return a
-        return last
-    _ucb_scores(q1, q2, double, valid, s, counts, total, c, scores)
-    return _pick_best(scores, rng)
-
-
-@njit
-def _expected(q: np.ndarray, valid: np.ndarray, n_valid: np.ndarray, s: int, kind: int,
-              param: float, c: float, counts: np.ndarray, total: int,
-              scores: np.ndarray) -> float:
-    """sum_a pi(a|s) Q(s, a) under the behaviour policy."""
-    n_actions = q.shape[1]
-    if kind == EPSILON_GREEDY:
-        best = -np.inf
-        acc = 0.0
-        for a in range(n_actions):
-            if valid[s, a]:
-                acc += q[s, a]
-                best = max(best, q[s, a])
-        return param / n_valid[s] * acc + (1.0 - param) * best
-    if kind == BOLTZMANN:
-        best = _max_valid(q, valid, s)
-        num = 0.0
-        den = 0.0
-        for a in range(n_actions):
-            if valid[s, a]:
-                w = math.exp((q[s, a] - best) / param)
-                num += w * q[s, a]
-                den += w
-        return num / den
-    _ucb_scores(q, q, False, valid, s, counts, total, c, scores)
-    best = -np.inf
-    for a in range(n_actions):
-        best = max(best, scores[a])
-    acc = 0.0
-    count = 0
-    for a in range(n_actions):
-        if scores[a] == best:
-            acc += q[s, a]
-            count += 1
-    return acc / count
+        return boltzmann(values, valid, n_valid, param, scratch, rng)
+    return ucb(values, counts, valid, n_valid, total, c, scratch, rng)
 
 
 @njit(inline="always")
-def _apply(q: np.ndarray, updates: np.ndarray, counting: bool, adaptive: bool, alpha: float,
+def _policy(kind: int, values: np.ndarray, counts: np.ndarray, valid: np.ndarray, n_valid: int,
+            param: float, c: float, total: int, out: np.ndarray) -> None:
+    if kind == EPSILON_GREEDY:
+        epsilon_greedy_policy(values, valid, n_valid, param, out)
+    elif kind == BOLTZMANN:
+        boltzmann_policy(values, valid, n_valid, param, out)
+    else:
+        ucb_policy(values, counts, valid, n_valid, total, c, out)
+
+
+@njit(inline="always")
+def _apply(table: np.ndarray, updates: np.ndarray, counting: bool, adaptive: bool, alpha: float,
            s: int, a: int, target: float) -> None:
-    step = 1.0 / (1.0 + updates[s, a]) if adaptive else alpha
-    q[s, a] += step * (target - q[s, a])
+    n = updates[s, a] if counting else 0
+    table[s, a] = td_update(table[s, a], target, step_size(alpha, adaptive, n))
     if counting:
-        updates[s, a] += 1
+        updates[s, a] = n + 1
 
 
-@njit
-def _start(start_states: np.ndarray, start_cum: np.ndarray, rng: np.ndarray) -> int:
-    if start_states.shape[0] == 1:
-        return start_states[0]
-    u = _uniform(rng)
-    for i in range(start_cum.shape[0]):
-        if u < start_cum[i]:
-            return start_states[i]
-    return start_states[start_states.shape[0] - 1]
+@njit(inline="always")
+def _outcome(cum: np.ndarray, n_outcomes: np.ndarray, next_states: np.ndarray,
+             rewards: np.ndarray, noisy: bool, reward_std: np.ndarray, terminals: np.ndarray,
+             s: int, a: int, env: np.ndarray) -> tuple[int, float, bool]:
+    """One transition drawn from the model with the env's stream: (s', r, terminated)."""
+    k = sample_index(cum[s, a], n_outcomes[s, a], env)
+    r = rewards[s, a, k]
+    if noisy and reward_std[s, a, k] > 0.0:
+        r += reward_std[s, a, k] * normal(env)
+    return next_states[s, a, k], r, terminals[s, a, k]
 
 
-@njit
-def _run_one(run: int, algorithm: int, kind: int, params: np.ndarray, c: float, alpha: float,
-             adaptive: bool, gamma: float, n: int, cum: np.ndarray, next_states: np.ndarray,
-             rewards: np.ndarray, reward_std: np.ndarray, noisy: bool, terminals: np.ndarray,
-             n_outcomes: np.ndarray, start_states: np.ndarray, start_cum: np.ndarray,
-             limit: int, valid: np.ndarray, n_valid: np.ndarray, seeds: np.ndarray,
-             q1_all: np.ndarray, q2_all: np.ndarray, updates_all: np.ndarray,
-             counts_all: np.ndarray, totals: np.ndarray, count_updates: bool,
-             returns: np.ndarray, lengths: np.ndarray, successes: np.ndarray, goal: np.ndarray,
-             greedy: np.ndarray, eval_episodes: int, eval_limit: int, stop: np.ndarray) -> None:
-    n_actions = q1_all.shape[2]
+@njit(inline="always")
+def _values(double: bool, q1: np.ndarray, q2: np.ndarray, s: int, both: np.ndarray) -> np.ndarray:
+    """What the behaviour policy acts on: Q(s, ·), or Q1(s, ·) + Q2(s, ·) for Double Q."""
+    if not double:
+        return q1[s]
+    for b in range(both.shape[0]):
+        both[b] = q1[s, b] + q2[s, b]
+    return both
+
+
+@njit(error_model="numpy")
+def _run_one(run: int, model: Any, settings: Any, tables: Any, work: Any, out: Any,
+             stop: np.ndarray) -> None:
+    algorithm = settings.algorithm
+    kind = settings.kind
+    alpha = settings.alpha
+    adaptive = settings.adaptive
+    gamma = settings.gamma
+    c = settings.c
+    n = settings.n
+    limit = settings.limit
+    counting = settings.counting
     double = algorithm == DOUBLE_Q
-    ucb = kind == UCB
-    q1 = q1_all[run]
-    q2 = q2_all[run] if double else q1_all[run]
-    rng = np.empty(1, dtype=np.uint64)
-    rng[0] = seeds[run]
-    counting = adaptive or count_updates
-    updates = updates_all[run]
-    counts = counts_all[run]
-    scores = np.zeros(n_actions)
-    buf_s = np.zeros(max(n, 1), dtype=np.int64)
-    buf_a = np.zeros(max(n, 1), dtype=np.int64)
-    buf_r = np.zeros(max(n, 1))
-    total = totals[run]
+    track = kind == UCB or settings.track_counts
+    valid = unowned(model.valid)
+    n_valid = unowned(model.n_valid)
+    starts = unowned(model.start_states)
+    start_cum = unowned(model.start_cum)
+    cum = unowned(model.cum)
+    n_outcomes = unowned(model.n_outcomes)
+    next_states = unowned(model.next_states)
+    rewards = unowned(model.rewards)
+    noisy = model.noisy
+    reward_std = unowned(model.reward_std)
+    terminals = unowned(model.terminals)
+    goal = unowned(model.goal)
+    params = unowned(settings.params)
+    q1 = unowned(tables.q1[run])
+    q2 = unowned(tables.q2[run]) if double else q1
+    updates = unowned(tables.updates[run])
+    counts = unowned(tables.counts[run])
+    agent = unowned(tables.agent_rng[run])
+    env = unowned(tables.env_rng[run])
+    scratch = unowned(work.scratch[run])
+    both = unowned(work.both[run])
+    ring = max(n, 1)
+    ring_s = unowned(work.ring_s[run])
+    ring_a = unowned(work.ring_a[run])
+    ring_r = unowned(work.ring_r[run])
+    total = tables.totals[run]
     for episode in range(params.shape[0]):
         if stop[0]:
             return
         param = params[episode]
-        s = _start(start_states, start_cum, rng)
+        s = starts[sample_index(start_cum, starts.shape[0], env)]
         total += 1
-        a = _select(q1, q2, double, valid, n_valid, s, kind, param, c, counts, total, scores, rng)
-        if ucb:
+        a = _act(kind, _values(double, q1, q2, s, both), counts[s], valid[s], n_valid[s],
+                 param, c, total, scratch, agent)
+        if track:
             counts[s, a] += 1
         g = 0.0
         t = 0
         head = 0
         pending = 0
-        s2 = s
-        term = False
         while True:
-            k = 0
-            m = n_outcomes[s, a]
-            if m > 1:
-                u = _uniform(rng)
-                while k < m - 1 and u >= cum[s, a, k]:
-                    k += 1
-            s2 = next_states[s, a, k]
-            r = rewards[s, a, k]
-            if noisy and reward_std[s, a, k] > 0.0:
-                r += reward_std[s, a, k] * _normal(rng)
-            term = terminals[s, a, k]
+            s2, r, term = _outcome(cum, n_outcomes, next_states, rewards, noisy, reward_std,
+                                   terminals, s, a, env)
             t += 1
             g += r
-            trunc = limit > 0 and t >= limit
+            trunc = t == limit
             a2 = -1
             if algorithm == Q_LEARNING:
                 if term:
-                    _apply(q1, updates, counting, adaptive, alpha, s, a, r)
+                    _apply(q1, updates, counting, adaptive, alpha, s, a, td_target(r, 0.0, 0.0))
                 else:
-                    # one pass over Q(s', ·) gives the max for the target and, when s' != s
-                    # and nothing ties, the greedy action the next selection would find
-                    best = -np.inf
-                    ties = 0
-                    choice = 0
-                    for b in range(n_actions):
-                        if valid[s2, b]:
-                            v = q1[s2, b]
-                            if v > best:
-                                best = v
-                                ties = 1
-                                choice = b
-                            elif v == best:
-                                ties += 1
-                    _apply(q1, updates, counting, adaptive, alpha, s, a, r + gamma * best)
-                    if kind == EPSILON_GREEDY and ties == 1 and s2 != s and not (term or trunc):
+                    # the max of the target (q_learning_bootstrap) is argmax_ties' best; when
+                    # the update left Q(s', ·) alone (s' != s), the next greedy choice can
+                    # reuse the same pass: the same numbers drawn, the same action
+                    best, ties, choice = argmax_ties(q1[s2], valid[s2], n_valid[s2])
+                    _apply(q1, updates, counting, adaptive, alpha, s, a,
+                           td_target(r, gamma, best))
+                    if kind == EPSILON_GREEDY and s2 != s and not trunc:
                         total += 1
-                        a2 = _random_valid(valid, n_valid, s2, rng) if _uniform(rng) < param \
-                            else choice
+                        a2 = epsilon_greedy_known(q1[s2], valid[s2], n_valid[s2], param, best,
+                                                  ties, choice, agent)
+                        if track:
+                            counts[s2, a2] += 1
             elif algorithm == SARSA:
                 if term:
-                    _apply(q1, updates, counting, adaptive, alpha, s, a, r)
+                    _apply(q1, updates, counting, adaptive, alpha, s, a, td_target(r, 0.0, 0.0))
                 else:
                     total += 1
-                    a2 = _select(q1, q2, False, valid, n_valid, s2, kind, param, c, counts,
-                                 total, scores, rng)
-                    if ucb:
+                    a2 = _act(kind, q1[s2], counts[s2], valid[s2], n_valid[s2], param, c, total,
+                              scratch, agent)
+                    if track:
                         counts[s2, a2] += 1
-                    _apply(q1, updates, counting, adaptive, alpha, s, a, r + gamma * q1[s2, a2])
+                    _apply(q1, updates, counting, adaptive, alpha, s, a,
+                           td_target(r, gamma, q1[s2, a2]))
             elif algorithm == EXPECTED_SARSA:
                 if term:
-                    target = r
+                    target = td_target(r, 0.0, 0.0)
                 else:
-                    target = r + gamma * _expected(q1, valid, n_valid, s2, kind, param, c,
-                                                   counts, total + 1, scores)
+                    _policy(kind, q1[s2], counts[s2], valid[s2], n_valid[s2], param, c,
+                            total + 1, scratch)
+                    target = td_target(r, gamma, expectation(q1[s2], scratch, valid[s2],
+                                                             n_valid[s2]))
                 _apply(q1, updates, counting, adaptive, alpha, s, a, target)
             elif algorithm == DOUBLE_Q:
-                if _uniform(rng) < 0.5:
+                if double_q_pick(agent):
                     upd, ev = q1, q2
                 else:
                     upd, ev = q2, q1
                 if term:
-                    target = r
+                    target = td_target(r, 0.0, 0.0)
                 else:
-                    best = _greedy(upd, upd, False, valid, s2, rng)
-                    target = r + gamma * ev[s2, best]
+                    _best, value = double_q_bootstrap(upd[s2], ev[s2], valid[s2], n_valid[s2],
+                                                      agent)
+                    target = td_target(r, gamma, value)
                 _apply(upd, updates, counting, adaptive, alpha, s, a, target)
             else:  # n-step SARSA
-                slot = (head + pending) % n
-                buf_s[slot] = s
-                buf_a[slot] = a
-                buf_r[slot] = r
+                slot = (head + pending) % ring
+                ring_s[slot] = s
+                ring_a[slot] = a
+                ring_r[slot] = r
                 pending += 1
                 if not term:
                     total += 1
-                    a2 = _select(q1, q2, False, valid, n_valid, s2, kind, param, c, counts,
-                                 total, scores, rng)
-                    if ucb:
+                    a2 = _act(kind, q1[s2], counts[s2], valid[s2], n_valid[s2], param, c, total,
+                              scratch, agent)
+                    if track:
                         counts[s2, a2] += 1
                 while pending > 0 and (pending == n or term or trunc):
-                    ret = 0.0
-                    disc = 1.0
-                    for i in range(pending):
-                        ret += disc * buf_r[(head + i) % n]
-                        disc *= gamma
-                    if not term:
-                        ret += disc * q1[s2, a2]
-                    _apply(q1, updates, counting, adaptive, alpha, buf_s[head], buf_a[head], ret)
-                    head = (head + 1) % n
+                    ret, discount = n_step_return(ring_r, head, pending, gamma)
+                    if term:
+                        target = td_target(ret, 0.0, 0.0)
+                    else:
+                        target = td_target(ret, discount, q1[s2, a2])
+                    _apply(q1, updates, counting, adaptive, alpha, ring_s[head], ring_a[head],
+                           target)
+                    head = (head + 1) % ring
                     pending -= 1
                     if not (term or trunc):
                         break
             if term or trunc:
+                s = s2
                 break
             if (t & 1023) == 0 and stop[0]:  # asked to stop (Ctrl-C), even mid-episode
                 return
             if a2 < 0:
                 total += 1
-                a2 = _select(q1, q2, double, valid, n_valid, s2, kind, param, c, counts,
-                             total, scores, rng)
-                if ucb:
+                a2 = _act(kind, _values(double, q1, q2, s2, both), counts[s2], valid[s2],
+                          n_valid[s2], param, c, total, scratch, agent)
+                if track:
                     counts[s2, a2] += 1
             s = s2
             a = a2
-        returns[run, episode] = g
-        lengths[run, episode] = t
-        successes[run, episode] = term and goal[s2]
-    totals[run] = total
+        out.returns[run, episode] = g
+        out.lengths[run, episode] = t
+        out.successes[run, episode] = term and goal[s]
+    tables.totals[run] = total
     # the greedy policy's return after training
     acc = 0.0
-    for _ in range(eval_episodes):
-        s = _start(start_states, start_cum, rng)
+    for _ in range(settings.eval_episodes):
+        s = starts[sample_index(start_cum, starts.shape[0], env)]
         g = 0.0
-        for _t in range(eval_limit):
-            a = _greedy(q1, q2, double, valid, s, rng)
-            k = 0
-            m = n_outcomes[s, a]
-            if m > 1:
-                u = _uniform(rng)
-                while k < m - 1 and u >= cum[s, a, k]:
-                    k += 1
-            r = rewards[s, a, k]
-            if noisy and reward_std[s, a, k] > 0.0:
-                r += reward_std[s, a, k] * _normal(rng)
+        for _t in range(settings.eval_limit):
+            a = greedy(_values(double, q1, q2, s, both), valid[s], n_valid[s], agent)
+            s2, r, term = _outcome(cum, n_outcomes, next_states, rewards, noisy, reward_std,
+                                   terminals, s, a, env)
             g += r
-            if terminals[s, a, k]:
+            if term:
                 break
-            s = next_states[s, a, k]
+            s = s2
         acc += g
-    greedy[run] = acc / max(eval_episodes, 1)
+    out.greedy[run] = acc / max(settings.eval_episodes, 1)
 
 
 @njit(parallel=True, cache=True, nogil=True)
-def run_batch(algorithm: int, kind: int, params: np.ndarray, c: float, alpha: float,
-              adaptive: bool, gamma: float, n: int, cum: np.ndarray, next_states: np.ndarray,
-              rewards: np.ndarray, reward_std: np.ndarray, noisy: bool, terminals: np.ndarray,
-              n_outcomes: np.ndarray, start_states: np.ndarray, start_cum: np.ndarray,
-              limit: int, valid: np.ndarray, n_valid: np.ndarray, seeds: np.ndarray,
-              q1_all: np.ndarray, q2_all: np.ndarray, updates_all: np.ndarray,
-              counts_all: np.ndarray, totals: np.ndarray, count_updates: bool,
-              returns: np.ndarray, lengths: np.ndarray, successes: np.ndarray, goal: np.ndarray,
-              greedy: np.ndarray, eval_episodes: int, eval_limit: int, stop: np.ndarray) -> None:
-    """R runs in parallel, each from the tables, counts and step total passed in (which it
-    leaves as it finishes them); results go into the arrays passed in. Releases the GIL.
+def run_batch(model: Any, settings: Any, tables: Any, work: Any, out: Any,
+              stop: np.ndarray) -> None:
+    """Every run of ``tables`` in parallel, from the tables, counts, step totals and random
+    streams passed in (left as each run finishes); results into ``out``. Releases the GIL.
     Setting ``stop[0]`` ends every run within about a thousand steps (results incomplete)."""
-    for run in prange(seeds.shape[0]):
-        _run_one(run, algorithm, kind, params, c, alpha, adaptive, gamma, n, cum, next_states,
-                 rewards, reward_std, noisy, terminals, n_outcomes, start_states, start_cum,
-                 limit, valid, n_valid, seeds, q1_all, q2_all, updates_all, counts_all, totals,
-                 count_updates, returns, lengths, successes, goal, greedy, eval_episodes,
-                 eval_limit, stop)
+    for run in prange(tables.q1.shape[0]):
+        _run_one(run, model, settings, tables, work, out, stop)
+

@@ -25,6 +25,7 @@ from typing import ClassVar
 
 import numpy as np
 
+from agents import rules
 from agents.exploration import EpsilonGreedy, ExplorationStrategy, greedy_actions
 from agents.rng import RandomStream, SeedLike
 from agents.schedules import ConstantSchedule, ExponentialSchedule, Schedule
@@ -109,7 +110,7 @@ class TDAgent:
     ) -> None:
         self.n_states = check_int("n_states", n_states, 1)
         self.n_actions = check_int("n_actions", n_actions, 1)
-        self.alpha: Alpha = _check_alpha(alpha)
+        self.alpha = alpha
         self.gamma = check_number("gamma", gamma, 0.0, 1.0)
         check_number("epsilon", epsilon, 0.0, 1.0)
         self.epsilon_decay = check_number("epsilon_decay", epsilon_decay, 0.0, 1.0, low_open=True)
@@ -129,6 +130,17 @@ class TDAgent:
         self.record_updates = True
         self.last_updates: list[UpdateRecord] = []
         self.reset()
+
+    @property
+    def alpha(self) -> Alpha:
+        """The step size: a number in (0, 1], or "adaptive" (1 / (1 + N(s, a)))."""
+        return self._alpha_setting
+
+    @alpha.setter
+    def alpha(self, value: Alpha) -> None:
+        self._alpha_setting = _check_alpha(value)
+        self._adaptive = self._alpha_setting == "adaptive"
+        self._alpha = 1.0 if self._adaptive else float(self._alpha_setting)
 
     # -- tables -----------------------------------------------------------------------
     def reset(self) -> None:
@@ -230,10 +242,7 @@ class TDAgent:
 
     # -- the update -------------------------------------------------------------------
     def _max_value(self, table: np.ndarray, state: int, valid: Sequence[int]) -> float:
-        row = table[state].tolist()
-        if valid is self._all_actions:
-            return max(row)
-        return max([row[a] for a in valid])
+        return rules.max_value(table[state].tolist(), valid, len(valid))
 
     def _apply(
         self,
@@ -252,17 +261,17 @@ class TDAgent:
         """Q(s,a) <- Q(s,a) + alpha [reward + discount * bootstrap - Q(s,a)]; returns the TD error."""
         old = table.item(state, action)
         n = self.visit_counts.item(state, action)
-        alpha = 1.0 / (1.0 + n) if self.alpha == "adaptive" else self.alpha
-        target = reward + discount * bootstrap
+        alpha = rules.step_size(self._alpha, self._adaptive, n)
+        target = rules.td_target(reward, discount, bootstrap)
         td_error = target - old
-        new = old + alpha * td_error
+        new = rules.td_update(old, target, alpha)
         table[state, action] = new
         self.visit_counts[state, action] = n + 1
         if self.record_updates:
             self.last_updates.append(
                 UpdateRecord(
                     state, action, reward, discount, kind, next_state, next_action,
-                    bootstrap, target, old, new, alpha, td_error, table_id, steps,  # type: ignore[arg-type]
+                    bootstrap, target, old, new, alpha, td_error, table_id, steps,
                 )
             )
         return td_error

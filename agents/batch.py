@@ -7,17 +7,20 @@ start-state distributions, time limits). The compiled loops live in ``_kernels.p
 need numba, imported only when a batch first runs (and cached on disk after the first
 compile), so nothing else pays for it.
 
-Each run has its own generator seeded from ``numpy.random.SeedSequence(seed)``: the same
-seed gives the same numbers, whatever the number of threads or the chunking.
+Run r of ``seed`` learns exactly as ``agents.train(env, agent, episodes, seed=(seed, r))``
+does, to the last bit (run 0: ``seed=seed``): the same rules (``agents/rules.py``), the
+same two streams (the agent's and the env's, numpy SFC64 generators), so a batch needs no
+statistical argument to trust, and the same seed gives the same numbers whatever the
+number of threads or the chunking.
 """
 
 from __future__ import annotations
 
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -28,7 +31,9 @@ from agents.exploration import BoltzmannExploration, EpsilonGreedy, UCBExplorati
 from agents.factory import make_agent
 from agents.nstep_sarsa import NStepSARSAAgent
 from agents.qlearning import QLearningAgent
+from agents.rng import sfc64_state
 from agents.sarsa import SARSAAgent
+from agents.training import split_seed
 from agents.validation import check_int
 
 _ALGORITHMS: dict[type, int] = {
@@ -95,27 +100,122 @@ def _template(agent: TDAgent | str, n_states: int, n_actions: int,
     return make_agent(agent, n_states, n_actions, **params)
 
 
-@dataclass
-class _Tables:
-    """What a run starts from and leaves behind: tables, counts, steps taken so far."""
-
-    q1: np.ndarray
-    q2: np.ndarray
-    updates: np.ndarray
-    counts: np.ndarray
-    totals: np.ndarray
+# The kernel's arguments, in four groups (numba reads named tuples field by field), so a
+# new rule adds a field, not a position in three long argument lists.
 
 
-def _fresh_tables(template: TDAgent, runs: int, n_states: int, n_actions: int) -> _Tables:
+class Model(NamedTuple):
+    """The env, as the kernel samples it."""
+
+    cum: np.ndarray  # (S, A, K) cumulative outcome probabilities, the last real one 1
+    next_states: np.ndarray  # (S, A, K) int64
+    rewards: np.ndarray  # (S, A, K) float (the means where rewards are Gaussian)
+    reward_std: np.ndarray  # (S, A, K) float, or (1, 1, 1) when not noisy
+    noisy: bool
+    terminals: np.ndarray  # (S, A, K) bool
+    n_outcomes: np.ndarray  # (S, A) int64
+    start_states: np.ndarray  # (N,) int64
+    start_cum: np.ndarray  # (N,) cumulative start probabilities
+    valid: np.ndarray  # (S, A) int64: the valid actions of s first, n_valid[s] of them
+    n_valid: np.ndarray  # (S,) int64
+    goal: np.ndarray  # (S,) bool: terminations that count as successes
+
+
+class Settings(NamedTuple):
+    """The agent's settings, and what the kernel is asked to keep."""
+
+    algorithm: int
+    kind: int  # exploration: 0 epsilon-greedy, 1 Boltzmann, 2 UCB
+    alpha: float  # 1.0 when adaptive
+    adaptive: bool
+    gamma: float
+    n: int
+    c: float
+    limit: int  # steps an episode may last, -1 for no limit
+    params: np.ndarray  # (E,) epsilon or temperature for each episode
+    counting: bool  # keep N(s, a) (adaptive alpha, or an agent to write back)
+    track_counts: bool  # keep the action counts (UCB, or an agent to write back)
+    eval_episodes: int
+    eval_limit: int
+
+
+class Tables(NamedTuple):
+    """What each run starts from and leaves behind."""
+
+    q1: np.ndarray  # (R, S, A)
+    q2: np.ndarray  # (R, S, A) for Double Q, else (R, 1, 1)
+    updates: np.ndarray  # (R, S, A) int64 N(s, a) when counting, else (R, 1, 1)
+    counts: np.ndarray  # (R, S, A) int64 action counts when tracked, else (R, 1, 1)
+    totals: np.ndarray  # (R,) int64 actions chosen so far (UCB's t)
+    agent_rng: np.ndarray  # (R, 4) uint64 SFC64 states of the agents' streams
+    env_rng: np.ndarray  # (R, 4) uint64 SFC64 states of the envs' streams
+
+    def chunk(self, lo: int, hi: int) -> Tables:
+        return Tables(*(x[lo:hi] for x in self))
+
+
+class Work(NamedTuple):
+    """Each run's scratch space (allocated here: the kernel's arrays own no memory)."""
+
+    scratch: np.ndarray  # (R, A) policy, weights or scores
+    both: np.ndarray  # (R, A) Q1 + Q2 of one state
+    ring_s: np.ndarray  # (R, n) n-step SARSA's pending states
+    ring_a: np.ndarray  # (R, n) ... actions
+    ring_r: np.ndarray  # (R, n) ... rewards
+
+    @classmethod
+    def of(cls, runs: int, n_actions: int, n: int) -> Work:
+        ring = max(n, 1)
+        return cls(np.zeros((runs, n_actions)), np.zeros((runs, n_actions)),
+                   np.zeros((runs, ring), dtype=np.int64), np.zeros((runs, ring), dtype=np.int64),
+                   np.zeros((runs, ring)))
+
+    def chunk(self, lo: int, hi: int) -> Work:
+        return Work(*(x[lo:hi] for x in self))
+
+
+class Outputs(NamedTuple):
+    returns: np.ndarray  # (R, E)
+    lengths: np.ndarray  # (R, E) int64
+    successes: np.ndarray  # (R, E) bool
+    greedy: np.ndarray  # (R,)
+
+    def chunk(self, lo: int, hi: int) -> Outputs:
+        return Outputs(*(x[lo:hi] for x in self))
+
+
+def run_seed(seed: int | Sequence[int], run: int) -> list[int]:
+    """The seed of run ``run``: ``[*seed, run]``. numpy's SeedSequence pads entropy with
+    zeros, so run 0 of seed s is seed s itself (for a seed of up to three numbers)."""
+    base = [int(seed)] if isinstance(seed, (int, np.integer)) else [int(x) for x in seed]
+    return [*base, run]
+
+
+def run_streams(seed: int | Sequence[int], runs: int,
+                first: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """The (agent, env) SFC64 states of runs ``first`` .. ``first + runs - 1``: those
+    ``agents.train(..., seed=run_seed(seed, r))`` starts from."""
+    agent_rng = np.zeros((runs, 4), dtype=np.uint64)
+    env_rng = np.zeros((runs, 4), dtype=np.uint64)
+    for i in range(runs):
+        env_seed, agent_seed = split_seed(run_seed(seed, first + i))
+        env_rng[i] = sfc64_state(env_seed)
+        agent_rng[i] = sfc64_state(agent_seed)
+    return agent_rng, env_rng
+
+
+def _fresh_tables(template: TDAgent, runs: int, n_states: int, n_actions: int,
+                  seed: int | Sequence[int]) -> Tables:
     double = isinstance(template, DoubleQLearningAgent)
     q1 = np.full((runs, n_states, n_actions), float(template.init_value))
     adaptive = template.alpha == "adaptive"
     ucb = isinstance(template.exploration, UCBExploration)
-    return _Tables(
+    agent_rng, env_rng = run_streams(seed, runs)
+    return Tables(
         q1, q1.copy() if double else np.zeros((runs, 1, 1)),
         np.zeros((runs, n_states, n_actions) if adaptive else (runs, 1, 1), dtype=np.int64),
         np.zeros((runs, n_states, n_actions) if ucb else (runs, 1, 1), dtype=np.int64),
-        np.zeros(runs, dtype=np.int64),
+        np.zeros(runs, dtype=np.int64), agent_rng, env_rng,
     )
 
 
@@ -125,7 +225,7 @@ def run_batch(
     *,
     runs: int,
     episodes: int,
-    seed: int = 0,
+    seed: int | Sequence[int] = 0,
     max_steps: int | None = None,
     use_action_mask: bool = True,
     goal_states: np.ndarray | None = None,
@@ -139,17 +239,18 @@ def run_batch(
 
     ``agent`` is a template agent (its class, step size, discount, exploration, schedule,
     initial value and n are used; its tables are not touched) or a name for
-    :func:`agents.make_agent` with ``params``. ``goal_states`` (bool per state) says which
+    :func:`agents.make_agent` with ``params``. Run r learns as ``agents.train(env, agent,
+    episodes, seed=run_seed(seed, r))`` would. ``goal_states`` (bool per state) says which
     terminations count as successes. ``progress`` is called with the number of runs
     finished after each chunk of ``chunk_runs`` runs.
     """
     runs = check_int("runs", runs, 1)
     model = _model_of(env_or_model)
     template = _template(agent, model.n_states, model.n_actions, params)
-    tables = _fresh_tables(template, runs, model.n_states, model.n_actions)
-    result = _run(model, template, tables, episodes=episodes, seed=seed, first_episode=0,
+    tables = _fresh_tables(template, runs, model.n_states, model.n_actions, seed)
+    result = _run(model, template, tables, episodes=episodes, first_episode=0,
                   max_steps=max_steps, use_action_mask=use_action_mask, goal_states=goal_states,
-                  eval_episodes=eval_episodes, count_updates=False, chunk_runs=chunk_runs,
+                  eval_episodes=eval_episodes, write_back=False, chunk_runs=chunk_runs,
                   progress=progress)
     if return_q:
         q = (tables.q1 + tables.q2) / 2.0 if isinstance(template, DoubleQLearningAgent) \
@@ -164,50 +265,83 @@ def advance(
     agent: TDAgent,
     episodes: int,
     *,
-    seed: int = 0,
+    seed: int | Sequence[int] = 0,
     max_steps: int | None = None,
     use_action_mask: bool = True,
 ) -> BatchResult:
     """Train ``agent`` itself for ``episodes`` more episodes at compiled speed.
 
-    Its tables, visit counts, step count and place in its exploration schedule carry on
-    from where they are (the agent must be between episodes) and are written back. The
-    random choices come from the engine's generator seeded by ``seed``, not the agent's.
+    Its tables, visit and action counts, step count, place in its exploration schedule and
+    its own random stream carry on from where they are (the agent must be between
+    episodes) and are written back: the agent's choices continue its stream exactly. The
+    env's outcomes are drawn from a stream seeded by ``seed``.
     """
     model = _model_of(env_or_model)
     double = isinstance(agent, DoubleQLearningAgent)
-    ucb = isinstance(agent.exploration, UCBExploration)
-    tables = _Tables(
+    env_seed, _ = split_seed(seed)
+    tables = Tables(
         (agent.Q1 if double else agent.Q)[None].copy(),  # type: ignore[attr-defined]
         agent.Q2[None].copy() if double else np.zeros((1, 1, 1)),  # type: ignore[attr-defined]
         agent.visit_counts[None].copy(),
-        agent.action_counts[None].copy() if ucb else np.zeros((1, 1, 1), dtype=np.int64),
+        agent.action_counts[None].copy(),
         np.array([agent.total_steps], dtype=np.int64),
+        agent._stream.position()[None].copy(),
+        sfc64_state(env_seed)[None],
     )
-    result = _run(model, agent, tables, episodes=episodes, seed=seed,
-                  first_episode=agent._schedule_t, max_steps=max_steps,
-                  use_action_mask=use_action_mask, goal_states=None, eval_episodes=0,
-                  count_updates=True)
+    result = _run(model, agent, tables, episodes=episodes, first_episode=agent._schedule_t,
+                  max_steps=max_steps, use_action_mask=use_action_mask, goal_states=None,
+                  eval_episodes=0, write_back=True)
     if double:
         agent.Q1[...] = tables.q1[0]  # type: ignore[attr-defined]
         agent.Q2[...] = tables.q2[0]  # type: ignore[attr-defined]
     else:
         agent.Q[...] = tables.q1[0]
     agent.visit_counts[...] = tables.updates[0]
-    if ucb:
-        agent.action_counts[...] = tables.counts[0]
+    agent.action_counts[...] = tables.counts[0]
     agent.total_steps = int(tables.totals[0])
+    agent._stream.resume(tables.agent_rng[0])
     agent.episodes_done += episodes
     for _ in range(episodes):
         agent.decay_epsilon()
     return result
 
 
+def model_arrays(model: Any, *, use_action_mask: bool = True,
+                 goal_states: np.ndarray | None = None) -> Model:
+    """The kernel's view of a transition model."""
+    n_states, n_actions = model.n_states, model.n_actions
+    cum = np.cumsum(model.probs, axis=2)
+    last = np.maximum(model.n_outcomes - 1, 0)
+    np.put_along_axis(cum, last[..., None], 1.0, axis=2)
+    mask = np.ones((n_states, n_actions), dtype=bool)
+    if use_action_mask:
+        mask = np.asarray(model.action_mask, dtype=bool).copy()
+        mask[~mask.any(axis=1)] = True
+    n_valid = mask.sum(axis=1).astype(np.int64)
+    valid = np.zeros((n_states, n_actions), dtype=np.int64)
+    for s in range(n_states):
+        actions = np.flatnonzero(mask[s])
+        valid[s, : len(actions)] = actions
+    start_states = np.flatnonzero(model.start).astype(np.int64)
+    start_cum = np.cumsum(model.start[start_states])
+    start_cum[-1] = 1.0
+    noisy = model.reward_std is not None
+    goal = np.zeros(n_states, dtype=bool) if goal_states is None else np.asarray(
+        goal_states, dtype=bool)
+    c = np.ascontiguousarray  # the kernel reads every array as C-contiguous memory
+    return Model(
+        c(cum), c(model.next_states, dtype=np.int64), c(model.rewards, dtype=float),
+        c(model.reward_std, dtype=float) if noisy else np.zeros((1, 1, 1)), noisy,
+        c(model.terminals, dtype=bool), c(model.n_outcomes, dtype=np.int64), c(start_states),
+        c(start_cum), c(valid), c(n_valid), c(goal),
+    )
+
+
 def _run(
-    model: Any, template: TDAgent, tables: _Tables, *, episodes: int, seed: int,
-    first_episode: int, max_steps: int | None, use_action_mask: bool,
-    goal_states: np.ndarray | None, eval_episodes: int | None, count_updates: bool,
-    chunk_runs: int | None = None, progress: Callable[[int], None] | None = None,
+    model: Any, template: TDAgent, tables: Tables, *, episodes: int, first_episode: int,
+    max_steps: int | None, use_action_mask: bool, goal_states: np.ndarray | None,
+    eval_episodes: int | None, write_back: bool, chunk_runs: int | None = None,
+    progress: Callable[[int], None] | None = None,
 ) -> BatchResult:
     episodes = check_int("episodes", episodes, 1)
     if max_steps is not None:
@@ -224,65 +358,44 @@ def _run(
     kind = _EXPLORATION.get(type(template.exploration))
     if algorithm is None or kind is None:
         raise ValueError(f"the batch engine knows the built-in agents only, not {template!r}")
-    schedule = template.schedule
-    exploration_params = np.array(
-        [schedule.value(first_episode + t) for t in range(episodes)], dtype=float)
-    c = float(getattr(template.exploration, "c", 0.0))
-    adaptive = template.alpha == "adaptive"
-    alpha = 1.0 if adaptive else float(template.alpha)
-    n = int(getattr(template, "n", 1))
-
-    cum = np.cumsum(model.probs, axis=2)
-    last = np.maximum(model.n_outcomes - 1, 0)
-    np.put_along_axis(cum, last[..., None], 1.0, axis=2)
-    valid = np.ones((n_states, n_actions), dtype=bool)
-    if use_action_mask:
-        valid = np.asarray(model.action_mask, dtype=bool).copy()
-        valid[~valid.any(axis=1)] = True
-    n_valid = valid.sum(axis=1).astype(np.int64)
-    start_states = np.flatnonzero(model.start).astype(np.int64)
-    start_cum = np.cumsum(model.start[start_states])
-    start_cum[-1] = 1.0
+    arrays = model_arrays(model, use_action_mask=use_action_mask, goal_states=goal_states)
     limits = [x for x in (model.time_limit, max_steps) if x is not None]
     limit = min(limits) if limits else -1
-    noisy = model.reward_std is not None
-    reward_std = model.reward_std if noisy else np.zeros((1, 1, 1))
-    goal = np.zeros(n_states, dtype=bool) if goal_states is None else np.asarray(
-        goal_states, dtype=bool)
     if eval_episodes is None:
-        stochastic = bool((model.n_outcomes > 1).any()) or noisy or len(start_states) > 1
+        stochastic = bool((model.n_outcomes > 1).any()) or arrays.noisy \
+            or len(arrays.start_states) > 1
         eval_episodes = 20 if stochastic else 1
-    eval_limit = limit if limit > 0 else _NO_LIMIT_EVAL
-
+    schedule = template.schedule
+    settings = Settings(
+        algorithm=algorithm, kind=kind,
+        alpha=1.0 if template.alpha == "adaptive" else float(template.alpha),
+        adaptive=template.alpha == "adaptive", gamma=float(template.gamma),
+        n=int(getattr(template, "n", 1)), c=float(getattr(template.exploration, "c", 0.0)),
+        limit=int(limit),
+        params=np.array([schedule.value(first_episode + t) for t in range(episodes)], dtype=float),
+        counting=template.alpha == "adaptive" or write_back, track_counts=write_back,
+        eval_episodes=int(eval_episodes), eval_limit=int(limit if limit > 0 else _NO_LIMIT_EVAL),
+    )
     runs = tables.q1.shape[0]
-    seeds = np.random.SeedSequence(seed).generate_state(runs, np.uint64) | np.uint64(1)
-    returns = np.zeros((runs, episodes))
-    lengths = np.zeros((runs, episodes), dtype=np.int64)
-    successes = np.zeros((runs, episodes), dtype=bool)
-    greedy = np.zeros(runs)
-    next_states = model.next_states.astype(np.int64)
-    rewards = model.rewards.astype(float)
-    terminals = model.terminals.astype(bool)
-    n_outcomes = model.n_outcomes.astype(np.int64)
-
+    out = Outputs(np.zeros((runs, episodes)), np.zeros((runs, episodes), dtype=np.int64),
+                  np.zeros((runs, episodes), dtype=bool), np.zeros(runs))
+    work = Work.of(runs, n_actions, settings.n)
+    for group in (arrays, tables, work, out):
+        for x in group:
+            if isinstance(x, np.ndarray) and not x.flags.c_contiguous:
+                raise ValueError("the batch engine needs C-contiguous arrays")
     kernel = _load()
     chunk = runs if chunk_runs is None else max(1, int(chunk_runs))
     elapsed = 0.0
     for lo in range(0, runs, chunk):
         hi = min(lo + chunk, runs)
         started = time.perf_counter()
-        _interruptible(
-            kernel, algorithm, kind, exploration_params, c, alpha, adaptive,
-            float(template.gamma), n, cum, next_states, rewards, reward_std, noisy, terminals,
-            n_outcomes, start_states, start_cum, int(limit), valid, n_valid, seeds[lo:hi], tables.q1[lo:hi],
-            tables.q2[lo:hi], tables.updates[lo:hi], tables.counts[lo:hi],
-            tables.totals[lo:hi], count_updates, returns[lo:hi], lengths[lo:hi],
-            successes[lo:hi], goal, greedy[lo:hi], int(eval_episodes), int(eval_limit),
-        )
+        _interruptible(kernel, arrays, settings, tables.chunk(lo, hi), work.chunk(lo, hi),
+                       out.chunk(lo, hi))
         elapsed += time.perf_counter() - started
         if progress is not None:
             progress(hi)
-    return BatchResult(returns, lengths, successes, greedy, None, elapsed)
+    return BatchResult(out.returns, out.lengths, out.successes, out.greedy, None, elapsed)
 
 
 def _interruptible(kernel: Any, *args: Any) -> None:

@@ -10,8 +10,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from agents import rules
 from agents.base import TDAgent
-from agents.exploration import greedy_actions
 
 
 class DoubleQLearningAgent(TDAgent):
@@ -36,7 +36,7 @@ class DoubleQLearningAgent(TDAgent):
         self, state: int, action: int, reward: float, next_state: int, terminated: bool,
         valid: Sequence[int],
     ) -> float:
-        if self._stream.uniform() < 0.5:
+        if rules.double_q_pick(self._stream):
             update, evaluate, table_id = self.Q1, self.Q2, 1
         else:
             update, evaluate, table_id = self.Q2, self.Q1, 2
@@ -44,8 +44,9 @@ class DoubleQLearningAgent(TDAgent):
             return self._apply(
                 update, state, action, reward, 0.0, "terminal", None, None, 0.0, table_id
             )
-        best = self._stream.pick(greedy_actions(update[next_state].tolist(), valid))
-        value = evaluate.item(next_state, best)
+        best, value = rules.double_q_bootstrap(
+            update[next_state].tolist(), evaluate[next_state].tolist(), valid, len(valid),
+            self._stream)
         return self._apply(
             update, state, action, reward, self.gamma, "double", next_state, best, value, table_id
         )

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+from agents import rules
 from agents.base import TDAgent
 
 
@@ -23,7 +24,8 @@ class ExpectedSARSAAgent(TDAgent):
         counts = self.action_counts[state].tolist() if strategy.uses_counts else None
         values = self.Q[state].tolist()
         probs = strategy.policy(values, valid or self._all_actions, counts, self.total_steps + 1)
-        return sum([p * q for p, q in zip(probs, values, strict=True) if p])
+        valid = valid or self._all_actions
+        return rules.expectation(values, probs, valid, len(valid))
 
     def _step(
         self, reward: float, next_state: int, terminated: bool, truncated: bool,

@@ -8,17 +8,18 @@ Each strategy answers two questions about one state's action values:
 Greedy choices break ties uniformly at random; a masked (invalid) action is never chosen
 and never enters a max. The chapter's call form ``strategy.select_action(q_values)`` works
 on its own, drawing from the strategy's own seeded generator; inside an agent the agent
-passes its stream, so one seed fixes every choice.
+passes its stream, so one seed fixes every choice. The rules themselves are functions in
+:mod:`agents.rules`, shared with the compiled batch engine.
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from typing import ClassVar
 
 import numpy as np
 
+from agents import rules
 from agents.rng import RandomStream, SeedLike
 from agents.validation import check_number
 
@@ -125,9 +126,7 @@ class EpsilonGreedy(ExplorationStrategy):
         counts: Sequence[int] | None = None,
         total_steps: int = 1,
     ) -> int:
-        if stream.uniform() < self.epsilon:
-            return stream.pick(list(valid))
-        return stream.pick(greedy_actions(values, valid))
+        return rules.epsilon_greedy(values, valid, len(valid), self.epsilon, stream)
 
     def policy(
         self,
@@ -137,13 +136,7 @@ class EpsilonGreedy(ExplorationStrategy):
         total_steps: int = 1,
     ) -> list[float]:
         probs = [0.0] * len(values)
-        explore = self.epsilon / len(valid)
-        for a in valid:
-            probs[a] = explore
-        best = greedy_actions(values, valid)
-        share = (1.0 - self.epsilon) / len(best)
-        for a in best:
-            probs[a] += share
+        rules.epsilon_greedy_policy(values, valid, len(valid), self.epsilon, probs)
         return probs
 
     def describe(self) -> str:
@@ -159,11 +152,6 @@ class BoltzmannExploration(ExplorationStrategy):
         super().__init__(seed)
         self.temperature = check_number("temperature", temperature, 0.0, None, low_open=True)
 
-    def _weights(self, values: Values, valid: Sequence[int]) -> list[float]:
-        best = max([values[a] for a in valid])
-        tau = self.temperature
-        return [math.exp((values[a] - best) / tau) for a in valid]
-
     def choose(
         self,
         values: Values,
@@ -172,14 +160,8 @@ class BoltzmannExploration(ExplorationStrategy):
         counts: Sequence[int] | None = None,
         total_steps: int = 1,
     ) -> int:
-        weights = self._weights(values, valid)
-        threshold = stream.uniform() * sum(weights)
-        acc = 0.0
-        for a, w in zip(valid, weights, strict=True):
-            acc += w
-            if threshold < acc:
-                return a
-        return valid[-1]
+        weights = [0.0] * len(valid)
+        return rules.boltzmann(values, valid, len(valid), self.temperature, weights, stream)
 
     def policy(
         self,
@@ -188,11 +170,8 @@ class BoltzmannExploration(ExplorationStrategy):
         counts: Sequence[int] | None = None,
         total_steps: int = 1,
     ) -> list[float]:
-        weights = self._weights(values, valid)
-        total = sum(weights)
         probs = [0.0] * len(values)
-        for a, w in zip(valid, weights, strict=True):
-            probs[a] = w / total
+        rules.boltzmann_policy(values, valid, len(valid), self.temperature, probs)
         return probs
 
     def describe(self) -> str:
@@ -208,20 +187,6 @@ class UCBExploration(ExplorationStrategy):
         super().__init__(seed)
         self.c = check_number("c", c, 0.0, None)
 
-    def _candidates(
-        self, values: Values, valid: Sequence[int], counts: Sequence[int] | None, total_steps: int
-    ) -> list[int]:
-        if counts is None:
-            return list(valid)
-        untried = [a for a in valid if counts[a] == 0]
-        if untried:
-            return untried
-        log_t = math.log(max(total_steps, 1))
-        scores = [0.0] * len(values)
-        for a in valid:
-            scores[a] = values[a] + self.c * math.sqrt(log_t / counts[a])
-        return greedy_actions(scores, valid)
-
     def choose(
         self,
         values: Values,
@@ -230,7 +195,10 @@ class UCBExploration(ExplorationStrategy):
         counts: Sequence[int] | None = None,
         total_steps: int = 1,
     ) -> int:
-        return stream.pick(self._candidates(values, valid, counts, total_steps))
+        if counts is None:  # nothing known of the visits: every valid action is a candidate
+            return rules.random_action(valid, len(valid), stream)
+        scores = [0.0] * len(values)
+        return rules.ucb(values, counts, valid, len(valid), total_steps, self.c, scores, stream)
 
     def policy(
         self,
@@ -239,10 +207,12 @@ class UCBExploration(ExplorationStrategy):
         counts: Sequence[int] | None = None,
         total_steps: int = 1,
     ) -> list[float]:
-        chosen = self._candidates(values, valid, counts, total_steps)
         probs = [0.0] * len(values)
-        for a in chosen:
-            probs[a] = 1.0 / len(chosen)
+        if counts is None:
+            for a in valid:
+                probs[a] = 1.0 / len(valid)
+        else:
+            rules.ucb_policy(values, counts, valid, len(valid), total_steps, self.c, probs)
         return probs
 
     def describe(self) -> str:

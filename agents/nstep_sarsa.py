@@ -9,9 +9,9 @@ bootstrap on termination, with one on truncation).
 
 from __future__ import annotations
 
-from collections import deque
 from collections.abc import Sequence
 
+from agents import rules
 from agents.base import Alpha, TDAgent
 from agents.exploration import ExplorationStrategy
 from agents.rng import SeedLike
@@ -42,7 +42,12 @@ class NStepSARSAAgent(TDAgent):
         seed: SeedLike = None,
     ) -> None:
         self.n = check_int("n", n, 1)
-        self._pending: deque[tuple[int, int, float]] = deque()
+        # the pending (S, A, R) of the last n steps: a ring of n slots from _head
+        self._ring_s = [0] * self.n
+        self._ring_a = [0] * self.n
+        self._ring_r = [0.0] * self.n
+        self._head = 0
+        self._count = 0
         super().__init__(
             n_states, n_actions, alpha, gamma, epsilon, epsilon_decay, epsilon_min,
             exploration=exploration, schedule=schedule, init_value=init_value, seed=seed,
@@ -50,20 +55,22 @@ class NStepSARSAAgent(TDAgent):
 
     def reset(self) -> None:
         super().reset()
-        self._pending.clear()
+        self._head = self._count = 0
 
     def _begin(self, state: int, valid: Sequence[int]) -> int:
-        self._pending.clear()
+        self._head = self._count = 0
         return super()._begin(state, valid)
+
+    def _push(self, state: int, action: int, reward: float) -> None:
+        slot = (self._head + self._count) % self.n
+        self._ring_s[slot], self._ring_a[slot], self._ring_r[slot] = state, action, reward
+        self._count += 1
 
     def _update_oldest(self, next_state: int | None, next_action: int | None) -> None:
         """Update the oldest pending pair from the rewards after it (and Q(S', A') if given)."""
-        s, a, _ = self._pending[0]
-        g, discount = 0.0, 1.0
-        for _, _, r in self._pending:
-            g += discount * r
-            discount *= self.gamma
-        steps = len(self._pending)
+        head, steps = self._head, self._count
+        s, a = self._ring_s[head], self._ring_a[head]
+        g, discount = rules.n_step_return(self._ring_r, head, steps, self.gamma)
         if next_state is None or next_action is None:
             self._apply(self.Q, s, a, g, 0.0, "terminal", None, None, 0.0, steps=steps)
         else:
@@ -71,22 +78,23 @@ class NStepSARSAAgent(TDAgent):
             self._apply(
                 self.Q, s, a, g, discount, "sample", next_state, next_action, value, steps=steps
             )
-        self._pending.popleft()
+        self._head = (head + 1) % self.n
+        self._count -= 1
 
     def _step(
         self, reward: float, next_state: int, terminated: bool, truncated: bool,
         valid: Sequence[int],
     ) -> int | None:
-        self._pending.append((self._state, self._action, reward))
+        self._push(self._state, self._action, reward)
         if terminated:
-            while self._pending:
+            while self._count:
                 self._update_oldest(None, None)
             return self._continue(next_state, None, True, valid)
         next_action = self._select(next_state, valid)
-        if len(self._pending) == self.n:
+        if self._count == self.n:
             self._update_oldest(next_state, next_action)
         if truncated:
-            while self._pending:
+            while self._count:
                 self._update_oldest(next_state, next_action)
         return self._continue(next_state, next_action, truncated, valid)
 
@@ -100,9 +108,9 @@ class NStepSARSAAgent(TDAgent):
         done: bool,
     ) -> None:
         """SARSA's call form, fed transition by transition within an episode."""
-        self._pending.append((state, action, float(reward)))
+        self._push(state, action, float(reward))
         if done or next_action is None:
-            while self._pending:
+            while self._count:
                 self._update_oldest(None, None)
-        elif len(self._pending) == self.n:
+        elif self._count == self.n:
             self._update_oldest(next_state, next_action)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from agents.exploration import greedy_actions
+from agents import rules
 from agents.rng import RandomStream, SeedLike
 from agents.validation import check_int, check_number
 
@@ -36,8 +36,8 @@ class QTable:
 
     def get_best_action(self, state: int) -> int:
         """argmax_a Q(s, a), ties broken at random."""
-        row = self.table[state].tolist()
-        return self._stream.pick(greedy_actions(row, range(self.n_actions)))
+        return rules.greedy(self.table[state].tolist(), range(self.n_actions), self.n_actions,
+                            self._stream)
 
     def get_max_value(self, state: int) -> float:
         """max_a Q(s, a)."""

@@ -11,12 +11,13 @@ from __future__ import annotations
 
 import time
 import weakref
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
+from agents import rules
 from agents.base import TDAgent, UpdateRecord
 from agents.rng import RandomStream
 from agents.validation import check_int
@@ -64,11 +65,18 @@ class StepRecord:
         return self.terminated or self.truncated
 
 
-def split_seed(seed: int | None) -> tuple[int | None, np.random.SeedSequence | None]:
-    """An env seed and an agent seed, independent streams from one ``seed``."""
+Seed = int | Sequence[int] | np.random.SeedSequence | None
+
+
+def split_seed(seed: Seed) -> tuple[int | None, np.random.SeedSequence | None]:
+    """An env seed and an agent seed, independent streams from one ``seed``.
+
+    The batch engine's run r of ``seed`` uses ``split_seed((seed, r))``; run 0 is ``seed``
+    itself (numpy's SeedSequence pads entropy with zeros)."""
     if seed is None:
         return None, None
-    env_ss, agent_ss = np.random.SeedSequence(seed).spawn(2)
+    root = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
+    env_ss, agent_ss = root.spawn(2)
     return int(env_ss.generate_state(1)[0]), agent_ss
 
 
@@ -108,23 +116,48 @@ def _build_table(env: Any, use_action_mask: bool) -> Any:
     except ImportError:  # pragma: no cover - envs is part of the distribution
         return None
     model = transition_model(env)
-    if not model.exact or model.reward_std is not None:  # random rewards: env.step draws them
+    if not model.exact:
         return None
-    P = env.unwrapped.P
-    table = []
-    for s in range(model.n_states):
-        row = []
-        for a in range(model.n_actions):
-            acc, outcomes = 0.0, []
-            for p, nxt, r, done in P[s][a]:
-                acc += p
-                outcomes.append((acc, int(nxt), float(r), bool(done)))
-            row.append(outcomes)
-        table.append(row)
-    valid: list[list[int] | None] = [None] * model.n_states
-    if use_action_mask and not model.action_mask.all():
-        valid = [np.flatnonzero(m).tolist() or None for m in model.action_mask]
-    return table, model.start, valid, model.time_limit
+    return EnvTable.of(model, use_action_mask)
+
+
+@dataclass(frozen=True)
+class EnvTable:
+    """An env's transition model as nested lists, for the Python loop (the batch engine
+    reads the same model as arrays, and both sample it with :mod:`agents.rules`)."""
+
+    cum: list[list[list[float]]]
+    """[s][a]: cumulative outcome probabilities (the last one 1)"""
+    n_outcomes: list[list[int]]
+    next_states: list[list[list[int]]]
+    rewards: list[list[list[float]]]
+    reward_std: list[list[list[float]]] | None
+    """Gaussian reward spread per outcome (maxbias's B), or None"""
+    terminals: list[list[list[bool]]]
+    starts: list[int]
+    start_cum: list[float]
+    valid: list[list[int] | None]
+    """[s]: the valid actions where the env masks some, else None (every action)"""
+    time_limit: int | None
+
+    @classmethod
+    def of(cls, model: Any, use_action_mask: bool) -> EnvTable:
+        cum = np.cumsum(model.probs, axis=2)
+        last = np.maximum(model.n_outcomes - 1, 0)
+        np.put_along_axis(cum, last[..., None], 1.0, axis=2)
+        starts = np.flatnonzero(model.start)
+        start_cum = np.cumsum(model.start[starts])
+        start_cum[-1] = 1.0
+        valid: list[list[int] | None] = [None] * model.n_states
+        if use_action_mask and not model.action_mask.all():
+            valid = [np.flatnonzero(m).tolist() or None for m in model.action_mask]
+        return cls(
+            cum.tolist(), model.n_outcomes.tolist(), model.next_states.tolist(),
+            model.rewards.astype(float).tolist(),
+            None if model.reward_std is None else model.reward_std.tolist(),
+            model.terminals.astype(bool).tolist(), starts.tolist(), start_cum.tolist(), valid,
+            model.time_limit,
+        )
 
 
 def train(
@@ -133,7 +166,7 @@ def train(
     n_episodes: int,
     *,
     max_steps: int | None = None,
-    seed: int | None = None,
+    seed: Seed = None,
     use_action_mask: bool = True,
 ) -> TrainingResult:
     """Run ``n_episodes`` episodes, learning as it goes; returns per-episode returns and lengths.
@@ -161,36 +194,31 @@ def train(
 
 
 def _run_table(
-    table: Any, agent: TDAgent, returns: np.ndarray, lengths: np.ndarray,
+    table: EnvTable, agent: TDAgent, returns: np.ndarray, lengths: np.ndarray,
     max_steps: int | None, env_seed: int | None,
 ) -> None:
-    P, start, valid_lists, time_limit = table
-    limits = [x for x in (time_limit, max_steps) if x is not None]
+    """The env sampled from its table: the batch engine's episode loop, in Python."""
+    limits = [x for x in (table.time_limit, max_steps) if x is not None]
     limit = min(limits) if limits else -1
     rng = RandomStream(env_seed)
     all_actions = agent._all_actions
-    valid = [v if v is not None else all_actions for v in valid_lists]
-    starts = np.flatnonzero(start)
-    start_cum = np.cumsum(start[starts]).tolist()
+    valid = [v if v is not None else all_actions for v in table.valid]
+    cum, n_outcomes, next_states = table.cum, table.n_outcomes, table.next_states
+    rewards, terminals, spread = table.rewards, table.terminals, table.reward_std
+    starts, start_cum = table.starts, table.start_cum
+    sample = rules.sample_index
     begin, step = agent._begin, agent._step
     for episode in range(len(returns)):
-        if len(starts) == 1:
-            s = int(starts[0])
-        else:
-            u = rng.uniform()
-            k = int(np.searchsorted(start_cum, u, side="right"))
-            s = int(starts[min(k, len(starts) - 1)])
+        s = starts[sample(start_cum, len(starts), rng)]
         a: int | None = begin(s, valid[s])
         total, t = 0.0, 0
         while a is not None:
-            outcomes = P[s][a]
-            if len(outcomes) == 1:
-                _, s, r, term = outcomes[0]
-            else:
-                u = rng.uniform()
-                for cum, s, r, term in outcomes:  # noqa: B007 - the last one is kept
-                    if u < cum:
-                        break
+            k = sample(cum[s][a], n_outcomes[s][a], rng)
+            r = rewards[s][a][k]
+            if spread is not None and spread[s][a][k] > 0.0:
+                r += spread[s][a][k] * rules.normal(rng)
+            term = terminals[s][a][k]
+            s = next_states[s][a][k]
             t += 1
             total += r
             a = step(r, s, term, t == limit, valid[s])
@@ -238,7 +266,7 @@ def stream(
     env: Any,
     agent: TDAgent,
     *,
-    seed: int | None = None,
+    seed: Seed = None,
     n_episodes: int | None = None,
     max_steps: int | None = None,
     use_action_mask: bool = True,

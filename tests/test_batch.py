@@ -1,94 +1,126 @@
-"""The batch engine agrees with the reference agents, and is reproducible."""
+"""The batch engine gives the reference agents' numbers exactly, and is reproducible."""
 
 from __future__ import annotations
+
+import hashlib
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 import agents
 import envs
-from agents.batch import run_batch
+from agents.batch import run_batch, run_seed
+from agents.training import split_seed
 
-RUNS = 100
+SEED = 11
 
 
-def _reference(env_name: str, name: str, episodes: int, env_kwargs: dict | None = None,
-               **params: object) -> np.ndarray:
-    env = envs.make(env_name, **(env_kwargs or {}))
+def _exact(env_name: str, env_kwargs: dict, name: str, params: dict, episodes: int,
+           runs: int = 2, max_steps: int | None = None) -> None:
+    """Run r of the batch is agents.train with seed run_seed(SEED, r): the same returns,
+    lengths and final table, to the last bit."""
+    env = envs.make(env_name, **env_kwargs)
     n_s, n_a = env.observation_space.n, env.action_space.n
-    out = []
-    for seed in range(RUNS):
+    batch = run_batch(env, name, runs=runs, episodes=episodes, seed=SEED, return_q=True,
+                      max_steps=max_steps, **params)
+    assert batch.q is not None
+    for r in range(runs):
         agent = agents.make_agent(name, n_s, n_a, **params)
-        out.append(agents.train(env, agent, episodes, seed=1000 + seed).returns)
-    return np.array(out)
+        ref = agents.train(env, agent, episodes, seed=run_seed(SEED, r), max_steps=max_steps)
+        assert ref.used_table
+        np.testing.assert_array_equal(ref.returns, batch.returns[r])
+        np.testing.assert_array_equal(ref.lengths, batch.lengths[r])
+        np.testing.assert_array_equal(agent.Q, batch.q[r])
 
 
-def _batch(env_name: str, name: str, episodes: int, env_kwargs: dict | None = None,
-           **params: object) -> np.ndarray:
-    env = envs.make(env_name, **(env_kwargs or {}))
-    return run_batch(env, name, runs=RUNS, episodes=episodes, seed=7, **params).returns
+STRATEGIES = {
+    "epsilon": {"epsilon": 0.1},
+    "boltzmann": {"exploration": "boltzmann", "temperature": 0.5},
+    "ucb": {"exploration": "ucb", "c": 1.0},
+}
 
 
-def _agree(a: np.ndarray, b: np.ndarray, blocks: int) -> None:
-    """Block means of the two curves agree within their (4 sigma) confidence intervals."""
-    for ra, rb in zip(np.array_split(a, blocks, axis=1), np.array_split(b, blocks, axis=1),
-                      strict=True):
-        ma, mb = ra.mean(axis=1), rb.mean(axis=1)  # per run
-        se = np.sqrt(ma.var(ddof=1) / len(ma) + mb.var(ddof=1) / len(mb))
-        assert abs(ma.mean() - mb.mean()) <= 4 * se + 1e-9, (ma.mean(), mb.mean(), se)
-
-
+@pytest.mark.parametrize("strategy", list(STRATEGIES))
 @pytest.mark.parametrize("name", agents.agent_names())
-def test_cliff_curves_agree_with_the_reference_agents(name: str) -> None:
-    params = {"alpha": 0.5, "gamma": 1.0, "epsilon": 0.1}
-    _agree(_reference("cliff", name, 60, **params), _batch("cliff", name, 60, **params), 6)
+def test_every_algorithm_and_strategy_gives_the_reference_numbers(name: str,
+                                                                  strategy: str) -> None:
+    # Boltzmann: numba's exp and Python's math.exp are the same libm call here, so even
+    # its numbers agree exactly (tested exactly, not to 1e-12)
+    params = {"alpha": 0.5, "gamma": 1.0, **STRATEGIES[strategy]}
+    _exact("cliff", {}, name, params, 25)
 
 
 @pytest.mark.parametrize(
     ("env_name", "env_kwargs", "name", "params", "episodes"),
     [
-        # stochastic transitions, a time limit, Boltzmann with a decaying temperature
-        ("frozenlake", {}, "q-learning",
-         {"alpha": 0.2, "gamma": 0.95, "exploration": "boltzmann", "temperature": 0.5,
-          "schedule": agents.ExponentialSchedule(0.5, 0.05, 0.99)}, 300),
-        # UCB and Expected SARSA's expectation under it
-        ("frozenlake", {"is_slippery": False}, "expected-sarsa",
-         {"alpha": 0.5, "gamma": 0.9, "exploration": "ucb", "c": 0.5}, 100),
-        ("cliff", {}, "sarsa", {"alpha": 0.5, "gamma": 1.0, "exploration": "ucb", "c": 1.0}, 40),
-        # adaptive alpha and n-step returns on the windy grid
-        ("windy", {}, "sarsa", {"alpha": "adaptive", "gamma": 1.0, "epsilon": 0.1}, 60),
-        ("windy-stochastic", {}, "n-step-sarsa", {"alpha": 0.3, "gamma": 1.0, "n": 3}, 60),
-        # optimistic initial values and a linear epsilon schedule
+        # schedules: linear epsilon, exponential epsilon (the chapter's decay), step, and
+        # a decaying Boltzmann temperature; stochastic transitions and a time limit
         ("cliff", {}, "q-learning",
          {"alpha": 0.5, "gamma": 1.0, "init_value": 5.0,
-          "schedule": agents.LinearSchedule(0.3, 0.0, 0.005)}, 60),
-        # masks, Gaussian rewards, Double Q-learning
+          "schedule": agents.LinearSchedule(0.3, 0.0, 0.005)}, 40),
+        ("cliff", {}, "sarsa",
+         {"alpha": 0.5, "gamma": 1.0, "epsilon": 0.5, "epsilon_decay": 0.95,
+          "epsilon_min": 0.05}, 40),
+        ("frozenlake", {}, "expected-sarsa",
+         {"alpha": 0.2, "gamma": 0.95, "schedule": agents.StepSchedule(0.5, 0.01, 20.0)}, 150),
+        ("frozenlake", {}, "q-learning",
+         {"alpha": 0.2, "gamma": 0.95, "exploration": "boltzmann", "temperature": 0.5,
+          "schedule": agents.ExponentialSchedule(0.5, 0.05, 0.99)}, 150),
+        # adaptive alpha (1 / (1 + N(s, a)))
+        ("windy", {}, "sarsa", {"alpha": "adaptive", "gamma": 1.0, "epsilon": 0.1}, 30),
+        ("frozenlake", {"is_slippery": False}, "double-q",
+         {"alpha": "adaptive", "gamma": 0.9, "exploration": "ucb", "c": 0.5}, 60),
+        # n-step returns on stochastic wind, n = 1 and n = 5
+        ("windy-stochastic", {}, "n-step-sarsa", {"alpha": 0.3, "gamma": 1.0, "n": 5}, 30),
+        ("windy-stochastic", {}, "n-step-sarsa", {"alpha": 0.3, "gamma": 0.9, "n": 1}, 30),
+        # action masks and Gaussian rewards (the maximization-bias MDP)
         ("maxbias", {}, "double-q", {"alpha": 0.1, "gamma": 1.0, "epsilon": 0.1}, 100),
-        ("maxbias", {}, "q-learning", {"alpha": 0.1, "gamma": 1.0, "epsilon": 0.1}, 100),
+        ("maxbias", {}, "expected-sarsa", {"alpha": 0.1, "gamma": 1.0, "epsilon": 0.1}, 100),
+        ("maxbias", {"n_actions_b": 30}, "q-learning",
+         {"alpha": 0.1, "gamma": 1.0, "exploration": "ucb", "c": 2.0}, 100),
         # Taxi: 500 states, a random start, its action mask
-        ("taxi", {}, "q-learning", {"alpha": 0.5, "gamma": 0.99, "epsilon": 0.1}, 60),
+        ("taxi", {}, "q-learning", {"alpha": 0.5, "gamma": 0.99, "epsilon": 0.1}, 20),
+        ("taxi", {}, "n-step-sarsa",
+         {"alpha": 0.5, "gamma": 0.99, "exploration": "boltzmann", "temperature": 2.0}, 10),
     ],
 )
-def test_features_agree_with_the_reference(env_name: str, env_kwargs: dict, name: str,
-                                           params: dict, episodes: int) -> None:
-    ref = _reference(env_name, name, episodes, env_kwargs, **params)
-    bat = _batch(env_name, name, episodes, env_kwargs, **params)
-    _agree(ref, bat, 5)
+def test_every_feature_gives_the_reference_numbers(env_name: str, env_kwargs: dict, name: str,
+                                                   params: dict, episodes: int) -> None:
+    _exact(env_name, env_kwargs, name, params, episodes)
 
 
-def test_maxbias_left_fraction_matches_between_engines() -> None:
-    env = envs.make("maxbias")
-    for name in ("q-learning", "double-q"):
-        result = run_batch(env, name, runs=2000, episodes=100, seed=1, alpha=0.1, gamma=1.0,
-                           epsilon=0.1)
-        left = (result.lengths == 2).mean(axis=0)
-        ref = []
-        for seed in range(300):
-            agent = agents.make_agent(name, 3, 10, alpha=0.1, gamma=1.0, epsilon=0.1)
-            ref.append(agents.train(env, agent, 100, seed=seed).lengths == 2)
-        ref_left = np.mean(ref, axis=0)
-        assert abs(left[:30].mean() - ref_left[:30].mean()) < 0.05
-        assert abs(left[-30:].mean() - ref_left[-30:].mean()) < 0.05
+@pytest.mark.parametrize("name", ["q-learning", "n-step-sarsa", "double-q"])
+def test_max_steps_truncation_gives_the_reference_numbers(name: str) -> None:
+    # truncated episodes bootstrap (n-step flushes with Q(S', A')); gamma < 1 keeps the
+    # values finite while episodes are cut at 30 steps
+    _exact("cliff", {}, name, {"alpha": 0.5, "gamma": 0.9, "epsilon": 0.1}, 30,
+           max_steps=30)
+
+
+def test_run_zero_is_the_seed_itself() -> None:
+    env = envs.make("windy-stochastic")
+    batch = run_batch(env, "sarsa", runs=1, episodes=20, seed=5, alpha=0.5, gamma=1.0)
+    agent = agents.make_agent("sarsa", 70, 8, alpha=0.5, gamma=1.0)  # king's moves
+    np.testing.assert_array_equal(agents.train(env, agent, 20, seed=5).returns,
+                                  batch.returns[0])
+
+
+def test_the_compiled_rules_are_not_stale() -> None:
+    # numba's disk cache watches _kernels.py only: a change to rules.py must come with a
+    # new RULES_DIGEST there, or a cached kernel would keep running the old rules
+    from agents import _kernels, rules
+
+    digest = hashlib.sha256(Path(rules.__file__).read_bytes()).hexdigest()[:16]
+    assert _kernels.RULES_DIGEST == digest, f"set RULES_DIGEST = {digest!r} in _kernels.py"
+
+
+def test_the_compiled_generator_is_numpys_sfc64() -> None:
+    from agents._kernels import sfc64_uniform
+
+    state = agents.rng.sfc64_state(123)
+    ours = [sfc64_uniform(state) for _ in range(1000)]
+    np.testing.assert_array_equal(ours, np.random.Generator(np.random.SFC64(123)).random(1000))
 
 
 def test_same_seed_same_numbers_whatever_the_chunking_and_threads() -> None:
@@ -139,21 +171,23 @@ def test_batch_refuses_what_it_cannot_run() -> None:
 
 
 @pytest.mark.parametrize("name", agents.agent_names())
-def test_advance_trains_the_agent_itself_like_the_reference(name: str) -> None:
+def test_advance_trains_the_agent_itself_exactly_as_train_does(name: str) -> None:
     from agents.batch import advance
 
     env = envs.make("cliff")
     params = {"alpha": 0.5, "gamma": 1.0, "epsilon": 0.1}
-    ref = _reference("cliff", name, 60, **params)
-    ours = []
-    for seed in range(RUNS):
-        agent = agents.make_agent(name, 48, 4, **params)
-        first = advance(env, agent, 20, seed=seed)  # in two calls: the state carries on
-        second = advance(env, agent, 40, seed=10_000 + seed)
-        ours.append(np.concatenate([first.returns[0], second.returns[0]]))
-        assert agent.episodes_done == 60
-        assert agent.visit_counts.sum() == first.updates + second.updates
-    _agree(ref, np.array(ours), 6)
+    ours = agents.make_agent(name, 48, 4, **params)
+    ours.reseed(split_seed(3)[1])  # what train(seed=3) does to the agent's stream
+    result = advance(env, ours, 30, seed=3)
+    ref = agents.make_agent(name, 48, 4, **params)
+    ref_result = agents.train(env, ref, 30, seed=3)
+    np.testing.assert_array_equal(result.returns[0], ref_result.returns)
+    np.testing.assert_array_equal(ours.Q, ref.Q)
+    np.testing.assert_array_equal(ours.visit_counts, ref.visit_counts)
+    np.testing.assert_array_equal(ours.action_counts, ref.action_counts)
+    assert (ours.total_steps, ours.episodes_done) == (ref.total_steps, ref.episodes_done)
+    # the agent's own stream goes on from where the engine left it, not a number skipped
+    assert [ours._stream.uniform() for _ in range(5)] == [ref._stream.uniform() for _ in range(5)]
 
 
 def test_advance_carries_schedules_counts_and_double_tables() -> None:
