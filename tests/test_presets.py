@@ -10,7 +10,7 @@ import pytest
 
 from tests.tui.helpers import preset_app
 from tui.cli import main
-from tui.scenario import PRESET_DIR, PRESETS, presets
+from tui.scenario import PRESET_DIR, PRESETS, TRAIN_ONLY, presets
 
 
 def _train(capsys: pytest.CaptureFixture[str], name: str) -> dict[str, dict]:
@@ -30,7 +30,7 @@ def test_the_preset_files_are_the_listed_ones() -> None:
         assert description and "# Claim (tested)" in text and "# Watch for" in text, name
 
 
-@pytest.mark.parametrize("name", PRESETS)
+@pytest.mark.parametrize("name", [p for p in PRESETS if p not in TRAIN_ONLY])
 async def test_every_preset_opens_in_the_app(name: str) -> None:
     app = preset_app(name)
     async with app.run_test(size=(120, 40)) as pilot:

@@ -38,11 +38,17 @@ def test_readme_scenario_example_opens_and_every_preset_is_listed(tmp_path: Path
     from tui.scenario import PRESETS
 
     text = README.read_text()
-    (block,) = re.findall(r"```toml\n(.*?)```", text, re.S)
+    block, fragment = re.findall(r"```toml\n(.*?)```", text, re.S)
     path = tmp_path / "readme.toml"
     path.write_text(block)
     config, _ = app_config(build_parser().parse_args(["--scenario", str(path)]))
     assert [a.label for a in config.resolved()] == ["four moves", "king's moves"]
     assert [a.env for a in config.resolved()] == ["windy", "windy-kings"]
-    rows = re.findall(r"^\| `([a-z0-9-]+)` \|", text[text.index("### The chapter's experiments"):], re.M)
+    rows = re.findall(r"^\| `([a-z0-9.-]+)` \|", text[text.index("### The chapter's experiments"):], re.M)
     assert rows[:len(PRESETS)] == list(PRESETS)
+    # the [[measure]] fragment reads as a scenario (over the cliff preset's agents)
+    from tui.scenario import Measure, from_mapping, tomllib
+
+    draft = from_mapping(tomllib.loads(fragment), "README")
+    assert draft.measures == [Measure("interim", 1000, 100)]
+    assert draft.get("alpha") == [0.1, 0.5, 1.0]

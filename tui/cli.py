@@ -63,14 +63,15 @@ def build_simulation(config: ExperimentConfig) -> Simulation:
 
 def presets_main(argv: Sequence[str]) -> None:
     """``tabrl-tui presets``: every built-in scenario with its one-line description."""
-    from tui.scenario import presets
+    from tui.scenario import TRAIN_ONLY, presets
 
     if argv:
         fail(f"presets takes no arguments, got {' '.join(argv)!r}", f"{PROG} presets")
     items = presets()
     width = max(map(len, items))
     for name, description in items.items():
-        print(f"{name:<{width}}  {description}")
+        where = f"[{PROG} train only] " if name in TRAIN_ONLY else ""
+        print(f"{name:<{width}}  {where}{description}")
     print(f"\nopen one: {PROG} --preset NAME · run it headless: {PROG} train --preset NAME"
           f" · see its file: {PROG} --preset NAME --print-scenario")
 

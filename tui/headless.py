@@ -279,20 +279,29 @@ def _offset(progress: _Progress, done: int) -> Callable[[int], None]:
 class _Progress:
     """A rich progress bar on stderr, only when stderr is a terminal."""
 
-    def __init__(self, total: int) -> None:
+    def __init__(self, total: int, unit: str = "runs") -> None:
         self.total = total
+        self.unit = unit
         self._bar: Any = None
 
     def __enter__(self) -> _Progress:
         if sys.stderr.isatty():
             from rich.console import Console
-            from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+            from rich.progress import (
+                BarColumn,
+                MofNCompleteColumn,
+                Progress,
+                TextColumn,
+                TimeElapsedColumn,
+                TimeRemainingColumn,
+            )
 
             self._bar = Progress(TextColumn("{task.description}"), BarColumn(),
-                                 MofNCompleteColumn(), TimeElapsedColumn(),
+                                 MofNCompleteColumn(), TextColumn(self.unit),
+                                 TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn(),
                                  console=Console(stderr=True), transient=True)
             self._bar.__enter__()
-            self._task = self._bar.add_task("runs", total=self.total)
+            self._task = self._bar.add_task(self.unit, total=self.total)
         return self
 
     def note(self, text: str) -> None:
@@ -459,6 +468,9 @@ def train_main(argv: Sequence[str]) -> None:
     if args.print_scenario:
         print_scenario(draft)
         return
+    if draft.measures:
+        _measures_main(study, args, worlds)
+        return
     csv_path = _check_csv(args.csv) if args.csv else None
     episodes, runs, seed = draft.get("episodes"), draft.get("runs"), draft.get("seed")
     try:
@@ -473,6 +485,35 @@ def train_main(argv: Sequence[str]) -> None:
             plot(rows, sys.stderr if args.json else sys.stdout)
         if csv_path is not None:
             write_csv(csv_path, rows)
+    except KeyboardInterrupt:
+        sys.stderr.write(f"{TRAIN}: interrupted\n")
+        raise SystemExit(130) from None
+
+
+def _measures_main(study: Study, args: argparse.Namespace, worlds: _Worlds) -> None:
+    """A study with [[measure]] tables: points, not curves (tui/figure.py)."""
+    from tui.figure import plot_points, points_json, print_points, run_measures, write_points_csv
+
+    draft = study.draft
+    for key in ("episodes", "runs"):
+        if key in draft.values:
+            _fail(f"{draft.where(key)}: the [[measure]] tables set runs and episodes; "
+                  f"edit them in the scenario (tabrl-tui train --print-scenario ...)")
+    csv_path = _check_csv(args.csv or f"{draft.name or 'measures'}.csv")
+    seed = draft.get("seed")
+    try:
+        points = run_measures(study, draft.get("max-steps"), args.no_mask, worlds)
+        if args.json:
+            print(points_json(points, seed))
+        else:
+            print_points(points, seed)
+        cut = [f"{p.spec.label} ({p.measure.name}) {p.cut}" for p in points if p.cut]
+        if cut:
+            sys.stderr.write(f"{TRAIN}: episodes cut at {draft.get('max-steps'):,} steps "
+                             f"(--max-steps): {', '.join(cut)}\n")
+        plot_points(points, sys.stderr if args.json else sys.stdout)
+        write_points_csv(csv_path, points)
+        sys.stderr.write(f"{TRAIN}: wrote {csv_path}\n")
     except KeyboardInterrupt:
         sys.stderr.write(f"{TRAIN}: interrupted\n")
         raise SystemExit(130) from None

@@ -11,6 +11,7 @@ import itertools
 import sys
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, NoReturn
 
 from tui.config import DEFAULT_AGENTS, AgentSettings, AgentSpec, ExperimentConfig, ResolvedAgent
@@ -114,6 +115,11 @@ def read_draft(args: argparse.Namespace, *, study: bool, run_keys: Sequence[str]
             draft = Draft()
     except ScenarioError as exc:
         fail(str(exc), prog)
+    draft.name = args.preset or (Path(args.scenario).stem if args.scenario else "")
+    if draft.measures and not study:
+        where = f"--preset {args.preset}" if args.preset else f"--scenario {args.scenario}"
+        fail(f"{where}: its [[measure]] tables are for {PROG} train (a parameter study over "
+             f"many runs), not the app: {PROG} train {where}", prog)
     for setting in (RUN_BY_KEY["env"], *AGENT_SETTINGS):
         text = getattr(args, setting.field, None)
         if text is None:

@@ -3,7 +3,11 @@
 A scenario holds ``env``, ``env-args``, ``seed``, ``speed`` (the app), ``episodes``,
 ``runs`` and ``max-steps`` (``train``), the shared settings by key, and one ``[[agent]]``
 table per agent with the keys of an agent spec (``algorithm`` first). In ``train`` a
-shared setting (and ``env``) may be a list: a parameter study over its values.
+shared setting (and ``env``) may be a list: a parameter study over its values. A scenario
+for ``train`` alone may also hold ``[[measure]]`` tables (``name``, ``runs``, ``episodes``):
+each is a performance measure, the mean return over every episode of every run at that
+size, reported for each agent and setting and drawn against the studied setting (the
+book's parameter studies, Figure 6.3).
 
 :func:`load` reads a file into a :class:`Draft` (every value checked, every error one line
 naming the file and the place); :func:`dump` writes a draft back as TOML.
@@ -38,15 +42,30 @@ else:  # pragma: no cover - Python 3.10
 PRESET_DIR = Path(__file__).with_name("presets")
 #: the presets, in the order `tabrl-tui presets` lists them
 PRESETS = ("cliff", "frozenlake", "windy", "windy-moves", "maxbias", "epsilon-schedules",
-           "double-q", "n-step", "adaptive-alpha", "exploration")
+           "double-q", "n-step", "adaptive-alpha", "exploration", "figure-6.3")
+#: presets for `tabrl-tui train` alone (parameter studies over many runs)
+TRAIN_ONLY = ("figure-6.3",)
 #: keys that may hold a list of values (a study, in train)
 STUDY_KEYS = ("env", *(s.key for s in AGENT_SETTINGS))
-TOP_KEYS = ("description", "env-args", "agent", *RUN_BY_KEY, *BY_KEY)
+TOP_KEYS = ("description", "env-args", "agent", "measure", *RUN_BY_KEY, *BY_KEY)
+MEASURE_KEYS = ("name", "runs", "episodes")
+#: a measure's runs x episodes may not exceed this (the engine keeps every return in memory)
+MAX_MEASURE_EPISODES = 10_000_000
 AGENT_KEYS = ("algorithm", "env-args", *SPEC_KEYS)
 
 
 class ScenarioError(ValueError):
     """A scenario that cannot be used; the message is the whole line to show."""
+
+
+@dataclass(frozen=True)
+class Measure:
+    """A performance measure of a parameter study: the mean return over all ``episodes``
+    of ``runs`` independent runs (Figure 6.3's interim: 50,000 runs of 100 episodes)."""
+
+    name: str
+    runs: int
+    episodes: int
 
 
 @dataclass
@@ -64,6 +83,10 @@ class Draft:
     agent_origin: list[str] = field(default_factory=list)
     """per agent: ``--agent 'sarsa:alpha=0.1'`` or ``FILE: [[agent]] 2``"""
     description: str = ""
+    measures: list[Measure] = field(default_factory=list)
+    """the ``[[measure]]`` tables (train alone)"""
+    name: str = ""
+    """the preset's name or the scenario file's stem ("" when neither was given)"""
 
     def set(self, key: str, value: Any, origin: str) -> None:
         self.values[key] = value
@@ -135,6 +158,8 @@ def from_mapping(data: dict[str, Any], name: str, draft: Draft | None = None) ->
             draft.env_args = {**draft.env_args, **_env_args(value, name)}
         elif key == "agent":
             draft.agents, draft.agent_origin = _agents(value, name)
+        elif key == "measure":
+            draft.measures = _measures(value, name)
         else:
             draft.set(key, _value(key, value, name), name)
     return draft
@@ -161,6 +186,37 @@ def _env_args(value: Any, where: str) -> dict[str, Any]:
         if isinstance(v, dict | list):
             raise ScenarioError(f"{where}: env-args.{k} must be a number, string or boolean")
     return dict(value)
+
+
+def _measures(value: Any, name: str) -> list[Measure]:
+    if not isinstance(value, list) or not value or not all(isinstance(t, dict) for t in value):
+        raise ScenarioError(f"{name}: measure must be an array of tables: write [[measure]]")
+    out: list[Measure] = []
+    for i, table in enumerate(value, start=1):
+        where = f"{name}: [[measure]] {i}"
+        for key in table:
+            if key not in MEASURE_KEYS:
+                raise ScenarioError(f"{where}: unknown key {key!r}"
+                                    + did_you_mean(key, MEASURE_KEYS))
+        for key in MEASURE_KEYS:
+            if key not in table:
+                raise ScenarioError(f"{where}: {key} is missing")
+        label = table["name"]
+        if not isinstance(label, str) or not label.strip():
+            raise ScenarioError(f"{where}: name must be a non-empty string, got {label!r}")
+        sizes = []
+        for key in ("runs", "episodes"):
+            v = table[key]
+            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                raise ScenarioError(f"{where}: {key} must be an integer >= 1, got {v!r}")
+            sizes.append(v)
+        if sizes[0] * sizes[1] > MAX_MEASURE_EPISODES:
+            raise ScenarioError(f"{where}: runs x episodes must be at most "
+                                f"{MAX_MEASURE_EPISODES:,}, got {sizes[0] * sizes[1]:,}")
+        if any(m.name == label for m in out):
+            raise ScenarioError(f"{where}: a second measure named {label!r}")
+        out.append(Measure(label.strip(), sizes[0], sizes[1]))
+    return out
 
 
 def _agents(value: Any, name: str) -> tuple[list[AgentSpec], list[str]]:
@@ -242,6 +298,9 @@ def dump(draft: Draft) -> str:
         lines += [f"{k} = {toml_value(v)}" for k, v in spec.overrides.items()]
         if spec.env_args is not None:
             lines.append(f"env-args = {toml_value(dict(spec.env_args))}")
+    for measure in draft.measures:
+        lines += ["", "[[measure]]", f"name = {toml_value(measure.name)}",
+                  f"runs = {measure.runs}", f"episodes = {measure.episodes}"]
     return "\n".join(lines) + "\n"
 
 

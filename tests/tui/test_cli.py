@@ -176,10 +176,18 @@ def test_agents_on_different_envs_get_their_own_grids() -> None:
 def test_presets_command_lists_every_preset() -> None:
     out = _run("presets")
     assert out.returncode == 0
-    names = [line.split()[0] for line in out.stdout.splitlines()[:10]]
+    lines = out.stdout.splitlines()[:11]
+    names = [line.split()[0] for line in lines]
     assert names == ["cliff", "frozenlake", "windy", "windy-moves", "maxbias", "epsilon-schedules",
-                     "double-q", "n-step", "adaptive-alpha", "exploration"]
+                     "double-q", "n-step", "adaptive-alpha", "exploration", "figure-6.3"]
     assert "Example 6.6" in out.stdout
+    assert "[tabrl-tui train only] Figure 6.3" in lines[-1]
+
+
+def test_a_train_only_preset_is_refused_by_the_app_with_the_command_to_use() -> None:
+    out = _run("--preset", "figure-6.3")
+    assert out.returncode == 2
+    assert out.stderr.count("\n") == 1 and "tabrl-tui train --preset figure-6.3" in out.stderr
 
 
 def test_a_narrow_panel_title_keeps_the_label_and_the_exploration_value() -> None:
