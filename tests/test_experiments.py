@@ -70,6 +70,17 @@ alpha = 0.2
         ("[[agent]]\nalgorithm = 'sarsa'\nenv = 'frozenlake'\nenv-args = { bogus = 1 }\n",
          "[[agent]] 1: bad arguments for 'frozenlake'"),
         ("speed = 0\n", "speed must be an integer in [1, 1000], got 0"),
+        ("measure = 3\n", "measure must be an array of tables: write [[measure]]"),
+        ("[[measure]]\nname = 'x'\nruns = 0\nepisodes = 5\n",
+         "[[measure]] 1: runs must be an integer >= 1, got 0"),
+        ("[[measure]]\nname = 'x'\nruns = 2\n", "[[measure]] 1: episodes is missing"),
+        ("[[measure]]\nname = 'x'\nruns = 2\nepisodes = 5\nrun = 3\n",
+         "[[measure]] 1: unknown key 'run' (did you mean 'runs'?)"),
+        ("[[measure]]\nname = 'x'\nruns = 100000\nepisodes = 1000\n",
+         "[[measure]] 1: runs x episodes must be at most 10,000,000, got 100,000,000"),
+        ("[[measure]]\nname = 'x'\nruns = 2\nepisodes = 5\n"
+         "[[measure]]\nname = 'x'\nruns = 2\nepisodes = 5\n",
+         "[[measure]] 2: a second measure named 'x'"),
     ],
 )
 def test_bad_scenarios_give_one_line_naming_the_file(tmp_path: Path, text: str, message: str) -> None:
@@ -203,3 +214,26 @@ def test_an_agent_on_its_own_env_takes_its_own_env_args(tmp_path: Path) -> None:
     assert shared.layout.rows == 8 and shared.layout.slippery
     assert own.layout.rows == 4 and not own.layout.slippery
     assert own.label == "SARSA · env=frozenlake"
+
+
+def test_measures_belong_to_train_and_set_its_sizes(tmp_path: Path,
+                                                    capsys: pytest.CaptureFixture[str]) -> None:
+    path = tmp_path / "study.toml"
+    path.write_text("env = 'cliff'\nalpha = [0.2, 0.5]\n[[agent]]\nalgorithm = 'sarsa'\n"
+                    "[[measure]]\nname = 'first'\nruns = 4\nepisodes = 20\n")
+    line = _one_line_error(_run("--scenario", str(path)))
+    assert "its [[measure]] tables are for tabrl-tui train" in line
+    assert f"tabrl-tui train --scenario {path}" in line
+    out = _run("train", "--scenario", str(path), "--runs", "3")
+    assert out.returncode == 2 and out.stderr.count("\n") == 1
+    assert "--runs: the [[measure]] tables set runs and episodes" in out.stderr
+    # printed back, the study (measures included) runs the same points
+    main(["train", "--scenario", str(path), "--print-scenario"])
+    printed = tmp_path / "printed.toml"
+    printed.write_text(capsys.readouterr().out)
+    runs = []
+    for scenario in (path, printed):
+        main(["train", "--scenario", str(scenario), "--json", "--csv", str(tmp_path / "p.csv")])
+        data = json.loads(capsys.readouterr().out)
+        runs.append([(p["label"], p["measure"], p["mean_return"]) for p in data["points"]])
+    assert runs[0] == runs[1] and len(runs[0]) == 2

@@ -282,8 +282,8 @@ def dump(draft: Draft) -> str:
         lines.append(f"description = {toml_value(draft.description)}")
     for setting in RUN_SETTINGS:
         value = draft.get(setting.key)
-        if value is None:
-            continue
+        if value is None or (draft.measures and setting.key in ("runs", "episodes")):
+            continue  # [[measure]] tables set their own runs and episodes
         lines.append(f"{setting.key} = {toml_value(_scalar(setting.key, value))}")
     lines.append("")
     lines.append("# the shared settings: every agent's, unless its [[agent]] table says otherwise")
