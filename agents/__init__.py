@@ -39,6 +39,6 @@ __all__ = [
     "LinearSchedule", "NStepSARSAAgent", "QLearningAgent", "QTable", "RandomStream",
     "SARSAAgent", "Schedule", "StepOutcome", "StepRecord", "StepSchedule", "TDAgent",
     "TrainingResult", "UCBExploration", "UpdateRecord", "agent_names", "greedy_actions",
-    "greedy_path", "make_agent", "make_exploration", "make_schedule", "resolve_agent_name", "run_batch", "run_seed",
-    "split_seed", "stream", "train", "value_iteration",
+    "greedy_path", "make_agent", "make_exploration", "make_schedule", "resolve_agent_name",
+    "run_batch", "run_seed", "split_seed", "stream", "train", "value_iteration",
 ]

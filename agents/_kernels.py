@@ -22,7 +22,7 @@ from agents import rules
 
 #: sha256 of rules.py, first 16 hex digits. numba's disk cache only notices changes to this
 #: file, so a change to rules.py must change this line (tests/test_batch.py checks it).
-RULES_DIGEST = "c12a4b6eb3fc3b02"
+RULES_DIGEST = "a8b34eb942635031"
 
 Q_LEARNING, SARSA, EXPECTED_SARSA, DOUBLE_Q, N_STEP_SARSA = 0, 1, 2, 3, 4
 EPSILON_GREEDY, BOLTZMANN, UCB = 0, 1, 2
@@ -95,6 +95,7 @@ epsilon_greedy_policy = _r["epsilon_greedy_policy"]
 boltzmann_policy = _r["boltzmann_policy"]
 ucb_policy = _r["ucb_policy"]
 expectation = _r["expectation"]
+epsilon_greedy_expectation = _r["epsilon_greedy_expectation"]
 step_size = _r["step_size"]
 td_update = _r["td_update"]
 td_target = _r["td_target"]
@@ -156,11 +157,18 @@ def _values(double: bool, q1: np.ndarray, q2: np.ndarray, s: int, both: np.ndarr
     return both
 
 
-@njit(error_model="numpy")
+#: the algorithm and strategy of a kernel: constants in each compiled copy (see kernel())
+ALGORITHM = Q_LEARNING
+KIND = EPSILON_GREEDY
+
+
 def _run_one(run: int, model: Any, settings: Any, tables: Any, work: Any, out: Any,
              stop: np.ndarray) -> None:
-    algorithm = settings.algorithm
-    kind = settings.kind
+    """One run, every episode. A template: :func:`kernel` compiles a copy of it for each
+    algorithm and strategy, with ``ALGORITHM`` and ``KIND`` constants, so numba prunes
+    the branches of the other rules before it compiles."""
+    algorithm = ALGORITHM
+    kind = KIND
     alpha = settings.alpha
     adaptive = settings.adaptive
     gamma = settings.gamma
@@ -195,10 +203,19 @@ def _run_one(run: int, model: Any, settings: Any, tables: Any, work: Any, out: A
     ring_s = unowned(work.ring_s[run])
     ring_a = unowned(work.ring_a[run])
     ring_r = unowned(work.ring_r[run])
-    total = tables.totals[run]
+    # results through local unowned arrays too (a store into a named tuple's field made
+    # inside a function inlined into a parallel loop is lost: numba 0.68, found here)
+    totals = unowned(tables.totals)
+    returns = unowned(out.returns[run])
+    lengths = unowned(out.lengths[run])
+    successes = unowned(out.successes[run])
+    greedy_returns = unowned(out.greedy)
+    total = totals[run]
+    stopped = False  # (no early return: numba inlines this body into a parallel loop)
     for episode in range(params.shape[0]):
         if stop[0]:
-            return
+            stopped = True
+            break
         param = params[episode]
         s = starts[sample_index(start_cum, starts.shape[0], env)]
         total += 1
@@ -248,10 +265,13 @@ def _run_one(run: int, model: Any, settings: Any, tables: Any, work: Any, out: A
                 if term:
                     target = td_target(r, 0.0, 0.0)
                 else:
-                    _policy(kind, q1[s2], counts[s2], valid[s2], n_valid[s2], param, c,
-                            total + 1, scratch)
-                    target = td_target(r, gamma, expectation(q1[s2], scratch, valid[s2],
-                                                             n_valid[s2]))
+                    if kind == EPSILON_GREEDY:
+                        value = epsilon_greedy_expectation(q1[s2], valid[s2], n_valid[s2], param)
+                    else:
+                        _policy(kind, q1[s2], counts[s2], valid[s2], n_valid[s2], param, c,
+                                total + 1, scratch)
+                        value = expectation(q1[s2], scratch, valid[s2], n_valid[s2])
+                    target = td_target(r, gamma, value)
                 _apply(q1, updates, counting, adaptive, alpha, s, a, target)
             elif algorithm == DOUBLE_Q:
                 if double_q_pick(agent):
@@ -293,7 +313,8 @@ def _run_one(run: int, model: Any, settings: Any, tables: Any, work: Any, out: A
                 s = s2
                 break
             if (t & 1023) == 0 and stop[0]:  # asked to stop (Ctrl-C), even mid-episode
-                return
+                stopped = True
+                break
             if a2 < 0:
                 total += 1
                 a2 = _act(kind, _values(double, q1, q2, s2, both), counts[s2], valid[s2],
@@ -302,13 +323,15 @@ def _run_one(run: int, model: Any, settings: Any, tables: Any, work: Any, out: A
                     counts[s2, a2] += 1
             s = s2
             a = a2
-        out.returns[run, episode] = g
-        out.lengths[run, episode] = t
-        out.successes[run, episode] = term and goal[s]
-    tables.totals[run] = total
+        if stopped:
+            break
+        returns[episode] = g
+        lengths[episode] = t
+        successes[episode] = term and goal[s]
+    totals[run] = total
     # the greedy policy's return after training
     acc = 0.0
-    for _ in range(settings.eval_episodes):
+    for _ in range(0 if stopped else settings.eval_episodes):
         s = starts[sample_index(start_cum, starts.shape[0], env)]
         g = 0.0
         for _t in range(settings.eval_limit):
@@ -320,15 +343,48 @@ def _run_one(run: int, model: Any, settings: Any, tables: Any, work: Any, out: A
                 break
             s = s2
         acc += g
-    out.greedy[run] = acc / max(settings.eval_episodes, 1)
+    greedy_returns[run] = acc / max(settings.eval_episodes, 1)
 
 
-@njit(parallel=True, cache=True, nogil=True)
-def run_batch(model: Any, settings: Any, tables: Any, work: Any, out: Any,
-              stop: np.ndarray) -> None:
+def _run_batch(model: Any, settings: Any, tables: Any, work: Any, out: Any,
+               stop: np.ndarray) -> None:
     """Every run of ``tables`` in parallel, from the tables, counts, step totals and random
     streams passed in (left as each run finishes); results into ``out``. Releases the GIL.
-    Setting ``stop[0]`` ends every run within about a thousand steps (results incomplete)."""
+    Setting ``stop[0]`` ends every run within about a thousand steps (results incomplete).
+    A template, like :func:`_run_one`."""
     for run in prange(tables.q1.shape[0]):
         _run_one(run, model, settings, tables, work, out, stop)
 
+
+def _make_kernel(algorithm: int, kind: int) -> Any:
+    namespace = dict(globals())
+    namespace["ALGORITHM"], namespace["KIND"] = algorithm, kind
+    one = types.FunctionType(_run_one.__code__, namespace, "_run_one")
+    namespace["_run_one"] = njit(error_model="numpy")(one)
+    # numba's disk cache names a function's entries by its qualified name: one per pair
+    name = f"run_batch_{algorithm}_{kind}"
+    batch = types.FunctionType(_run_batch.__code__, namespace, name)
+    batch.__qualname__ = name
+    return njit(parallel=True, cache=True, nogil=True, error_model="numpy")(batch)
+
+
+_KERNELS: dict[tuple[int, int], Any] = {}
+
+
+def kernel(algorithm: int, kind: int) -> Any:
+    """The batch kernel of one algorithm and one exploration strategy.
+
+    One compiled loop per pair: with the pair a constant, the loop holds only its own rule
+    (with every rule behind a runtime switch, Q-learning on the cliff ran at 6.8e7 updates
+    per second on two threads; alone, 9.0e7) and compiles in ~25 s instead of ~90 s for
+    all. numba caches each on disk, under its own name."""
+    key = (int(algorithm), int(kind))
+    if key not in _KERNELS:
+        _KERNELS[key] = _make_kernel(*key)
+    return _KERNELS[key]
+
+
+def compiled(algorithm: int, kind: int) -> bool:
+    """Whether that pair's kernel has been compiled or loaded in this process."""
+    dispatcher = _KERNELS.get((int(algorithm), int(kind)))
+    return dispatcher is not None and bool(dispatcher.signatures)

@@ -70,17 +70,25 @@ class BatchResult:
         return self.updates / self.elapsed if self.elapsed > 0 else 0.0
 
 
-_kernel: Any = None
+_kernels: Any = None
 
 
 def _load() -> Any:
-    """The compiled kernel (compiling, or loading from the disk cache, on first use)."""
-    global _kernel
-    if _kernel is None:
-        from agents import _kernels
+    """The module of compiled kernels (numba is imported here, on first use)."""
+    global _kernels
+    if _kernels is None:
+        from agents import _kernels as module
 
-        _kernel = _kernels.run_batch
-    return _kernel
+        _kernels = module
+    return _kernels
+
+
+def _pair(template: TDAgent) -> tuple[int, int]:
+    algorithm = _ALGORITHMS.get(type(template))
+    kind = _EXPLORATION.get(type(template.exploration))
+    if algorithm is None or kind is None:
+        raise ValueError(f"the batch engine knows the built-in agents only, not {template!r}")
+    return algorithm, kind
 
 
 def _model_of(env_or_model: Any) -> Any:
@@ -354,10 +362,7 @@ def _run(
             f"agent has {template.n_states} states and {template.n_actions} actions; "
             f"the env has {n_states} and {n_actions}"
         )
-    algorithm = _ALGORITHMS.get(type(template))
-    kind = _EXPLORATION.get(type(template.exploration))
-    if algorithm is None or kind is None:
-        raise ValueError(f"the batch engine knows the built-in agents only, not {template!r}")
+    algorithm, kind = _pair(template)
     arrays = model_arrays(model, use_action_mask=use_action_mask, goal_states=goal_states)
     limits = [x for x in (model.time_limit, max_steps) if x is not None]
     limit = min(limits) if limits else -1
@@ -384,7 +389,7 @@ def _run(
         for x in group:
             if isinstance(x, np.ndarray) and not x.flags.c_contiguous:
                 raise ValueError("the batch engine needs C-contiguous arrays")
-    kernel = _load()
+    kernel = _load().kernel(algorithm, kind)
     chunk = runs if chunk_runs is None else max(1, int(chunk_runs))
     elapsed = 0.0
     for lo in range(0, runs, chunk):
@@ -430,13 +435,18 @@ def _interruptible(kernel: Any, *args: Any) -> None:
         raise failure[0]
 
 
-def ready() -> bool:
-    """Whether the compiled kernel is loaded (after :func:`warm_up`)."""
-    return _kernel is not None
+def ready(template: TDAgent | None = None) -> bool:
+    """Whether the compiled kernel for ``template`` (its algorithm and exploration; by
+    default Q-learning with epsilon-greedy) is loaded in this process."""
+    if _kernels is None:
+        return False
+    algorithm, kind = (0, 0) if template is None else _pair(template)
+    return bool(_kernels.compiled(algorithm, kind))
 
 
-def warm_up() -> None:
-    """Compile (or load) the kernel now, so that timings exclude it."""
+def warm_up(*templates: TDAgent) -> None:
+    """Compile (or load from numba's disk cache) the kernels these agents need (by
+    default Q-learning with epsilon-greedy), so that timings exclude it."""
     from types import SimpleNamespace
 
     from agents.schedules import ConstantSchedule
@@ -448,4 +458,14 @@ def warm_up() -> None:
         action_mask=np.ones((1, 1), dtype=bool), time_limit=None, exact=True, reward_std=None,
         note="", n_states=1, n_actions=1,
     )
-    run_batch(tiny, QLearningAgent(1, 1, schedule=ConstantSchedule(0.1)), runs=1, episodes=1)
+    if not templates:
+        templates = (QLearningAgent(1, 1, schedule=ConstantSchedule(0.1)),)
+    done = set()
+    for template in templates:
+        pair = _pair(template)
+        if pair in done or ready(template):
+            continue
+        done.add(pair)
+        exploration = type(template.exploration)()
+        agent = type(template)(1, 1, exploration=exploration)
+        run_batch(tiny, agent, runs=1, episodes=1)

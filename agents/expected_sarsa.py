@@ -10,6 +10,7 @@ from collections.abc import Sequence
 
 from agents import rules
 from agents.base import TDAgent
+from agents.exploration import EpsilonGreedy
 
 
 class ExpectedSARSAAgent(TDAgent):
@@ -21,10 +22,12 @@ class ExpectedSARSAAgent(TDAgent):
     def expected_value(self, state: int, valid: Sequence[int] | None = None) -> float:
         """sum_a pi(a|state) Q(state, a) under the current behaviour policy."""
         strategy = self.exploration
-        counts = self.action_counts[state].tolist() if strategy.uses_counts else None
-        values = self.Q[state].tolist()
-        probs = strategy.policy(values, valid or self._all_actions, counts, self.total_steps + 1)
         valid = valid or self._all_actions
+        values = self.Q[state].tolist()
+        if isinstance(strategy, EpsilonGreedy):  # one pass, no probabilities filled in
+            return rules.epsilon_greedy_expectation(values, valid, len(valid), strategy.epsilon)
+        counts = self.action_counts[state].tolist() if strategy.uses_counts else None
+        probs = strategy.policy(values, valid, counts, self.total_steps + 1)
         return rules.expectation(values, probs, valid, len(valid))
 
     def _step(

@@ -269,6 +269,21 @@ def ucb_policy(values: Any, counts: Any, valid: Any, n_valid: int, total_steps: 
         out[a] = 1.0 / ties if out[a] == best else 0.0
 
 
+def epsilon_greedy_expectation(values: Any, valid: Any, n_valid: int, epsilon: float) -> float:
+    """sum_a pi(a|s) Q(s, a) under epsilon-greedy, in one pass after the max (the same
+    probabilities as :func:`epsilon_greedy_policy`, without filling them in)."""
+    best, ties, _choice = argmax_ties(values, valid, n_valid)
+    explore = epsilon / n_valid
+    greedy_p = explore + (1.0 - epsilon) / ties
+    acc = 0.0
+    for i in range(n_valid):
+        v = values[valid[i]]
+        p = greedy_p if v == best else explore
+        if p != 0.0:
+            acc += p * v
+    return acc
+
+
 def expectation(values: Any, probs: Any, valid: Any, n_valid: int) -> float:
     """sum_a pi(a|s) Q(s, a) over the valid actions (Expected SARSA's bootstrap)."""
     acc = 0.0

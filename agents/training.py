@@ -168,15 +168,18 @@ def train(
     max_steps: int | None = None,
     seed: Seed = None,
     use_action_mask: bool = True,
+    keep_agent_stream: bool = False,
 ) -> TrainingResult:
     """Run ``n_episodes`` episodes, learning as it goes; returns per-episode returns and lengths.
 
     ``max_steps`` truncates an episode (as a time limit does: the last update bootstraps).
     ``use_action_mask`` honours ``info["action_mask"]`` where the env gives one.
+    ``keep_agent_stream`` leaves the agent's random stream where it is (``seed`` then
+    seeds the env alone), as :func:`agents.batch.advance` does.
     """
     _check_run(n_episodes, max_steps)
     env_seed, agent_seed = split_seed(seed)
-    if agent_seed is not None:
+    if agent_seed is not None and not keep_agent_stream:
         agent.reseed(agent_seed)
     returns = np.zeros(n_episodes)
     lengths = np.zeros(n_episodes, dtype=np.int64)

@@ -75,7 +75,7 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=300)
     parser.add_argument("--repeats", type=int, default=3)
     args = parser.parse_args()
-    warm_up()
+    warm_up(*(agents.make_agent(name, 1, 1) for name in agents.agent_names()))
     print(f"{args.episodes} episodes per run, alpha {ALPHA} gamma {GAMMA} epsilon {EPSILON}, "
           f"median of {args.repeats}; numba threads: {numba.get_num_threads()}")
     for title, (env_name, kwargs, _) in ENVS.items():

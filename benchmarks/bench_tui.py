@@ -63,9 +63,11 @@ async def in_app(seconds: float) -> dict[str, float]:
             seed += 1
     train_rate = steps / (time.perf_counter() - started)
 
+    import agents
     from agents.batch import warm_up
 
-    warm_up()  # fast-forward uses the batch engine once it is loaded
+    # fast-forward uses the batch engine once it is loaded for every lane's agent
+    warm_up(*(agents.make_agent(n, 1, 1) for n in ("q-learning", "sarsa")))
     app = TabrlApp(Simulation(ExperimentConfig()), paused=True, show_rates=False)
     figures: dict[str, float] = {"train_rate": train_rate}
     async with app.run_test(size=(120, 40)) as pilot:

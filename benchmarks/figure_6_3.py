@@ -20,6 +20,7 @@ import tempfile
 import time
 from pathlib import Path
 
+import agents
 from agents.batch import warm_up
 from tui.cli import main as tabrl
 from tui.scenario import PRESET_DIR
@@ -30,7 +31,7 @@ def main() -> None:
     parser.add_argument("--scale", type=float, default=1.0, help="fraction of each measure's runs")
     args = parser.parse_args()
     started = time.perf_counter()
-    warm_up()
+    warm_up(*(agents.make_agent(name, 1, 1) for name in ("sarsa", "expected-sarsa", "q-learning")))
     compiled = time.perf_counter() - started
     text = (PRESET_DIR / "figure-6.3.toml").read_text()
     if args.scale != 1.0:

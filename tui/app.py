@@ -174,7 +174,7 @@ class TabrlApp(App[None]):
         steps, last_frame = 0, time.perf_counter()
         try:
             while not self._fast_stop.is_set() and not worker.is_cancelled:
-                compiled = agents.batch.ready()
+                compiled = self.simulation.compiled()
                 steps += self.simulation.fast_forward(
                     COMPILED_CHUNK if compiled else FAST_CHUNK, compiled)
                 if time.perf_counter() - last_frame >= FAST_TICK:
@@ -212,7 +212,7 @@ class TabrlApp(App[None]):
     def _warm_up(self) -> None:
         """Load (or, the first time ever, compile) the batch engine for fast-forward."""
         try:
-            agents.batch.warm_up()
+            agents.batch.warm_up(*(lane.agent for lane in self.simulation.lanes))
         except Exception as exc:  # numba missing or broken: Python fast-forward goes on
             self.log.warning(f"batch engine unavailable: {exc}")
 
@@ -248,7 +248,7 @@ class TabrlApp(App[None]):
             self._fast_clock = (0.0, 0)
             self._fast_stop.clear()
             self._fast_done.clear()
-            if not agents.batch.ready():
+            if not self.simulation.compiled():
                 self._warm_up()
             self._fast_forward()
         elif not self.fast:

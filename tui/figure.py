@@ -24,7 +24,17 @@ from typing import Any
 import numpy as np
 
 from tui.config import ResolvedAgent
-from tui.headless import TRAIN, _ci, _jobs, _Progress, _shown, _used, _varied, _Worlds
+from tui.headless import (
+    TRAIN,
+    _ci,
+    _jobs,
+    _Progress,
+    _shown,
+    _template,
+    _used,
+    _varied,
+    _Worlds,
+)
 from tui.options import Study
 from tui.scenario import Measure
 
@@ -59,8 +69,8 @@ def run_measures(study: Study, max_steps: int, no_mask: bool,
     total = sum(m.runs * m.episodes for m in draft.measures) * len(jobs)
     points: list[Point] = []
     with _Progress(total, unit="episodes") as progress:
-        progress.note("compiling the batch engine (once; cached afterwards)")
-        warm_up()
+        progress.note("compiling the batch engine (once per algorithm; cached afterwards)")
+        warm_up(*(_template(job, worlds) for job in jobs))
         done = 0
         for m_index, measure in enumerate(draft.measures):
             # chunks of at least two runs keep both cores busy; about 20 updates a job

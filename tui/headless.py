@@ -231,8 +231,8 @@ def run(study: Study, args: argparse.Namespace, world_of: _Worlds | None = None)
     varied = _varied(jobs)
     rows: list[Row] = []
     with _Progress(len(jobs) * runs) as progress:
-        progress.note("compiling the batch engine (once; cached afterwards)")
-        warm_up()
+        progress.note("compiling the batch engine (once per algorithm; cached afterwards)")
+        warm_up(*(_template(job, world_of) for job in jobs))
         for index, job in enumerate(jobs):
             world = world_of(job)
             template = job.make_agent(world.model.n_states, world.model.n_actions)
@@ -254,6 +254,11 @@ def run(study: Study, args: argparse.Namespace, world_of: _Worlds | None = None)
                 _cut(result.lengths, max_steps, world.model.time_limit),
             ))
     return rows
+
+
+def _template(job: ResolvedAgent, world_of: _Worlds) -> Any:
+    model = world_of(job).model
+    return job.make_agent(model.n_states, model.n_actions)
 
 
 def _cut(lengths: np.ndarray, max_steps: int, time_limit: int | None) -> int:

@@ -189,8 +189,10 @@ class Lane:
             result: agents.TrainingResult | agents.BatchResult = agents.batch.advance(
                 model, self.agent, n, seed=self._next_seed(), max_steps=FAST_EPISODE_CAP)
         else:
+            # the agent's own stream goes on, as advance() does: on an env with a table the
+            # two give the same numbers, compiled or not
             result = agents.train(self.env, self.agent, n, seed=self._next_seed(),
-                                  max_steps=FAST_EPISODE_CAP)
+                                  max_steps=FAST_EPISODE_CAP, keep_agent_stream=True)
         self.history.extend(result.returns, result.lengths)
         self.episode += n
         self.total_steps += result.updates
@@ -250,6 +252,10 @@ class Simulation:
     def finish_episodes(self) -> None:
         for lane in self.lanes:
             lane.finish_episode()
+
+    def compiled(self) -> bool:
+        """Whether the batch engine is loaded for every lane's agent."""
+        return all(agents.batch.ready(lane.agent) for lane in self.lanes)
 
     def fast_forward(self, episodes: int, compiled: bool = False) -> int:
         """Train every lane ``episodes`` episodes at full speed; returns the steps taken."""

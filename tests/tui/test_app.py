@@ -99,10 +99,10 @@ async def test_fast_forward_of_1000_episodes_leaves_the_app_responsive(
     import agents.batch
 
     if compiled:
-        agents.batch.warm_up()
+        agents.batch.warm_up(*(agents.make_agent(n, 1, 1) for n in ("q-learning", "sarsa")))
     else:
-        monkeypatch.setattr(agents.batch, "ready", lambda: False)
-        monkeypatch.setattr(agents.batch, "warm_up", lambda: None)
+        monkeypatch.setattr(agents.batch, "ready", lambda template=None: False)
+        monkeypatch.setattr(agents.batch, "warm_up", lambda *templates: None)
     app = make_app()
     async with app.run_test(size=SIZE) as pilot:
         await pilot.press("f")
