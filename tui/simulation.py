@@ -233,6 +233,9 @@ class Simulation:
             env = self._make_env(spec)
             n_s, n_a = env.observation_space.n, env.action_space.n  # type: ignore[attr-defined]
             agent = spec.make_agent(int(n_s), int(n_a))
+            # the lane's seed sequence gives the agent's stream first, then one seed for
+            # each episode stream and fast-forward (nothing unseeded, ever)
+            agent.reseed(children[i].spawn(1)[0])
             self.lanes.append(Lane(i, spec, agent, env, envs.layout(env),  # type: ignore[arg-type]
                                    children[i], transition=_transition(env)))
         ids = []

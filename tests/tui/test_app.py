@@ -285,3 +285,23 @@ async def test_f_moves_the_episode_count_on_screen_within_a_second_ten_launches(
             assert not app.fast_running  # stopping waits for the chunk: the screen has it back
             shown = _episode_on_screen(app)
             assert shown == app.simulation.lanes[0].episode
+
+
+@pytest.mark.parametrize("env", ["cliff", "frozenlake"])
+def test_fast_forward_gives_the_same_numbers_compiled_or_not(env: str) -> None:
+    # Python fast-forward (before the kernel is loaded) and the batch engine's continue the
+    # same streams with the same rules: which one ran must not show on the screen
+    from tui.cli import app_config, build_parser
+    from tui.simulation import Simulation
+
+    config, _ = app_config(build_parser().parse_args(["--env", env, "--seed", "4"]))
+    python, compiled = Simulation(config), Simulation(config)
+    for sim, flag in ((python, False), (compiled, True)):
+        sim.step(7)  # mid-episode: both finish it by stepping, then fast-forward
+        sim.fast_forward(40, compiled=flag)
+        sim.step(5)
+    for a, b in zip(python.lanes, compiled.lanes, strict=True):
+        np.testing.assert_array_equal(a.agent.Q, b.agent.Q)
+        np.testing.assert_array_equal(a.agent.visit_counts, b.agent.visit_counts)
+        assert a.history.series()[1].tolist() == b.history.series()[1].tolist()
+        assert a.position == b.position and a.total_steps == b.total_steps
