@@ -276,17 +276,55 @@ def advance(
     seed: int | Sequence[int] = 0,
     max_steps: int | None = None,
     use_action_mask: bool = True,
+    record_last: bool = False,
 ) -> BatchResult:
     """Train ``agent`` itself for ``episodes`` more episodes at compiled speed.
 
     Its tables, visit and action counts, step count, place in its exploration schedule and
     its own random stream carry on from where they are (the agent must be between
     episodes) and are written back: the agent's choices continue its stream exactly. The
-    env's outcomes are drawn from a stream seeded by ``seed``.
+    env's outcomes are drawn from a stream seeded by ``seed``. ``record_last`` runs the
+    last episode through the reference loop instead (the same rules, the same two streams
+    handed over: the same numbers), leaving its UpdateRecords in ``agent.last_updates``.
     """
     model = _model_of(env_or_model)
+    env_state = sfc64_state(split_seed(seed)[0])
+    if record_last:
+        return _advance_recording(model, agent, episodes, env_state, max_steps, use_action_mask)
+    return _advance(model, agent, episodes, env_state, max_steps, use_action_mask)[0]
+
+
+def _advance_recording(model: Any, agent: TDAgent, episodes: int, env_state: np.ndarray,
+                       max_steps: int | None, use_action_mask: bool) -> BatchResult:
+    from agents.rng import RandomStream
+    from agents.training import EnvTable, _run_table
+
+    parts = []
+    if episodes > 1:
+        first, env_state = _advance(model, agent, episodes - 1, env_state, max_steps,
+                                    use_action_mask)
+        parts.append(first)
+    env_stream = RandomStream(0)
+    env_stream.resume(env_state)
+    returns, lengths = np.zeros(1), np.zeros(1, dtype=np.int64)
+    recording = agent.record_updates
+    started = time.perf_counter()
+    try:
+        _run_table(EnvTable.of(model, use_action_mask), agent, returns, lengths, max_steps,
+                   env_stream, record_last=True)
+    finally:
+        agent.record_updates = recording
+    elapsed = time.perf_counter() - started
+    out_returns = np.concatenate([p.returns for p in parts] + [returns[None]], axis=1)
+    out_lengths = np.concatenate([p.lengths for p in parts] + [lengths[None]], axis=1)
+    successes = np.zeros(out_lengths.shape, dtype=bool)
+    return BatchResult(out_returns, out_lengths, successes, np.zeros(1), None,
+                       sum(p.elapsed for p in parts) + elapsed)
+
+
+def _advance(model: Any, agent: TDAgent, episodes: int, env_state: np.ndarray,
+             max_steps: int | None, use_action_mask: bool) -> tuple[BatchResult, np.ndarray]:
     double = isinstance(agent, DoubleQLearningAgent)
-    env_seed, _ = split_seed(seed)
     tables = Tables(
         (agent.Q1 if double else agent.Q)[None].copy(),  # type: ignore[attr-defined]
         agent.Q2[None].copy() if double else np.zeros((1, 1, 1)),  # type: ignore[attr-defined]
@@ -294,7 +332,7 @@ def advance(
         agent.action_counts[None].copy(),
         np.array([agent.total_steps], dtype=np.int64),
         agent._stream.position()[None].copy(),
-        sfc64_state(env_seed)[None],
+        np.asarray(env_state, dtype=np.uint64)[None].copy(),
     )
     result = _run(model, agent, tables, episodes=episodes, first_episode=agent._schedule_t,
                   max_steps=max_steps, use_action_mask=use_action_mask, goal_states=None,
@@ -311,7 +349,7 @@ def advance(
     agent.episodes_done += episodes
     for _ in range(episodes):
         agent.decay_epsilon()
-    return result
+    return result, tables.env_rng[0].copy()
 
 
 def model_arrays(model: Any, *, use_action_mask: bool = True,

@@ -169,13 +169,15 @@ def train(
     seed: Seed = None,
     use_action_mask: bool = True,
     keep_agent_stream: bool = False,
+    record_last: bool = False,
 ) -> TrainingResult:
     """Run ``n_episodes`` episodes, learning as it goes; returns per-episode returns and lengths.
 
     ``max_steps`` truncates an episode (as a time limit does: the last update bootstraps).
     ``use_action_mask`` honours ``info["action_mask"]`` where the env gives one.
     ``keep_agent_stream`` leaves the agent's random stream where it is (``seed`` then
-    seeds the env alone), as :func:`agents.batch.advance` does.
+    seeds the env alone), as :func:`agents.batch.advance` does. ``record_last`` leaves the
+    UpdateRecords of the last episode in ``agent.last_updates``.
     """
     _check_run(n_episodes, max_steps)
     env_seed, agent_seed = split_seed(seed)
@@ -188,9 +190,11 @@ def train(
     try:
         table = _table(env, use_action_mask)
         if table is not None:
-            _run_table(table, agent, returns, lengths, max_steps, env_seed)
+            _run_table(table, agent, returns, lengths, max_steps, RandomStream(env_seed),
+                       record_last)
         else:
-            _run_env(env, agent, returns, lengths, max_steps, env_seed, use_action_mask)
+            _run_env(env, agent, returns, lengths, max_steps, env_seed, use_action_mask,
+                     record_last)
     finally:
         agent.record_updates = recording
     return TrainingResult(returns, lengths, time.perf_counter() - started, table is not None)
@@ -198,12 +202,13 @@ def train(
 
 def _run_table(
     table: EnvTable, agent: TDAgent, returns: np.ndarray, lengths: np.ndarray,
-    max_steps: int | None, env_seed: int | None,
+    max_steps: int | None, rng: RandomStream, record_last: bool = False,
 ) -> None:
-    """The env sampled from its table: the batch engine's episode loop, in Python."""
+    """The env sampled from its table with ``rng``: the batch engine's episode loop, in
+    Python. ``record_last`` keeps the UpdateRecords of the last episode in
+    ``agent.last_updates`` (the app shows the last one after a fast-forward)."""
     limits = [x for x in (table.time_limit, max_steps) if x is not None]
     limit = min(limits) if limits else -1
-    rng = RandomStream(env_seed)
     all_actions = agent._all_actions
     valid = [v if v is not None else all_actions for v in table.valid]
     cum, n_outcomes, next_states = table.cum, table.n_outcomes, table.next_states
@@ -212,6 +217,8 @@ def _run_table(
     sample = rules.sample_index
     begin, step = agent._begin, agent._step
     for episode in range(len(returns)):
+        if record_last and episode == len(returns) - 1:
+            agent.record_updates, agent.last_updates = True, []
         s = starts[sample(start_cum, len(starts), rng)]
         a: int | None = begin(s, valid[s])
         total, t = 0.0, 0
@@ -232,14 +239,21 @@ def _run_table(
 def _run_env(
     env: Any, agent: TDAgent, returns: np.ndarray, lengths: np.ndarray,
     max_steps: int | None, env_seed: int | None, use_action_mask: bool,
+    record_last: bool = False,
 ) -> None:
+    last: tuple[UpdateRecord, ...] = ()
     for episode in range(len(returns)):
+        if record_last and episode == len(returns) - 1:
+            agent.record_updates = True
         total, t = 0.0, 0
         for record in _episode(env, agent, episode, env_seed if episode == 0 else None,
                                max_steps, use_action_mask):
             total, t = record.episode_return, record.t + 1
+            last = record.updates or last
         returns[episode] = total
         lengths[episode] = t
+    if record_last:
+        agent.last_updates = list(last)
 
 
 def _episode(

@@ -207,3 +207,24 @@ def test_advance_carries_schedules_counts_and_double_tables() -> None:
     # the reference agent goes on stepping from where the engine left it
     more = agents.train(env, ucb, 5, seed=2)
     assert ucb.episodes_done == 35 and more.returns.shape == (5,)
+
+
+@pytest.mark.parametrize("name", ["sarsa", "n-step-sarsa", "double-q"])
+def test_advance_recording_the_last_episode_gives_the_same_numbers(name: str) -> None:
+    # the last episode runs through the reference loop, the two streams handed over: the
+    # same tables, and the update records of that episode (what the app's inspector shows)
+    from agents.batch import advance
+
+    env = envs.make("windy-stochastic")
+    params = {"alpha": 0.5, "gamma": 1.0, "epsilon": 0.1}
+    plain = agents.make_agent(name, 70, 8, seed=1, **params)
+    recorded = agents.make_agent(name, 70, 8, seed=1, **params)
+    a = advance(env, plain, 12, seed=5)
+    b = advance(env, recorded, 12, seed=5, record_last=True)
+    np.testing.assert_array_equal(a.returns, b.returns)
+    np.testing.assert_array_equal(plain.Q, recorded.Q)
+    assert plain._stream.position().tolist() == recorded._stream.position().tolist()
+    last = recorded.last_updates[-1]
+    table = recorded.Q if name != "double-q" else (recorded.Q1 if last.table == 1 else recorded.Q2)
+    assert last.kind == "terminal" and table[last.state, last.action] == last.new_value
+    assert not plain.last_updates and recorded.record_updates

@@ -187,12 +187,16 @@ class Lane:
         model = self.model() if compiled else None
         if model is not None:
             result: agents.TrainingResult | agents.BatchResult = agents.batch.advance(
-                model, self.agent, n, seed=self._next_seed(), max_steps=FAST_EPISODE_CAP)
+                model, self.agent, n, seed=self._next_seed(), max_steps=FAST_EPISODE_CAP,
+                record_last=True)
         else:
             # the agent's own stream goes on, as advance() does: on an env with a table the
             # two give the same numbers, compiled or not
             result = agents.train(self.env, self.agent, n, seed=self._next_seed(),
-                                  max_steps=FAST_EPISODE_CAP, keep_agent_stream=True)
+                                  max_steps=FAST_EPISODE_CAP, keep_agent_stream=True,
+                                  record_last=True)
+        if self.agent.last_updates:  # the inspector shows the last update made
+            self.last_update = self.agent.last_updates[-1]
         self.history.extend(result.returns, result.lengths)
         self.episode += n
         self.total_steps += result.updates

@@ -305,3 +305,22 @@ def test_fast_forward_gives_the_same_numbers_compiled_or_not(env: str) -> None:
         np.testing.assert_array_equal(a.agent.visit_counts, b.agent.visit_counts)
         assert a.history.series()[1].tolist() == b.history.series()[1].tolist()
         assert a.position == b.position and a.total_steps == b.total_steps
+        assert a.last_update == b.last_update is not None
+
+
+def test_the_moving_average_widens_with_the_episodes_shown() -> None:
+    from tui.plotting import average_window
+
+    assert [average_window(n) for n in (0, 50, 1000, 1001, 16_000, 100_000, 3_000_000)] == [
+        10, 10, 10, 20, 200, 1000, 50_000]
+
+
+async def test_the_curves_title_names_the_window_after_a_long_fast_forward() -> None:
+    app = make_app(env="frozenlake")
+    async with app.run_test(size=SIZE) as pilot:
+        curves = app.query_one(LearningCurves)
+        assert curves.border_title == "return per episode (moving average of 10)"
+        app.simulation.fast_forward(16_000, compiled=True)
+        app.redraw_curves()
+        await pilot.pause()
+        assert curves.border_title == "return per episode (moving average of 200)"

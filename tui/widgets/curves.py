@@ -6,11 +6,14 @@ import numpy as np
 from textual_plotext import PlotextPlot
 
 from tui import colors
-from tui.plotting import nice_ticks
+from tui.plotting import average_window, nice_ticks
 from tui.simulation import Lane, decimate, moving_average
 
-WINDOW = 10
 MAX_POINTS = 240
+
+
+def curves_title(window: int) -> str:
+    return f"return per episode (moving average of {window:,})"
 
 
 class LearningCurves(PlotextPlot):
@@ -25,7 +28,7 @@ class LearningCurves(PlotextPlot):
 
     def on_mount(self) -> None:
         self.points = {}
-        self.border_title = f"return per episode (moving average of {WINDOW})"
+        self.border_title = curves_title(average_window(0))
 
     def redraw(self, lanes: list[Lane]) -> None:
         plt = self.plt
@@ -34,6 +37,12 @@ class LearningCurves(PlotextPlot):
         plt.xlabel("episode")
         drawn = False
         self.points = {lane.label: len(lane.history) for lane in lanes}
+        # the window follows the episodes shown (10 up to a thousand, then about 1%)
+        episodes = max((len(lane.history) for lane in lanes), default=0)
+        window = average_window(episodes)
+        title = curves_title(window)
+        if self.border_title != title:
+            self.border_title = title
         series = [lane.history.series() for lane in lanes]
         everything = np.concatenate([y for _, y, _ in series]) if series else np.zeros(0)
         if everything.size:
@@ -52,8 +61,8 @@ class LearningCurves(PlotextPlot):
             xr, yr = decimate(x, y, MAX_POINTS)
             plt.scatter(xr.tolist(), yr.tolist(), color=color, marker="dot")
             # a point may stand for several episodes (see EpisodeHistory)
-            window = max(1, WINDOW // lane.history.stride)
-            xa, ya = decimate(x, moving_average(y, window), MAX_POINTS)
+            points = max(1, window // lane.history.stride)
+            xa, ya = decimate(x, moving_average(y, points), MAX_POINTS)
             plt.plot(xa.tolist(), ya.tolist(), color=color, marker="braille",
                      label=lane.label)
             drawn = True
