@@ -5,7 +5,11 @@ sampling the env) is a function of ``agents/rules.py``, compiled from the same s
 reference agents run as Python, with :func:`agents.rules.uniform` bound to an inline
 SFC64 step (bit for bit numpy's ``Generator(SFC64)``). Each run carries two streams, the
 agent's and the env's, exactly as ``agents.train`` does, so run r of a batch is
-``agents.train(..., seed=(seed, r))`` to the last bit.
+``agents.train(..., seed=run_seed(seed, r))`` to the last bit.
+
+Two things make it fast: every array is read through :func:`unowned` (no reference
+counting in the loop), and :func:`kernel` compiles one copy of the loop per algorithm and
+exploration strategy, with the other rules pruned.
 """
 
 from __future__ import annotations
