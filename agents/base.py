@@ -205,7 +205,11 @@ class TDAgent:
 
     def decay_epsilon(self) -> None:
         """Move the exploration schedule on by one episode (the chapter's call)."""
-        self._schedule_t += 1
+        self.advance_schedule(1)
+
+    def advance_schedule(self, episodes: int) -> None:
+        """Move the exploration schedule on by ``episodes`` episodes at once."""
+        self._schedule_t += episodes
         self._set_exploration_value(self.schedule.value(self._schedule_t))
 
     def _valid(self, action_mask: object) -> list[int]:

@@ -310,7 +310,9 @@ def _advance_recording(model: Any, agent: TDAgent, episodes: int, env_state: np.
     recording = agent.record_updates
     started = time.perf_counter()
     try:
-        _run_table(EnvTable.of(model, use_action_mask), agent, returns, lengths, max_steps,
+        table = _cached(("table", use_action_mask), model, None,
+                        lambda: EnvTable.of(model, use_action_mask))
+        _run_table(table, agent, returns, lengths, max_steps,
                    env_stream, record_last=True)
     finally:
         agent.record_updates = recording
@@ -347,9 +349,27 @@ def _advance(model: Any, agent: TDAgent, episodes: int, env_state: np.ndarray,
     agent.total_steps = int(tables.totals[0])
     agent._stream.resume(tables.agent_rng[0])
     agent.episodes_done += episodes
-    for _ in range(episodes):
-        agent.decay_epsilon()
+    agent.advance_schedule(episodes)
     return result, tables.env_rng[0].copy()
+
+
+_CACHE: dict[tuple[Any, ...], tuple[Any, Any]] = {}
+_CACHE_SIZE = 16
+
+
+def _cached(key: tuple[Any, ...], model: Any, goal_states: Any, build: Callable[[], Any]) -> Any:
+    """What ``build`` makes of ``model``, made once per model (the app's fast-forward calls
+    the engine ten times a second on the same model). Keyed by identity; the entry holds
+    the model, so an id is never reused while its entry lives."""
+    full = (*key, id(model), None if goal_states is None else id(goal_states))
+    hit = _CACHE.get(full)
+    if hit is not None and hit[0] is model:
+        return hit[1]
+    if len(_CACHE) >= _CACHE_SIZE:
+        _CACHE.pop(next(iter(_CACHE)))
+    value = build()
+    _CACHE[full] = (model, value)
+    return value
 
 
 def model_arrays(model: Any, *, use_action_mask: bool = True,
@@ -401,7 +421,9 @@ def _run(
             f"the env has {n_states} and {n_actions}"
         )
     algorithm, kind = _pair(template)
-    arrays = model_arrays(model, use_action_mask=use_action_mask, goal_states=goal_states)
+    arrays = _cached(("arrays", use_action_mask), model, goal_states,
+                     lambda: model_arrays(model, use_action_mask=use_action_mask,
+                                          goal_states=goal_states))
     limits = [x for x in (model.time_limit, max_steps) if x is not None]
     limit = min(limits) if limits else -1
     if eval_episodes is None:

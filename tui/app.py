@@ -175,14 +175,17 @@ class TabrlApp(App[None]):
         try:
             while not self._fast_stop.is_set() and not worker.is_cancelled:
                 compiled = self.simulation.compiled()
+                # the chunk before a frame records its last episode's updates for the
+                # inspector (the others do not: that costs ~40% of the throughput)
+                due = time.perf_counter() - last_frame >= FAST_TICK
                 steps += self.simulation.fast_forward(
-                    COMPILED_CHUNK if compiled else FAST_CHUNK, compiled)
-                if time.perf_counter() - last_frame >= FAST_TICK:
+                    COMPILED_CHUNK if compiled else FAST_CHUNK, compiled, record_last=due)
+                if due:
                     drawn = threading.Event()
                     self.post_message(self.FastFrame(steps, drawn))
                     while not drawn.wait(0.02):
                         if self._fast_stop.is_set() or worker.is_cancelled:
-                            return
+                            break
                     last_frame = time.perf_counter()
         finally:
             self._fast_done.set()

@@ -176,7 +176,7 @@ class Lane:
                 break
         return steps
 
-    def train_episodes(self, n: int, compiled: bool = False) -> int:
+    def train_episodes(self, n: int, compiled: bool = False, record_last: bool = True) -> int:
         """Finish the current episode, then train ``n`` more at full speed; returns steps.
 
         ``compiled`` uses the batch engine (where the env has a full model), else
@@ -188,14 +188,14 @@ class Lane:
         if model is not None:
             result: agents.TrainingResult | agents.BatchResult = agents.batch.advance(
                 model, self.agent, n, seed=self._next_seed(), max_steps=FAST_EPISODE_CAP,
-                record_last=True)
+                record_last=record_last)
         else:
             # the agent's own stream goes on, as advance() does: on an env with a table the
             # two give the same numbers, compiled or not
             result = agents.train(self.env, self.agent, n, seed=self._next_seed(),
                                   max_steps=FAST_EPISODE_CAP, keep_agent_stream=True,
-                                  record_last=True)
-        if self.agent.last_updates:  # the inspector shows the last update made
+                                  record_last=record_last)
+        if record_last and self.agent.last_updates:  # the inspector shows the last update
             self.last_update = self.agent.last_updates[-1]
         self.history.extend(result.returns, result.lengths)
         self.episode += n
@@ -264,9 +264,11 @@ class Simulation:
         """Whether the batch engine is loaded for every lane's agent."""
         return all(agents.batch.ready(lane.agent) for lane in self.lanes)
 
-    def fast_forward(self, episodes: int, compiled: bool = False) -> int:
-        """Train every lane ``episodes`` episodes at full speed; returns the steps taken."""
-        return sum(lane.train_episodes(episodes, compiled) for lane in self.lanes)
+    def fast_forward(self, episodes: int, compiled: bool = False,
+                     record_last: bool = True) -> int:
+        """Train every lane ``episodes`` episodes at full speed; returns the steps taken.
+        ``record_last``: keep the last episode's last update for the inspector."""
+        return sum(lane.train_episodes(episodes, compiled, record_last) for lane in self.lanes)
 
     @property
     def total_steps(self) -> int:
