@@ -26,7 +26,7 @@ from agents import rules
 
 #: sha256 of rules.py, first 16 hex digits. numba's disk cache only notices changes to this
 #: file, so a change to rules.py must change this line (tests/test_batch.py checks it).
-RULES_DIGEST = "a8b34eb942635031"
+RULES_DIGEST = "5605eb3b706e4099"
 
 Q_LEARNING, SARSA, EXPECTED_SARSA, DOUBLE_Q, N_STEP_SARSA = 0, 1, 2, 3, 4
 EPSILON_GREEDY, BOLTZMANN, UCB = 0, 1, 2

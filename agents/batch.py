@@ -33,7 +33,7 @@ from agents.nstep_sarsa import NStepSARSAAgent
 from agents.qlearning import QLearningAgent
 from agents.rng import sfc64_state
 from agents.sarsa import SARSAAgent
-from agents.training import split_seed
+from agents.training import cumulative, split_seed
 from agents.validation import check_int
 
 _ALGORITHMS: dict[type, int] = {
@@ -376,9 +376,7 @@ def model_arrays(model: Any, *, use_action_mask: bool = True,
                  goal_states: np.ndarray | None = None) -> Model:
     """The kernel's view of a transition model."""
     n_states, n_actions = model.n_states, model.n_actions
-    cum = np.cumsum(model.probs, axis=2)
-    last = np.maximum(model.n_outcomes - 1, 0)
-    np.put_along_axis(cum, last[..., None], 1.0, axis=2)
+    cum, start_states, start_cum = cumulative(model)
     mask = np.ones((n_states, n_actions), dtype=bool)
     if use_action_mask:
         mask = np.asarray(model.action_mask, dtype=bool).copy()
@@ -388,9 +386,6 @@ def model_arrays(model: Any, *, use_action_mask: bool = True,
     for s in range(n_states):
         actions = np.flatnonzero(mask[s])
         valid[s, : len(actions)] = actions
-    start_states = np.flatnonzero(model.start).astype(np.int64)
-    start_cum = np.cumsum(model.start[start_states])
-    start_cum[-1] = 1.0
     noisy = model.reward_std is not None
     goal = np.zeros(n_states, dtype=bool) if goal_states is None else np.asarray(
         goal_states, dtype=bool)

@@ -59,25 +59,9 @@ def sample_index(cum: Any, n: int, rng: Any) -> int:
 # -- acting ---------------------------------------------------------------------------
 
 
-def max_value(values: Any, valid: Any, n_valid: int) -> float:
-    """max over the valid actions of ``values``."""
-    if n_valid == len(values):  # every action valid: no indirection (the common case)
-        best = values[0]
-        for a in range(1, n_valid):
-            if values[a] > best:
-                best = values[a]
-        return best
-    best = values[valid[0]]
-    for i in range(1, n_valid):
-        v = values[valid[i]]
-        if v > best:
-            best = v
-    return best
-
-
 def argmax_ties(values: Any, valid: Any, n_valid: int) -> tuple[float, int, int]:
     """(max value, how many valid actions have it, the first of them)."""
-    if n_valid == len(values):
+    if n_valid == len(values):  # every action valid: no indirection (the common case)
         best = values[0]
         ties = 1
         choice = 0
@@ -103,6 +87,11 @@ def argmax_ties(values: Any, valid: Any, n_valid: int) -> tuple[float, int, int]
         elif v == best:
             ties += 1
     return best, ties, choice
+
+
+def max_value(values: Any, valid: Any, n_valid: int) -> float:
+    """max over the valid actions of ``values``."""
+    return argmax_ties(values, valid, n_valid)[0]
 
 
 def break_tie(values: Any, valid: Any, n_valid: int, best: float, ties: int, choice: int,
@@ -223,11 +212,7 @@ def epsilon_greedy_policy(values: Any, valid: Any, n_valid: int, epsilon: float,
                           out: Any) -> None:
     """pi(a|s) into ``out``: epsilon / |valid| each, plus (1 - epsilon) shared by the tied best."""
     clear(out)
-    best = max_value(values, valid, n_valid)
-    ties = 0
-    for i in range(n_valid):
-        if values[valid[i]] == best:
-            ties += 1
+    best, ties, _choice = argmax_ties(values, valid, n_valid)
     explore = epsilon / n_valid
     share = (1.0 - epsilon) / ties
     for i in range(n_valid):
@@ -260,11 +245,7 @@ def ucb_policy(values: Any, counts: Any, valid: Any, n_valid: int, total_steps: 
     for a in range(len(out)):
         out[a] = -math.inf  # invalid actions stay below every score
     ucb_scores(values, counts, valid, n_valid, total_steps, c, out)
-    best = max_value(out, valid, n_valid)
-    ties = 0
-    for i in range(n_valid):
-        if out[valid[i]] == best:
-            ties += 1
+    best, ties, _choice = argmax_ties(out, valid, n_valid)
     for a in range(len(out)):
         out[a] = 1.0 / ties if out[a] == best else 0.0
 

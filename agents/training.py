@@ -121,6 +121,20 @@ def _build_table(env: Any, use_action_mask: bool) -> Any:
     return EnvTable.of(model, use_action_mask)
 
 
+def cumulative(model: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """What :func:`agents.rules.sample_index` draws from: the cumulative outcome
+    probabilities (S, A, K) with each action's last real outcome at exactly 1, the start
+    states (int64) and their cumulative probabilities (the last exactly 1). The reference
+    loop and the batch engine both sample from these."""
+    cum = np.cumsum(model.probs, axis=2)
+    last = np.maximum(model.n_outcomes - 1, 0)
+    np.put_along_axis(cum, last[..., None], 1.0, axis=2)
+    starts = np.flatnonzero(model.start).astype(np.int64)
+    start_cum = np.cumsum(model.start[starts])
+    start_cum[-1] = 1.0
+    return cum, starts, start_cum
+
+
 @dataclass(frozen=True)
 class EnvTable:
     """An env's transition model as nested lists, for the Python loop (the batch engine
@@ -142,12 +156,7 @@ class EnvTable:
 
     @classmethod
     def of(cls, model: Any, use_action_mask: bool) -> EnvTable:
-        cum = np.cumsum(model.probs, axis=2)
-        last = np.maximum(model.n_outcomes - 1, 0)
-        np.put_along_axis(cum, last[..., None], 1.0, axis=2)
-        starts = np.flatnonzero(model.start)
-        start_cum = np.cumsum(model.start[starts])
-        start_cum[-1] = 1.0
+        cum, starts, start_cum = cumulative(model)
         valid: list[list[int] | None] = [None] * model.n_states
         if use_action_mask and not model.action_mask.all():
             valid = [np.flatnonzero(m).tolist() or None for m in model.action_mask]

@@ -27,6 +27,7 @@ from tui.config import ResolvedAgent
 from tui.headless import (
     TRAIN,
     _ci,
+    _cut,
     _jobs,
     _Progress,
     _shown,
@@ -89,9 +90,7 @@ def run_measures(study: Study, max_steps: int, no_mask: bool,
                     progress=report,
                 )
                 per_run = result.returns.mean(axis=1)
-                limit = world.model.time_limit
-                cut = 0 if limit is not None and limit <= max_steps else \
-                    int((result.lengths >= max_steps).sum())
+                cut = _cut(result.lengths, max_steps, world.model.time_limit)
                 points.append(Point(job, measure, {k: _used(job, k) for k in varied},
                                     float(per_run.mean()), _ci(per_run), row_seed,
                                     result.updates, result.updates_per_second, cut))
