@@ -3,7 +3,9 @@
 For Q-learning and SARSA on CliffWalking and slippery FrozenLake: the chapter's loop
 (gymnasium env.step plus a numpy update), the single-run agents.train, and the batch
 engine at 1, 100 and 1000 runs; updates per second (median of repeats) and the ratio to
-the chapter loop. Run: ``python benchmarks/bench_batch.py``.
+the chapter loop. Then every algorithm against Q-learning, and Q-learning against the
+machine's limit: the least compiled code that gives the engine's numbers bit for bit
+(:func:`floor_loop`). Run: ``python benchmarks/bench_batch.py``.
 """
 
 from __future__ import annotations
@@ -14,10 +16,12 @@ import time
 
 import numba
 import numpy as np
+from numba import njit, prange
 
 import agents
 import envs
-from agents.batch import run_batch, warm_up
+from agents._kernels import sfc64_uniform, unowned
+from agents.batch import model_arrays, run_batch, run_streams, warm_up
 
 ENVS = {"CliffWalking": ("cliff", {}, 48), "FrozenLake (slippery)": ("frozenlake", {}, 16)}
 ALPHA, GAMMA, EPSILON = 0.5, 0.99, 0.1
@@ -70,6 +74,92 @@ def batch(env_name: str, kwargs: dict, algorithm: str, episodes: int, seed: int,
     return result.updates_per_second
 
 
+@njit(inline="always")
+def _best(row: np.ndarray) -> tuple[float, int, int]:
+    best, ties, first = row[0], 1, 0
+    for a in range(1, row.shape[0]):
+        if row[a] > best:
+            best, ties, first = row[a], 1, a
+        elif row[a] == best:
+            ties += 1
+    return best, ties, first
+
+
+@njit(inline="always")
+def _choose(row: np.ndarray, best: float, ties: int, first: int, epsilon: float,
+            rng: np.ndarray) -> int:
+    n = row.shape[0]
+    if sfc64_uniform(rng) < epsilon:
+        return min(int(sfc64_uniform(rng) * n), n - 1)
+    if ties == 1:
+        return first
+    k = min(int(sfc64_uniform(rng) * ties), ties - 1)
+    for a in range(n):
+        if row[a] == best:
+            if k == 0:
+                return a
+            k -= 1
+    return first
+
+
+@njit(error_model="numpy")
+def _floor_run(run: int, next_states: np.ndarray, rewards: np.ndarray, terminals: np.ndarray,
+               start: int, q: np.ndarray, streams: np.ndarray, lengths: np.ndarray,
+               episodes: int, alpha: float, gamma: float, epsilon: float) -> None:
+    table, rng, length = unowned(q[run]), unowned(streams[run]), unowned(lengths[run])
+    nxt, rew, end = unowned(next_states), unowned(rewards), unowned(terminals)
+    for episode in range(episodes):
+        s = start
+        best, ties, first = _best(table[s])
+        a = _choose(table[s], best, ties, first, epsilon, rng)
+        t = 0
+        while True:
+            s2, r = nxt[s, a, 0], rew[s, a, 0]
+            t += 1
+            if end[s, a, 0]:
+                table[s, a] += alpha * (r - table[s, a])
+                break
+            best, ties, first = _best(table[s2])
+            table[s, a] += alpha * (r + gamma * best - table[s, a])
+            if s2 == s:  # the update changed the row the next choice reads
+                best, ties, first = _best(table[s2])
+            a = _choose(table[s2], best, ties, first, epsilon, rng)
+            s = s2
+        length[episode] = t
+
+
+@njit(parallel=True, nogil=True)
+def _floor(next_states: np.ndarray, rewards: np.ndarray, terminals: np.ndarray, start: int,
+           q: np.ndarray, streams: np.ndarray, lengths: np.ndarray, episodes: int,
+           alpha: float, gamma: float, epsilon: float) -> None:
+    for run in prange(q.shape[0]):
+        _floor_run(run, next_states, rewards, terminals, start, q, streams, lengths, episodes,
+                   alpha, gamma, epsilon)
+
+
+def floor_loop(runs: int, episodes: int, seed: int) -> tuple[float, float]:
+    """The machine's limit for the engine's Q-learning: the least compiled code that gives
+    the same numbers (one start, a deterministic env, every action valid, no time limit,
+    nothing counted: CliffWalking), none of the engine's generality. Returns (its updates
+    per second, the engine's), each run once on the same seed; the two must agree to the
+    last bit (checked)."""
+    model = envs.transition_model(envs.make("cliff"))
+    m = model_arrays(model)
+    assert (model.n_outcomes == 1).all() and len(m.start_states) == 1 and model.time_limit is None
+    q = np.zeros((runs, model.n_states, model.n_actions))
+    streams, _ = run_streams(seed, runs)
+    lengths = np.zeros((runs, episodes), dtype=np.int64)
+    started = time.perf_counter()
+    _floor(m.next_states, m.rewards, m.terminals, int(m.start_states[0]), q, streams, lengths,
+           episodes, ALPHA, GAMMA, EPSILON)
+    floor = lengths.sum() / (time.perf_counter() - started)
+    engine = run_batch(model, "q-learning", runs=runs, episodes=episodes, seed=seed,
+                       alpha=ALPHA, gamma=GAMMA, epsilon=EPSILON)
+    if not np.array_equal(engine.lengths, lengths):
+        raise AssertionError("the floor loop and the engine disagree")
+    return floor, engine.updates_per_second
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--episodes", type=int, default=300)
@@ -105,6 +195,15 @@ def main() -> None:
         for seed in range(args.repeats)) for name in agents.agent_names()}
     for name, rate in rates.items():
         print(f"  {name:15s}  {rate:14,.0f} updates/s {rate / rates['q-learning']:8.2f}x")
+    floor_loop(10, 10, 99)  # compile
+    pairs = [floor_loop(1000, args.episodes, seed) for seed in range(max(args.repeats, 5))]
+    floor = statistics.median(p[0] for p in pairs)
+    engine = statistics.median(p[1] for p in pairs)
+    ratio = statistics.median(p[1] / p[0] for p in pairs)
+    print(f"\nCliffWalking, Q-learning, 1000 runs, gamma {GAMMA}: the machine's limit "
+          f"(median of {len(pairs)}, the same numbers bit for bit)")
+    print(f"  least code, same numbers         {floor:14,.0f} updates/s      1.0x")
+    print(f"  batch engine                     {engine:14,.0f} updates/s {ratio:8.2f}x")
 
 
 if __name__ == "__main__":
