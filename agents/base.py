@@ -328,6 +328,55 @@ class TDAgent:
         self.episodes_done += 1
         self.decay_epsilon()
 
+    # -- the agent's whole state, for the lab file -------------------------------------
+    def tables(self) -> dict[str, np.ndarray]:
+        """Every array the agent learns into, by name (Q, or Q1 and Q2; the counts)."""
+        out = self._table_arrays()
+        out["visit_counts"] = self.visit_counts
+        out["action_counts"] = self.action_counts
+        return out
+
+    def _table_arrays(self) -> dict[str, np.ndarray]:
+        return {"Q": self.Q}
+
+    def progress(self) -> dict[str, object]:
+        """Where the agent is, as JSON-ready values: its counters, its place in the episode
+        and the position of its random stream (with :meth:`tables`, all it holds)."""
+        return {"total_steps": self.total_steps, "episodes_done": self.episodes_done,
+                "schedule_t": self._schedule_t, "state": self._state, "action": self._action,
+                "t": self._t, "stream": [int(x) for x in self._stream.position()]}
+
+    def restore(self, tables: dict[str, np.ndarray], progress: dict[str, object]) -> None:
+        """Put back what :meth:`tables` and :meth:`progress` gave (of an agent with the
+        same settings): it then goes on exactly as that agent would have. ValueError for
+        arrays of the wrong shape or missing values."""
+        shape = (self.n_states, self.n_actions)
+        own = self.tables()
+        for name, array in own.items():
+            if name not in tables:
+                raise ValueError(f"{name} missing")
+            value = np.asarray(tables[name])
+            if value.shape != shape:
+                raise ValueError(f"{name} has shape {value.shape}, the env needs {shape}")
+            if not np.issubdtype(value.dtype, np.number):
+                raise ValueError(f"{name} is not numeric")
+            array[...] = value
+        try:
+            self.total_steps = int(progress["total_steps"])  # type: ignore[call-overload]
+            self.episodes_done = int(progress["episodes_done"])  # type: ignore[call-overload]
+            self._schedule_t = int(progress["schedule_t"])  # type: ignore[call-overload]
+            self._state = int(progress["state"])  # type: ignore[call-overload]
+            self._action = int(progress["action"])  # type: ignore[call-overload]
+            self._t = int(progress["t"])  # type: ignore[call-overload]
+            stream = np.array(progress["stream"], dtype=np.uint64)
+        except (KeyError, TypeError, ValueError, OverflowError) as exc:
+            raise ValueError(f"bad agent progress: {exc}") from None
+        if stream.shape != (4,):
+            raise ValueError("bad agent progress: the stream needs 4 words")
+        self._set_exploration_value(self.schedule.value(self._schedule_t))
+        self._stream.resume(stream)
+        self.last_updates = []
+
     def describe(self) -> str:
         alpha = "adaptive" if self.alpha == "adaptive" else f"{self.alpha:.2f}"
         return f"{self.label}  α {alpha} γ {self.gamma:.2f} {self.exploration.describe()}"

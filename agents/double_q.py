@@ -24,6 +24,9 @@ class DoubleQLearningAgent(TDAgent):
         self.Q1 = np.full((self.n_states, self.n_actions), float(init_value))
         self.Q2 = np.full((self.n_states, self.n_actions), float(init_value))
 
+    def _table_arrays(self) -> dict[str, np.ndarray]:
+        return {"Q1": self.Q1, "Q2": self.Q2}
+
     @property
     def Q(self) -> np.ndarray:  # type: ignore[override]
         """The mean of the two tables (a fresh array)."""

@@ -11,6 +11,8 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+import numpy as np
+
 from agents import rules
 from agents.base import Alpha, TDAgent
 from agents.exploration import ExplorationStrategy
@@ -60,6 +62,28 @@ class NStepSARSAAgent(TDAgent):
     def _begin(self, state: int, valid: Sequence[int]) -> int:
         self._head = self._count = 0
         return super()._begin(state, valid)
+
+    def progress(self) -> dict[str, object]:
+        out = super().progress()
+        out["ring"] = {"s": list(self._ring_s), "a": list(self._ring_a), "r": list(self._ring_r),
+                       "head": self._head, "count": self._count}
+        return out
+
+    def restore(self, tables: dict[str, np.ndarray], progress: dict[str, object]) -> None:
+        super().restore(tables, progress)
+        ring = progress.get("ring")
+        try:
+            assert isinstance(ring, dict)
+            s, a, r = [int(x) for x in ring["s"]], [int(x) for x in ring["a"]], \
+                [float(x) for x in ring["r"]]
+            head, count = int(ring["head"]), int(ring["count"])
+        except (AssertionError, KeyError, TypeError, ValueError) as exc:
+            raise ValueError(f"bad n-step progress: {exc!r}") from None
+        if not (len(s) == len(a) == len(r) == self.n and 0 <= head < self.n
+                and 0 <= count <= self.n):
+            raise ValueError(f"bad n-step progress: a ring of {self.n} slots expected")
+        self._ring_s, self._ring_a, self._ring_r = s, a, r
+        self._head, self._count = head, count
 
     def _push(self, state: int, action: int, reward: float) -> None:
         slot = (self._head + self._count) % self.n

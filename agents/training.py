@@ -251,41 +251,94 @@ def _run_env(
     record_last: bool = False,
 ) -> None:
     last: tuple[UpdateRecord, ...] = ()
+    runner = EpisodeRunner(env, agent, env_seed, max_steps, use_action_mask)
     for episode in range(len(returns)):
         if record_last and episode == len(returns) - 1:
             agent.record_updates = True
-        total, t = 0.0, 0
-        for record in _episode(env, agent, episode, env_seed if episode == 0 else None,
-                               max_steps, use_action_mask):
-            total, t = record.episode_return, record.t + 1
+        while True:
+            record = runner.step()
             last = record.updates or last
-        returns[episode] = total
-        lengths[episode] = t
+            if record.done:
+                break
+        returns[episode] = record.episode_return
+        lengths[episode] = record.t + 1
     if record_last:
         agent.last_updates = list(last)
 
 
-def _episode(
-    env: Any, agent: TDAgent, episode: int, reset_seed: int | None,
-    max_steps: int | None, use_action_mask: bool,
-) -> Iterator[StepRecord]:
-    state, info = env.reset(seed=reset_seed)
-    state = int(state)
-    mask = info.get("action_mask") if use_action_mask else None
-    action: int | None = agent._begin(state, agent._valid(mask))
-    total, t = 0.0, 0
-    while action is not None:
+class EpisodeRunner:
+    """An agent on an env through ``env.step``, one step at a time, episode after episode.
+
+    Its whole state is a few numbers (:meth:`progress`), so a lab can be saved mid-episode
+    and resumed exactly (with the agent's and the env's own state). ``env_seed`` seeds the
+    first episode's reset; the env's generator goes on from there."""
+
+    def __init__(self, env: Any, agent: TDAgent, env_seed: int | None = None,
+                 max_steps: int | None = None, use_action_mask: bool = True) -> None:
+        self.env = env
+        self.agent = agent
+        self.env_seed = env_seed
+        self.max_steps = max_steps
+        self.use_action_mask = use_action_mask
+        self.episode = 0
+        """episodes finished"""
+        self.in_episode = False
+        self.state = 0
+        self.action: int | None = None
+        self.t = 0
+        self.total = 0.0
+
+    def _mask(self, info: dict[str, Any]) -> list[int]:
+        return self.agent._valid(info.get("action_mask") if self.use_action_mask else None)
+
+    def step(self) -> StepRecord:
+        """One step (the first of a new episode, if the last one is over)."""
+        agent, env = self.agent, self.env
+        if not self.in_episode:
+            state, info = env.reset(seed=self.env_seed if self.episode == 0 else None)
+            self.state = int(state)
+            self.action = agent._begin(self.state, self._mask(info))
+            self.t, self.total, self.in_episode = 0, 0.0, True
+        action, t = self.action, self.t
+        assert action is not None
         agent.last_updates = []
         next_state, reward, terminated, truncated, info = env.step(action)
         next_state, reward = int(next_state), float(reward)
-        truncated = bool(truncated) or (max_steps is not None and t + 1 >= max_steps)
-        mask = info.get("action_mask") if use_action_mask else None
+        truncated = bool(truncated) or (self.max_steps is not None and t + 1 >= self.max_steps)
         next_action = agent._step(reward, next_state, bool(terminated), truncated,
-                                  agent._valid(mask))
-        total += reward
-        yield StepRecord(episode, t, state, action, reward, next_state, bool(terminated),
-                         truncated, tuple(agent.last_updates), next_action, total, info)
-        state, action, t = next_state, next_action, t + 1
+                                  self._mask(info))
+        self.total += reward
+        record = StepRecord(self.episode, t, self.state, action, reward, next_state,
+                            bool(terminated), truncated, tuple(agent.last_updates), next_action,
+                            self.total, info)
+        self.state, self.action, self.t = next_state, next_action, t + 1
+        if next_action is None:
+            self.in_episode = False
+            self.episode += 1
+        return record
+
+    def progress(self) -> dict[str, Any]:
+        """Where it is, as JSON-ready values."""
+        return {"episode": self.episode, "in_episode": self.in_episode, "state": self.state,
+                "action": self.action, "t": self.t, "total": self.total,
+                "env_seed": self.env_seed}
+
+    def resume(self, progress: dict[str, Any]) -> None:
+        """Go on from :meth:`progress` (the env and agent restored separately)."""
+        try:
+            self.episode = int(progress["episode"])
+            self.in_episode = bool(progress["in_episode"])
+            self.state = int(progress["state"])
+            action = progress["action"]
+            self.action = None if action is None else int(action)
+            self.t = int(progress["t"])
+            self.total = float(progress["total"])
+            seed = progress["env_seed"]
+            self.env_seed = None if seed is None else int(seed)
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ValueError(f"bad episode progress: {exc!r}") from None
+        if self.in_episode and self.action is None:
+            raise ValueError("bad episode progress: an episode under way needs an action")
 
 
 def stream(
@@ -305,8 +358,6 @@ def stream(
     env_seed, agent_seed = split_seed(seed)
     if agent_seed is not None:
         agent.reseed(agent_seed)
-    episode = 0
-    while n_episodes is None or episode < n_episodes:
-        yield from _episode(env, agent, episode, env_seed if episode == 0 else None,
-                            max_steps, use_action_mask)
-        episode += 1
+    runner = EpisodeRunner(env, agent, env_seed, max_steps, use_action_mask)
+    while n_episodes is None or runner.episode < n_episodes:
+        yield runner.step()

@@ -4,7 +4,7 @@ streams, all advancing in lockstep. Plain Python: the widgets only draw what thi
 from __future__ import annotations
 
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -12,10 +12,10 @@ import agents
 import agents.batch
 import envs
 from agents.base import TDAgent, UpdateRecord
-from agents.training import StepRecord
+from agents.training import EpisodeRunner, StepRecord, split_seed
 from envs.layout import Layout
-from tui.config import ExperimentConfig, ResolvedAgent
-from tui.settings import EPISODE_CAP
+from tui.config import AgentSpec, ExperimentConfig, ResolvedAgent
+from tui.settings import EPISODE_CAP, format_value
 
 
 class EpisodeHistory:
@@ -88,6 +88,38 @@ class EpisodeHistory:
     def stride(self) -> int:
         return self._stride
 
+    def state(self) -> tuple[dict[str, np.ndarray], dict[str, object]]:
+        """Everything it holds: (arrays, JSON-ready values), for the lab file."""
+        arrays = {"returns": self._returns[: self._n].copy(),
+                  "lengths": self._lengths[: self._n].copy()}
+        return arrays, {"capacity": self.capacity, "stride": self._stride,
+                        "partial": [list(p) for p in self._partial], "episodes": self.episodes,
+                        "steps": self.steps, "last_return": self.last_return}
+
+    def restore(self, arrays: dict[str, np.ndarray], values: dict[str, object]) -> None:
+        """Put back what :meth:`state` gave (ValueError if it does not fit together)."""
+        try:
+            returns = np.asarray(arrays["returns"], dtype=float)
+            lengths = np.asarray(arrays["lengths"], dtype=float)
+            capacity = int(values["capacity"])  # type: ignore[call-overload]
+            stride = int(values["stride"])  # type: ignore[call-overload]
+            partial = [(float(r), int(n)) for r, n in values["partial"]]  # type: ignore[attr-defined]
+            episodes = int(values["episodes"])  # type: ignore[call-overload]
+            steps = int(values["steps"])  # type: ignore[call-overload]
+            last = values["last_return"]
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ValueError(f"bad episode history: {exc!r}") from None
+        if returns.ndim != 1 or returns.shape != lengths.shape or returns.size > capacity \
+                or stride < 1 or len(partial) >= stride:
+            raise ValueError("bad episode history: its arrays do not fit together")
+        self.capacity = capacity - capacity % 2
+        self.clear()
+        self._returns[: returns.size] = returns
+        self._lengths[: lengths.size] = lengths
+        self._n, self._stride, self._partial = returns.size, stride, partial
+        self.episodes, self.steps = episodes, steps
+        self.last_return = None if last is None else float(last)  # type: ignore[arg-type]
+
 
 FAST_EPISODE_CAP = EPISODE_CAP
 
@@ -97,6 +129,7 @@ class Lane:
     """One agent on its own env instance."""
 
     index: int
+    """its place on screen"""
     spec: ResolvedAgent
     """the agent's complete settings, its label and its env"""
     agent: TDAgent
@@ -115,7 +148,13 @@ class Lane:
     t: int = 0
     episode_return: float = 0.0
     total_steps: int = 0
-    _stream: object = None
+    slot: int = 0
+    """which of the experiment's seed streams it draws from (SeedSequence(seed, (slot,)))"""
+    runner: EpisodeRunner | None = None
+    """the episode under way, step by step (None before the first step and after a
+    fast-forward: the next step starts a fresh, freshly seeded episode)"""
+    markers: list[tuple[int, str]] = field(default_factory=list)
+    """(episode, what changed): where its settings were changed, for the curves"""
     action_mask: np.ndarray | None = field(init=False, default=None)
     """(S, A) bool: the actions valid in each state, where the env restricts them"""
 
@@ -135,14 +174,18 @@ class Lane:
     def _next_seed(self) -> int:
         return int(self.seeds.spawn(1)[0].generate_state(1)[0])
 
-    def _records(self) -> object:
-        if self._stream is None:
-            self._stream = agents.stream(self.env, self.agent, seed=self._next_seed())
-        return self._stream
+    def _runner(self) -> EpisodeRunner:
+        if self.runner is None:
+            # as agents.stream(env, agent, seed=...) seeds: the env's first reset and the
+            # agent's stream from one seed
+            env_seed, agent_seed = split_seed(self._next_seed())
+            self.agent.reseed(agent_seed)
+            self.runner = EpisodeRunner(self.env, self.agent, env_seed)
+        return self.runner
 
     def step(self) -> StepRecord:
         """One step of the current episode (starting the next one if the last ended)."""
-        record: StepRecord = next(self._records())  # type: ignore[call-overload]
+        record = self._runner().step()
         if record.t == 0:
             self.trail = [record.state]
         self.trail.append(record.next_state)
@@ -200,7 +243,7 @@ class Lane:
         self.history.extend(result.returns, result.lengths)
         self.episode += n
         self.total_steps += result.updates
-        self._stream = None  # the next step starts a fresh, freshly seeded episode
+        self.runner = None  # the next step starts a fresh, freshly seeded episode
         self.trail = []
         self.position = None
         self.last = None
@@ -217,6 +260,8 @@ class Simulation:
         self.env_notice = ""
         self.lanes: list[Lane] = []
         self._optimal: dict[int, np.ndarray | None] = {}
+        self._slots: list[int] = []
+        self._max_slot = -1
         self.reset()
 
     def _make_env(self, spec: ResolvedAgent) -> object:
@@ -230,18 +275,27 @@ class Simulation:
     def reset(self) -> None:
         """Fresh tables, the same seed: the run starts over exactly as before."""
         specs = self.config.resolved()
-        children = np.random.SeedSequence(self.config.seed).spawn(len(specs))
-        self.lanes = []
+        slots = self._slots if len(self._slots) == len(specs) else list(range(len(specs)))
+        self.lanes = [self._lane(i, spec, slot)
+                      for i, (spec, slot) in enumerate(zip(specs, slots, strict=True))]
+        self._slots = slots
         self._optimal = {}
-        for i, spec in enumerate(specs):
-            env = self._make_env(spec)
-            n_s, n_a = env.observation_space.n, env.action_space.n  # type: ignore[attr-defined]
-            agent = spec.make_agent(int(n_s), int(n_a))
-            # the lane's seed sequence gives the agent's stream first, then one seed for
-            # each episode stream and fast-forward (nothing unseeded, ever)
-            agent.reseed(children[i].spawn(1)[0])
-            self.lanes.append(Lane(i, spec, agent, env, envs.layout(env),  # type: ignore[arg-type]
-                                   children[i], transition=_transition(env)))
+        self._name_envs()
+
+    def _lane(self, index: int, spec: ResolvedAgent, slot: int) -> Lane:
+        """A fresh lane: a new env and agent, seeded from the experiment's stream ``slot``."""
+        env = self._make_env(spec)
+        n_s, n_a = env.observation_space.n, env.action_space.n  # type: ignore[attr-defined]
+        agent = spec.make_agent(int(n_s), int(n_a))
+        # the lane's seed sequence gives the agent's stream first, then one seed for each
+        # episode stream and fast-forward (nothing unseeded, ever); stream i is the i-th
+        # child of SeedSequence(seed), as spawn() numbers them
+        seeds = np.random.SeedSequence(self.config.seed, spawn_key=(slot,))
+        agent.reseed(seeds.spawn(1)[0])
+        return Lane(index, spec, agent, env, envs.layout(env), seeds,  # type: ignore[arg-type]
+                    transition=_transition(env), slot=slot)
+
+    def _name_envs(self) -> None:
         ids = []
         for lane in self.lanes:
             gym_spec = getattr(lane.env, "spec", None)
@@ -249,6 +303,74 @@ class Simulation:
         distinct = list(dict.fromkeys(ids))
         self.env_id = distinct[0] if len(distinct) == 1 else \
             " + ".join(distinct) if len(distinct) == 2 else f"{len(distinct)} envs"
+
+    # -- changing the experiment while it runs ---------------------------------------
+    def _sync_config(self) -> None:
+        """The config names every lane as it is now (the lab file's scenario)."""
+        self.config = replace(self.config, agents=tuple(
+            agent_spec(lane.spec, self.config) for lane in self.lanes))
+        self._slots = [lane.slot for lane in self.lanes]
+        for i, lane in enumerate(self.lanes):
+            lane.index = i
+        self._optimal = {}
+        self._name_envs()
+
+    def change_agent(self, index: int, spec: ResolvedAgent, *, restart: bool = False) -> None:
+        """Give lane ``index`` new settings. By default from its next step on, keeping its
+        tables, counts, history and random stream (an exploration schedule starts again
+        from its first value); ``restart``: fresh tables and history, its seed stream
+        from the start."""
+        old = self.lanes[index]
+        if restart:
+            self.lanes[index] = self._lane(index, spec, old.slot)
+        else:
+            agent = spec.make_agent(old.agent.n_states, old.agent.n_actions)
+            carry_over(old.agent, agent)
+            old.agent = agent
+            if old.runner is not None:
+                old.runner.agent = agent
+            what = changed_settings(old.spec, spec)
+            old.spec = spec
+            if what:
+                old.markers.append((old.episode, what))
+        self._sync_config()
+
+    def add_agent(self, spec: ResolvedAgent) -> Lane:
+        """A new lane (fresh tables) on a seed stream no lane has used."""
+        slot = max([lane.slot for lane in self.lanes] + [self._max_slot]) + 1
+        self._max_slot = slot
+        lane = self._lane(len(self.lanes), spec, slot)
+        self.lanes.append(lane)
+        self._sync_config()
+        return lane
+
+    def remove_agent(self, index: int) -> None:
+        if len(self.lanes) <= 1:
+            raise ValueError("the last agent cannot be removed")
+        self._max_slot = max(self._max_slot, self.lanes[index].slot)
+        del self.lanes[index]
+        self._sync_config()
+
+    def switch(self, *, env: str | None = None, env_args: dict | None = None,
+               seed: int | None = None) -> None:
+        """Another shared env (every agent on it restarts) or another seed (all restart).
+        ValueError (the env's own message) if the env cannot be made; nothing changes then."""
+        config = self.config
+        if env is not None:
+            config = replace(config, env=env, env_kwargs=dict(env_args or {}))
+        if seed is not None:
+            config = replace(config, seed=seed)
+        specs = config.resolved()
+        for spec in specs:
+            envs.make(spec.env, **spec.env_args).close()
+        previous = self.config
+        self.config = config
+        try:
+            self.reset()
+        except Exception:
+            self.config = previous
+            self.reset()
+            raise
 
     def step(self, n: int = 1) -> None:
         """``n`` steps for every lane."""
@@ -294,6 +416,59 @@ class Simulation:
         if q_star is None:
             return None
         return agents.planning.q_error(lane.agent.Q, q_star, lane.agent.visit_counts > 0)
+
+
+def agent_spec(agent: ResolvedAgent, config: ExperimentConfig) -> AgentSpec:
+    """An agent spec that names every setting of ``agent`` (and its label, and its env
+    where it is not the shared one): resolved against any shared settings, it is ``agent``."""
+    overrides: dict[str, object] = {"label": agent.label, **agent.settings.by_key()}
+    own_env = agent.env != config.env or dict(agent.env_args) != dict(config.env_kwargs)
+    if own_env:
+        overrides["env"] = agent.env
+    return AgentSpec(agent.algorithm, overrides, dict(agent.env_args) if own_env else None)
+
+
+def changed_settings(old: ResolvedAgent, new: ResolvedAgent) -> str:
+    """What differs, shortly (``α 0.1, ε 0.05``), for a marker on the curves."""
+    short = {"alpha": "α", "gamma": "γ", "epsilon": "ε", "temperature": "τ"}
+    parts = []
+    if old.algorithm != new.algorithm:
+        parts.append(new.algorithm)
+    before, after = old.settings.by_key(), new.settings.by_key()
+    for key, value in after.items():
+        if before[key] != value:
+            parts.append(f"{short.get(key, key)} {format_value(value)}")
+    return ", ".join(parts)
+
+
+def carry_over(old: TDAgent, new: TDAgent) -> None:
+    """What ``old`` learned and where it is, into ``new`` (other settings, maybe another
+    algorithm): the tables (Q into both of Double Q's, their mean out of them), the counts,
+    the episode under way and the random stream. n-step SARSA's pending updates carry over
+    to another n-step SARSA that has room for them; otherwise they are dropped."""
+    tables = old.tables()
+    mine = new.tables()
+    q = tables["Q"] if "Q" in tables else (tables["Q1"] + tables["Q2"]) / 2.0
+    for name, array in mine.items():
+        array[...] = tables[name] if name in tables else q
+    progress = old.progress()
+    ring = progress.get("ring")
+    if isinstance(ring, dict) and getattr(new, "n", None) is not None:
+        n = int(new.n)  # type: ignore[attr-defined]
+        if ring["count"] <= n:
+            order = [(ring["head"] + i) % len(ring["s"]) for i in range(ring["count"])]
+            progress["ring"] = {"s": [ring["s"][i] for i in order] + [0] * (n - len(order)),
+                                "a": [ring["a"][i] for i in order] + [0] * (n - len(order)),
+                                "r": [ring["r"][i] for i in order] + [0.0] * (n - len(order)),
+                                "head": 0, "count": len(order)}
+        else:
+            ring = None
+    if not isinstance(ring, dict) and getattr(new, "n", None) is not None:
+        n = int(new.n)  # type: ignore[attr-defined]
+        progress["ring"] = {"s": [0] * n, "a": [0] * n, "r": [0.0] * n, "head": 0, "count": 0}
+    progress["schedule_t"] = 0  # a new schedule starts from its first value
+    new.restore(mine, progress)
+    new._stream = old._stream  # the same stream goes on (restore positioned a copy)
 
 
 def _transition(env: object) -> envs.TransitionModel | None:

@@ -1,0 +1,216 @@
+"""Lab files: saved and resumed exactly; bad files refused whole; settings changed live."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import agents
+from tui import labfile
+from tui.config import AgentSpec, ExperimentConfig
+from tui.labfile import LabFileError
+from tui.simulation import Simulation
+
+
+def _sim(env: str = "cliff", *algorithms: str, seed: int = 5) -> Simulation:
+    specs = tuple(AgentSpec(a) for a in (algorithms or ("q-learning", "sarsa")))
+    return Simulation(ExperimentConfig(env=env, agents=specs, seed=seed))
+
+
+def _same(a: Simulation, b: Simulation) -> None:
+    assert [lane.label for lane in a.lanes] == [lane.label for lane in b.lanes]
+    for la, lb in zip(a.lanes, b.lanes, strict=True):
+        tables_a, tables_b = la.agent.tables(), lb.agent.tables()
+        assert tables_a.keys() == tables_b.keys()
+        for name, table in tables_a.items():
+            np.testing.assert_array_equal(table, tables_b[name], err_msg=name)
+        for x, y in zip(la.history.series(), lb.history.series(), strict=True):
+            np.testing.assert_array_equal(x, y)
+        assert (la.episode, la.t, la.total_steps, la.position, la.trail, la.last_update) == \
+            (lb.episode, lb.t, lb.total_steps, lb.position, lb.trail, lb.last_update)
+        assert la.agent.exploration_param == lb.agent.exploration_param
+
+
+@pytest.mark.parametrize("algorithm", agents.agent_names())
+@pytest.mark.parametrize("env", ["cliff", "taxi", "windy-stochastic"])
+def test_save_load_resumes_exactly(tmp_path: Path, algorithm: str, env: str) -> None:
+    """N steps, save, load, M more steps: array-equal with N + M uninterrupted (mid-episode,
+    on a slippery or stochastic env, with UCB's counts and a decaying schedule)."""
+    run = _sim(env, algorithm, "sarsa")
+    run.change_agent(1, _resolved(run, 1, exploration="ucb"))
+    run.step(137)  # mid-episode
+    path = labfile.save(run, tmp_path / "lab")
+    assert path.name == "lab.npz"
+    resumed, _app = labfile.load(path)
+    _same(run, resumed)
+    run.step(300)
+    resumed.step(300)
+    _same(run, resumed)
+    run.fast_forward(15)
+    resumed.fast_forward(15)
+    _same(run, resumed)
+
+
+def test_resume_after_a_fast_forward_and_twice(tmp_path: Path) -> None:
+    run = _sim("frozenlake", "expected-sarsa", "n-step-sarsa")
+    run.fast_forward(40)
+    first, _ = labfile.load(labfile.save(run, tmp_path / "a.npz"))
+    first.step(77)
+    second, _ = labfile.load(labfile.save(first, tmp_path / "b.npz"))
+    run.step(77)
+    for sim in (run, first, second):
+        sim.step(200)
+    _same(run, first)
+    _same(run, second)
+
+
+def test_the_file_is_plain_numpy(tmp_path: Path) -> None:
+    run = _sim("cliff", "double-q")
+    run.step(10)
+    path = labfile.save(run, tmp_path / "lab.npz", {"speed": 50, "view": "values"})
+    with np.load(path, allow_pickle=False) as data:
+        assert int(data["format"]) == labfile.FORMAT
+        assert str(data["kind"]) == "lab"
+        assert 'algorithm = "double-q"' in str(data["scenario"])
+        assert data["agent0/Q1"].shape == (48, 4) and data["agent0/Q2"].shape == (48, 4)
+        state = json.loads(str(data["state"]))
+    assert state["app"] == {"speed": 50, "view": "values"}
+    assert state["lanes"][0]["t"] == 10 and state["lanes"][0]["runner"]["in_episode"]
+    assert not list(tmp_path.glob(".*tmp"))  # the temporary name is gone
+
+
+def _rewrite(path: Path, **changes: object) -> Path:
+    arrays = labfile.read(path)
+    for key, value in changes.items():
+        arrays[key.replace("__", "/")] = np.asarray(value)
+    out = path.with_name("changed.npz")
+    labfile.write_npz(out, arrays)
+    return out
+
+
+@pytest.fixture
+def saved(tmp_path: Path) -> Path:
+    run = _sim()
+    run.step(5)
+    return labfile.save(run, tmp_path / "lab.npz")
+
+
+def test_bad_files_are_refused_in_one_line(tmp_path: Path, saved: Path) -> None:
+    text = tmp_path / "notes.npz"
+    text.write_text("not an archive")
+    truncated = tmp_path / "cut.npz"
+    truncated.write_bytes(saved.read_bytes()[: saved.stat().st_size // 2])
+    scenario = str(labfile.read(saved)["scenario"]).replace("alpha = 0.5", "alpha = 5.0")
+    cases = {
+        tmp_path / "missing.npz": "no such file",
+        tmp_path: "is a directory",
+        text: "not a tabrl lab file",
+        truncated: "not a tabrl lab file",
+        _rewrite(saved, agent0__Q=np.zeros((3, 4))): "Q has shape (3, 4), the env needs (48, 4)",
+        _rewrite(saved, format=2): "format 2 is newer than this tabrl reads (1): upgrade",
+        _rewrite(saved, scenario=scenario): "alpha must be in (0, 1]",
+        _rewrite(saved, state="{"): "its state is not readable",
+    }
+    for path, message in cases.items():
+        with pytest.raises(LabFileError) as caught:
+            labfile.load(path)
+        line = str(caught.value)
+        assert message in line, (path, line)
+        assert "\n" not in line
+
+
+def test_a_failed_load_leaves_nothing_half_done(tmp_path: Path, saved: Path) -> None:
+    arrays = labfile.read(saved)
+    del arrays["agent1/visit_counts"]
+    labfile.write_npz(tmp_path / "partial.npz", arrays)
+    with pytest.raises(LabFileError, match="agent 2 .*visit_counts missing"):
+        labfile.load(tmp_path / "partial.npz")
+
+
+def _resolved(sim: Simulation, index: int, **settings: object):  # type: ignore[no-untyped-def]
+    from dataclasses import replace
+
+    spec = sim.lanes[index].spec
+    algorithm = str(settings.pop("algorithm", spec.algorithm))
+    return replace(spec, algorithm=algorithm, settings=replace(spec.settings, **settings))
+
+
+def test_changed_settings_keep_what_was_learned() -> None:
+    sim = _sim("cliff", "q-learning")
+    sim.step(500)
+    lane = sim.lanes[0]
+    q, visits, stream = lane.agent.Q.copy(), lane.agent.visit_counts.copy(), lane.agent._stream
+    sim.change_agent(0, _resolved(sim, 0, alpha=0.1, epsilon=0.05))
+    lane = sim.lanes[0]
+    np.testing.assert_array_equal(lane.agent.Q, q)
+    np.testing.assert_array_equal(lane.agent.visit_counts, visits)
+    assert lane.agent._stream is stream and lane.agent.alpha == 0.1
+    assert lane.agent.epsilon == 0.05
+    assert lane.markers == [(lane.episode, "α 0.1, ε 0.05")]
+    state, action = lane.runner.state, lane.runner.action  # type: ignore[union-attr]
+    record = lane.step()  # the episode under way goes on, with the new step size
+    assert (record.state, record.action) == (state, action)
+    assert record.updates[0].alpha == 0.1
+    # to Double Q: both tables start from Q; back: their mean
+    sim.change_agent(0, _resolved(sim, 0, algorithm="double-q"))
+    double = sim.lanes[0].agent
+    np.testing.assert_array_equal(double.Q1, double.Q2)  # type: ignore[attr-defined]
+    assert "double-q" in sim.lanes[0].markers[-1][1]
+    assert sim.config.agents[0].algorithm == "double-q"
+
+
+def test_restart_gives_fresh_tables_and_the_same_seed() -> None:
+    a, b = _sim(), _sim()
+    a.step(200)
+    new = _resolved(a, 0, alpha=0.2)
+    a.change_agent(0, new, restart=True)
+    b.change_agent(0, new, restart=True)
+    assert a.lanes[0].episode == 0 and a.lanes[0].markers == []
+    a.step(100)
+    b.step(100)
+    np.testing.assert_array_equal(a.lanes[0].agent.Q, b.lanes[0].agent.Q)
+
+
+def test_agents_added_and_removed() -> None:
+    sim = _sim()
+    sim.step(20)
+    lane = sim.add_agent(_resolved(sim, 0, alpha=0.3))
+    assert len(sim.lanes) == 3 and lane.slot == 2 and lane.index == 2
+    sim.remove_agent(0)
+    assert [x.index for x in sim.lanes] == [0, 1] and [x.slot for x in sim.lanes] == [1, 2]
+    sim.step(50)
+    again = sim.add_agent(_resolved(sim, 0))
+    assert again.slot == 3  # a stream no lane has used
+    sim.remove_agent(2)
+    sim.remove_agent(1)
+    with pytest.raises(ValueError, match="last agent"):
+        sim.remove_agent(0)
+
+
+def test_switch_env_and_seed() -> None:
+    sim = _sim()
+    sim.step(30)
+    sim.switch(env="windy")
+    assert sim.env_id.startswith("tabrl/WindyGridworld") and sim.lanes[0].episode == 0
+    assert sim.lanes[0].agent.Q.shape == (70, 4)
+    with pytest.raises(ValueError):
+        sim.switch(env="no-such-env")
+    assert sim.config.env == "windy"  # nothing changed
+    sim.switch(seed=9)
+    assert sim.config.seed == 9
+
+
+def test_q_table_file_opens_a_run(tmp_path: Path) -> None:
+    sim = _sim("cliff", "q-learning", "double-q")
+    q = np.random.default_rng(0).normal(size=(3, 48, 4))
+    path = labfile.save_q(tmp_path / "q.npz", labfile.scenario_text(sim), ["a", "b"],
+                          [{"Q": q}, {"Q1": q, "Q2": q + 1}])
+    opened, app = labfile.load(path, run=2)
+    assert app == {}
+    np.testing.assert_array_equal(opened.lanes[0].agent.Q, q[2])
+    np.testing.assert_array_equal(opened.lanes[1].agent.Q2, q[2] + 1)  # type: ignore[attr-defined]
+    with pytest.raises(LabFileError, match="--run: 3 is not a run of .* runs 0 to 2"):
+        labfile.load(path, run=3)

@@ -1,0 +1,316 @@
+"""Lab files: the whole lab saved to one ``.npz`` and resumed exactly; Q-table files.
+
+A lab file is a plain numpy archive (``numpy.load(path, allow_pickle=False)`` reads it):
+
+- ``format``: the format version (an int); ``kind``: ``"lab"``;
+- ``scenario``: the experiment as scenario TOML (every agent with all its settings);
+- ``state``: JSON text: the app's view, and for each agent where it is: its seed stream,
+  its place in the current episode, the env's state and generator, the agent's counters
+  and the position of its random stream, its curves' bookkeeping, its settings markers;
+- ``agent{i}/{name}``: agent i's arrays: ``Q`` (or ``Q1`` and ``Q2``), ``visit_counts``,
+  ``action_counts`` (states x actions), ``returns`` and ``lengths`` (its episode history,
+  one point per ``stride`` episodes).
+
+A Q-table file (``tabrl-tui train --save-q``) has ``kind`` ``"q-tables"``, the
+``scenario``, ``labels`` (JSON text, one per agent) and ``agent{i}/Q`` (or ``Q1``/``Q2``):
+runs x states x actions, every run's final tables.
+
+Loading checks everything before anything is used: a file that fails is reported in one
+line (:class:`LabFileError`) and nothing is half-loaded. Writing goes to a temporary name
+in the same directory, then a rename.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import sys
+import tempfile
+import zipfile
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from agents.base import UpdateRecord
+from agents.training import EpisodeRunner, StepRecord
+from envs.state import restore as restore_env
+from envs.state import snapshot as snapshot_env
+from tui import scenario
+from tui.config import AgentSettings, ExperimentConfig
+from tui.settings import SettingError
+from tui.simulation import Lane, Simulation
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - Python 3.10
+    import tomli as tomllib
+
+FORMAT = 1
+"""the lab file format this version writes, and the newest it reads"""
+
+
+class LabFileError(ValueError):
+    """A lab file that cannot be used; the message is the whole line to show."""
+
+
+# -- writing ------------------------------------------------------------------------------
+def scenario_text(simulation: Simulation, speed: int | None = None) -> str:
+    """The lab's experiment as a scenario file (it opens the same agents afresh)."""
+    config = simulation.config
+    draft = scenario.Draft(env_args=dict(config.env_kwargs), agents=list(config.agents))
+    draft.set("env", [config.env], "lab")
+    draft.set("seed", config.seed, "lab")
+    if speed is not None:
+        draft.set("speed", speed, "lab")
+    return scenario.dump(draft)
+
+
+def write_npz(path: Path, arrays: Mapping[str, np.ndarray]) -> None:
+    """``arrays`` to ``path`` through a temporary file in the same directory."""
+    path = Path(path)
+    fd, temporary = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as handle:
+            np.savez_compressed(handle, **arrays)  # type: ignore[arg-type]
+        os.replace(temporary, path)
+    except BaseException:
+        Path(temporary).unlink(missing_ok=True)
+        raise
+
+
+def _text(value: str) -> np.ndarray:
+    return np.array(value)
+
+
+def save(simulation: Simulation, path: str | Path, app: Mapping[str, Any] | None = None) -> Path:
+    """The whole lab to ``path`` (``.npz`` added if missing); returns the path written."""
+    path = Path(path)
+    if path.suffix != ".npz":
+        path = path.with_name(path.name + ".npz")
+    arrays: dict[str, np.ndarray] = {
+        "format": np.array(FORMAT), "kind": _text("lab"),
+        "scenario": _text(scenario_text(simulation, (app or {}).get("speed"))),
+    }
+    lanes = []
+    for i, lane in enumerate(simulation.lanes):
+        values, lane_arrays = _lane_state(lane)
+        lanes.append(values)
+        for name, array in lane_arrays.items():
+            arrays[f"agent{i}/{name}"] = array
+    state = {"app": dict(app or {}), "lanes": lanes, "max_slot": simulation._max_slot}
+    arrays["state"] = _text(json.dumps(state))
+    write_npz(path, arrays)
+    return path
+
+
+def _lane_state(lane: Lane) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+    arrays = {name: np.array(array) for name, array in lane.agent.tables().items()}
+    history_arrays, history = lane.history.state()
+    arrays.update(history_arrays)
+    values = {
+        "slot": lane.slot, "spawned": lane.seeds.n_children_spawned,
+        "agent": lane.agent.progress(),
+        "runner": None if lane.runner is None else lane.runner.progress(),
+        "env": snapshot_env(lane.env), "history": history, "trail": list(lane.trail),
+        "position": lane.position, "last": _record(lane.last),
+        "last_update": None if lane.last_update is None else dataclasses.asdict(lane.last_update),
+        "episode": lane.episode, "t": lane.t, "episode_return": lane.episode_return,
+        "total_steps": lane.total_steps, "markers": [list(m) for m in lane.markers],
+    }
+    return values, arrays
+
+
+def _record(record: StepRecord | None) -> dict[str, Any] | None:
+    if record is None:
+        return None
+    out = {f.name: getattr(record, f.name) for f in dataclasses.fields(record)
+           if f.name not in ("updates", "info")}
+    out["updates"] = [dataclasses.asdict(u) for u in record.updates]
+    out["info"] = {k: (v.tolist() if isinstance(v, np.ndarray) else v)
+                   for k, v in record.info.items()
+                   if isinstance(v, (bool, int, float, str, np.ndarray)) or v is None}
+    return out
+
+
+# -- reading ------------------------------------------------------------------------------
+def read(path: str | Path) -> dict[str, np.ndarray]:
+    """Every array of an npz file, read without unpickling; LabFileError if it is not one."""
+    path = Path(path)
+    name = str(path)
+    if not path.exists():
+        raise LabFileError(f"--load: {name}: no such file")
+    if path.is_dir():
+        raise LabFileError(f"--load: {name} is a directory")
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            return {key: data[key] for key in data.files}
+    except (zipfile.BadZipFile, EOFError, OSError, ValueError, KeyError) as exc:
+        raise LabFileError(f"--load: {name}: not a tabrl lab file (an .npz archive): "
+                           f"{str(exc) or type(exc).__name__}") from None
+
+
+def _scalar_text(arrays: Mapping[str, np.ndarray], key: str, name: str) -> str:
+    if key not in arrays:
+        raise LabFileError(f"{name}: not a tabrl lab file: no {key!r} in it")
+    value = arrays[key]
+    if value.shape != () or value.dtype.kind != "U":
+        raise LabFileError(f"{name}: {key!r} must be text")
+    return str(value)
+
+
+def _config(text: str, name: str) -> ExperimentConfig:
+    """The scenario in a lab file, checked as a scenario file is."""
+    try:
+        draft = scenario.from_mapping(tomllib.loads(text), f"{name}: its scenario")
+        keys = scenario.STUDY_KEYS
+        for key in keys:
+            if len(draft.get(key)) != 1:
+                raise LabFileError(f"{name}: its scenario lists several values of {key}")
+        shared = {key: draft.get(key)[0] for key in keys if key != "env"}
+        return ExperimentConfig(env=draft.get("env")[0], agents=tuple(draft.agents or ()),
+                                shared=AgentSettings.from_keys(shared), seed=draft.get("seed"),
+                                env_kwargs=dict(draft.env_args))
+    except tomllib.TOMLDecodeError as exc:
+        raise LabFileError(f"{name}: its scenario is not valid TOML: {exc}") from None
+    except scenario.ScenarioError as exc:
+        raise LabFileError(str(exc)) from None
+    except SettingError as exc:
+        raise LabFileError(f"{name}: its scenario: {exc}") from None
+
+
+def _header(arrays: Mapping[str, np.ndarray], name: str) -> str:
+    if "format" not in arrays or arrays["format"].shape != () \
+            or arrays["format"].dtype.kind not in "iu":
+        raise LabFileError(f"{name}: not a tabrl lab file: no format version in it")
+    version = int(arrays["format"])
+    if version > FORMAT:
+        raise LabFileError(f"{name}: lab file format {version} is newer than this tabrl reads "
+                           f"({FORMAT}): upgrade tabrl")
+    if version < 1:
+        raise LabFileError(f"{name}: bad lab file format {version}")
+    return _scalar_text(arrays, "kind", name)
+
+
+def _simulation(config: ExperimentConfig, name: str) -> Simulation:
+    try:
+        return Simulation(config)
+    except (ValueError, TypeError) as exc:
+        raise LabFileError(f"{name}: its scenario's env cannot be made: {exc}") from None
+
+
+def load(path: str | Path, run: int | None = None) -> tuple[Simulation, dict[str, Any]]:
+    """A lab from a lab file (exactly as saved), or a Q-table file's run ``run`` (default
+    0) as a fresh lab on those tables; and the app's saved view ({} for a Q-table file)."""
+    name = str(path)
+    arrays = read(path)
+    kind = _header(arrays, name)
+    config = _config(_scalar_text(arrays, "scenario", name), name)
+    if kind == "q-tables":
+        return _load_q(arrays, config, name, 0 if run is None else run), {}
+    if kind != "lab":
+        raise LabFileError(f"{name}: unknown kind {kind!r} (lab or q-tables)")
+    if run is not None:
+        raise LabFileError(f"--run: {name} is a lab file; --run picks a run of a Q-table file "
+                           f"(tabrl-tui train --save-q)")
+    try:
+        state = json.loads(_scalar_text(arrays, "state", name))
+        lanes = state["lanes"]
+        app = dict(state.get("app", {}))
+        max_slot = int(state.get("max_slot", -1))
+    except (json.JSONDecodeError, KeyError, TypeError, ValueError) as exc:
+        raise LabFileError(f"{name}: its state is not readable: {exc}") from None
+    simulation = _simulation(config, name)
+    if not isinstance(lanes, list) or len(lanes) != len(simulation.lanes):
+        raise LabFileError(f"{name}: its state has {len(lanes) if isinstance(lanes, list) else 0}"
+                           f" agents, its scenario {len(simulation.lanes)}")
+    simulation._max_slot = max_slot
+    for i, values in enumerate(lanes):
+        own = {key.split("/", 1)[1]: array for key, array in arrays.items()
+               if key.startswith(f"agent{i}/")}
+        try:
+            _restore_lane(simulation, i, values, own)
+        except (ValueError, KeyError, TypeError) as exc:
+            raise LabFileError(f"{name}: agent {i + 1} ({simulation.lanes[i].label}): "
+                               f"{str(exc).strip(chr(39))}") from None
+    simulation._sync_config()
+    return simulation, app
+
+
+def _restore_lane(simulation: Simulation, i: int, values: dict[str, Any],
+                  arrays: dict[str, np.ndarray]) -> None:
+    slot = int(values["slot"])
+    fresh = simulation._lane(i, simulation.lanes[i].spec, slot)
+    lane = fresh
+    lane.seeds = np.random.SeedSequence(simulation.config.seed, spawn_key=(slot,),
+                                        n_children_spawned=int(values["spawned"]))
+    lane.agent.restore(arrays, values["agent"])
+    lane.history.restore(arrays, values["history"])
+    restore_env(lane.env, values["env"])
+    runner = values["runner"]
+    if runner is not None:
+        lane.runner = EpisodeRunner(lane.env, lane.agent)
+        lane.runner.resume(runner)
+    lane.trail = [int(x) for x in values["trail"]]
+    position = values["position"]
+    lane.position = None if position is None else int(position)
+    lane.last = _read_record(values["last"])
+    update = values["last_update"]
+    lane.last_update = None if update is None else UpdateRecord(**update)
+    lane.episode = int(values["episode"])
+    lane.t = int(values["t"])
+    lane.episode_return = float(values["episode_return"])
+    lane.total_steps = int(values["total_steps"])
+    lane.markers = [(int(e), str(text)) for e, text in values["markers"]]
+    simulation.lanes[i] = lane
+
+
+def _read_record(values: dict[str, Any] | None) -> StepRecord | None:
+    if values is None:
+        return None
+    data = dict(values)
+    data["updates"] = tuple(UpdateRecord(**u) for u in data["updates"])
+    data["info"] = {k: (np.asarray(v) if isinstance(v, list) else v)
+                    for k, v in data["info"].items()}
+    return StepRecord(**data)
+
+
+# -- Q tables from train ---------------------------------------------------------------------
+def save_q(path: str | Path, scenario_toml: str, labels: list[str],
+           tables: list[dict[str, np.ndarray]]) -> Path:
+    """Every run's final tables of each agent (``tables[i]``: name -> runs x S x A)."""
+    path = Path(path)
+    arrays: dict[str, np.ndarray] = {"format": np.array(FORMAT), "kind": _text("q-tables"),
+                                     "scenario": _text(scenario_toml),
+                                     "labels": _text(json.dumps(labels))}
+    for i, named in enumerate(tables):
+        for table, array in named.items():
+            arrays[f"agent{i}/{table}"] = np.asarray(array)
+    write_npz(path, arrays)
+    return path
+
+
+def _load_q(arrays: Mapping[str, np.ndarray], config: ExperimentConfig, name: str,
+            run: int) -> Simulation:
+    simulation = _simulation(config, name)
+    for i, lane in enumerate(simulation.lanes):
+        own = lane.agent.tables()
+        wanted = [key for key in own if key not in ("visit_counts", "action_counts")]
+        found = {}
+        for key in wanted:
+            stored = arrays.get(f"agent{i}/{key}")
+            if stored is None:
+                raise LabFileError(f"{name}: no agent{i}/{key} for agent {i + 1} ({lane.label})")
+            shape = (lane.agent.n_states, lane.agent.n_actions)
+            if stored.ndim != 3 or stored.shape[1:] != shape:
+                raise LabFileError(f"{name}: agent{i}/{key} has shape {stored.shape}, "
+                                   f"expected runs x {shape[0]} x {shape[1]}")
+            if not 0 <= run < stored.shape[0]:
+                raise LabFileError(f"--run: {run} is not a run of {name}: it holds runs 0 to "
+                                   f"{stored.shape[0] - 1}")
+            found[key] = stored[run]
+        for key, array in found.items():
+            own[key][...] = array
+    return simulation
