@@ -60,6 +60,8 @@ class BatchResult:
     """(R, S, A) the final tables, when asked for"""
     elapsed: float
     """seconds in the compiled loops"""
+    tables: dict[str, np.ndarray] | None = None
+    """(R, S, A) each final table by name (Q, or Q1 and Q2), when ``q`` was asked for"""
 
     @property
     def updates(self) -> int:
@@ -261,10 +263,11 @@ def run_batch(
                   eval_episodes=eval_episodes, write_back=False, chunk_runs=chunk_runs,
                   progress=progress)
     if return_q:
-        q = (tables.q1 + tables.q2) / 2.0 if isinstance(template, DoubleQLearningAgent) \
-            else tables.q1
+        double = isinstance(template, DoubleQLearningAgent)
+        q = (tables.q1 + tables.q2) / 2.0 if double else tables.q1
+        named = {"Q1": tables.q1, "Q2": tables.q2} if double else {"Q": tables.q1}
         result = BatchResult(result.returns, result.lengths, result.successes,
-                             result.greedy_returns, q, result.elapsed)
+                             result.greedy_returns, q, result.elapsed, named)
     return result
 
 

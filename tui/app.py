@@ -2,23 +2,33 @@
 
 from __future__ import annotations
 
+import csv
+import re
 import threading
 import time
+from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
 from textual import events, on, work
-from textual.app import App, ComposeResult
+from textual.app import App, ComposeResult, SystemCommand
 from textual.binding import Binding
 from textual.containers import Horizontal, Vertical
 from textual.message import Message
 from textual.reactive import reactive
+from textual.screen import Screen
 from textual.timer import Timer
 from textual.widgets import Footer, Static
 from textual.worker import get_current_worker
 
 import agents.batch
 from tui import format as fmt
+from tui.screens.agent_settings import (
+    AgentSettingsScreen,
+    ConfirmScreen,
+    PromptScreen,
+    SettingsResult,
+)
 from tui.screens.help import HelpScreen
 from tui.simulation import Simulation
 from tui.widgets.curves import LearningCurves
@@ -40,6 +50,15 @@ FAST_CHUNK = 10
 COMPILED_CHUNK = 100
 """episodes per chunk once the batch engine is ready"""
 CURVE_INTERVAL = 0.5
+#: actions of the main screen: not while a dialog (settings, help, a question) is open
+MAIN_ACTIONS = {"toggle_run", "step", "episode", "fast", "faster", "slower", "next_view",
+                "optimal", "next_agent", "cursor", "reset", "settings", "add_agent",
+                "remove_agent", "save_lab", "export_curves", "export_screen", "help"}
+
+
+def stamp() -> str:
+    """A timestamp for file names: 20261213-142501."""
+    return time.strftime("%Y%m%d-%H%M%S")
 
 
 class TabrlApp(App[None]):
@@ -47,7 +66,6 @@ class TabrlApp(App[None]):
 
     CSS_PATH = Path(__file__).with_name("app.tcss")
     TITLE = "tabrl"
-    ENABLE_COMMAND_PALETTE = False
     BINDINGS = [
         Binding("space", "toggle_run", "Run/Pause", id="toggle-run"),
         Binding("n", "step", "Step", id="step"),
@@ -63,6 +81,12 @@ class TabrlApp(App[None]):
         Binding("left", "cursor(0, -1)", "Cursor", show=False),
         Binding("right", "cursor(0, 1)", "Cursor", show=False),
         Binding("r", "reset", "Reset", id="reset"),
+        Binding("s", "settings", "Settings", id="settings"),
+        Binding("a", "add_agent", "Add", id="add-agent"),
+        Binding("x", "remove_agent", "Remove", show=False, id="remove-agent"),
+        Binding("ctrl+s", "save_lab", "Save", id="save-lab"),
+        Binding("c", "export_curves", "CSV", show=False, id="export-curves"),
+        Binding("p", "export_screen", "SVG", show=False, id="export-screen"),
         Binding("question_mark", "help", "Help", id="help"),
         Binding("q", "quit", "Quit", id="quit"),
     ]
@@ -75,9 +99,16 @@ class TabrlApp(App[None]):
     focused_lane: reactive[int] = reactive(0)
 
     def __init__(self, simulation: Simulation, *, speed: int = 20, paused: bool = False,
-                 show_rates: bool = True) -> None:
+                 show_rates: bool = True, view: str | None = None, lab_path: str | None = None,
+                 name: str = "", folder: Path | None = None) -> None:
         super().__init__()
         self.simulation = simulation
+        self._initial_view = view if view in VIEWS else None
+        self.lab_name = name or (re.sub(r"-\d{8}-\d{6}$", "", Path(lab_path).stem)
+                                 if lab_path else "lab")
+        """the start of the names files are saved under"""
+        self.folder = folder or Path.cwd()
+        """where saved labs and exports go"""
         self._start_running = not paused
         self._initial_speed = speed
         self.show_rates = show_rates
@@ -99,13 +130,14 @@ class TabrlApp(App[None]):
         # screen is on top (the help screen, say)
         n = len(self.simulation.lanes)
         self._status = StatusBar(id="status")
-        self._panels = [AgentPanel(i, GridView if lane.layout.is_grid else TableView)
+        self._panels = [AgentPanel(i, GridView if lane.layout.is_grid else TableView, lane)
                         for i, lane in enumerate(self.simulation.lanes)]
         self._curves = LearningCurves(id="curves")
         self._inspector = Inspector(id="inspector")
         with Vertical(id="main"):
             yield self._status
-            with Horizontal(id="panels", classes="many" if n > 2 else ""):
+            with Horizontal(id="panels", classes="many" if n > 2 else "") as box:
+                self._panel_box = box
                 yield from self._panels
             yield self._curves
             yield self._inspector
@@ -114,6 +146,8 @@ class TabrlApp(App[None]):
         yield Footer()
 
     def on_mount(self) -> None:
+        if self._initial_view is not None:
+            self.view = self._initial_view
         self.speed = self._initial_speed
         self._restart_ticker()
         self.set_interval(CURVE_INTERVAL, self._curves_tick)
@@ -276,6 +310,8 @@ class TabrlApp(App[None]):
         if not self.simulation_free:  # the next frame of the fast-forward draws it
             self.refresh_status()
             return
+        if not self._panels_match():
+            return  # the panels are being rebuilt: they draw when mounted
         for panel in self._panels:
             panel.set_class(panel.index == self.focused_lane, "focused")
             panel.update_frame()
@@ -299,8 +335,14 @@ class TabrlApp(App[None]):
             right = f"{state} · {self.speed} steps/s"
         self._status.show(left, right)
 
+    def _panels_match(self) -> bool:
+        """Whether the panels show the simulation's lanes (not while they are rebuilt)."""
+        lanes = self.simulation.lanes
+        return len(self._panels) == len(lanes) and self.focused_lane < len(lanes) and \
+            all(panel.lane is lane for panel, lane in zip(self._panels, lanes, strict=True))
+
     def refresh_inspector(self) -> None:
-        if not self.simulation_free:
+        if not self.simulation_free or not self._panels_match():
             return
         sim = self.simulation
         lane = sim.lanes[self.focused_lane]
@@ -319,6 +361,7 @@ class TabrlApp(App[None]):
         if state is not None:
             label = "cursor" if grid.show_cursor else "agent at"
             lines.append(fmt.format_cursor(lane, state, q_star, label))
+            lines.append(fmt.format_policy(lane, state, (inspector.content_size.width or 100)))
         if self.show_optimal:
             error = sim.q_error(lane)
             lines.append("optimal policy: not available for this env" if error is None
@@ -391,6 +434,8 @@ class TabrlApp(App[None]):
             self.refresh_all(curves=False)
 
     def action_cursor(self, d_row: int, d_col: int) -> None:
+        if not self._panels_match():
+            return
         grid = self._grid(self.focused_lane)
         if grid.show_cursor:
             grid.move_cursor(d_row, d_col)
@@ -412,3 +457,244 @@ class TabrlApp(App[None]):
 
     def action_help(self) -> None:
         self.push_screen(HelpScreen())
+
+    def check_action(self, action: str, parameters: tuple[object, ...]) -> bool | None:
+        """The main screen's keys do nothing while a dialog is open (tab moves between
+        its fields then, and typing a value steps nothing)."""
+        if action in MAIN_ACTIONS and len(self.screen_stack) > 1:
+            return False
+        return True
+
+    # -- changing the lab --------------------------------------------------------------
+    def _hold(self) -> None:
+        """Stop running and take the simulation back (before changing it)."""
+        self.fast = False
+        self.running = False
+        self._stop_fast()
+
+    async def _rebuild_panels(self, focus: int | None = None) -> None:
+        """New panels for the lanes as they are now (an agent added, removed, restarted,
+        another env); ``focus``: the lane to focus then."""
+        box = self._panel_box
+        await box.remove_children()
+        lanes = self.simulation.lanes
+        self._panels = [AgentPanel(i, GridView if lane.layout.is_grid else TableView, lane)
+                        for i, lane in enumerate(lanes)]
+        box.set_class(len(lanes) > 2, "many")
+        await box.mount_all(self._panels)
+        self.focused_lane = min(self.focused_lane if focus is None else focus, len(lanes) - 1)
+        for grid in (panel.grid for panel in self._panels):
+            grid.view = self.view
+            grid.show_optimal = self.show_optimal
+        self._curves_dirty = True
+        self.refresh_all()
+
+    def action_settings(self) -> None:
+        """The focused agent's settings: apply from its next step, or restart it."""
+        self._hold()
+        index = self.focused_lane
+        lane = self.simulation.lanes[index]
+        self.push_screen(AgentSettingsScreen(lane.spec, episode=lane.episode),
+                         lambda result: self._settings_done(index, result))
+
+    async def _settings_done(self, index: int, result: SettingsResult | None) -> None:
+        if result is None:
+            return
+        if result.action == "add":
+            self.simulation.add_agent(result.agent)
+            await self._rebuild_panels(focus=len(self.simulation.lanes) - 1)
+            self.notify(f"added {self.simulation.lanes[-1].label}")
+            return
+        restart = result.action == "restart"
+        self.simulation.change_agent(index, result.agent, restart=restart)
+        lane = self.simulation.lanes[index]
+        if restart:
+            await self._rebuild_panels()
+            self.notify(f"{lane.label} restarted: fresh tables, the same seed")
+        else:
+            self._curves_dirty = True
+            self.refresh_all()
+            marker = lane.markers[-1][1] if lane.markers else "no change"
+            self.notify(f"{lane.label}: {marker}, from its next step (episode {lane.episode})")
+
+    def action_add_agent(self) -> None:
+        """A new agent, on the focused one's settings to start from."""
+        from tui.config import APP_MAX_AGENTS
+
+        if len(self.simulation.lanes) >= APP_MAX_AGENTS:
+            self.notify(f"the app shows {APP_MAX_AGENTS} agents at most: remove one first (x)",
+                        severity="warning")
+            return
+        self._hold()
+        spec = self.simulation.lanes[self.focused_lane].spec
+        self.push_screen(AgentSettingsScreen(spec, adding=True),
+                         lambda result: self._settings_done(-1, result))
+
+    def action_remove_agent(self) -> None:
+        if len(self.simulation.lanes) == 1:
+            self.notify("the last agent cannot be removed", severity="warning")
+            return
+        self._hold()
+        index = self.focused_lane
+        label = self.simulation.lanes[index].label
+        self.push_screen(ConfirmScreen(f"Remove {label}? What it learned is gone "
+                                       f"(ctrl+s saves the lab first)."),
+                         lambda yes: self._remove_done(index, bool(yes)))
+
+    async def _remove_done(self, index: int, yes: bool) -> None:
+        if not yes:
+            return
+        label = self.simulation.lanes[index].label
+        self.simulation.remove_agent(index)
+        await self._rebuild_panels()
+        self.notify(f"removed {label}")
+
+    async def switch_env(self, name: str) -> None:
+        """Every agent on env ``name`` (they restart there)."""
+        self._hold()
+        try:
+            self.simulation.switch(env=name)
+        except ValueError as exc:
+            self.notify(f"env {name}: {exc}", severity="error")
+            return
+        await self._rebuild_panels()
+        self.notify(f"every agent restarted on {self.simulation.env_id}")
+
+    def change_seed(self) -> None:
+        from tui.settings import RUN_BY_KEY
+
+        self._hold()
+        self.push_screen(PromptScreen("the seed (every agent restarts from it)",
+                                      str(self.simulation.config.seed), RUN_BY_KEY["seed"]),
+                         self._seed_done)
+
+    async def _seed_done(self, text: str | None) -> None:
+        if text is None:
+            return
+        self.simulation.switch(seed=int(text))
+        await self._rebuild_panels()
+        self.notify(f"every agent restarted from seed {self.simulation.config.seed}")
+
+    async def open_preset(self, name: str) -> None:
+        """The preset's experiment in place of this one (as --preset NAME opens it)."""
+        from tui.labfile import LabFileError, config_from_scenario
+        from tui.scenario import preset_path
+
+        self._hold()
+        try:
+            config = config_from_scenario(preset_path(name).read_text(encoding="utf-8"), f"preset {name}")
+            simulation = Simulation(config)
+        except (LabFileError, ValueError) as exc:
+            self.notify(str(exc), severity="error")
+            return
+        self.simulation = simulation
+        self.lab_name = name
+        await self._rebuild_panels()
+        self.notify(f"preset {name}: {simulation.env_id}, {len(simulation.lanes)} agents")
+
+    # -- files -------------------------------------------------------------------------
+    def _file(self, suffix: str) -> Path:
+        return self.folder / f"{self.lab_name}-{stamp()}{suffix}"
+
+    def action_save_lab(self) -> None:
+        """The whole lab to NAME-TIMESTAMP.npz (tabrl-tui --load FILE resumes it)."""
+        from tui.labfile import save
+
+        self._stop_fast()  # between two chunks: the file holds whole episodes
+        app = {"speed": self.speed, "view": self.view, "focused": self.focused_lane}
+        try:
+            path = save(self.simulation, self._file(".npz"), app)
+        except OSError as exc:
+            self.notify(f"not saved: {exc}", severity="error")
+        else:
+            self.notify(f"saved {path} (tabrl-tui --load {path.name})")
+        if self.fast:
+            self._fast_stop.clear()
+            self._fast_done.clear()
+            self._fast_forward()
+
+    def action_export_curves(self) -> None:
+        """Every agent's episode returns and lengths as CSV."""
+        self._stop_fast()
+        path = self._file("-curves.csv")
+        try:
+            write_curves(path, self.simulation)
+        except OSError as exc:
+            self.notify(f"not written: {exc}", severity="error")
+        else:
+            self.notify(f"wrote {path}")
+        if self.fast:
+            self._fast_stop.clear()
+            self._fast_done.clear()
+            self._fast_forward()
+
+    def action_export_screen(self) -> None:
+        """The screen as SVG (Textual's screenshot)."""
+        path = self._file(".svg")
+        try:
+            self.save_screenshot(path.name, str(path.parent))
+        except OSError as exc:
+            self.notify(f"not written: {exc}", severity="error")
+        else:
+            self.notify(f"wrote {path}")
+
+    # -- the command palette -----------------------------------------------------------
+    def get_system_commands(self, screen: Screen) -> Iterable[SystemCommand]:
+        """Every action of the app by name, and: another env, a preset, the seed."""
+        yield from super().get_system_commands(screen)
+        if screen is not self.screen_stack[0]:  # a dialog's palette: only Textual's own
+            return
+        for binding in self.BINDINGS:
+            assert isinstance(binding, Binding)
+            if binding.action.startswith("cursor") or binding.action == "quit":
+                continue
+            key = binding.key_display or binding.key.split(",")[0]
+            yield SystemCommand(ACTION_TITLES.get(binding.action, binding.description),
+                                f"key {key}", self._runner(binding.action))
+        import envs
+        from tui.scenario import PRESETS, TRAIN_ONLY
+
+        for name, description in envs.available().items():
+            yield SystemCommand(f"Switch env: {name}", f"{description} (every agent restarts)",
+                                self._async(self.switch_env, name), discover=False)
+        for name in PRESETS:
+            if name not in TRAIN_ONLY:
+                yield SystemCommand(f"Open preset: {name}", "in place of this lab",
+                                    self._async(self.open_preset, name), discover=False)
+        yield SystemCommand("Change the seed", "every agent restarts from it", self.change_seed)
+
+    def _runner(self, action: str):  # type: ignore[no-untyped-def]
+        async def run() -> None:
+            await self.run_action(action)
+        return run
+
+    def _async(self, method, name: str):  # type: ignore[no-untyped-def]
+        async def run() -> None:
+            await method(name)
+        return run
+
+
+ACTION_TITLES = {
+    "toggle_run": "Run / pause", "step": "Step every agent once", "episode": "Finish the episode",
+    "fast": "Fast-forward", "faster": "Faster", "slower": "Slower", "next_view": "Next view",
+    "optimal": "Optimal policy overlay", "next_agent": "Focus the next agent",
+    "reset": "Reset: fresh tables, the same seed", "settings": "Settings of the focused agent",
+    "add_agent": "Add an agent", "remove_agent": "Remove the focused agent",
+    "save_lab": "Save the lab (a .npz file)", "export_curves": "Export the curves as CSV",
+    "export_screen": "Export the screen as SVG", "help": "Help: keys and colours",
+}
+
+
+def write_curves(path: Path, simulation: Simulation) -> None:
+    """One row per agent and point of its history: episode (the point's centre), mean return
+    and length over the episodes it stands for (one, until the history is compacted)."""
+    temporary = path.with_name(f".{path.name}.tmp")
+    with temporary.open("w", newline="", encoding="utf-8") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(["agent", "episode", "episodes_per_point", "return", "length"])
+        for lane in simulation.lanes:
+            x, returns, lengths = lane.history.series()
+            for e, g, n in zip(x, returns, lengths, strict=True):
+                writer.writerow([lane.label, f"{e:g}", lane.history.stride, f"{g:.10g}",
+                                 f"{n:.10g}"])
+    temporary.replace(path)

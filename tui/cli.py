@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 from typing import TYPE_CHECKING
 
 from tui.config import ExperimentConfig, ResolvedAgent
@@ -38,7 +39,49 @@ def build_parser() -> argparse.ArgumentParser:
     run = parser.add_argument_group("app")
     add_run_options(run, APP_RUN_KEYS)
     run.add_argument("--paused", action="store_true", help="open paused")
+    lab = parser.add_argument_group("lab files")
+    lab.add_argument("--load", metavar="FILE",
+                     help="resume a lab saved with ctrl+s (exactly where it was), or open a "
+                          "Q-table file of tabrl-tui train --save-q")
+    lab.add_argument("--run", metavar="K", help="with a Q-table file: the run to open (default 0)")
     return parser
+
+
+def _experiment_flags(args: argparse.Namespace) -> list[str]:
+    """The experiment options given on the command line (a lab file brings its own)."""
+    from tui.settings import AGENT_SETTINGS
+
+    given = [f"--{name}" for name in ("scenario", "preset", "env", "seed")
+             if getattr(args, name, None) is not None]
+    given += [s.flag for s in AGENT_SETTINGS if getattr(args, s.field, None) is not None]
+    if args.agents:
+        given.append("--agent")
+    if args.env_args:
+        given.append("--env-arg")
+    if args.print_scenario:
+        given.append("--print-scenario")
+    return given
+
+
+def load_lab(args: argparse.Namespace) -> tuple[Simulation, dict]:
+    """The lab file --load names (one line and exit status 2 if it cannot be used)."""
+    from tui.labfile import LabFileError, load
+
+    given = _experiment_flags(args)
+    if given:
+        fail(f"--load: the lab file holds its experiment; drop {', '.join(given)}")
+    run = None
+    if args.run is not None:
+        try:
+            run = int(args.run)
+            if run < 0:
+                raise ValueError
+        except ValueError:
+            fail(f"--run must be an integer >= 0, got {args.run!r}")
+    try:
+        return load(args.load, run)
+    except LabFileError as exc:
+        fail(str(exc))
 
 
 def check_env(agent: ResolvedAgent) -> None:
@@ -88,6 +131,11 @@ def main(argv: Sequence[str] | None = None) -> None:
         presets_main(argv[1:])
         return
     args = build_parser().parse_args(argv)
+    if args.load is not None:
+        _open_lab(args)
+        return
+    if args.run is not None:
+        fail("--run needs --load FILE (a Q-table file of tabrl-tui train --save-q)")
     if args.print_scenario:
         draft = read_draft(args, study=False, run_keys=APP_RUN_KEYS, prog=PROG)
         build(draft, study=False, prog=PROG, check_env=check_env)  # refuse what would not run
@@ -97,7 +145,24 @@ def main(argv: Sequence[str] | None = None) -> None:
     simulation = build_simulation(config)
     from tui.app import TabrlApp
 
-    TabrlApp(simulation, speed=speed, paused=args.paused).run()
+    name = args.preset or (Path(args.scenario).stem if args.scenario else "")
+    TabrlApp(simulation, speed=speed, paused=args.paused, name=name).run()
+
+
+def _open_lab(args: argparse.Namespace) -> None:
+    from tui.settings import RUN_BY_KEY, SettingError, coerce
+
+    simulation, app = load_lab(args)
+    speed = app.get("speed", RUN_BY_KEY["speed"].default)
+    if args.speed is not None:
+        try:
+            speed = coerce(RUN_BY_KEY["speed"], args.speed, from_text=True)
+        except SettingError as exc:
+            fail(exc.named("--speed"))
+    from tui.app import TabrlApp
+
+    TabrlApp(simulation, speed=int(speed), paused=args.paused or bool(app),
+             view=app.get("view"), lab_path=args.load).run()
 
 
 if __name__ == "__main__":

@@ -75,6 +75,47 @@ def format_cursor(lane: Lane, state: int, q_star: np.ndarray | None, label: str 
     return text
 
 
+EIGHTHS = " ▏▎▍▌▋▊▉█"
+
+
+def bar(fraction: float, width: int) -> str:
+    """A horizontal bar ``width`` cells wide, filled to ``fraction`` in eighths of a cell."""
+    eighths = round(max(0.0, min(1.0, fraction)) * width * 8)
+    full, part = divmod(eighths, 8)
+    text = "█" * full + (EIGHTHS[part] if part else "")
+    return text.ljust(width)
+
+
+def format_policy(lane: Lane, state: int, width: int = 100) -> str:
+    """pi(a|s) of the behaviour policy in ``state``, each action a bar with its
+    probability, under the exploration value now; for UCB also each action's bonus
+    c sqrt(ln t / N(s, a)) (∞ untried) and the action the rule takes (◀)."""
+    from agents.exploration import UCBExploration
+
+    layout, agent = lane.layout, lane.agent
+    mask = None if lane.action_mask is None else lane.action_mask[state]
+    probs = agent.policy(state, mask)
+    strategy = agent.exploration
+    valid = list(range(layout.n_actions)) if mask is None else np.flatnonzero(mask).tolist()
+    ucb = isinstance(strategy, UCBExploration)
+    param = agent.exploration_param
+    c = float(getattr(strategy, "c", 0.0))
+    head = "π(·|s)" + (f" {'ε' if param[0] == 'epsilon' else 'τ'} {param[1]:.3f}" if param else
+                       f" UCB c {c:g} t {agent.total_steps + 1}" if ucb else "")
+    per = max(8, (width - len(head) - 2) // max(len(valid), 1))
+    bar_width = max(1, min(8, per - (16 if ucb else 8)))
+    parts = []
+    for a in valid:
+        text = f"{glyph(layout, a)} {probs[a]:.2f} {bar(probs[a], bar_width)}"
+        if ucb:
+            n = agent.action_counts[state, a]
+            t = max(agent.total_steps + 1, 1)
+            bonus = "∞" if n == 0 else f"{c * np.sqrt(np.log(t) / n):.2f}"
+            text += f" +{bonus}" + ("◀" if probs[a] == max(probs) else "")
+        parts.append(text)
+    return head + "  " + " ".join(parts)
+
+
 def format_move(lane: Lane) -> str:
     """For stochastic envs: the move the agent chose beside the one that happened."""
     record = lane.last

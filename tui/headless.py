@@ -64,6 +64,9 @@ def build_parser() -> argparse.ArgumentParser:
     out.add_argument("--json", action="store_true", help="one JSON object on stdout")
     run.add_argument("--csv", metavar="PATH", help="per-episode means, std and 95%% CI")
     run.add_argument("--plot", action="store_true", help="averaged learning curves (plotext)")
+    run.add_argument("--save-q", metavar="PATH",
+                     help="every run's final Q tables, per agent, to one .npz (open a run in "
+                          "the app: tabrl-tui --load PATH --run K)")
     return parser
 
 
@@ -89,6 +92,8 @@ class Row:
     """the settings that differ between rows, by key (None where this row has no use for it)"""
     cut: int
     """episodes that ran into --max-steps (0 where the env's own time limit comes first)"""
+    tables: dict[str, np.ndarray] | None = None
+    """every run's final tables by name (R, S, A)"""
 
     @property
     def agent(self) -> str:
@@ -125,16 +130,32 @@ def _ci(values: np.ndarray) -> tuple[float, float]:
     return mean - half, mean + half
 
 
-def _check_csv(path: str) -> Path:
+def _check_csv(path: str, flag: str = "--csv") -> Path:
     target = Path(path)
     folder = target.parent if str(target.parent) else Path(".")
     if target.is_dir():
-        _fail(f"--csv: {path} is a directory")
+        _fail(f"{flag}: {path} is a directory")
     if not folder.is_dir():
-        _fail(f"--csv: folder {folder} does not exist")
+        _fail(f"{flag}: folder {folder} does not exist")
     if not os.access(folder, os.W_OK) or (target.exists() and not os.access(target, os.W_OK)):
-        _fail(f"--csv: {path} is not writable")
+        _fail(f"{flag}: {path} is not writable")
     return target
+
+
+def save_q(path: Path, rows: list[Row], draft: Any) -> Path:
+    """Every row's final tables (one [[agent]] each in the file's scenario)."""
+    from tui.config import ExperimentConfig
+    from tui.labfile import save_q as write
+    from tui.labfile import scenario_of
+    from tui.simulation import agent_spec
+
+    first = rows[0].spec
+    base = ExperimentConfig(env=first.env, seed=draft.get("seed"),
+                            env_kwargs=dict(first.env_args), max_agents=None)
+    config = ExperimentConfig(env=first.env, agents=tuple(agent_spec(r.spec, base) for r in rows),
+                              seed=base.seed, env_kwargs=base.env_kwargs, max_agents=None)
+    tables = [row.tables or {} for row in rows]
+    return write(path, scenario_of(config), [row.label for row in rows], tables)
 
 
 @dataclass
@@ -251,7 +272,7 @@ def run(study: Study, args: argparse.Namespace, world_of: _Worlds | None = None)
                 _start_value(result.q, world.model),
                 _optimal_start(world, min(job.settings.gamma, 1.0)), result.updates_per_second,
                 {k: _used(job, k) for k in varied},
-                _cut(result.lengths, max_steps, world.model.time_limit),
+                _cut(result.lengths, max_steps, world.model.time_limit), result.tables,
             ))
     return rows
 
@@ -477,6 +498,10 @@ def train_main(argv: Sequence[str]) -> None:
         _measures_main(study, args, worlds)
         return
     csv_path = _check_csv(args.csv) if args.csv else None
+    q_path = None
+    if args.save_q:
+        q_path = _check_csv(args.save_q if args.save_q.endswith(".npz") else args.save_q + ".npz",
+                            "--save-q")
     episodes, runs, seed = draft.get("episodes"), draft.get("runs"), draft.get("seed")
     try:
         rows = run(study, args, worlds)
@@ -490,6 +515,10 @@ def train_main(argv: Sequence[str]) -> None:
             plot(rows, sys.stderr if args.json else sys.stdout)
         if csv_path is not None:
             write_csv(csv_path, rows)
+        if q_path is not None:
+            save_q(q_path, rows, draft)
+            sys.stderr.write(f"{TRAIN}: wrote {q_path} (open a run: {PROG} --load {q_path} "
+                             f"--run K)\n")
     except KeyboardInterrupt:
         sys.stderr.write(f"{TRAIN}: interrupted\n")
         raise SystemExit(130) from None
@@ -500,6 +529,8 @@ def _measures_main(study: Study, args: argparse.Namespace, worlds: _Worlds) -> N
     from tui.figure import plot_points, points_json, print_points, run_measures, write_points_csv
 
     draft = study.draft
+    if args.save_q:
+        _fail("--save-q: a study with [[measure]] tables keeps no tables; drop --save-q")
     for key in ("episodes", "runs"):
         if key in draft.values:
             _fail(f"{draft.where(key)}: the [[measure]] tables set runs and episodes; "

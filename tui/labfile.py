@@ -59,7 +59,11 @@ class LabFileError(ValueError):
 # -- writing ------------------------------------------------------------------------------
 def scenario_text(simulation: Simulation, speed: int | None = None) -> str:
     """The lab's experiment as a scenario file (it opens the same agents afresh)."""
-    config = simulation.config
+    return scenario_of(simulation.config, speed)
+
+
+def scenario_of(config: ExperimentConfig, speed: int | None = None) -> str:
+    """``config`` as a scenario file."""
     draft = scenario.Draft(env_args=dict(config.env_kwargs), agents=list(config.agents))
     draft.set("env", [config.env], "lab")
     draft.set("seed", config.seed, "lab")
@@ -161,7 +165,7 @@ def _scalar_text(arrays: Mapping[str, np.ndarray], key: str, name: str) -> str:
     return str(value)
 
 
-def _config(text: str, name: str) -> ExperimentConfig:
+def config_from_scenario(text: str, name: str) -> ExperimentConfig:
     """The scenario in a lab file, checked as a scenario file is."""
     try:
         draft = scenario.from_mapping(tomllib.loads(text), f"{name}: its scenario")
@@ -207,7 +211,7 @@ def load(path: str | Path, run: int | None = None) -> tuple[Simulation, dict[str
     name = str(path)
     arrays = read(path)
     kind = _header(arrays, name)
-    config = _config(_scalar_text(arrays, "scenario", name), name)
+    config = config_from_scenario(_scalar_text(arrays, "scenario", name), name)
     if kind == "q-tables":
         return _load_q(arrays, config, name, 0 if run is None else run), {}
     if kind != "lab":

@@ -315,12 +315,22 @@ class Simulation:
         self._optimal = {}
         self._name_envs()
 
+    def _unique(self, spec: ResolvedAgent, index: int | None) -> ResolvedAgent:
+        """``spec`` with a label no other lane has (`` #2`` added, as the config does)."""
+        taken = {lane.label for i, lane in enumerate(self.lanes) if i != index}
+        label, count = spec.label, 1
+        while label in taken:
+            count += 1
+            label = f"{spec.label} #{count}"
+        return spec if label == spec.label else replace(spec, label=label)
+
     def change_agent(self, index: int, spec: ResolvedAgent, *, restart: bool = False) -> None:
         """Give lane ``index`` new settings. By default from its next step on, keeping its
         tables, counts, history and random stream (an exploration schedule starts again
         from its first value); ``restart``: fresh tables and history, its seed stream
         from the start."""
         old = self.lanes[index]
+        spec = self._unique(spec, index)
         if restart:
             self.lanes[index] = self._lane(index, spec, old.slot)
         else:
@@ -337,6 +347,7 @@ class Simulation:
 
     def add_agent(self, spec: ResolvedAgent) -> Lane:
         """A new lane (fresh tables) on a seed stream no lane has used."""
+        spec = self._unique(spec, None)
         slot = max([lane.slot for lane in self.lanes] + [self._max_slot]) + 1
         self._max_slot = slot
         lane = self._lane(len(self.lanes), spec, slot)

@@ -45,6 +45,7 @@ class LearningCurves(PlotextPlot):
             self.border_title = title
         series = [lane.history.series() for lane in lanes]
         everything = np.concatenate([y for _, y, _ in series]) if series else np.zeros(0)
+        bottom = None
         if everything.size:
             # the first random episodes can be a hundred times worse than the rest: keep the
             # scale for the part of the curve worth reading
@@ -52,6 +53,7 @@ class LearningCurves(PlotextPlot):
             if hi > lo:
                 margin = 0.05 * (hi - lo)
                 plt.ylim(lo - margin, hi + margin)
+                bottom = lo
             ticks = nice_ticks(max(len(lane.history) for lane in lanes))
             plt.xticks([float(t) for t in ticks], [str(t) for t in ticks])
         for lane, (x, y, _) in zip(lanes, series, strict=True):
@@ -66,6 +68,14 @@ class LearningCurves(PlotextPlot):
             plt.plot(xa.tolist(), ya.tolist(), color=color, marker="braille",
                      label=lane.label)
             drawn = True
+        for lane in lanes:  # where an agent's settings changed: a line and what changed
+            color = colors.PLOT_COLORS[lane.index % len(colors.PLOT_COLORS)]
+            for episode, what in lane.markers:
+                if episode <= 0 or not len(lane.history):
+                    continue
+                plt.vline(float(episode), color)
+                if bottom is not None:  # at the foot of the line: the legend is at the top
+                    plt.text(what, x=float(episode), y=bottom, color=color, alignment="left")
         if not drawn:
             plt.title("no episode finished yet")
         self.refresh()

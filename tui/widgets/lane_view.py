@@ -76,7 +76,7 @@ class LaneView(Widget):
     def update_frame(self) -> None:
         """Redraw from the lane's current numbers (read now, while the caller holds them
         still); only the lines that changed are repainted."""
-        if not self.size.area:
+        if not self.size.area or not self._current():
             self._lines = None
             return
         lines = self.build()
@@ -97,7 +97,17 @@ class LaneView(Widget):
     def _strip(line: Line, width: int) -> Strip:
         return Strip(line).crop_extend(0, width, None)
 
+    def _current(self) -> bool:
+        """Whether this view's panel still shows a lane of the simulation (a removed or
+        replaced one draws nothing until the app has rebuilt the panels)."""
+        panel = self.parent
+        lanes = self.app.simulation.lanes  # type: ignore[attr-defined]
+        owner = getattr(panel, "lane", None)
+        return self.index < len(lanes) and (owner is None or lanes[self.index] is owner)
+
     def render_line(self, y: int) -> Strip:
+        if not self._current():
+            return Strip.blank(self.size.width)
         if self._lines is None and self.size.area:
             self._lines = self.build()
             self._strips = [self._strip(line, self.size.width) for line in self._lines]

@@ -22,9 +22,12 @@ class AgentPanel(Vertical):
     AgentPanel > .stats { height: 1; color: $text; }
     """
 
-    def __init__(self, index: int, view: type[LaneView]) -> None:
+    def __init__(self, index: int, view: type[LaneView], lane: object = None) -> None:
         super().__init__(id=f"panel-{index}")
         self.index = index
+        self.lane = lane
+        """the simulation's lane this panel was made for (the app rebuilds the panels when
+        the lanes change)"""
         self.grid = view(index, id=f"grid-{index}")
         self._caption = TextBox("", classes="caption")
         self._stats = TextBox("", classes="stats")
@@ -43,7 +46,10 @@ class AgentPanel(Vertical):
             return
         if not self.app.simulation_free:  # type: ignore[attr-defined]
             return  # the fast-forward worker has it: its next frame redraws this
-        lane = self.app.simulation.lanes[self.index]  # type: ignore[attr-defined]
+        lanes = self.app.simulation.lanes  # type: ignore[attr-defined]
+        if self.index >= len(lanes) or lanes[self.index] is not self.lane:
+            return  # the app is rebuilding the panels
+        lane = lanes[self.index]
         color = colors.AGENT_COLORS[self.index % len(colors.AGENT_COLORS)]
         title = Text(fmt.lane_title(lane, (self.outer_size.width or 80) - 6))
         title.stylize(f"bold {color}", 0, len(lane.label))
