@@ -575,6 +575,33 @@ class TabrlApp(App[None]):
         await self._rebuild_panels()
         self.notify(f"every agent restarted from seed {self.simulation.config.seed}")
 
+    def open_lab_file(self) -> None:
+        self._hold()
+        self.push_screen(PromptScreen("a lab file to open (saved with ctrl+s), or a Q-table "
+                                      "file of tabrl-tui train --save-q", ""), self._open_done)
+
+    async def _open_done(self, text: str | None) -> None:
+        """The lab in the file in place of this one; a file that cannot be used leaves this
+        lab as it is and says why."""
+        from tui.labfile import LabFileError, load
+
+        if not text or not text.strip():
+            return
+        path = Path(text.strip()).expanduser()
+        if not path.is_absolute():
+            path = self.folder / path
+        try:
+            simulation, state = load(path)
+        except LabFileError as exc:
+            self.notify(str(exc).removeprefix("--load: "), severity="error", timeout=10)
+            return
+        self.simulation = simulation
+        self.lab_name = re.sub(r"-\d{8}-\d{6}$", "", path.stem)
+        if state.get("view") in VIEWS:
+            self.view = state["view"]
+        await self._rebuild_panels(focus=int(state.get("focused", 0)))
+        self.notify(f"opened {path}")
+
     async def open_preset(self, name: str) -> None:
         """The preset's experiment in place of this one (as --preset NAME opens it)."""
         from tui.labfile import LabFileError, config_from_scenario
@@ -662,6 +689,8 @@ class TabrlApp(App[None]):
                 yield SystemCommand(f"Open preset: {name}", "in place of this lab",
                                     self._async(self.open_preset, name), discover=False)
         yield SystemCommand("Change the seed", "every agent restarts from it", self.change_seed)
+        yield SystemCommand("Open a lab file", "a saved lab (ctrl+s) or train's --save-q file, "
+                            "in place of this one", self.open_lab_file)
 
     def _runner(self, action: str):  # type: ignore[no-untyped-def]
         async def run() -> None:

@@ -254,3 +254,47 @@ async def test_settings_markers_reach_the_curves(curves: bool) -> None:
         plot = app.query_one(LearningCurves)
         assert app.simulation.lanes[0].markers == [(40, "α 0.2")]
         assert "α 0.2" in plot.plt.build()
+
+
+async def test_opening_a_bad_file_in_the_app_leaves_the_lab_untouched(tmp_path: Path) -> None:
+    (tmp_path / "broken.npz").write_bytes(b"PK\x03\x04 not really")
+    good = make_app(env="windy")
+    good.simulation.step(9)
+    labfile.save(good.simulation, tmp_path / "windy.npz")
+    app = make_app()
+    app.folder = tmp_path
+    async with app.run_test(size=SIZE) as pilot:
+        advance(app, steps=5)
+        before = app.simulation
+        app.open_lab_file()
+        await pilot.pause()
+        app.screen.query_one("#prompt", Input).value = "broken.npz"
+        await pilot.press("enter")
+        await pilot.pause()
+        assert app.simulation is before and before.lanes[0].total_steps == 5
+        notes = [n.message for n in app._notifications]
+        assert any("broken.npz: not a tabrl lab file" in n for n in notes), notes
+        app.open_lab_file()
+        await pilot.pause()
+        app.screen.query_one("#prompt", Input).value = "windy.npz"
+        await pilot.press("enter")
+        await pilot.pause()
+        assert app.simulation.config.env == "windy" and app.simulation.lanes[0].total_steps == 9
+        await pilot.press("n")
+        assert app.simulation.lanes[0].total_steps == 10
+
+
+async def test_a_new_gamma_recomputes_the_optimal_overlay() -> None:
+    app = make_app()
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.press("o")
+        lane = app.simulation.lanes[0]
+        before = app.simulation.optimal_q(lane)
+        assert before is not None and before[36].max() == pytest.approx(-13.0)
+        await pilot.press("s")
+        await _type(pilot, "gamma", "0.9")
+        await pilot.press("enter")
+        after = app.simulation.optimal_q(app.simulation.lanes[0])
+        # 13 steps of -1 at gamma 0.9: -(1 - 0.9**13) / (1 - 0.9)
+        assert after is not None
+        assert after[36].max() == pytest.approx(-(1 - 0.9 ** 13) / 0.1, abs=1e-6)

@@ -73,3 +73,29 @@ def test_too_small_terminal(snap_compare: Callable) -> None:
                          [("windy-moves", 150), ("epsilon-schedules", 300), ("n-step", 100)])
 def test_presets(snap_compare: Callable, preset: str, episodes: int) -> None:
     assert snap_compare(preset_app(preset), terminal_size=SIZE, run_before=_before(episodes, 3))
+
+
+def test_settings_screen_with_a_refused_value(snap_compare: Callable) -> None:
+    async def run_before(pilot: Pilot) -> None:
+        advance(pilot.app, 50, 2)  # type: ignore[arg-type]
+        await pilot.press("s")
+        await pilot.pause()
+        await pilot.press("backspace", "backspace", "backspace", "2")  # alpha 0.5 -> 2
+        await pilot.pause()
+
+    assert snap_compare(make_app(), terminal_size=SIZE, run_before=run_before)
+
+
+def test_curves_mark_a_settings_change(snap_compare: Callable) -> None:
+    async def run_before(pilot: Pilot) -> None:
+        app = pilot.app
+        advance(app, 100)  # type: ignore[arg-type]
+        sim = app.simulation  # type: ignore[attr-defined]
+        from dataclasses import replace
+
+        spec = sim.lanes[1].spec
+        sim.change_agent(1, replace(spec, settings=replace(spec.settings, epsilon=0.01)))
+        advance(app, 100, 2)  # type: ignore[arg-type]
+        await pilot.pause()
+
+    assert snap_compare(make_app(), terminal_size=SIZE, run_before=run_before)

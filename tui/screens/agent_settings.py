@@ -227,7 +227,7 @@ class PromptScreen(ModalScreen[str | None]):
     """
     BINDINGS = [Binding("escape", "cancel", "Cancel")]
 
-    def __init__(self, question: str, value: str, setting: Setting) -> None:
+    def __init__(self, question: str, value: str, setting: Setting | None = None) -> None:
         super().__init__()
         self.question = question
         self.value = value
@@ -236,7 +236,8 @@ class PromptScreen(ModalScreen[str | None]):
     def compose(self) -> ComposeResult:
         with VerticalScroll():
             yield Static(self.question)
-            yield Input(self.value, validators=[_Checked(self.setting)], id="prompt")
+            checks = [] if self.setting is None else [_Checked(self.setting)]
+            yield Input(self.value, validators=checks, id="prompt")
             yield Static("enter to apply, escape to cancel", id="prompt-note")
 
     def on_mount(self) -> None:

@@ -21,6 +21,13 @@ KEYS = (
     ("tab", "focus the next agent (the inspector follows it)"),
     ("arrows, click", "move the cursor over the focused grid"),
     ("r", "reset: fresh Q tables, the same seed"),
+    ("s", "settings of the focused agent: enter applies them from its next step (keeping "
+          "what it learned), Restart starts it afresh, escape cancels"),
+    ("a  x", "add an agent (four at most) / remove the focused one (asks first)"),
+    ("ctrl+s", "save the whole lab to NAME-TIME.npz here (tabrl-tui --load FILE resumes it)"),
+    ("c  p", "export the curves as CSV / the screen as SVG, under a timestamped name here"),
+    ("ctrl+p", "command palette: every action by name, another env, a preset, the seed, "
+               "open a lab file"),
     ("?  escape", "open / close this help"),
     ("q", "quit"),
 )

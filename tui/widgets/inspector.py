@@ -7,5 +7,5 @@ from tui.widgets.textbox import TextBox
 
 class Inspector(TextBox):
     DEFAULT_CSS = """
-    Inspector { height: auto; max-height: 6; border: round $secondary; padding: 0 1; }
+    Inspector { height: auto; max-height: 7; border: round $secondary; padding: 0 1; }
     """
