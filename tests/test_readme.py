@@ -52,3 +52,22 @@ def test_readme_scenario_example_opens_and_every_preset_is_listed(tmp_path: Path
     draft = from_mapping(tomllib.loads(fragment), "README")
     assert draft.measures == [Measure("interim", 1000, 100)]
     assert draft.get("alpha") == [0.1, 0.5, 1.0]
+
+
+def test_readme_lab_file_example_reads_a_saved_lab(tmp_path: Path, monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    from tui import labfile
+    from tui.config import ExperimentConfig
+    from tui.simulation import Simulation
+
+    sim = Simulation(ExperimentConfig())
+    sim.fast_forward(20)
+    labfile.save(sim, tmp_path / "lab.npz")
+    blocks = re.findall(r"```python\n(.*?)```", README.read_text(), re.S)
+    code = next(b for b in blocks if "allow_pickle=False" in b)
+    monkeypatch.chdir(tmp_path)
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        exec(compile(code, "README.md", "exec"), {})
+    lines = out.getvalue().strip().splitlines()
+    assert lines[-1] == "20 episodes"
+    assert len(lines) == 5  # the 4 x 12 grid of max Q, then the count
