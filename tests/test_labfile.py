@@ -214,3 +214,21 @@ def test_q_table_file_opens_a_run(tmp_path: Path) -> None:
     np.testing.assert_array_equal(opened.lanes[1].agent.Q2, q[2] + 1)  # type: ignore[attr-defined]
     with pytest.raises(LabFileError, match="--run: 3 is not a run of .* runs 0 to 2"):
         labfile.load(path, run=3)
+
+
+def test_shared_settings_and_own_envs_survive_the_file(tmp_path: Path) -> None:
+    from tui.config import AgentSettings
+
+    config = ExperimentConfig(
+        env="cliff", seed=3, shared=AgentSettings(alpha=0.1, schedule="linear", rate=0.01),
+        agents=(AgentSpec("q-learning"),
+                AgentSpec("sarsa", {"env": "frozenlake"}, {"is_slippery": False})))
+    run = Simulation(config)
+    run.step(50)
+    resumed, _ = labfile.load(labfile.save(run, tmp_path / "lab.npz"))
+    assert [lane.spec for lane in resumed.lanes] == [lane.spec for lane in run.lanes]
+    assert resumed.lanes[0].agent.alpha == 0.1
+    assert resumed.lanes[1].env.spec.id == "FrozenLake-v1"  # type: ignore[attr-defined]
+    run.step(100)
+    resumed.step(100)
+    _same(run, resumed)

@@ -467,10 +467,17 @@ class TabrlApp(App[None]):
 
     # -- changing the lab --------------------------------------------------------------
     def _hold(self) -> None:
-        """Stop running and take the simulation back (before changing it)."""
+        """Stop running and take the simulation back (before changing it); a dialog that
+        closes calls :meth:`_resume` to run on if it was running (fast-forward stays off)."""
+        self._was_running = self.running and not self.fast
         self.fast = False
         self.running = False
         self._stop_fast()
+
+    def _resume(self) -> None:
+        if getattr(self, "_was_running", False):
+            self._was_running = False
+            self.running = True
 
     async def _rebuild_panels(self, focus: int | None = None) -> None:
         """New panels for the lanes as they are now (an agent added, removed, restarted,
@@ -498,6 +505,12 @@ class TabrlApp(App[None]):
                          lambda result: self._settings_done(index, result))
 
     async def _settings_done(self, index: int, result: SettingsResult | None) -> None:
+        try:
+            await self._apply_settings(index, result)
+        finally:
+            self._resume()
+
+    async def _apply_settings(self, index: int, result: SettingsResult | None) -> None:
         if result is None:
             return
         if result.action == "add":
@@ -543,11 +556,13 @@ class TabrlApp(App[None]):
 
     async def _remove_done(self, index: int, yes: bool) -> None:
         if not yes:
+            self._resume()
             return
         label = self.simulation.lanes[index].label
         self.simulation.remove_agent(index)
         await self._rebuild_panels()
         self.notify(f"removed {label}")
+        self._resume()
 
     async def switch_env(self, name: str) -> None:
         """Every agent on env ``name`` (they restart there)."""

@@ -59,12 +59,14 @@ class LabFileError(ValueError):
 # -- writing ------------------------------------------------------------------------------
 def scenario_text(simulation: Simulation, speed: int | None = None) -> str:
     """The lab's experiment as a scenario file (it opens the same agents afresh)."""
-    return scenario_of(simulation.config, speed)
+    return scenario_of(simulation.current_config(), speed)
 
 
 def scenario_of(config: ExperimentConfig, speed: int | None = None) -> str:
     """``config`` as a scenario file."""
     draft = scenario.Draft(env_args=dict(config.env_kwargs), agents=list(config.agents))
+    for key, value in config.shared.by_key().items():
+        draft.set(key, [value], "lab")
     draft.set("env", [config.env], "lab")
     draft.set("seed", config.seed, "lab")
     if speed is not None:

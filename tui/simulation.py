@@ -305,10 +305,15 @@ class Simulation:
             " + ".join(distinct) if len(distinct) == 2 else f"{len(distinct)} envs"
 
     # -- changing the experiment while it runs ---------------------------------------
-    def _sync_config(self) -> None:
-        """The config names every lane as it is now (the lab file's scenario)."""
-        self.config = replace(self.config, agents=tuple(
+    def current_config(self) -> ExperimentConfig:
+        """The experiment as it is now: every lane's agent with all its settings and its
+        label (what the lab file's scenario holds)."""
+        return replace(self.config, agents=tuple(
             agent_spec(lane.spec, self.config) for lane in self.lanes))
+
+    def _sync_config(self) -> None:
+        """The config names every lane as it is now."""
+        self.config = self.current_config()
         self._slots = [lane.slot for lane in self.lanes]
         for i, lane in enumerate(self.lanes):
             lane.index = i

@@ -298,3 +298,17 @@ async def test_a_new_gamma_recomputes_the_optimal_overlay() -> None:
         # 13 steps of -1 at gamma 0.9: -(1 - 0.9**13) / (1 - 0.9)
         assert after is not None
         assert after[36].max() == pytest.approx(-(1 - 0.9 ** 13) / 0.1, abs=1e-6)
+
+
+async def test_a_running_lab_pauses_for_the_dialog_and_runs_on_after_it() -> None:
+    app = make_app()
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.press("space")
+        assert app.running
+        await pilot.press("s")
+        assert not app.running  # nothing moves under the form
+        steps = app.simulation.total_steps
+        await pilot.pause(0.3)
+        assert app.simulation.total_steps == steps
+        await pilot.press("escape")
+        assert app.running
