@@ -161,6 +161,17 @@ def _values(double: bool, q1: np.ndarray, q2: np.ndarray, s: int, both: np.ndarr
     return both
 
 
+@njit(inline="always")
+def _layer(model: Any, phase: int) -> tuple[Any, ...]:
+    """The model's layer ``phase`` (a map's grid between two timed changes), as the arrays
+    the loop samples from."""
+    std = model.reward_std[phase if model.noisy else 0]
+    return (unowned(model.start_states[phase]), unowned(model.start_cum[phase]),
+            model.n_starts[phase], unowned(model.cum[phase]), unowned(model.n_outcomes[phase]),
+            unowned(model.next_states[phase]), unowned(model.rewards[phase]), unowned(std),
+            unowned(model.terminals[phase]))
+
+
 #: the algorithm and strategy of a kernel: constants in each compiled copy (see kernel())
 ALGORITHM = Q_LEARNING
 KIND = EPSILON_GREEDY
@@ -184,16 +195,17 @@ def _run_one(run: int, model: Any, settings: Any, tables: Any, work: Any, out: A
     track = kind == UCB or settings.track_counts
     valid = unowned(model.valid)
     n_valid = unowned(model.n_valid)
-    starts = unowned(model.start_states)
-    start_cum = unowned(model.start_cum)
-    cum = unowned(model.cum)
-    n_outcomes = unowned(model.n_outcomes)
-    next_states = unowned(model.next_states)
-    rewards = unowned(model.rewards)
     noisy = model.noisy
-    reward_std = unowned(model.reward_std)
-    terminals = unowned(model.terminals)
     goal = unowned(model.goal)
+    # the model's layer now: a map's timed changes switch layers on the env's step clock
+    change_at = unowned(model.change_at)
+    clock = settings.clock
+    phase = 0
+    while change_at[phase] >= 0 and change_at[phase] <= clock:
+        phase += 1
+    following = change_at[phase]
+    (starts, start_cum, n_starts, cum, n_outcomes, next_states, rewards, reward_std,
+     terminals) = _layer(model, phase)
     params = unowned(settings.params)
     q1 = unowned(tables.q1[run])
     q2 = unowned(tables.q2[run]) if double else q1
@@ -221,7 +233,12 @@ def _run_one(run: int, model: Any, settings: Any, tables: Any, work: Any, out: A
             stopped = True
             break
         param = params[episode]
-        s = starts[sample_index(start_cum, starts.shape[0], env)]
+        if clock == following:  # a timed change, due as the episode starts
+            phase += 1
+            following = change_at[phase]
+            (starts, start_cum, n_starts, cum, n_outcomes, next_states, rewards, reward_std,
+             terminals) = _layer(model, phase)
+        s = starts[sample_index(start_cum, n_starts, env)]
         total += 1
         a = _act(kind, _values(double, q1, q2, s, both), counts[s], valid[s], n_valid[s],
                  param, c, total, scratch, agent)
@@ -232,6 +249,12 @@ def _run_one(run: int, model: Any, settings: Any, tables: Any, work: Any, out: A
         head = 0
         pending = 0
         while True:
+            if clock == following:  # a timed change: the new layer from this step on
+                phase += 1
+                following = change_at[phase]
+                (starts, start_cum, n_starts, cum, n_outcomes, next_states, rewards,
+                 reward_std, terminals) = _layer(model, phase)
+            clock += 1
             s2, r, term = _outcome(cum, n_outcomes, next_states, rewards, noisy, reward_std,
                                    terminals, s, a, env)
             t += 1
@@ -336,7 +359,7 @@ def _run_one(run: int, model: Any, settings: Any, tables: Any, work: Any, out: A
     # the greedy policy's return after training
     acc = 0.0
     for _ in range(0 if stopped else settings.eval_episodes):
-        s = starts[sample_index(start_cum, starts.shape[0], env)]
+        s = starts[sample_index(start_cum, n_starts, env)]
         g = 0.0
         for _t in range(settings.eval_limit):
             a = greedy(_values(double, q1, q2, s, both), valid[s], n_valid[s], agent)

@@ -115,17 +115,20 @@ def _template(agent: TDAgent | str, n_states: int, n_actions: int,
 
 
 class Model(NamedTuple):
-    """The env, as the kernel samples it."""
+    """The env, as the kernel samples it: one layer per phase (a map's timed changes; one
+    layer for every other env), the kernel switching layers on the env's step clock."""
 
-    cum: np.ndarray  # (S, A, K) cumulative outcome probabilities, the last real one 1
-    next_states: np.ndarray  # (S, A, K) int64
-    rewards: np.ndarray  # (S, A, K) float (the means where rewards are Gaussian)
-    reward_std: np.ndarray  # (S, A, K) float, or (1, 1, 1) when not noisy
+    cum: np.ndarray  # (P, S, A, K) cumulative outcome probabilities, the last real one 1
+    next_states: np.ndarray  # (P, S, A, K) int64
+    rewards: np.ndarray  # (P, S, A, K) float (the means where rewards are Gaussian)
+    reward_std: np.ndarray  # (P, S, A, K) float, or (1, 1, 1, 1) when not noisy
     noisy: bool
-    terminals: np.ndarray  # (S, A, K) bool
-    n_outcomes: np.ndarray  # (S, A) int64
-    start_states: np.ndarray  # (N,) int64
-    start_cum: np.ndarray  # (N,) cumulative start probabilities
+    terminals: np.ndarray  # (P, S, A, K) bool
+    n_outcomes: np.ndarray  # (P, S, A) int64
+    start_states: np.ndarray  # (P, N) int64
+    start_cum: np.ndarray  # (P, N) cumulative start probabilities
+    n_starts: np.ndarray  # (P,) int64: how many of the N are real
+    change_at: np.ndarray  # (P,) int64: the clock at which layer p + 1 begins; -1 at the end
     valid: np.ndarray  # (S, A) int64: the valid actions of s first, n_valid[s] of them
     n_valid: np.ndarray  # (S,) int64
     goal: np.ndarray  # (S,) bool: terminations that count as successes
@@ -147,6 +150,7 @@ class Settings(NamedTuple):
     track_counts: bool  # keep the action counts (UCB, or an agent to write back)
     eval_episodes: int
     eval_limit: int
+    clock: int  # the env's steps so far, on which a map's timed changes come
 
 
 class Tables(NamedTuple):
@@ -243,6 +247,7 @@ def run_batch(
     return_q: bool = False,
     chunk_runs: int | None = None,
     progress: Callable[[int], None] | None = None,
+    clock: int | None = None,
     **params: Any,
 ) -> BatchResult:
     """Run ``runs`` independent copies of ``agent`` for ``episodes`` episodes each.
@@ -252,7 +257,8 @@ def run_batch(
     :func:`agents.make_agent` with ``params``. Run r learns as ``agents.train(env, agent,
     episodes, seed=run_seed(seed, r))`` would. ``goal_states`` (bool per state) says which
     terminations count as successes. ``progress`` is called with the number of runs
-    finished after each chunk of ``chunk_runs`` runs.
+    finished after each chunk of ``chunk_runs`` runs. ``clock``: the env's steps so far,
+    for a map's timed changes (default: the model's ``steps_taken``, 0 for a fresh env).
     """
     runs = check_int("runs", runs, 1)
     model = _model_of(env_or_model)
@@ -261,7 +267,7 @@ def run_batch(
     result = _run(model, template, tables, episodes=episodes, first_episode=0,
                   max_steps=max_steps, use_action_mask=use_action_mask, goal_states=goal_states,
                   eval_episodes=eval_episodes, write_back=False, chunk_runs=chunk_runs,
-                  progress=progress)
+                  progress=progress, clock=clock)
     if return_q:
         double = isinstance(template, DoubleQLearningAgent)
         q = (tables.q1 + tables.q2) / 2.0 if double else tables.q1
@@ -280,6 +286,7 @@ def advance(
     max_steps: int | None = None,
     use_action_mask: bool = True,
     record_last: bool = False,
+    clock: int | None = None,
 ) -> BatchResult:
     """Train ``agent`` itself for ``episodes`` more episodes at compiled speed.
 
@@ -289,24 +296,29 @@ def advance(
     env's outcomes are drawn from a stream seeded by ``seed``. ``record_last`` runs the
     last episode through the reference loop instead (the same rules, the same two streams
     handed over: the same numbers), leaving its UpdateRecords in ``agent.last_updates``.
+    ``clock``: the env's steps so far (a map's timed changes; see :func:`run_batch`).
     """
     model = _model_of(env_or_model)
     env_state = sfc64_state(split_seed(seed)[0])
+    start = int(getattr(model, "steps_taken", 0) if clock is None else clock)
     if record_last:
-        return _advance_recording(model, agent, episodes, env_state, max_steps, use_action_mask)
-    return _advance(model, agent, episodes, env_state, max_steps, use_action_mask)[0]
+        return _advance_recording(model, agent, episodes, env_state, max_steps, use_action_mask,
+                                  start)
+    return _advance(model, agent, episodes, env_state, max_steps, use_action_mask, start)[0]
 
 
 def _advance_recording(model: Any, agent: TDAgent, episodes: int, env_state: np.ndarray,
-                       max_steps: int | None, use_action_mask: bool) -> BatchResult:
+                       max_steps: int | None, use_action_mask: bool,
+                       clock: int) -> BatchResult:
     from agents.rng import RandomStream
     from agents.training import EnvTable, _run_table
 
     parts = []
     if episodes > 1:
         first, env_state = _advance(model, agent, episodes - 1, env_state, max_steps,
-                                    use_action_mask)
+                                    use_action_mask, clock)
         parts.append(first)
+        clock += first.updates
     env_stream = RandomStream(0)
     env_stream.resume(env_state)
     returns, lengths = np.zeros(1), np.zeros(1, dtype=np.int64)
@@ -316,7 +328,7 @@ def _advance_recording(model: Any, agent: TDAgent, episodes: int, env_state: np.
         table = _cached(("table", use_action_mask), model, None,
                         lambda: EnvTable.of(model, use_action_mask))
         _run_table(table, agent, returns, lengths, max_steps,
-                   env_stream, record_last=True)
+                   env_stream, record_last=True, clock=clock)
     finally:
         agent.record_updates = recording
     elapsed = time.perf_counter() - started
@@ -328,7 +340,8 @@ def _advance_recording(model: Any, agent: TDAgent, episodes: int, env_state: np.
 
 
 def _advance(model: Any, agent: TDAgent, episodes: int, env_state: np.ndarray,
-             max_steps: int | None, use_action_mask: bool) -> tuple[BatchResult, np.ndarray]:
+             max_steps: int | None, use_action_mask: bool,
+             clock: int = 0) -> tuple[BatchResult, np.ndarray]:
     double = isinstance(agent, DoubleQLearningAgent)
     tables = Tables(
         (agent.Q1 if double else agent.Q)[None].copy(),  # type: ignore[attr-defined]
@@ -341,7 +354,7 @@ def _advance(model: Any, agent: TDAgent, episodes: int, env_state: np.ndarray,
     )
     result = _run(model, agent, tables, episodes=episodes, first_episode=agent._schedule_t,
                   max_steps=max_steps, use_action_mask=use_action_mask, goal_states=None,
-                  eval_episodes=0, write_back=True)
+                  eval_episodes=0, write_back=True, clock=clock)
     if double:
         agent.Q1[...] = tables.q1[0]  # type: ignore[attr-defined]
         agent.Q2[...] = tables.q2[0]  # type: ignore[attr-defined]
@@ -377,9 +390,35 @@ def _cached(key: tuple[Any, ...], model: Any, goal_states: Any, build: Callable[
 
 def model_arrays(model: Any, *, use_action_mask: bool = True,
                  goal_states: np.ndarray | None = None) -> Model:
-    """The kernel's view of a transition model."""
+    """The kernel's view of a transition model (and of its timed changes, one layer each)."""
     n_states, n_actions = model.n_states, model.n_actions
-    cum, start_states, start_cum = cumulative(model)
+    phases = [model] + [later for _, later in getattr(model, "changes", ())]
+    k = max(m.probs.shape[2] for m in phases)
+    starts = [cumulative(m) for m in phases]
+    n = max(len(st) for _, st, _ in starts)
+    shape = (len(phases), n_states, n_actions, k)
+    cum, rewards = np.ones(shape), np.zeros(shape)
+    next_states, terminals = np.zeros(shape, dtype=np.int64), np.zeros(shape, dtype=bool)
+    noisy = model.reward_std is not None
+    std = np.zeros(shape if noisy else (1, 1, 1, 1))
+    n_outcomes = np.zeros(shape[:3], dtype=np.int64)
+    start_states = np.zeros((len(phases), n), dtype=np.int64)
+    start_cum = np.ones((len(phases), n))
+    n_starts = np.zeros(len(phases), dtype=np.int64)
+    for p, (m, (layer_cum, st, sc)) in enumerate(zip(phases, starts, strict=True)):
+        kk = m.probs.shape[2]
+        cum[p, :, :, :kk] = layer_cum
+        next_states[p, :, :, :kk] = m.next_states
+        next_states[p, :, :, kk:] = m.next_states[:, :, -1:]  # padding: the last real one
+        rewards[p, :, :, :kk] = m.rewards
+        terminals[p, :, :, :kk] = m.terminals
+        if noisy and m.reward_std is not None:
+            std[p, :, :, :kk] = m.reward_std
+        n_outcomes[p] = m.n_outcomes
+        start_states[p, : len(st)] = st
+        start_cum[p, : len(sc)] = sc
+        n_starts[p] = len(st)
+    change_at = np.array([at for at, _ in getattr(model, "changes", ())] + [-1], dtype=np.int64)
     mask = np.ones((n_states, n_actions), dtype=bool)
     if use_action_mask:
         mask = np.asarray(model.action_mask, dtype=bool).copy()
@@ -389,23 +428,19 @@ def model_arrays(model: Any, *, use_action_mask: bool = True,
     for s in range(n_states):
         actions = np.flatnonzero(mask[s])
         valid[s, : len(actions)] = actions
-    noisy = model.reward_std is not None
     goal = np.zeros(n_states, dtype=bool) if goal_states is None else np.asarray(
         goal_states, dtype=bool)
     c = np.ascontiguousarray  # the kernel reads every array as C-contiguous memory
-    return Model(
-        c(cum), c(model.next_states, dtype=np.int64), c(model.rewards, dtype=float),
-        c(model.reward_std, dtype=float) if noisy else np.zeros((1, 1, 1)), noisy,
-        c(model.terminals, dtype=bool), c(model.n_outcomes, dtype=np.int64), c(start_states),
-        c(start_cum), c(valid), c(n_valid), c(goal),
-    )
+    return Model(c(cum), c(next_states), c(rewards), c(std), noisy, c(terminals),
+                 c(n_outcomes), c(start_states), c(start_cum), n_starts, change_at, c(valid),
+                 c(n_valid), c(goal))
 
 
 def _run(
     model: Any, template: TDAgent, tables: Tables, *, episodes: int, first_episode: int,
     max_steps: int | None, use_action_mask: bool, goal_states: np.ndarray | None,
     eval_episodes: int | None, write_back: bool, chunk_runs: int | None = None,
-    progress: Callable[[int], None] | None = None,
+    progress: Callable[[int], None] | None = None, clock: int | None = None,
 ) -> BatchResult:
     episodes = check_int("episodes", episodes, 1)
     if max_steps is not None:
@@ -425,8 +460,8 @@ def _run(
     limits = [x for x in (model.time_limit, max_steps) if x is not None]
     limit = min(limits) if limits else -1
     if eval_episodes is None:
-        stochastic = bool((model.n_outcomes > 1).any()) or arrays.noisy \
-            or len(arrays.start_states) > 1
+        stochastic = bool((arrays.n_outcomes > 1).any()) or arrays.noisy \
+            or bool((arrays.n_starts > 1).any())
         eval_episodes = 20 if stochastic else 1
     schedule = template.schedule
     settings = Settings(
@@ -438,6 +473,7 @@ def _run(
         params=np.array([schedule.value(first_episode + t) for t in range(episodes)], dtype=float),
         counting=template.alpha == "adaptive" or write_back, track_counts=write_back,
         eval_episodes=int(eval_episodes), eval_limit=int(limit if limit > 0 else _NO_LIMIT_EVAL),
+        clock=int(getattr(model, "steps_taken", 0) if clock is None else clock),
     )
     runs = tables.q1.shape[0]
     out = Outputs(np.zeros((runs, episodes)), np.zeros((runs, episodes), dtype=np.int64),

@@ -101,13 +101,33 @@ _TABLES: weakref.WeakKeyDictionary[Any, dict[bool, Any]] = weakref.WeakKeyDictio
 def _table(env: Any, use_action_mask: bool) -> Any:
     """(P with cumulative probabilities, start distribution, valid lists, time limit) or None.
 
-    Built once per env (and mask setting): the app trains in many short calls."""
-    if not _plain_wrappers(env) or not isinstance(getattr(env.unwrapped, "P", None), dict):
+    Built once per env (and mask setting) and P: the app trains in many short calls, and a
+    map's P changes when it is drawn on or a timed change comes."""
+    table = getattr(env.unwrapped, "P", None)
+    if not _plain_wrappers(env) or not isinstance(table, dict):
         return None
     cache = _TABLES.setdefault(env, {})
-    if use_action_mask not in cache:
-        cache[use_action_mask] = _build_table(env, use_action_mask)
-    return cache[use_action_mask]
+    built = cache.get(use_action_mask)
+    if built is None or built[0] is not table:
+        cache[use_action_mask] = (table, _build_table(env, use_action_mask))
+    return cache[use_action_mask][1]
+
+
+def env_clock(env: Any) -> int:
+    """The steps a map env has taken (its timed changes run on this clock; 0 elsewhere),
+    with the changes due by now applied."""
+    sync = getattr(env.unwrapped, "sync", None)
+    if sync is None:
+        return 0
+    sync()
+    return int(env.unwrapped.total_steps)
+
+
+def tick_clock(env: Any, steps: int) -> None:
+    """Tell a map env that ``steps`` more steps were taken through its table."""
+    if hasattr(env.unwrapped, "sync"):
+        env.unwrapped.total_steps += steps
+        env.unwrapped.sync()
 
 
 def _build_table(env: Any, use_action_mask: bool) -> Any:
@@ -153,6 +173,8 @@ class EnvTable:
     valid: list[list[int] | None]
     """[s]: the valid actions where the env masks some, else None (every action)"""
     time_limit: int | None
+    changes: tuple[tuple[int, EnvTable], ...] = ()
+    """a map's timed changes: (at-step, the table from then on), on the env's step clock"""
 
     @classmethod
     def of(cls, model: Any, use_action_mask: bool) -> EnvTable:
@@ -160,12 +182,14 @@ class EnvTable:
         valid: list[list[int] | None] = [None] * model.n_states
         if use_action_mask and not model.action_mask.all():
             valid = [np.flatnonzero(m).tolist() or None for m in model.action_mask]
+        changes = tuple((at, cls.of(later, use_action_mask))
+                        for at, later in getattr(model, "changes", ()))
         return cls(
             cum.tolist(), model.n_outcomes.tolist(), model.next_states.tolist(),
             model.rewards.astype(float).tolist(),
             None if model.reward_std is None else model.reward_std.tolist(),
             model.terminals.astype(bool).tolist(), starts.tolist(), start_cum.tolist(), valid,
-            model.time_limit,
+            model.time_limit, changes,
         )
 
 
@@ -197,10 +221,12 @@ def train(
     recording, agent.record_updates = agent.record_updates, False
     started = time.perf_counter()
     try:
+        clock = env_clock(env)  # (a map applies its due changes first)
         table = _table(env, use_action_mask)
         if table is not None:
             _run_table(table, agent, returns, lengths, max_steps, RandomStream(env_seed),
-                       record_last)
+                       record_last, clock=clock)
+            tick_clock(env, int(lengths.sum()))
         else:
             _run_env(env, agent, returns, lengths, max_steps, env_seed, use_action_mask,
                      record_last)
@@ -211,27 +237,43 @@ def train(
 
 def _run_table(
     table: EnvTable, agent: TDAgent, returns: np.ndarray, lengths: np.ndarray,
-    max_steps: int | None, rng: RandomStream, record_last: bool = False,
-) -> None:
+    max_steps: int | None, rng: RandomStream, record_last: bool = False, clock: int = 0,
+) -> int:
     """The env sampled from its table with ``rng``: the batch engine's episode loop, in
     Python. ``record_last`` keeps the UpdateRecords of the last episode in
-    ``agent.last_updates`` (the app shows the last one after a fast-forward)."""
+    ``agent.last_updates`` (the app shows the last one after a fast-forward). ``clock``:
+    the env's steps so far, on which a map's timed changes come (as the engine counts
+    them: a change at step n applies from the n+1-th step on). Returns the clock after."""
     limits = [x for x in (table.time_limit, max_steps) if x is not None]
     limit = min(limits) if limits else -1
     all_actions = agent._all_actions
     valid = [v if v is not None else all_actions for v in table.valid]
-    cum, n_outcomes, next_states = table.cum, table.n_outcomes, table.next_states
-    rewards, terminals, spread = table.rewards, table.terminals, table.reward_std
-    starts, start_cum = table.starts, table.start_cum
+    phases = [table] + [later for _, later in table.changes]
+    change_at = [at for at, _ in table.changes]
+    phase = sum(1 for at in change_at if at <= clock)
+    following = change_at[phase] if phase < len(change_at) else -1
+    cum, n_outcomes, next_states, rewards, terminals, spread, starts, start_cum = \
+        _phase(phases[phase])
     sample = rules.sample_index
     begin, step = agent._begin, agent._step
     for episode in range(len(returns)):
         if record_last and episode == len(returns) - 1:
             agent.record_updates, agent.last_updates = True, []
+        if clock == following:  # a timed change, due as the episode starts
+            phase += 1
+            following = change_at[phase] if phase < len(change_at) else -1
+            cum, n_outcomes, next_states, rewards, terminals, spread, starts, start_cum = \
+                _phase(phases[phase])
         s = starts[sample(start_cum, len(starts), rng)]
         a: int | None = begin(s, valid[s])
         total, t = 0.0, 0
         while a is not None:
+            if clock == following:  # a timed change: the new grid from this step on
+                phase += 1
+                following = change_at[phase] if phase < len(change_at) else -1
+                cum, n_outcomes, next_states, rewards, terminals, spread, starts, start_cum = \
+                    _phase(phases[phase])
+            clock += 1
             k = sample(cum[s][a], n_outcomes[s][a], rng)
             r = rewards[s][a][k]
             if spread is not None and spread[s][a][k] > 0.0:
@@ -243,6 +285,12 @@ def _run_table(
             a = step(r, s, term, t == limit, valid[s])
         returns[episode] = total
         lengths[episode] = t
+    return clock
+
+
+def _phase(table: EnvTable) -> tuple[Any, ...]:
+    return (table.cum, table.n_outcomes, table.next_states, table.rewards, table.terminals,
+            table.reward_std, table.starts, table.start_cum)
 
 
 def _run_env(

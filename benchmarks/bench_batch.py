@@ -145,13 +145,13 @@ def floor_loop(runs: int, episodes: int, seed: int) -> tuple[float, float]:
     last bit (checked)."""
     model = envs.transition_model(envs.make("cliff"))
     m = model_arrays(model)
-    assert (model.n_outcomes == 1).all() and len(m.start_states) == 1 and model.time_limit is None
+    assert (model.n_outcomes == 1).all() and m.n_starts[0] == 1 and model.time_limit is None
     q = np.zeros((runs, model.n_states, model.n_actions))
     streams, _ = run_streams(seed, runs)
     lengths = np.zeros((runs, episodes), dtype=np.int64)
     started = time.perf_counter()
-    _floor(m.next_states, m.rewards, m.terminals, int(m.start_states[0]), q, streams, lengths,
-           episodes, ALPHA, GAMMA, EPSILON)
+    _floor(m.next_states[0], m.rewards[0], m.terminals[0], int(m.start_states[0, 0]), q, streams,
+           lengths, episodes, ALPHA, GAMMA, EPSILON)
     floor = lengths.sum() / (time.perf_counter() - started)
     engine = run_batch(model, "q-learning", runs=runs, episodes=episodes, seed=seed,
                        alpha=ALPHA, gamma=GAMMA, epsilon=EPSILON)

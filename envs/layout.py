@@ -12,7 +12,8 @@ import gymnasium as gym
 import numpy as np
 
 # cell kinds
-OPEN, START, GOAL, HOLE, CLIFF, DEPOT = "open", "start", "goal", "hole", "cliff", "depot"
+OPEN, START, GOAL, HOLE, CLIFF, DEPOT, WALL = (
+    "open", "start", "goal", "hole", "cliff", "depot", "wall")
 
 ARROWS = {(-1, 0): "↑", (0, 1): "→", (1, 0): "↓", (0, -1): "←",
           (-1, 1): "↗", (1, 1): "↘", (1, -1): "↙", (-1, -1): "↖", (0, 0): "·"}
@@ -150,6 +151,7 @@ def layout(env: gym.Env) -> Layout:
     from gymnasium.envs.toy_text.frozen_lake import FrozenLakeEnv
     from gymnasium.envs.toy_text.taxi import TaxiEnv
 
+    from envs.gridmap import CELLS, GridMapEnv
     from envs.maxbias import MaximizationBiasEnv
     from envs.windy import WindyGridworldEnv
 
@@ -176,6 +178,14 @@ def layout(env: gym.Env) -> Layout:
         glyphs, names = _moves_glyphs(CLIFF_MOVES)
         return Layout("Cliff Walking", n_states, n_actions, rows, cols, tuple(cells), glyphs,
                       names, CLIFF_MOVES, slippery=_stochastic(u))
+    if isinstance(u, GridMapEnv):
+        world = u.current
+        kinds_of = tuple(CELLS[ch] for row in world.grid for ch in row)
+        glyphs, names = _moves_glyphs(u.moves)
+        return Layout(world.name, n_states, n_actions, world.rows, world.cols, kinds_of, glyphs,
+                      names, u.moves, wind=world.wind or None,
+                      stochastic_wind=world.stochastic_wind,
+                      slippery=world.slip > 0 or world.stochastic_wind)
     if isinstance(u, WindyGridworldEnv):
         rows, cols = u.shape
         cells = [OPEN] * (rows * cols)

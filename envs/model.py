@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -33,6 +34,11 @@ class TransitionModel:
     the means); None where every reward is the number in ``rewards``"""
     note: str = ""
     """what P leaves out, where the env is not fully described by it"""
+    changes: tuple[tuple[int, TransitionModel], ...] = ()
+    """timed changes still to come (a map's [[change]] tables): after ``at`` steps taken in
+    the env (counted across episodes), the dynamics are those of that model"""
+    steps_taken: int = 0
+    """the env's step count when this model was read (the clock ``changes`` run on)"""
 
     @property
     def n_states(self) -> int:
@@ -78,9 +84,34 @@ def _reward_std(unwrapped: gym.Env, shape: tuple[int, int, int]) -> tuple[np.nda
 
 
 def transition_model(env: gym.Env) -> TransitionModel:
-    """The dense model of ``env`` built from its ``P`` table; ValueError where it has none."""
+    """The dense model of ``env`` built from its ``P`` table; ValueError where it has none.
+    For a map with timed changes, the model as it is now, with the changes to come."""
+    from dataclasses import replace
+
+    from envs.gridmap import GridMapEnv, timed_models
+
     unwrapped = env.unwrapped
-    table = getattr(unwrapped, "P", None)
+    model = _model(env, getattr(unwrapped, "P", None))
+    if isinstance(unwrapped, GridMapEnv):
+        starts = [_start_of(unwrapped, at) for at, _ in timed_models(env)]
+        changes = tuple((at, replace(_model(env, table), start=start))
+                        for (at, table), start in zip(timed_models(env), starts, strict=True))
+        model = replace(model, changes=changes, steps_taken=unwrapped.total_steps)
+    return model
+
+
+def _start_of(env: Any, at: int) -> np.ndarray:
+    """The start distribution of the map env's grid after its change at ``at``."""
+    for step, grid in env.world.changes:
+        if step == at:
+            cells = "".join(grid)
+            start = np.array([ch == "S" for ch in cells], dtype=float)
+            return start / start.sum()
+    raise ValueError(f"no change at {at}")
+
+
+def _model(env: gym.Env, table: Any) -> TransitionModel:
+    unwrapped = env.unwrapped
     if not isinstance(table, dict):
         name = env.spec.id if env.spec else type(unwrapped).__name__
         raise ValueError(f"{name} has no transition table P; it cannot be planned over")

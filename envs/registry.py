@@ -11,6 +11,14 @@ from gymnasium import spaces
 
 WINDY_ID = "tabrl/WindyGridworld-v0"
 MAXBIAS_ID = "tabrl/MaximizationBias-v0"
+GRIDMAP_ID = "tabrl/GridMap-v0"
+
+#: the maps shipped with envs (envs/maps/NAME.toml), opened by name like any env
+MAPS = {
+    "dyna-maze": "the Dyna maze 6x9, Figure 8.2: reward 1 at the goal, 0 otherwise",
+    "blocking-maze": "the blocking maze, Figure 8.4: the gap in the wall moves after 1000 steps",
+    "shortcut-maze": "the shortcut maze, Figure 8.5: a shortcut opens after 3000 steps",
+}
 
 
 @dataclass(frozen=True)
@@ -52,11 +60,29 @@ class EnvRenamedWarning(UserWarning):
 
 def available() -> dict[str, str]:
     """The short names with a one-line description each."""
-    return {name: spec.description for name, spec in ENVS.items()}
+    return {**{name: spec.description for name, spec in ENVS.items()}, **MAPS}
 
 
 def _valid_names() -> str:
-    return ", ".join(ENVS) + ", or any registered gymnasium id with Discrete spaces"
+    return ", ".join([*ENVS, *MAPS]) + ", map:PATH (a map file), or any registered " \
+        "gymnasium id with Discrete spaces"
+
+
+def _make_map(name: str, **kwargs: Any) -> gym.Env:
+    """A map env from a built-in map's name or ``map:PATH`` (MapError, a ValueError
+    naming the file, line and column, for a bad map)."""
+    from envs.gridmap import map_path, read
+
+    target = name if name.lower() in MAPS else name[len("map:"):]
+    if not target:
+        raise UnknownEnvError("map: needs a path, as in map:maze.toml")
+    world, text = read(target.lower() if name.lower() in MAPS else target)
+    unknown = set(kwargs) - {"render_mode"}
+    if unknown:
+        raise UnknownEnvError(f"bad arguments for {name!r}: a map takes its settings from its "
+                              f"file, not {', '.join(sorted(unknown))}")
+    return gym.make(GRIDMAP_ID, map_text=text, source=str(map_path(target)),
+                    max_episode_steps=world.time_limit, **kwargs)
 
 
 def make(name: str, **kwargs: Any) -> gym.Env:
@@ -65,6 +91,8 @@ def make(name: str, **kwargs: Any) -> gym.Env:
 
     if not isinstance(name, str) or not name:
         raise UnknownEnvError(f"env name must be a non-empty string; valid: {_valid_names()}")
+    if name.lower() in MAPS or name.startswith("map:"):
+        return _make_map(name, **kwargs)
     spec = ENVS.get(name.lower())
     if spec is not None:
         gym_id, params = spec.gym_id, {**spec.kwargs, **kwargs}

@@ -38,7 +38,8 @@ def test_readme_scenario_example_opens_and_every_preset_is_listed(tmp_path: Path
     from tui.scenario import PRESETS
 
     text = README.read_text()
-    block, fragment = re.findall(r"```toml\n(.*?)```", text, re.S)
+    block, fragment = [b for b in re.findall(r"```toml\n(.*?)```", text, re.S)
+                       if "grid =" not in b]
     path = tmp_path / "readme.toml"
     path.write_text(block)
     config, _ = app_config(build_parser().parse_args(["--scenario", str(path)]))
@@ -71,3 +72,19 @@ def test_readme_lab_file_example_reads_a_saved_lab(tmp_path: Path, monkeypatch) 
     lines = out.getvalue().strip().splitlines()
     assert lines[-1] == "20 episodes"
     assert len(lines) == 5  # the 4 x 12 grid of max Q, then the count
+
+
+def test_readme_map_example_is_a_world_with_a_way_to_its_goal() -> None:
+    import envs
+    from envs.gridmap import GridMapEnv, goal_reachable
+
+    text = README.read_text()
+    block = next(b for b in re.findall(r"```toml\n(.*?)```", text, re.S) if "grid =" in b)
+    env = GridMapEnv(block, source="README")
+    assert env.shape == (4, 8) and goal_reachable(env)
+    model = envs.transition_model(env)
+    import agents
+
+    q, _ = agents.value_iteration(model, 1.0)
+    path = agents.greedy_path(q, model)
+    assert path[0] == 0 and path[-1] == 2 * 8 + 7  # from S to G, round the walls

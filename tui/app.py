@@ -53,7 +53,9 @@ CURVE_INTERVAL = 0.5
 #: actions of the main screen: not while a dialog (settings, help, a question) is open
 MAIN_ACTIONS = {"toggle_run", "step", "episode", "fast", "faster", "slower", "next_view",
                 "optimal", "next_agent", "cursor", "reset", "settings", "add_agent",
-                "remove_agent", "save_lab", "export_curves", "export_screen", "help"}
+                "remove_agent", "save_lab", "export_curves", "export_screen", "help", "draw"}
+#: the actions of draw mode (only while drawing)
+DRAW_ACTIONS = {"paint", "wind", "draw_done"}
 
 
 def stamp() -> str:
@@ -86,6 +88,17 @@ class TabrlApp(App[None]):
         Binding("x", "remove_agent", "Remove", show=False, id="remove-agent"),
         Binding("ctrl+s", "save_lab", "Save", id="save-lab"),
         Binding("c", "export_curves", "CSV", show=False, id="export-curves"),
+        Binding("d", "draw", "Draw", id="draw"),
+        # draw mode's keys (check_action lets them through only while drawing)
+        Binding("number_sign", "paint('#')", "wall", show=False),
+        Binding("C", "paint('C')", "cliff", show=False),
+        Binding("H", "paint('H')", "hole", show=False),
+        Binding("G", "paint('G')", "goal", show=False),
+        Binding("S", "paint('S')", "start", show=False),
+        Binding("full_stop", "paint('.')", "open", show=False),
+        Binding("w", "wind(1)", "wind up", show=False),
+        Binding("W", "wind(-1)", "wind down", show=False),
+        Binding("escape", "draw_done", "Done", show=False),
         Binding("p", "export_screen", "SVG", show=False, id="export-screen"),
         Binding("question_mark", "help", "Help", id="help"),
         Binding("q", "quit", "Quit", id="quit"),
@@ -97,6 +110,7 @@ class TabrlApp(App[None]):
     view: reactive[str] = reactive("policy")
     show_optimal: reactive[bool] = reactive(False)
     focused_lane: reactive[int] = reactive(0)
+    drawing: reactive[bool] = reactive(False)
 
     def __init__(self, simulation: Simulation, *, speed: int = 20, paused: bool = False,
                  show_rates: bool = True, view: str | None = None, lab_path: str | None = None,
@@ -325,7 +339,11 @@ class TabrlApp(App[None]):
             return
         sim = self.simulation
         left = f"tabrl · {sim.env_id} · seed {sim.config.seed} · {VIEW_LABELS[self.view]}"
-        if sim.env_notice:
+        if self.drawing:
+            from tui.drawing import DRAW_HELP
+
+            left = DRAW_HELP + (f" · ⚠ {self._draw_warning}" if self._draw_warning else "")
+        elif sim.env_notice:
             left += f" · {sim.env_notice}"
         if self.fast:
             rate = f" · {self._fast_rate:,.0f} steps/s" if self.show_rates else ""
@@ -463,6 +481,8 @@ class TabrlApp(App[None]):
         its fields then, and typing a value steps nothing)."""
         if action in MAIN_ACTIONS and len(self.screen_stack) > 1:
             return False
+        if action in DRAW_ACTIONS:
+            return self.drawing and len(self.screen_stack) == 1
         return True
 
     # -- changing the lab --------------------------------------------------------------
@@ -634,14 +654,102 @@ class TabrlApp(App[None]):
         await self._rebuild_panels()
         self.notify(f"preset {name}: {simulation.env_id}, {len(simulation.lanes)} agents")
 
+    # -- draw mode ---------------------------------------------------------------------
+    _draw_warning = ""
+
+    def action_draw(self) -> None:
+        """Draw on the focused agent's map: paint cells under the cursor while they learn."""
+        from tui.drawing import is_map
+
+        if self.drawing:
+            self.action_draw_done()
+            return
+        if not self._panels_match():
+            return
+        lane = self.simulation.lanes[self.focused_lane]
+        if not is_map(lane):
+            self.notify(f"{lane.layout.title} is not a map: ctrl+p, 'Edit as map' makes it one "
+                        f"(the agents restart on it)", severity="warning")
+            return
+        self.drawing = True
+        self._grid(self.focused_lane).show_cursor = True
+        self.refresh_all(curves=False)
+
+    def action_draw_done(self) -> None:
+        self.drawing = False
+        self._draw_warning = ""
+        self.refresh_all(curves=False)
+
+    def watch_drawing(self) -> None:
+        self.refresh_status()
+
+    def _edit(self, change) -> None:  # type: ignore[no-untyped-def]
+        """Apply one edit (a function of the simulation that returns a warning) between two
+        fast-forward chunks, then redraw."""
+        from envs.gridmap import MapError
+
+        fast = self.fast_running
+        self._stop_fast()
+        try:
+            self._draw_warning = change()
+        except MapError as exc:
+            self.notify(f"not painted: {exc}", severity="warning")
+        finally:
+            if fast:
+                self._fast_stop.clear()
+                self._fast_done.clear()
+                self._fast_forward()
+        self.refresh_all(curves=False)
+
+    def action_paint(self, cell: str) -> None:
+        from tui.drawing import paint_cell
+
+        grid = self._grid(self.focused_lane)
+        row, col = grid.cursor
+        self._edit(lambda: paint_cell(self.simulation, self.focused_lane, row, col, cell))
+
+    def action_wind(self, delta: int) -> None:
+        from tui.drawing import change_wind
+
+        col = self._grid(self.focused_lane).cursor[1]
+        self._edit(lambda: change_wind(self.simulation, self.focused_lane, col, delta))
+
+    def _save_map(self) -> None:
+        from tui.drawing import save_map
+
+        try:
+            path = save_map(self.simulation, self.focused_lane, self.folder)
+        except OSError as exc:
+            self.notify(f"map not saved: {exc}", severity="error")
+            return
+        self.notify(f"saved the map to {path}; the lab's scenario refers to it now")
+        self.refresh_status()
+
+    async def edit_as_map(self) -> None:
+        """The focused agent's env as a map file, and every agent restarted on it."""
+        from tui.drawing import edit_as_map
+
+        self._hold()
+        try:
+            path = edit_as_map(self.simulation, self.focused_lane, self.folder)
+        except (ValueError, OSError) as exc:
+            self.notify(str(exc), severity="warning")
+            return
+        await self._rebuild_panels()
+        self.notify(f"wrote {path}: every agent restarted on it; d draws on it")
+
     # -- files -------------------------------------------------------------------------
     def _file(self, suffix: str) -> Path:
         return self.folder / f"{self.lab_name}-{stamp()}{suffix}"
 
     def action_save_lab(self) -> None:
-        """The whole lab to NAME-TIMESTAMP.npz (tabrl-tui --load FILE resumes it)."""
+        """The whole lab to NAME-TIMESTAMP.npz (tabrl-tui --load FILE resumes it); in draw
+        mode, the map as drawn to a map file."""
         from tui.labfile import save
 
+        if self.drawing:
+            self._save_map()
+            return
         self._stop_fast()  # between two chunks: the file holds whole episodes
         app = {"speed": self.speed, "view": self.view, "focused": self.focused_lane}
         try:
@@ -688,7 +796,8 @@ class TabrlApp(App[None]):
             return
         for binding in self.BINDINGS:
             assert isinstance(binding, Binding)
-            if binding.action.startswith("cursor") or binding.action == "quit":
+            if binding.action.startswith(("cursor", "paint", "wind", "draw_done")) or \
+                    binding.action == "quit":
                 continue
             key = binding.key_display or binding.key.split(",")[0]
             yield SystemCommand(ACTION_TITLES.get(binding.action, binding.description),
@@ -706,6 +815,8 @@ class TabrlApp(App[None]):
         yield SystemCommand("Change the seed", "every agent restarts from it", self.change_seed)
         yield SystemCommand("Open a lab file", "a saved lab (ctrl+s) or train's --save-q file, "
                             "in place of this one", self.open_lab_file)
+        yield SystemCommand("Edit as map", "the focused agent's env written as a map file (every "
+                            "agent restarts on it), to draw on with d", self.edit_as_map)
 
     def _runner(self, action: str):  # type: ignore[no-untyped-def]
         async def run() -> None:
@@ -726,6 +837,7 @@ ACTION_TITLES = {
     "add_agent": "Add an agent", "remove_agent": "Remove the focused agent",
     "save_lab": "Save the lab (a .npz file)", "export_curves": "Export the curves as CSV",
     "export_screen": "Export the screen as SVG", "help": "Help: keys and colours",
+    "draw": "Draw on the map",
 }
 
 

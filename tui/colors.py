@@ -11,8 +11,8 @@ from rich.style import Style
 PALETTE = ((0x44, 0x01, 0x54), (0x3B, 0x52, 0x8B), (0x21, 0x91, 0x8C),
            (0x5E, 0xC9, 0x62), (0xFD, 0xE7, 0x25))
 UNSEEN = "#2a2a32"
-KIND_BG = {"cliff": "#5a1717", "hole": "#0d1b33", "goal": "#1e6b33"}
-KIND_FG = {"cliff": "#c0392b", "hole": "#7fa7d9", "goal": "#ffffff"}
+KIND_BG = {"cliff": "#5a1717", "hole": "#0d1b33", "goal": "#1e6b33", "wall": "#4a4a4a"}
+KIND_FG = {"cliff": "#c0392b", "hole": "#7fa7d9", "goal": "#ffffff", "wall": "#8a8a8a"}
 DEPOT_COLORS = ("#e74c3c", "#2ecc71", "#f1c40f", "#3498db")  # R G Y B
 AGENT_MARK = "#ff9f1c"
 TRAIL = "#d0d0d0"

@@ -140,8 +140,10 @@ def legend(label: str, lo: float, hi: float) -> list[Segment]:
 
 # -- marks for what a cell shows -------------------------------------------------------------
 def kind_marks(kind: str, w: int, h: int, bg: str) -> tuple[Mark, ...]:
-    """The fixed drawing of a cliff, a hole or the goal."""
+    """The fixed drawing of a cliff, a hole, a wall or the goal."""
     mid, centre = h // 2, w // 2
+    if kind == "wall":
+        return tuple(fill(row, 0, w, bg, "▓", colors.KIND_FG["wall"]) for row in range(h))
     if kind == "cliff":
         return tuple(fill(row, 0, w - 1 if w > 3 else w, bg, "▒", colors.KIND_FG["cliff"])
                      for row in range(h))

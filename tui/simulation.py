@@ -12,7 +12,7 @@ import agents
 import agents.batch
 import envs
 from agents.base import TDAgent, UpdateRecord
-from agents.training import EpisodeRunner, StepRecord, split_seed
+from agents.training import EpisodeRunner, StepRecord, env_clock, split_seed, tick_clock
 from envs.layout import Layout
 from tui.config import AgentSpec, ExperimentConfig, ResolvedAgent
 from tui.settings import EPISODE_CAP, format_value
@@ -155,12 +155,15 @@ class Lane:
     fast-forward: the next step starts a fresh, freshly seeded episode)"""
     markers: list[tuple[int, str]] = field(default_factory=list)
     """(episode, what changed): where its settings were changed, for the curves"""
+    _table_seen: object = field(init=False, default=None, repr=False)
     action_mask: np.ndarray | None = field(init=False, default=None)
     """(S, A) bool: the actions valid in each state, where the env restricts them"""
 
     def __post_init__(self) -> None:
         mask = None if self.transition is None else self.transition.action_mask
         self.action_mask = None if mask is None or mask.all() else mask
+        if self._table_seen is None:
+            self._table_seen = getattr(self.env.unwrapped, "P", None)  # type: ignore[attr-defined]
 
     @property
     def label(self) -> str:
@@ -186,6 +189,7 @@ class Lane:
     def step(self) -> StepRecord:
         """One step of the current episode (starting the next one if the last ended)."""
         record = self._runner().step()
+        self.refresh()  # a map's timed change may have come with this step
         if record.t == 0:
             self.trail = [record.state]
         self.trail.append(record.next_state)
@@ -201,8 +205,24 @@ class Lane:
             self.episode += 1
         return record
 
+    def refresh(self) -> bool:
+        """Read the env's model and layout again if its table changed (a map drawn on, or a
+        timed change come); returns whether it did."""
+        table = getattr(self.env.unwrapped, "P", None)  # type: ignore[attr-defined]
+        if table is None or table is self._table_seen:
+            return False
+        first = self._table_seen is None
+        self._table_seen = table
+        if first:
+            return False
+        self.transition = _transition(self.env)
+        self.layout = envs.layout(self.env)  # type: ignore[arg-type]
+        self.__post_init__()
+        return True
+
     def model(self) -> envs.TransitionModel | None:
         """The env's transition model, where it describes the env fully (else None)."""
+        self.refresh()
         return self.transition if self.transition is not None and self.transition.exact \
             else None
 
@@ -229,9 +249,11 @@ class Lane:
         steps = self.finish_episode() if self.in_episode else 0
         model = self.model() if compiled else None
         if model is not None:
+            clock = env_clock(self.env)
             result: agents.TrainingResult | agents.BatchResult = agents.batch.advance(
                 model, self.agent, n, seed=self._next_seed(), max_steps=FAST_EPISODE_CAP,
-                record_last=record_last)
+                record_last=record_last, clock=clock)
+            tick_clock(self.env, result.updates)
         else:
             # the agent's own stream goes on, as advance() does: on an env with a table the
             # two give the same numbers, compiled or not
@@ -240,6 +262,7 @@ class Lane:
                                   record_last=record_last)
         if record_last and self.agent.last_updates:  # the inspector shows the last update
             self.last_update = self.agent.last_updates[-1]
+        self.refresh()  # a timed change may have come
         self.history.extend(result.returns, result.lengths)
         self.episode += n
         self.total_steps += result.updates
@@ -259,7 +282,7 @@ class Simulation:
         self.config = config
         self.env_notice = ""
         self.lanes: list[Lane] = []
-        self._optimal: dict[int, np.ndarray | None] = {}
+        self._optimal: dict[int, tuple[object, np.ndarray | None]] = {}
         self._slots: list[int] = []
         self._max_slot = -1
         self.reset()
@@ -299,7 +322,9 @@ class Simulation:
         ids = []
         for lane in self.lanes:
             gym_spec = getattr(lane.env, "spec", None)
-            ids.append(gym_spec.id if gym_spec is not None else lane.spec.env)
+            world = getattr(lane.env.unwrapped, "world", None)  # type: ignore[attr-defined]
+            ids.append(world.name if world is not None else
+                       gym_spec.id if gym_spec is not None else lane.spec.env)
         distinct = list(dict.fromkeys(ids))
         self.env_id = distinct[0] if len(distinct) == 1 else \
             " + ".join(distinct) if len(distinct) == 2 else f"{len(distinct)} envs"
@@ -414,8 +439,11 @@ class Simulation:
 
     # -- value iteration, for the optimal-policy overlay ------------------------------
     def optimal_q(self, lane: Lane) -> np.ndarray | None:
-        """Q* for the lane's env and gamma, or None where the env has no model."""
-        if lane.index not in self._optimal:
+        """Q* for the lane's env (as it is now: a drawn or timed change recomputes it) and
+        gamma, or None where the env has no model."""
+        lane.refresh()
+        key = (lane.index, id(lane.transition), lane.agent.gamma)
+        if self._optimal.get(lane.index, (None, None))[0] != key:
             q_star = None
             if lane.transition is not None:
                 try:
@@ -423,8 +451,8 @@ class Simulation:
                                                        min(lane.agent.gamma, 1.0))
                 except RuntimeError:  # did not converge
                     q_star = None
-            self._optimal[lane.index] = q_star
-        return self._optimal[lane.index]
+            self._optimal[lane.index] = (key, q_star)
+        return self._optimal[lane.index][1]
 
     def q_error(self, lane: Lane) -> float | None:
         """max |Q - Q*| over the pairs the agent has updated, or None."""

@@ -99,3 +99,19 @@ def test_curves_mark_a_settings_change(snap_compare: Callable) -> None:
         await pilot.pause()
 
     assert snap_compare(make_app(), terminal_size=SIZE, run_before=run_before)
+
+
+def test_draw_mode_on_the_dyna_maze(snap_compare: Callable) -> None:
+    async def run_before(pilot: Pilot) -> None:
+        advance(pilot.app, 40, 3)  # type: ignore[arg-type]
+        await pilot.press("o", "d", "right", "right", "right", "number_sign", "down")
+        await pilot.pause()
+
+    assert snap_compare(make_app("dyna-maze", gamma=0.95), terminal_size=SIZE,
+                        run_before=run_before)
+
+
+def test_blocking_maze_after_its_change(snap_compare: Callable) -> None:
+    # 60 episodes take well over 1000 steps: the gap has moved to the left
+    assert snap_compare(make_app("blocking-maze", gamma=0.95, init_value=1.0, alpha=1.0),
+                        terminal_size=SIZE, run_before=_before(60, 2))

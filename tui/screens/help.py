@@ -27,7 +27,10 @@ KEYS = (
     ("ctrl+s", "save the whole lab to NAME-TIME.npz here (tabrl-tui --load FILE resumes it)"),
     ("c  p", "export the curves as CSV / the screen as SVG, under a timestamped name here"),
     ("ctrl+p", "command palette: every action by name, another env, a preset, the seed, "
-               "open a lab file"),
+               "open a lab file, edit as map"),
+    ("d", "draw mode on a map: # C H G S . paint the cell under the cursor (wall, cliff, "
+          "hole, goal, start, open), w / W the column's wind, ctrl+s saves the map, d or "
+          "escape leaves"),
     ("?  escape", "open / close this help"),
     ("q", "quit"),
 )
@@ -39,8 +42,9 @@ COLOURS = (
               "✱ a tie too wide to draw; no arrow before anything is learnt"),
     ("Q-values view", "each action's value in its own place in the cell (up above, down below, "
                       "left and right beside), the best one drawn as its arrow"),
-    ("[#c0392b]▒[/] [#7fa7d9]○[/] G S", "the cliff, a hole, the goal, the start (in the visit "
-                                       "counts view: its count underlined)"),
+    ("[#c0392b]▒[/] [#7fa7d9]○[/] G S [#8a8a8a]▓[/]", "the cliff, a hole, the goal, the start "
+                                                  "(in the visit counts view: its count "
+                                                  "underlined), a wall"),
     ("[#ff9f1c]●[/] [#ff9f1c]◉[/] [#d0d0d0]∙[/]", "the agent (◉: the taxi carrying its passenger), "
                                                "its trail this episode"),
     ("[#ff4fd8]magenta arrow[/]", "with o: the greedy action is not optimal (the optimal one "
