@@ -82,3 +82,6 @@ def restore(env: Any, state: dict[str, Any]) -> None:
         bits.state = generator
         unwrapped._np_random = np.random.Generator(bits)
         unwrapped._np_random_seed = state.get("np_random_seed")
+    after = getattr(unwrapped, "after_restore", None)
+    if callable(after):  # a map rebuilds its table from the restored grid and wind
+        after()

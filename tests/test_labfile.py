@@ -232,3 +232,25 @@ def test_shared_settings_and_own_envs_survive_the_file(tmp_path: Path) -> None:
     run.step(100)
     resumed.step(100)
     _same(run, resumed)
+
+
+def test_a_drawn_map_resumes_exactly_with_its_edits(tmp_path: Path) -> None:
+    from tui.drawing import change_wind, paint_cell
+
+    run = _sim("blocking-maze", "q-learning", "expected-sarsa")
+    run.step(400)
+    paint_cell(run, 0, 4, 4, "#")
+    change_wind(run, 0, 2, 1)
+    run.fast_forward(3)  # through the timed change at step 1000 (or close to it)
+    run.step(31)
+    resumed, _ = labfile.load(labfile.save(run, tmp_path / "maze.npz"))
+    for a, b in zip(run.lanes, resumed.lanes, strict=True):
+        ua, ub = a.env.unwrapped, b.env.unwrapped  # type: ignore[attr-defined]
+        assert (ua.grid_text, ua.wind_text, ua.total_steps, ua.phase) == \
+            (ub.grid_text, ub.wind_text, ub.total_steps, ub.phase)
+        assert b.layout.wind == a.layout.wind
+    run.step(500)
+    resumed.step(500)
+    run.fast_forward(5)
+    resumed.fast_forward(5)
+    _same(run, resumed)

@@ -270,6 +270,7 @@ def _restore_lane(simulation: Simulation, i: int, values: dict[str, Any],
     lane.episode_return = float(values["episode_return"])
     lane.total_steps = int(values["total_steps"])
     lane.markers = [(int(e), str(text)) for e, text in values["markers"]]
+    lane.refresh()  # a map's restored grid and wind: its model and layout read again
     simulation.lanes[i] = lane
 
 
