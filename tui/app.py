@@ -123,6 +123,9 @@ class TabrlApp(App[None]):
         """the start of the names files are saved under"""
         self.folder = folder or Path.cwd()
         """where saved labs and exports go"""
+        self.web = False
+        """served to a browser (tabrl-tui serve): files go to the browser as downloads, from
+        a folder of this app's own that nobody names"""
         self._start_running = not paused
         self._initial_speed = speed
         self.show_rates = show_rates
@@ -160,6 +163,8 @@ class TabrlApp(App[None]):
         yield Footer()
 
     def on_mount(self) -> None:
+        if self.is_web:
+            self.use_downloads()
         if self._initial_view is not None:
             self.view = self._initial_view
         self.speed = self._initial_speed
@@ -722,7 +727,10 @@ class TabrlApp(App[None]):
         except OSError as exc:
             self.notify(f"map not saved: {exc}", severity="error")
             return
-        self.notify(f"saved the map to {path}; the lab's scenario refers to it now")
+        if self.web:
+            self._written(path)
+        else:
+            self.notify(f"saved the map to {path}; the lab's scenario refers to it now")
         self.refresh_status()
 
     async def edit_as_map(self) -> None:
@@ -739,8 +747,26 @@ class TabrlApp(App[None]):
         self.notify(f"wrote {path}: every agent restarted on it; d draws on it")
 
     # -- files -------------------------------------------------------------------------
+    def use_downloads(self) -> None:
+        """Files from now on: written to a private folder, then delivered to the browser."""
+        import atexit
+        import shutil
+        import tempfile
+
+        self.web = True
+        self.folder = Path(tempfile.mkdtemp(prefix="tabrl-web-"))
+        atexit.register(shutil.rmtree, self.folder, ignore_errors=True)
+
     def _file(self, suffix: str) -> Path:
         return self.folder / f"{self.lab_name}-{stamp()}{suffix}"
+
+    def _written(self, path: Path, what: str = "wrote") -> None:
+        """Say where a file went: the path, or (served) a download of it."""
+        if self.web:
+            self.deliver_binary(path, save_filename=path.name)
+            self.notify(f"downloading {path.name}")
+        else:
+            self.notify(f"{what} {path}")
 
     def action_save_lab(self) -> None:
         """The whole lab to NAME-TIMESTAMP.npz (tabrl-tui --load FILE resumes it); in draw
@@ -757,7 +783,10 @@ class TabrlApp(App[None]):
         except OSError as exc:
             self.notify(f"not saved: {exc}", severity="error")
         else:
-            self.notify(f"saved {path} (tabrl-tui --load {path.name})")
+            if self.web:
+                self._written(path)
+            else:
+                self.notify(f"saved {path} (tabrl-tui --load {path.name})")
         if self.fast:
             self._fast_stop.clear()
             self._fast_done.clear()
@@ -772,7 +801,7 @@ class TabrlApp(App[None]):
         except OSError as exc:
             self.notify(f"not written: {exc}", severity="error")
         else:
-            self.notify(f"wrote {path}")
+            self._written(path)
         if self.fast:
             self._fast_stop.clear()
             self._fast_done.clear()
@@ -786,7 +815,7 @@ class TabrlApp(App[None]):
         except OSError as exc:
             self.notify(f"not written: {exc}", severity="error")
         else:
-            self.notify(f"wrote {path}")
+            self._written(path)
 
     # -- the command palette -----------------------------------------------------------
     def get_system_commands(self, screen: Screen) -> Iterable[SystemCommand]:
@@ -813,8 +842,9 @@ class TabrlApp(App[None]):
                 yield SystemCommand(f"Open preset: {name}", "in place of this lab",
                                     self._async(self.open_preset, name), discover=False)
         yield SystemCommand("Change the seed", "every agent restarts from it", self.change_seed)
-        yield SystemCommand("Open a lab file", "a saved lab (ctrl+s) or train's --save-q file, "
-                            "in place of this one", self.open_lab_file)
+        if not self.web:  # (served: nobody names a path on the server)
+            yield SystemCommand("Open a lab file", "a saved lab (ctrl+s) or train's --save-q "
+                                "file, in place of this one", self.open_lab_file)
         yield SystemCommand("Edit as map", "the focused agent's env written as a map file (every "
                             "agent restarts on it), to draw on with d", self.edit_as_map)
 

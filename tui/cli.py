@@ -32,9 +32,15 @@ def build_parser() -> argparse.ArgumentParser:
         description="A terminal lab for tabular reinforcement learning: agents learn side by "
                     "side on a grid world, step by step under the keyboard.",
         epilog="headless experiments: tabrl-tui train --help; the chapter's experiments: "
-               "tabrl-tui presets",
+               "tabrl-tui presets; in web browsers: tabrl-tui serve --help",
     )
     parser.add_argument("--version", action="version", version=f"{PROG} {__version__}")
+    add_app_options(parser)
+    return parser
+
+
+def add_app_options(parser: argparse.ArgumentParser) -> None:
+    """The app's options (the app and ``serve`` take them)."""
     add_experiment_options(parser)
     run = parser.add_argument_group("app")
     add_run_options(run, APP_RUN_KEYS)
@@ -44,7 +50,6 @@ def build_parser() -> argparse.ArgumentParser:
                      help="resume a lab saved with ctrl+s (exactly where it was), or open a "
                           "Q-table file of tabrl-tui train --save-q")
     lab.add_argument("--run", metavar="K", help="with a Q-table file: the run to open (default 0)")
-    return parser
 
 
 def _experiment_flags(args: argparse.Namespace) -> list[str]:
@@ -129,6 +134,11 @@ def main(argv: Sequence[str] | None = None) -> None:
         return
     if argv[:1] == ["presets"]:
         presets_main(argv[1:])
+        return
+    if argv[:1] == ["serve"]:
+        from tui.serve import serve_main
+
+        serve_main(argv[1:])
         return
     args = build_parser().parse_args(argv)
     if args.load is not None:
