@@ -165,15 +165,23 @@ def test_the_token_the_room_and_no_orphans(served: Served) -> None:
     assert served.process.returncode is not None
 
 
-def test_stopping_the_server_ends_every_app() -> None:
-    s = _start("--max-users", "3")
+def test_stopping_the_server_ends_every_app(tmp_path: Path) -> None:
+    from tui import labfile
+    from tui.config import ExperimentConfig
+    from tui.simulation import Simulation
+
+    lab = Simulation(ExperimentConfig(env="windy"))
+    lab.fast_forward(5)
+    path = labfile.save(lab, tmp_path / "class.npz")  # a teacher's prepared lab, for everyone
+    s = _start("--max-users", "3", "--load", str(path))
 
     async def connect() -> list:  # type: ignore[type-arg]
         session = aiohttp.ClientSession()
         sockets = []
         for _ in range(2):
             ws = await session.ws_connect(f"ws://127.0.0.1:{s.port}/ws/{TOKEN}")
-            await asyncio.wait_for(ws.receive(), 30)
+            frame = await asyncio.wait_for(ws.receive(), 30)
+            assert frame.type == aiohttp.WSMsgType.BINARY  # the loaded lab's app draws
             sockets.append(ws)
         return [session, *sockets]
 

@@ -95,6 +95,8 @@ def app_argv(args: argparse.Namespace, raw: Sequence[str]) -> list[str]:
         out.append(item)
         i += 1
     parsed = app_parser().parse_args(out)  # (exits 2 with one line for a bad one)
+    if parsed.print_scenario:
+        fail("--print-scenario prints, it does not serve: tabrl-tui --print-scenario ...", SERVE)
     if parsed.load is not None:
         from tui.cli import load_lab
 

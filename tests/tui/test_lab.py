@@ -312,3 +312,24 @@ async def test_a_running_lab_pauses_for_the_dialog_and_runs_on_after_it() -> Non
         assert app.simulation.total_steps == steps
         await pilot.press("escape")
         assert app.running
+
+
+async def test_served_apps_deliver_files_as_downloads(tmp_path: Path) -> None:
+    app = make_app()
+    app.folder = tmp_path  # what a student could name: nothing may land here
+    delivered: list[tuple[Path, str]] = []
+    app.deliver_binary = lambda path, save_filename=None, **kw: delivered.append(  # type: ignore[method-assign]
+        (Path(path), str(save_filename))) or "key"
+    async with app.run_test(size=SIZE) as pilot:
+        app.use_downloads()
+        advance(app, episodes=3)
+        await pilot.press("ctrl+s", "c", "p")
+        await pilot.pause()
+        commands = {c.title for c in app.get_system_commands(app.screen)}
+    assert [name.rsplit(".", 1)[-1] for _, name in delivered] == ["npz", "csv", "svg"]
+    for path, name in delivered:
+        assert path.parent == app.folder and path.parent != tmp_path and path.name == name
+    assert list(tmp_path.iterdir()) == []
+    assert "Open a lab file" not in commands  # nobody names a path on the server
+    notes = [n.message for n in app._notifications]
+    assert sum(n.startswith("downloading ") for n in notes) == 3
