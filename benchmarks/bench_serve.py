@@ -18,6 +18,7 @@ import socket
 import statistics
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -50,6 +51,31 @@ def _children(pid: int) -> list[int]:
     return out
 
 
+def _cpu_seconds(pids: list[int]) -> float:
+    """user + system CPU seconds the processes have used so far."""
+    tick = os.sysconf("SC_CLK_TCK")
+    total = 0.0
+    for pid in pids:
+        try:
+            fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        total += (int(fields[11]) + int(fields[12])) / tick
+    return total
+
+
+def _browser_pids() -> list[int]:
+    out = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                if "chrom" in (entry / "comm").read_text():
+                    out.append(int(entry.name))
+            except OSError:
+                continue
+    return out
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--tabs", type=int, default=10)
@@ -61,13 +87,16 @@ def main() -> None:
     from playwright.sync_api import sync_playwright
 
     port = _free_port()
-    server = subprocess.Popen(
-        [sys.executable, "-m", "tui", "serve", "--port", str(port), "--token", TOKEN,
-         "--max-users", str(args.tabs + 2)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-        text=True)
-    assert server.stdout is not None
-    while "open http" not in server.stdout.readline():
-        pass
+    # the server's output to a file: a pipe nobody reads would fill and stall the server
+    log = Path(tempfile.mkdtemp(prefix="bench-serve-")) / "server.log"
+    with log.open("w") as out:
+        server = subprocess.Popen(
+            [sys.executable, "-m", "tui", "serve", "--port", str(port), "--token", TOKEN,
+             "--max-users", str(args.tabs + 2)], stdout=out, stderr=subprocess.STDOUT)
+    while "open http" not in log.read_text():
+        time.sleep(0.1)
+    while socket.socket().connect_ex(("127.0.0.1", port)) != 0:
+        time.sleep(0.1)
     url = f"http://127.0.0.1:{port}/?token={TOKEN}"
     try:
         with sync_playwright() as p:
@@ -83,11 +112,23 @@ def main() -> None:
                 page.wait_for_selector("body.-first-byte", timeout=120_000)
             print(f"{args.tabs} tabs open and drawn in {time.perf_counter() - started:.1f} s")
             time.sleep(3)  # every app running at 20 steps per second
-            latencies, polls = [], []
+            # who uses the machine while all tabs run: the server and its apps, or the browser
+            served = [server.pid, *_children(server.pid)]
+            cpu_served, cpu_browser = _cpu_seconds(served), _cpu_seconds(_browser_pids())
+            window = time.perf_counter()
+            time.sleep(10)
+            window = time.perf_counter() - window
+            share_served = (_cpu_seconds(served) - cpu_served) / window
+            share_browser = (_cpu_seconds(_browser_pids()) - cpu_browser) / window
+            print(f"CPU over {window:.0f} s, all tabs stepping at 20 steps/s: the server and its "
+                  f"apps {100 * share_served:.0f}% of one core ({100 * share_served / args.tabs:.1f}% "
+                  f"per tab), the browser (all tabs, on the same machine here) "
+                  f"{100 * share_browser:.0f}%")
+            latencies, polls, lost = [], [], 0
             for _ in range(args.presses):
                 for page in pages:
                     page.bring_to_front()  # (a background tab has no keyboard focus)
-                    page.mouse.click(700, 5)  # the status line: focus the terminal
+                    page.focus(".xterm-helper-textarea")  # the terminal's keyboard input
                     before = page.screenshot(clip=STATUS)
                     page.keyboard.press("v")
                     pressed = time.perf_counter()
@@ -96,16 +137,20 @@ def main() -> None:
                         now = page.screenshot(clip=STATUS)
                         polls.append(time.perf_counter() - shot_started)
                         if now != before:
+                            latencies.append(time.perf_counter() - pressed)
                             break
-                        if time.perf_counter() - pressed > 10:
-                            raise SystemExit("bench_serve: a key press changed nothing in 10 s")
-                    latencies.append(time.perf_counter() - pressed)
+                        if time.perf_counter() - pressed > 30:
+                            lost += 1
+                            page.screenshot(path=f"bench_serve_lost_{lost}.png")
+                            break
             apps = _children(server.pid)
             app_kib = [_rss_kib(pid) for pid in apps]
             print(f"key press to changed frame, {len(latencies)} presses over {args.tabs} tabs: "
                   f"median {1000 * statistics.median(latencies):.0f} ms, worst "
                   f"{1000 * max(latencies):.0f} ms (one poll of the screen takes "
-                  f"{1000 * statistics.median(polls):.0f} ms, median)")
+                  f"{1000 * statistics.median(polls):.0f} ms, median)"
+                  + (f"; {lost} presses changed nothing in 30 s (screenshots "
+                     f"bench_serve_lost_*.png)" if lost else ""))
             print(f"memory: server {_rss_kib(server.pid) / 1024:.0f} MiB; apps "
                   f"{len(apps)}, {statistics.mean(app_kib) / 1024:.0f} MiB each (resident), "
                   f"{sum(app_kib) / 1024:.0f} MiB in all")
@@ -114,7 +159,11 @@ def main() -> None:
             browser.close()
     finally:
         server.send_signal(signal.SIGINT)
-        server.wait(30)
+        try:
+            server.wait(60)
+        except subprocess.TimeoutExpired:
+            print("bench_serve: the server took over 60 s to stop; killed", file=sys.stderr)
+            server.kill()
 
 
 if __name__ == "__main__":

@@ -83,17 +83,25 @@ class Served:
 
 
 def _start(*extra: str) -> Served:
+    import tempfile
+
     port = _free_port()
-    process = subprocess.Popen(
-        [sys.executable, "-m", "tui", "serve", "--port", str(port), "--token", TOKEN, "--paused",
-         *extra], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-        stdin=subprocess.DEVNULL)
-    assert process.stdout is not None
-    lines = []
+    # the server's output to a file: a pipe nobody reads would fill and stall the server
+    log = Path(tempfile.mkdtemp(prefix="tabrl-serve-test-")) / "server.log"
+    with log.open("w") as out:
+        process = subprocess.Popen(
+            [sys.executable, "-m", "tui", "serve", "--port", str(port), "--token", TOKEN,
+             "--paused", *extra], stdout=out, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
+    lines: list[str] = []
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline:
-        line = process.stdout.readline()
-        lines.append(line)
+        lines = log.read_text().splitlines()
+        line = next((x for x in lines if "open http" in x), "")
+        if not line:
+            if process.poll() is not None:
+                break
+            time.sleep(0.1)
+            continue
         if "open http" in line:
             # (printed as the server starts: wait until it listens)
             def listening() -> bool:
@@ -105,7 +113,7 @@ def _start(*extra: str) -> Served:
         if not line and process.poll() is not None:
             break
     process.kill()
-    raise AssertionError("the server did not start: " + "".join(lines))
+    raise AssertionError("the server did not start: " + "\n".join(lines))
 
 
 def _stop(served: Served) -> None:

@@ -269,14 +269,18 @@ class LabRules:
         return websocket
 
     async def _end(self, service: Any) -> None:
-        """Stop an app: ask it to quit, then kill its process if it has not."""
-        try:
-            await asyncio.wait_for(service.stop(), STOP_TIMEOUT)
-        except (asyncio.TimeoutError, Exception):  # noqa: BLE001 - it goes either way
-            pass
+        """Stop an app: ask it to quit; its process is killed if it has not ended within
+        STOP_TIMEOUT, whatever the asking is stuck on (a full pipe, a busy app)."""
         process = getattr(service, "_process", None)
-        if process is not None and process.returncode is None:
-            process.kill()
+        killer = asyncio.get_running_loop().call_later(STOP_TIMEOUT, _kill, process)
+        try:
+            await service.stop()
+        except Exception:  # noqa: BLE001 - ending it regardless
+            pass
+        finally:
+            killer.cancel()
+        _kill(process)
+        if process is not None:
             try:
                 await asyncio.wait_for(process.wait(), STOP_TIMEOUT)
             except asyncio.TimeoutError:
@@ -297,6 +301,14 @@ class LabRules:
         import logging
 
         logging.basicConfig(level="WARNING", format="%(message)s")
+
+
+def _kill(process: Any) -> None:
+    if process is not None and process.returncode is None:
+        try:
+            process.kill()
+        except ProcessLookupError:
+            pass
 
 
 def _size(text: str | None, default: int) -> int:

@@ -324,3 +324,36 @@ async def test_the_curves_title_names_the_window_after_a_long_fast_forward() -> 
         app.redraw_curves()
         await pilot.pause()
         assert curves.border_title == "return per episode (moving average of 200)"
+
+
+async def test_curves_survive_an_agent_whose_every_point_is_below_the_scale() -> None:
+    """The scale starts at the 5th percentile of all returns: an agent with one terrible
+    episode had all its points clipped, and plotext's legend then indexed an empty series
+    (IndexError: the whole app died; found serving ten browser tabs). Outliers are drawn on
+    the floor of the scale now."""
+    app = make_app()
+    async with app.run_test(size=SIZE) as pilot:
+        lanes = app.simulation.lanes
+        lanes[0].history.extend(np.array([-2432.0]), np.array([650]))
+        lanes[1].history.extend(-np.linspace(13.0, 40.0, 40), np.full(40, 13))
+        app.redraw_curves()
+        await pilot.pause()
+        text = app.query_one(LearningCurves).plt.build()
+        assert "Q-learning" in text and "SARSA" in text
+        await pilot.press("n")  # the app is alive
+        assert lanes[0].total_steps == 1
+
+
+async def test_a_plotting_error_shows_a_line_instead_of_ending_the_app() -> None:
+    app = make_app()
+    async with app.run_test(size=SIZE) as pilot:
+        curves = app.query_one(LearningCurves)
+
+        def broken() -> str:
+            raise IndexError("list index out of range")
+
+        curves._plot.build = broken  # type: ignore[method-assign]
+        assert "cannot be drawn at this size: IndexError" in str(curves.render())
+        curves.refresh()
+        await pilot.press("n")
+        assert app.simulation.lanes[0].total_steps == 1

@@ -46,13 +46,15 @@ class LearningCurves(PlotextPlot):
         series = [lane.history.series() for lane in lanes]
         everything = np.concatenate([y for _, y, _ in series]) if series else np.zeros(0)
         bottom = None
+        floor, ceiling = -np.inf, np.inf
         if everything.size:
             # the first random episodes can be a hundred times worse than the rest: keep the
             # scale for the part of the curve worth reading
             lo, hi = float(np.percentile(everything, 5)), float(everything.max())
             if hi > lo:
                 margin = 0.05 * (hi - lo)
-                plt.ylim(lo - margin, hi + margin)
+                floor, ceiling = lo - margin, hi + margin
+                plt.ylim(floor, ceiling)
                 bottom = lo
             ticks = nice_ticks(max(len(lane.history) for lane in lanes))
             plt.xticks([float(t) for t in ticks], [str(t) for t in ticks])
@@ -60,11 +62,13 @@ class LearningCurves(PlotextPlot):
             if not y.size:
                 continue
             color = colors.PLOT_COLORS[lane.index % len(colors.PLOT_COLORS)]
-            xr, yr = decimate(x, y, MAX_POINTS)
+            # outliers sit on the floor of the scale: plotext drops points outside it, and
+            # a labelled series with no point left breaks its legend
+            xr, yr = decimate(x, np.clip(y, floor, ceiling), MAX_POINTS)
             plt.scatter(xr.tolist(), yr.tolist(), color=color, marker="dot")
             # a point may stand for several episodes (see EpisodeHistory)
             points = max(1, window // lane.history.stride)
-            xa, ya = decimate(x, moving_average(y, points), MAX_POINTS)
+            xa, ya = decimate(x, np.clip(moving_average(y, points), floor, ceiling), MAX_POINTS)
             plt.plot(xa.tolist(), ya.tolist(), color=color, marker="braille",
                      label=lane.label)
             drawn = True
@@ -79,3 +83,14 @@ class LearningCurves(PlotextPlot):
         if not drawn:
             plt.title("no episode finished yet")
         self.refresh()
+
+    def render(self):  # type: ignore[no-untyped-def]
+        """The plot; a plotting error is shown in its place (the lab goes on) rather than
+        ending the app."""
+        from rich.text import Text
+
+        try:
+            return super().render()
+        except (IndexError, ValueError, ZeroDivisionError) as exc:
+            return Text(f"(the curves cannot be drawn at this size: {type(exc).__name__})",
+                        style="italic")
