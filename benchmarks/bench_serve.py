@@ -1,11 +1,14 @@
 """A classroom on this machine: ten browser tabs on one ``tabrl-tui serve``.
 
-Every tab's app runs at 20 steps per second (the default speed, not paused). For each tab,
-several times: press ``v`` (the next view) and time until the status line's pixels change
-(the view's name is there; the stepping never changes it), by polling screenshots of that
-line: the figure includes the poll's own period, printed beside it. Then the memory: the
-server's resident size and its apps', per tab. Needs textual-serve, playwright and Debian's
-chromium. Run: ``python benchmarks/bench_serve.py [--tabs 10] [--presses 5]``.
+Every tab's app runs at 20 steps per second (the default speed, not paused). Press ``v``
+(the next view) and time until the status line's pixels change (the view's name is there;
+the stepping never changes it), by polling screenshots of that line: the figure includes
+the poll's own period, printed beside it. First for one tab alone (the baseline, in the
+same run), then for every tab with all ten open. Then the CPU (the server and its apps
+against the browser, which here shares the two cores; in a classroom each browser is on its
+own laptop) and the memory: the server's resident size and its apps', per tab. Needs
+textual-serve, playwright and Debian's chromium.
+Run: ``python benchmarks/bench_serve.py [--tabs 10] [--presses 5]``.
 """
 
 from __future__ import annotations
@@ -102,15 +105,43 @@ def main() -> None:
         with sync_playwright() as p:
             browser = p.chromium.launch(executable_path=chromium,
                                         args=["--no-sandbox", "--disable-gpu"])
-            started = time.perf_counter()
-            pages = []
-            for _ in range(args.tabs):
+            def open_tab() -> object:
                 page = browser.new_page(viewport={"width": 1000, "height": 700})
                 page.goto(url)
-                pages.append(page)
+                return page
+
+            def press_times(pages: list, presses: int) -> tuple[list[float], list[float], int]:
+                latencies, polls, lost = [], [], 0
+                for _ in range(presses):
+                    for page in pages:
+                        page.bring_to_front()  # (a background tab has no keyboard focus)
+                        page.focus(".xterm-helper-textarea")  # the terminal's keyboard input
+                        before = page.screenshot(clip=STATUS)
+                        page.keyboard.press("v")
+                        pressed = time.perf_counter()
+                        while True:
+                            shot_started = time.perf_counter()
+                            now = page.screenshot(clip=STATUS)
+                            polls.append(time.perf_counter() - shot_started)
+                            if now != before:
+                                latencies.append(time.perf_counter() - pressed)
+                                break
+                            if time.perf_counter() - pressed > 30:
+                                lost += 1
+                                page.screenshot(path=f"bench_serve_lost_{lost}.png")
+                                break
+                return latencies, polls, lost
+
+            # the baseline, in the same run: one tab alone
+            first = open_tab()
+            first.wait_for_selector("body.-first-byte", timeout=120_000)  # type: ignore[attr-defined]
+            time.sleep(3)
+            alone, alone_polls, _ = press_times([first], 3 * args.presses)
+            started = time.perf_counter()
+            pages = [first] + [open_tab() for _ in range(args.tabs - 1)]
             for page in pages:
-                page.wait_for_selector("body.-first-byte", timeout=120_000)
-            print(f"{args.tabs} tabs open and drawn in {time.perf_counter() - started:.1f} s")
+                page.wait_for_selector("body.-first-byte", timeout=120_000)  # type: ignore[attr-defined]
+            print(f"{args.tabs - 1} more tabs open and drawn in {time.perf_counter() - started:.1f} s")
             time.sleep(3)  # every app running at 20 steps per second
             # who uses the machine while all tabs run: the server and its apps, or the browser
             served = [server.pid, *_children(server.pid)]
@@ -124,33 +155,20 @@ def main() -> None:
                   f"apps {100 * share_served:.0f}% of one core ({100 * share_served / args.tabs:.1f}% "
                   f"per tab), the browser (all tabs, on the same machine here) "
                   f"{100 * share_browser:.0f}%")
-            latencies, polls, lost = [], [], 0
-            for _ in range(args.presses):
-                for page in pages:
-                    page.bring_to_front()  # (a background tab has no keyboard focus)
-                    page.focus(".xterm-helper-textarea")  # the terminal's keyboard input
-                    before = page.screenshot(clip=STATUS)
-                    page.keyboard.press("v")
-                    pressed = time.perf_counter()
-                    while True:
-                        shot_started = time.perf_counter()
-                        now = page.screenshot(clip=STATUS)
-                        polls.append(time.perf_counter() - shot_started)
-                        if now != before:
-                            latencies.append(time.perf_counter() - pressed)
-                            break
-                        if time.perf_counter() - pressed > 30:
-                            lost += 1
-                            page.screenshot(path=f"bench_serve_lost_{lost}.png")
-                            break
-            apps = _children(server.pid)
-            app_kib = [_rss_kib(pid) for pid in apps]
+            latencies, polls, lost = press_times(pages, args.presses)
+            print(f"key press to changed frame, one tab alone: median "
+                  f"{1000 * statistics.median(alone):.0f} ms, worst {1000 * max(alone):.0f} ms "
+                  f"({len(alone)} presses; a poll of the screen "
+                  f"{1000 * statistics.median(alone_polls):.0f} ms)")
             print(f"key press to changed frame, {len(latencies)} presses over {args.tabs} tabs: "
-                  f"median {1000 * statistics.median(latencies):.0f} ms, worst "
-                  f"{1000 * max(latencies):.0f} ms (one poll of the screen takes "
-                  f"{1000 * statistics.median(polls):.0f} ms, median)"
+                  f"median {1000 * statistics.median(latencies):.0f} ms "
+                  f"({statistics.median(latencies) / statistics.median(alone):.1f}x one tab), worst "
+                  f"{1000 * max(latencies):.0f} ms (a poll of the screen "
+                  f"{1000 * statistics.median(polls):.0f} ms)"
                   + (f"; {lost} presses changed nothing in 30 s (screenshots "
                      f"bench_serve_lost_*.png)" if lost else ""))
+            apps = _children(server.pid)
+            app_kib = [_rss_kib(pid) for pid in apps]
             print(f"memory: server {_rss_kib(server.pid) / 1024:.0f} MiB; apps "
                   f"{len(apps)}, {statistics.mean(app_kib) / 1024:.0f} MiB each (resident), "
                   f"{sum(app_kib) / 1024:.0f} MiB in all")
