@@ -333,3 +333,37 @@ async def test_served_apps_deliver_files_as_downloads(tmp_path: Path) -> None:
     assert "Open a lab file" not in commands  # nobody names a path on the server
     notes = [n.message for n in app._notifications]
     assert sum(n.startswith("downloading ") for n in notes) == 3
+
+
+async def test_enter_applies_from_a_select_too() -> None:
+    from textual.widgets import Select
+
+    app = make_app()
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.press("s")
+        select = app.screen.query_one("#field-exploration", Select)
+        select.focus()
+        await pilot.pause()
+        await pilot.press("down")  # opens the list
+        await pilot.pause()
+        await pilot.press("down", "enter")  # epsilon -> boltzmann, chosen
+        await pilot.pause()
+        assert select.value == "boltzmann"
+        assert isinstance(app.screen, AgentSettingsScreen)  # choosing did not apply yet
+        await pilot.press("enter")  # the list is closed: enter applies
+        await pilot.pause()
+        assert not isinstance(app.screen, AgentSettingsScreen)
+        assert app.simulation.lanes[0].agent.exploration_param[0] == "temperature"
+
+
+async def test_enter_on_a_focused_button_presses_that_button() -> None:
+    app = make_app()
+    async with app.run_test(size=SIZE) as pilot:
+        advance(app, episodes=5)
+        await pilot.press("s")
+        app.screen.query_one("#restart").focus()
+        await pilot.pause()
+        await pilot.press("enter")
+        await pilot.pause()
+        assert not isinstance(app.screen, AgentSettingsScreen)
+        assert app.simulation.lanes[0].episode == 0  # restarted, not applied

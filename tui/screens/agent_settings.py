@@ -74,7 +74,10 @@ class AgentSettingsScreen(ModalScreen[SettingsResult | None]):
     AgentSettingsScreen #buttons > Button { margin-right: 2; }
     AgentSettingsScreen #problem { color: $error; height: auto; }
     """
-    BINDINGS = [Binding("escape", "cancel", "Cancel")]
+    BINDINGS = [Binding("escape", "cancel", "Cancel"),
+                # enter applies from any field, a closed select's too (space, up and down
+                # open a select; enter on a button presses that button)
+                Binding("enter", "submit", "Apply", priority=True, show=False)]
 
     def __init__(self, agent: ResolvedAgent, *, adding: bool = False, episode: int = 0) -> None:
         super().__init__()
@@ -162,8 +165,15 @@ class AgentSettingsScreen(ModalScreen[SettingsResult | None]):
             return
         self.dismiss(SettingsResult(agent, action))
 
-    @on(Input.Submitted)
-    def _submitted(self) -> None:
+    def check_action(self, action: str, parameters: tuple[object, ...]) -> bool | None:
+        if action == "submit":
+            from textual.widgets._select import SelectOverlay
+
+            if isinstance(self.focused, (Button, SelectOverlay)):
+                return False  # the button's own press; the open list's choice
+        return True
+
+    def action_submit(self) -> None:
         self._close("add" if self.adding else "apply")
 
     @on(Button.Pressed)
