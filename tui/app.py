@@ -71,9 +71,12 @@ class TabrlApp(App[None]):
     BINDINGS = [
         Binding("space", "toggle_run", "Run/Pause", id="toggle-run"),
         Binding("n", "step", "Step", id="step"),
-        Binding("e", "episode", "Episode", id="episode"),
+        # (e, +/- and r are in the help screen and the palette; the footer keeps room for
+        # the lab's keys at 120 columns)
+        Binding("e", "episode", "Episode", show=False, id="episode"),
         Binding("f", "fast", "Fast", id="fast"),
-        Binding("plus,equals_sign", "faster", "Speed", key_display="+/-", id="faster"),
+        Binding("plus,equals_sign", "faster", "Speed", key_display="+/-", show=False,
+                id="faster"),
         Binding("minus", "slower", "Slower", show=False, id="slower"),
         Binding("v", "next_view", "View", id="view"),
         Binding("o", "optimal", "Optimal", id="optimal"),
@@ -82,7 +85,7 @@ class TabrlApp(App[None]):
         Binding("down", "cursor(1, 0)", "Cursor", show=False),
         Binding("left", "cursor(0, -1)", "Cursor", show=False),
         Binding("right", "cursor(0, 1)", "Cursor", show=False),
-        Binding("r", "reset", "Reset", id="reset"),
+        Binding("r", "reset", "Reset", show=False, id="reset"),
         Binding("s", "settings", "Settings", id="settings"),
         Binding("a", "add_agent", "Add", id="add-agent"),
         Binding("x", "remove_agent", "Remove", show=False, id="remove-agent"),
