@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import csv
-import re
 import threading
 import time
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -23,6 +23,7 @@ from textual.worker import get_current_worker
 
 import agents.batch
 from tui import format as fmt
+from tui.files import replacing, stamp, unstamped
 from tui.screens.agent_settings import (
     AgentSettingsScreen,
     ConfirmScreen,
@@ -58,9 +59,6 @@ MAIN_ACTIONS = {"toggle_run", "step", "episode", "fast", "faster", "slower", "ne
 DRAW_ACTIONS = {"paint", "wind", "draw_done"}
 
 
-def stamp() -> str:
-    """A timestamp for file names: 20261213-142501."""
-    return time.strftime("%Y%m%d-%H%M%S")
 
 
 class TabrlApp(App[None]):
@@ -121,8 +119,7 @@ class TabrlApp(App[None]):
         super().__init__()
         self.simulation = simulation
         self._initial_view = view if view in VIEWS else None
-        self.lab_name = name or (re.sub(r"-\d{8}-\d{6}$", "", Path(lab_path).stem)
-                                 if lab_path else "lab")
+        self.lab_name = name or (unstamped(Path(lab_path).stem) if lab_path else "lab")
         """the start of the names files are saved under"""
         self.folder = folder or Path.cwd()
         """where saved labs and exports go"""
@@ -251,6 +248,23 @@ class TabrlApp(App[None]):
         self._fast_stop.set()
         self._fast_done.wait()
 
+    def _start_fast(self) -> None:
+        """Hand the simulation to a new fast-forward worker."""
+        self._fast_stop.clear()
+        self._fast_done.clear()
+        self._fast_forward()
+
+    @contextmanager
+    def _between_chunks(self) -> Iterator[None]:
+        """The simulation, taken from the fast-forward worker after its chunk for a change
+        or a file, and given back when fast-forward is on."""
+        self._stop_fast()
+        try:
+            yield
+        finally:
+            if self.fast and not self.fast_running:
+                self._start_fast()
+
     @on(FastFrame)
     def _fast_frame(self, message: FastFrame) -> None:
         try:
@@ -305,11 +319,9 @@ class TabrlApp(App[None]):
             self._ticker.pause()
         if self.fast and not self.fast_running:
             self._fast_clock = (0.0, 0)
-            self._fast_stop.clear()
-            self._fast_done.clear()
             if not self.simulation.compiled():
                 self._warm_up()
-            self._fast_forward()
+            self._start_fast()
         elif not self.fast:
             self._stop_fast()
         self.refresh_status()
@@ -639,7 +651,7 @@ class TabrlApp(App[None]):
             self.notify(str(exc).removeprefix("--load: "), severity="error", timeout=10)
             return
         self.simulation = simulation
-        self.lab_name = re.sub(r"-\d{8}-\d{6}$", "", path.stem)
+        self.lab_name = unstamped(path.stem)
         if state.get("view") in VIEWS:
             self.view = state["view"]
         await self._rebuild_panels(focus=int(state.get("focused", 0)))
@@ -696,17 +708,11 @@ class TabrlApp(App[None]):
         fast-forward chunks, then redraw."""
         from envs.gridmap import MapError
 
-        fast = self.fast_running
-        self._stop_fast()
-        try:
-            self._draw_warning = change()
-        except MapError as exc:
-            self.notify(f"not painted: {exc}", severity="warning")
-        finally:
-            if fast:
-                self._fast_stop.clear()
-                self._fast_done.clear()
-                self._fast_forward()
+        with self._between_chunks():
+            try:
+                self._draw_warning = change()
+            except MapError as exc:
+                self.notify(f"not painted: {exc}", severity="warning")
         self.refresh_all(curves=False)
 
     def action_paint(self, cell: str) -> None:
@@ -779,36 +785,28 @@ class TabrlApp(App[None]):
         if self.drawing:
             self._save_map()
             return
-        self._stop_fast()  # between two chunks: the file holds whole episodes
         app = {"speed": self.speed, "view": self.view, "focused": self.focused_lane}
-        try:
-            path = save(self.simulation, self._file(".npz"), app)
-        except OSError as exc:
-            self.notify(f"not saved: {exc}", severity="error")
+        with self._between_chunks():  # the file holds whole episodes
+            try:
+                path = save(self.simulation, self._file(".npz"), app)
+            except OSError as exc:
+                self.notify(f"not saved: {exc}", severity="error")
+                return
+        if self.web:
+            self._written(path)
         else:
-            if self.web:
-                self._written(path)
-            else:
-                self.notify(f"saved {path} (tabrl-tui --load {path.name})")
-        if self.fast:
-            self._fast_stop.clear()
-            self._fast_done.clear()
-            self._fast_forward()
+            self.notify(f"saved {path} (tabrl-tui --load {path.name})")
 
     def action_export_curves(self) -> None:
         """Every agent's episode returns and lengths as CSV."""
-        self._stop_fast()
         path = self._file("-curves.csv")
-        try:
-            write_curves(path, self.simulation)
-        except OSError as exc:
-            self.notify(f"not written: {exc}", severity="error")
-        else:
-            self._written(path)
-        if self.fast:
-            self._fast_stop.clear()
-            self._fast_done.clear()
-            self._fast_forward()
+        with self._between_chunks():
+            try:
+                write_curves(path, self.simulation)
+            except OSError as exc:
+                self.notify(f"not written: {exc}", severity="error")
+                return
+        self._written(path)
 
     def action_export_screen(self) -> None:
         """The screen as SVG (Textual's screenshot)."""
@@ -877,8 +875,7 @@ ACTION_TITLES = {
 def write_curves(path: Path, simulation: Simulation) -> None:
     """One row per agent and point of its history: episode (the point's centre), mean return
     and length over the episodes it stands for (one, until the history is compacted)."""
-    temporary = path.with_name(f".{path.name}.tmp")
-    with temporary.open("w", newline="", encoding="utf-8") as handle:
+    with replacing(path, "w", newline="", encoding="utf-8") as handle:
         writer = csv.writer(handle)
         writer.writerow(["agent", "episode", "episodes_per_point", "return", "length"])
         for lane in simulation.lanes:
@@ -886,4 +883,3 @@ def write_curves(path: Path, simulation: Simulation) -> None:
             for e, g, n in zip(x, returns, lengths, strict=True):
                 writer.writerow([lane.label, f"{e:g}", lane.history.stride, f"{g:.10g}",
                                  f"{n:.10g}"])
-    temporary.replace(path)

@@ -8,14 +8,11 @@ what they return.
 
 from __future__ import annotations
 
-import os
-import re
-import tempfile
-import time
 from dataclasses import replace
 from pathlib import Path
 
 from envs.gridmap import GridMapEnv, MapError, as_map, goal_reachable, paint
+from tui.files import replacing, stamp, unstamped
 from tui.simulation import Lane, Simulation
 
 #: the keys of draw mode and the cell each paints
@@ -72,25 +69,19 @@ def change_wind(simulation: Simulation, index: int, col: int, delta: int) -> str
 def _write(folder: Path, stem: str, text: str) -> Path:
     """``text`` to a new file ``stem-TIMESTAMP.toml`` in ``folder`` (never over another),
     through a temporary name."""
-    path = folder / f"{stem}-{time.strftime('%Y%m%d-%H%M%S')}.toml"
+    when = stamp()
+    path = folder / f"{stem}-{when}.toml"
     n = 2
     while path.exists():
-        path = folder / f"{stem}-{time.strftime('%Y%m%d-%H%M%S')}-{n}.toml"
+        path = folder / f"{stem}-{when}-{n}.toml"
         n += 1
-    fd, temporary = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=folder)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as handle:
-            handle.write(text)
-        os.replace(temporary, path)
-    except BaseException:
-        Path(temporary).unlink(missing_ok=True)
-        raise
+    with replacing(path, "w", encoding="utf-8") as handle:
+        handle.write(text)
     return path
 
 
 def _stem(source: str) -> str:
-    """A file's name without its timestamp (saving twice gives maze-T1, maze-T2)."""
-    return re.sub(r"-\d{8}-\d{6}(-\d+)?$", "", Path(source).stem) or "map"
+    return unstamped(Path(source).stem) or "map"
 
 
 def save_map(simulation: Simulation, index: int, folder: Path) -> Path:

@@ -9,13 +9,10 @@ agent and measure), a CSV file and, with ``--json``, JSON.
 
 from __future__ import annotations
 
-import contextlib
 import csv
 import json
 import math
-import os
 import sys
-import tempfile
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from tui.config import ResolvedAgent
+from tui.files import replacing
 from tui.headless import (
     TRAIN,
     _ci,
@@ -211,23 +209,15 @@ def _floor(values: list[float]) -> float:
 def write_points_csv(path: Path, points: list[Point]) -> None:
     """One line per point; written to a temporary name, then renamed."""
     keys = list(points[0].varied) if points else []
-    fd, tmp = tempfile.mkstemp(dir=path.parent if str(path.parent) else ".",
-                               prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", newline="", encoding="utf-8") as f:
-            writer = csv.writer(f)
-            writer.writerow(["measure", "agent", *keys, "runs", "episodes", "mean_return",
-                             "ci95_low", "ci95_high", "seed", "label"])
-            for p in points:
-                writer.writerow([p.measure.name, p.spec.algorithm,
-                                 *(_shown(p.varied[k]) for k in keys), p.measure.runs,
-                                 p.measure.episodes, f"{p.mean:.6g}", f"{p.ci[0]:.6g}",
-                                 f"{p.ci[1]:.6g}", p.seed, p.spec.label])
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
+    with replacing(path, "w", newline="", encoding="utf-8") as f:
+        writer = csv.writer(f)
+        writer.writerow(["measure", "agent", *keys, "runs", "episodes", "mean_return",
+                         "ci95_low", "ci95_high", "seed", "label"])
+        for p in points:
+            writer.writerow([p.measure.name, p.spec.algorithm,
+                             *(_shown(p.varied[k]) for k in keys), p.measure.runs,
+                             p.measure.episodes, f"{p.mean:.6g}", f"{p.ci[0]:.6g}",
+                             f"{p.ci[1]:.6g}", p.seed, p.spec.label])
 
 
 def points_json(points: list[Point], seed: int) -> str:

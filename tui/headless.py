@@ -8,13 +8,11 @@ curves. The options, agent specs and scenario files are the app's (:mod:`tui.opt
 from __future__ import annotations
 
 import argparse
-import contextlib
 import csv
 import json
 import math
 import os
 import sys
-import tempfile
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -23,6 +21,7 @@ from typing import Any, NoReturn
 import numpy as np
 
 from tui.config import ResolvedAgent
+from tui.files import replacing
 from tui.options import (
     PROG,
     Parser,
@@ -423,26 +422,19 @@ def to_json(rows: list[Row], env: str, runs: int, episodes: int, seed: int) -> s
 def write_csv(path: Path, rows: list[Row]) -> None:
     """Per episode and agent: mean, std and 95% interval of return and length. Written to a
     temporary file beside ``path`` and renamed into place."""
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent or ".")
-    try:
-        with os.fdopen(fd, "w", newline="") as handle:
-            writer = csv.writer(handle)
-            varied = list(rows[0].varied) if rows else []
-            writer.writerow(["agent", *varied, "episode",
-                             "return_mean", "return_std", "return_ci95_low", "return_ci95_high",
-                             "length_mean", "length_std", "length_ci95_low", "length_ci95_high",
-                             "label"])
-            for row in rows:
-                stats = [_columns(row.returns), _columns(row.lengths.astype(float))]
-                for e in range(row.returns.shape[1]):
-                    values = [f"{col[e]:.6g}" for block in stats for col in block]
-                    writer.writerow([row.agent, *(_shown(row.varied[n]) for n in varied), e + 1,
-                                     *values, row.label])
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
+    with replacing(path, "w", newline="") as handle:
+        writer = csv.writer(handle)
+        varied = list(rows[0].varied) if rows else []
+        writer.writerow(["agent", *varied, "episode",
+                         "return_mean", "return_std", "return_ci95_low", "return_ci95_high",
+                         "length_mean", "length_std", "length_ci95_low", "length_ci95_high",
+                         "label"])
+        for row in rows:
+            stats = [_columns(row.returns), _columns(row.lengths.astype(float))]
+            for e in range(row.returns.shape[1]):
+                values = [f"{col[e]:.6g}" for block in stats for col in block]
+                writer.writerow([row.agent, *(_shown(row.varied[n]) for n in varied), e + 1,
+                                 *values, row.label])
 
 
 def _columns(values: np.ndarray) -> tuple[np.ndarray, ...]:

@@ -24,9 +24,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import os
 import sys
-import tempfile
 import zipfile
 from collections.abc import Mapping
 from pathlib import Path
@@ -40,6 +38,7 @@ from envs.state import restore as restore_env
 from envs.state import snapshot as snapshot_env
 from tui import scenario
 from tui.config import AgentSettings, ExperimentConfig
+from tui.files import replacing
 from tui.settings import SettingError
 from tui.simulation import Lane, Simulation
 
@@ -76,15 +75,8 @@ def scenario_of(config: ExperimentConfig, speed: int | None = None) -> str:
 
 def write_npz(path: Path, arrays: Mapping[str, np.ndarray]) -> None:
     """``arrays`` to ``path`` through a temporary file in the same directory."""
-    path = Path(path)
-    fd, temporary = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as handle:
-            np.savez_compressed(handle, **arrays)  # type: ignore[arg-type]
-        os.replace(temporary, path)
-    except BaseException:
-        Path(temporary).unlink(missing_ok=True)
-        raise
+    with replacing(path, "wb") as handle:
+        np.savez_compressed(handle, **arrays)  # type: ignore[arg-type]
 
 
 def _text(value: str) -> np.ndarray:
@@ -248,8 +240,7 @@ def load(path: str | Path, run: int | None = None) -> tuple[Simulation, dict[str
 def _restore_lane(simulation: Simulation, i: int, values: dict[str, Any],
                   arrays: dict[str, np.ndarray]) -> None:
     slot = int(values["slot"])
-    fresh = simulation._lane(i, simulation.lanes[i].spec, slot)
-    lane = fresh
+    lane = simulation._lane(i, simulation.lanes[i].spec, slot)
     lane.seeds = np.random.SeedSequence(simulation.config.seed, spawn_key=(slot,),
                                         n_children_spawned=int(values["spawned"]))
     lane.agent.restore(arrays, values["agent"])
