@@ -250,10 +250,17 @@ def _run_table(
     valid = [v if v is not None else all_actions for v in table.valid]
     phases = [table] + [later for _, later in table.changes]
     change_at = [at for at, _ in table.changes]
+
+    def layer(p: int) -> tuple[Any, ...]:
+        """The step clock of the change after layer ``p`` (-1: none), then its lists."""
+        table = phases[p]
+        return (change_at[p] if p < len(change_at) else -1, table.cum, table.n_outcomes,
+                table.next_states, table.rewards, table.terminals, table.reward_std,
+                table.starts, table.start_cum)
+
     phase = sum(1 for at in change_at if at <= clock)
-    following = change_at[phase] if phase < len(change_at) else -1
-    cum, n_outcomes, next_states, rewards, terminals, spread, starts, start_cum = \
-        _phase(phases[phase])
+    (following, cum, n_outcomes, next_states, rewards, terminals, spread, starts,
+     start_cum) = layer(phase)
     sample = rules.sample_index
     begin, step = agent._begin, agent._step
     for episode in range(len(returns)):
@@ -261,18 +268,16 @@ def _run_table(
             agent.record_updates, agent.last_updates = True, []
         if clock == following:  # a timed change, due as the episode starts
             phase += 1
-            following = change_at[phase] if phase < len(change_at) else -1
-            cum, n_outcomes, next_states, rewards, terminals, spread, starts, start_cum = \
-                _phase(phases[phase])
+            (following, cum, n_outcomes, next_states, rewards, terminals, spread, starts,
+             start_cum) = layer(phase)
         s = starts[sample(start_cum, len(starts), rng)]
         a: int | None = begin(s, valid[s])
         total, t = 0.0, 0
         while a is not None:
             if clock == following:  # a timed change: the new grid from this step on
                 phase += 1
-                following = change_at[phase] if phase < len(change_at) else -1
-                cum, n_outcomes, next_states, rewards, terminals, spread, starts, start_cum = \
-                    _phase(phases[phase])
+                (following, cum, n_outcomes, next_states, rewards, terminals, spread, starts,
+                 start_cum) = layer(phase)
             clock += 1
             k = sample(cum[s][a], n_outcomes[s][a], rng)
             r = rewards[s][a][k]
@@ -286,11 +291,6 @@ def _run_table(
         returns[episode] = total
         lengths[episode] = t
     return clock
-
-
-def _phase(table: EnvTable) -> tuple[Any, ...]:
-    return (table.cum, table.n_outcomes, table.next_states, table.rewards, table.terminals,
-            table.reward_std, table.starts, table.start_cum)
 
 
 def _run_env(

@@ -211,10 +211,7 @@ class Lane:
         table = getattr(self.env.unwrapped, "P", None)  # type: ignore[attr-defined]
         if table is None or table is self._table_seen:
             return False
-        first = self._table_seen is None
-        self._table_seen = table
-        if first:
-            return False
+        self._table_seen = table  # (__post_init__ saw the table the lane was made with)
         self.transition = _transition(self.env)
         self.layout = envs.layout(self.env)  # type: ignore[arg-type]
         self.__post_init__()
@@ -496,20 +493,18 @@ def carry_over(old: TDAgent, new: TDAgent) -> None:
     for name, array in mine.items():
         array[...] = tables[name] if name in tables else q
     progress = old.progress()
-    ring = progress.get("ring")
-    if isinstance(ring, dict) and getattr(new, "n", None) is not None:
-        n = int(new.n)  # type: ignore[attr-defined]
-        if ring["count"] <= n:
-            order = [(ring["head"] + i) % len(ring["s"]) for i in range(ring["count"])]
-            progress["ring"] = {"s": [ring["s"][i] for i in order] + [0] * (n - len(order)),
-                                "a": [ring["a"][i] for i in order] + [0] * (n - len(order)),
-                                "r": [ring["r"][i] for i in order] + [0.0] * (n - len(order)),
-                                "head": 0, "count": len(order)}
-        else:
-            ring = None
-    if not isinstance(ring, dict) and getattr(new, "n", None) is not None:
-        n = int(new.n)  # type: ignore[attr-defined]
-        progress["ring"] = {"s": [0] * n, "a": [0] * n, "r": [0.0] * n, "head": 0, "count": 0}
+    n = getattr(new, "n", None)
+    if n is not None:  # n-step SARSA: its ring of pending (S, A, R), oldest first
+        ring = progress.get("ring")
+        pending = []
+        if isinstance(ring, dict) and ring["count"] <= n:
+            pending = [(ring["head"] + i) % len(ring["s"]) for i in range(ring["count"])]
+        pad = int(n) - len(pending)
+        progress["ring"] = {
+            "s": [ring["s"][i] for i in pending] + [0] * pad,  # type: ignore[index]
+            "a": [ring["a"][i] for i in pending] + [0] * pad,  # type: ignore[index]
+            "r": [ring["r"][i] for i in pending] + [0.0] * pad,  # type: ignore[index]
+            "head": 0, "count": len(pending)}
     progress["schedule_t"] = 0  # a new schedule starts from its first value
     new.restore(mine, progress)
     new._stream = old._stream  # the same stream goes on (restore positioned a copy)

@@ -240,8 +240,7 @@ def test_train_save_q_opens_in_the_app(tmp_path: Path) -> None:
     assert lane.greedy(36) and lane.agent.Q[36].max() < 0
 
 
-@pytest.mark.parametrize("curves", [True])
-async def test_settings_markers_reach_the_curves(curves: bool) -> None:
+async def test_settings_markers_reach_the_curves() -> None:
     app = make_app()
     async with app.run_test(size=SIZE) as pilot:
         advance(app, episodes=40)
