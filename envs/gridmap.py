@@ -373,10 +373,7 @@ class GridMapEnv(gym.Env[int, int]):
         world = replace(self.world, grid=tuple(self.grid_text.split("\n")), wind=wind)
         self.current = world
         self.P: dict[int, dict[int, list[Transition]]] = transitions(world)
-        cells = "".join(world.grid)
-        starts = [i for i, ch in enumerate(cells) if ch == "S"]
-        self.initial_state_distrib = np.zeros(self.nS)
-        self.initial_state_distrib[starts] = 1.0 / len(starts)
+        self.initial_state_distrib = start_distribution(world.grid)
 
     def after_restore(self) -> None:
         """Rebuild P from the restored grid (envs.state.restore calls this)."""
@@ -481,15 +478,22 @@ def goal_reachable(env: Any) -> bool:
     return False
 
 
-def timed_models(env: Any) -> tuple[tuple[int, dict[int, dict[int, list[Transition]]]], ...]:
-    """A map env's timed changes still to come, as (at-step, P) pairs (absolute steps)."""
+def start_distribution(grid: tuple[str, ...]) -> np.ndarray:
+    """Uniform over the grid's S cells, by state."""
+    start = np.array([ch == "S" for ch in "".join(grid)], dtype=float)
+    return start / start.sum()
+
+
+def timed_models(env: Any) -> tuple[tuple[int, dict[int, dict[int, list[Transition]]],
+                                          np.ndarray], ...]:
+    """A map env's timed changes still to come, as (at-step, P, start distribution), the
+    steps absolute. Each changes the grid alone: the wind as it is now stays (as
+    :meth:`GridMapEnv.step` applies them)."""
     u = env.unwrapped
     if not isinstance(u, GridMapEnv):
         return ()
-    out = []
-    for at, grid in u.world.changes[u.phase:]:
-        out.append((at, transitions(u.world.with_grid(grid))))
-    return tuple(out)
+    return tuple((at, transitions(u.current.with_grid(grid)), start_distribution(grid))
+                 for at, grid in u.world.changes[u.phase:])
 
 
 def as_map(env: Any) -> GridMap:

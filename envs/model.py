@@ -93,21 +93,10 @@ def transition_model(env: gym.Env) -> TransitionModel:
     unwrapped = env.unwrapped
     model = _model(env, getattr(unwrapped, "P", None))
     if isinstance(unwrapped, GridMapEnv):
-        starts = [_start_of(unwrapped, at) for at, _ in timed_models(env)]
         changes = tuple((at, replace(_model(env, table), start=start))
-                        for (at, table), start in zip(timed_models(env), starts, strict=True))
+                        for at, table, start in timed_models(env))
         model = replace(model, changes=changes, steps_taken=unwrapped.total_steps)
     return model
-
-
-def _start_of(env: Any, at: int) -> np.ndarray:
-    """The start distribution of the map env's grid after its change at ``at``."""
-    for step, grid in env.world.changes:
-        if step == at:
-            cells = "".join(grid)
-            start = np.array([ch == "S" for ch in cells], dtype=float)
-            return start / start.sum()
-    raise ValueError(f"no change at {at}")
 
 
 def _model(env: gym.Env, table: Any) -> TransitionModel:

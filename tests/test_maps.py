@@ -213,3 +213,19 @@ def test_the_shortcut_maze_opens_a_shorter_way_at_step_3000() -> None:
     # the way round the left end: 16 steps; through the new gap on the right: 10
     assert v_before[start] == pytest.approx(0.95 ** 15)
     assert v_after[start] == pytest.approx(0.95 ** 9)
+
+
+def test_the_model_of_a_timed_change_keeps_a_drawn_wind() -> None:
+    """A timed change replaces the grid alone, in env.step and in the model the table loop
+    and the engine sample (which once took the file's wind instead of the drawn one)."""
+    env = envs.make("blocking-maze")
+    u = env.unwrapped
+    u.set_wind((0, 0, 0, 1, 1, 0, 0, 0, 0))
+    (at, later), = envs.transition_model(env).changes
+    u.total_steps = at
+    u.sync()  # the change, as env.step applies it
+    now = envs.transition_model(env)
+    np.testing.assert_array_equal(later.next_states, now.next_states)
+    np.testing.assert_array_equal(later.probs, now.probs)
+    np.testing.assert_array_equal(later.start, now.start)
+    assert envs.layout(env).wind == (0, 0, 0, 1, 1, 0, 0, 0, 0)
