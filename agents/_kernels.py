@@ -10,6 +10,9 @@ agent's and the env's, exactly as ``agents.train`` does, so run r of a batch is
 Two things make it fast: every array is read through :func:`unowned` (no reference
 counting in the loop), and :func:`kernel` compiles one copy of the loop per algorithm and
 exploration strategy, with the other rules pruned.
+
+Compiled kernels are kept in the user's cache folder, under a digest of this file and
+``rules.py`` (:mod:`agents._kernel_cache`): compiled once per user and version of the code.
 """
 
 from __future__ import annotations
@@ -22,11 +25,9 @@ from numba import carray, njit, prange
 from numba import types as nbtypes
 from numba.extending import intrinsic
 
-from agents import rules
+from agents import _kernel_cache, rules
 
-#: sha256 of rules.py, first 16 hex digits. numba's disk cache only notices changes to this
-#: file, so a change to rules.py must change this line (tests/test_batch.py checks it).
-RULES_DIGEST = "5605eb3b706e4099"
+_kernel_cache.install()  # compiled kernels are cached per user, by a digest of this code
 
 Q_LEARNING, SARSA, EXPECTED_SARSA, DOUBLE_Q, N_STEP_SARSA = 0, 1, 2, 3, 4
 EPSILON_GREEDY, BOLTZMANN, UCB = 0, 1, 2

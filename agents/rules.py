@@ -14,8 +14,8 @@ functions in this module. ``valid`` lists the actions allowed in the state (its 
 :class:`~agents.rng.RandomStream`; compiled, it is the same generator (numpy's SFC64)
 stepped inline, so each choice takes the same number in both.
 
-Editing this file? The compiled engine is cached on disk and numba only notices changes to
-``_kernels.py``: update ``RULES_DIGEST`` there (``tests/test_batch.py`` says when).
+The compiled engine is cached on disk under a digest of this file and ``_kernels.py``
+(:mod:`agents._kernel_cache`), so an edit here compiles the kernels afresh.
 """
 
 from __future__ import annotations

@@ -15,9 +15,9 @@ import time
 CHILD = """
 import time, sys
 t0 = float(sys.argv[1])
-from tui.app import TabrlApp
-from tui.config import ExperimentConfig
-from tui.simulation import Simulation
+from tui.ui.app import TabrlApp
+from tui.lab.config import ExperimentConfig
+from tui.lab.simulation import Simulation
 
 async def first_frame(pilot):
     await pilot.pause()
@@ -46,10 +46,10 @@ def startup(repeats: int) -> tuple[float, float, float]:
 async def in_app(seconds: float) -> dict[str, float]:
     import agents
     import envs
-    from tui.app import TabrlApp
-    from tui.config import ExperimentConfig
-    from tui.simulation import Simulation
-    from tui.widgets.grid import GridView
+    from tui.lab.config import ExperimentConfig
+    from tui.lab.simulation import Simulation
+    from tui.ui.app import TabrlApp
+    from tui.ui.widgets.grid import GridView
 
     # baseline: agents.train alone, the same chunks the app runs
     env = envs.make("cliff")

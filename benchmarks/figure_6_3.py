@@ -23,7 +23,7 @@ from pathlib import Path
 import agents
 from agents.batch import warm_up
 from tui.cli import main as tabrl
-from tui.scenario import PRESET_DIR
+from tui.lab.scenario import PRESET_DIR
 
 
 def main() -> None:

@@ -494,36 +494,3 @@ def timed_models(env: Any) -> tuple[tuple[int, dict[int, dict[int, list[Transiti
         return ()
     return tuple((at, transitions(u.current.with_grid(grid)), start_distribution(grid))
                  for at, grid in u.world.changes[u.phase:])
-
-
-def as_map(env: Any) -> GridMap:
-    """A grid env as a map (CliffWalking, FrozenLake, Windy Gridworld): the palette's
-    "edit as map"; ValueError for an env that is not a plain grid."""
-    from envs.layout import layout
-
-    u = env.unwrapped
-    if isinstance(u, GridMapEnv):
-        return u.current
-    lay = layout(env)
-    if not lay.is_grid or lay.taxi is not None:
-        raise ValueError(f"{lay.title} is not a plain grid: it cannot be drawn as a map")
-    assert lay.rows is not None and lay.cols is not None
-    glyph = {"open": ".", "start": "S", "goal": "G", "hole": "H", "cliff": "C", "wall": "#"}
-    grid = tuple("".join(glyph[lay.cell_kind(r, c)] for c in range(lay.cols))
-                 for r in range(lay.rows))
-    from envs.model import time_limit_of
-
-    step, goal, cliff, hole, slip = -1.0, -1.0, -100.0, 0.0, 0.0
-    name = lay.title
-    from envs.windy import WindyGridworldEnv
-
-    if type(u).__name__ == "FrozenLakeEnv":
-        step, goal, hole = 0.0, 1.0, 0.0
-        slip = 2 / 3 if lay.slippery else 0.0
-    elif type(u).__name__ == "CliffWalkingEnv" and lay.slippery:
-        slip = 2 / 3
-    king = isinstance(u, WindyGridworldEnv) and u.king_moves
-    stay = isinstance(u, WindyGridworldEnv) and u.stop_action
-    # (FrozenLake's actions come in another order; the map has the usual one)
-    return GridMap(grid, name, step, goal, cliff, hole, tuple(lay.wind or ()),
-                   lay.stochastic_wind, slip, king, stay, time_limit_of(env))

@@ -7,9 +7,13 @@ env's own action order, Windy Gridworld's wind, Taxi's walls, depots and state d
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
 
 import gymnasium as gym
 import numpy as np
+
+if TYPE_CHECKING:
+    from envs.gridmap import GridMap
 
 # cell kinds
 OPEN, START, GOAL, HOLE, CLIFF, DEPOT, WALL = (
@@ -234,3 +238,34 @@ def goal_states(env: gym.Env) -> np.ndarray | None:
     if not lay.is_grid or GOAL not in lay.cells:
         return None
     return np.array([kind == GOAL for kind in lay.cells], dtype=bool)
+
+
+def as_map(env: Any) -> GridMap:
+    """A grid env as a map (CliffWalking, FrozenLake, Windy Gridworld): the palette's
+    "edit as map"; ValueError for an env that is not a plain grid."""
+    from envs.gridmap import GridMap, GridMapEnv
+    from envs.model import time_limit_of
+    from envs.windy import WindyGridworldEnv
+
+    u = env.unwrapped
+    if isinstance(u, GridMapEnv):
+        return u.current
+    lay = layout(env)
+    if not lay.is_grid or lay.taxi is not None:
+        raise ValueError(f"{lay.title} is not a plain grid: it cannot be drawn as a map")
+    assert lay.rows is not None and lay.cols is not None
+    glyph = {"open": ".", "start": "S", "goal": "G", "hole": "H", "cliff": "C", "wall": "#"}
+    grid = tuple("".join(glyph[lay.cell_kind(r, c)] for c in range(lay.cols))
+                 for r in range(lay.rows))
+    step, goal, cliff, hole, slip = -1.0, -1.0, -100.0, 0.0, 0.0
+    name = lay.title
+    if type(u).__name__ == "FrozenLakeEnv":
+        step, goal, hole = 0.0, 1.0, 0.0
+        slip = 2 / 3 if lay.slippery else 0.0
+    elif type(u).__name__ == "CliffWalkingEnv" and lay.slippery:
+        slip = 2 / 3
+    king = isinstance(u, WindyGridworldEnv) and u.king_moves
+    stay = isinstance(u, WindyGridworldEnv) and u.stop_action
+    # (FrozenLake's actions come in another order; the map has the usual one)
+    return GridMap(grid, name, step, goal, cliff, hole, tuple(lay.wind or ()),
+                   lay.stochastic_wind, slip, king, stay, time_limit_of(env))

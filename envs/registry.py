@@ -58,6 +58,19 @@ class EnvRenamedWarning(UserWarning):
     """A chapter id that gymnasium no longer has was replaced by its successor."""
 
 
+def register_ids() -> None:
+    """Register the tabrl/ ids with gymnasium (once; done when this module is imported)."""
+    entry_points = {WINDY_ID: "envs.windy:WindyGridworldEnv",
+                    MAXBIAS_ID: "envs.maxbias:MaximizationBiasEnv",
+                    GRIDMAP_ID: "envs.gridmap:GridMapEnv"}
+    for env_id, entry_point in entry_points.items():
+        if env_id not in gym.registry:
+            gym.register(id=env_id, entry_point=entry_point)
+
+
+register_ids()
+
+
 def available() -> dict[str, str]:
     """The short names with a one-line description each."""
     return {**{name: spec.description for name, spec in ENVS.items()}, **MAPS}
@@ -87,8 +100,6 @@ def _make_map(name: str, **kwargs: Any) -> gym.Env:
 
 def make(name: str, **kwargs: Any) -> gym.Env:
     """Make an env by short name or gymnasium id, wrapped as ``gymnasium.make`` wraps."""
-    import envs  # noqa: F401  (registers the tabrl/ ids)
-
     if not isinstance(name, str) or not name:
         raise UnknownEnvError(f"env name must be a non-empty string; valid: {_valid_names()}")
     if name.lower() in MAPS or name.startswith("map:"):

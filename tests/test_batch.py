@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import hashlib
 from pathlib import Path
 
 import numpy as np
@@ -106,13 +105,27 @@ def test_run_zero_is_the_seed_itself() -> None:
                                   batch.returns[0])
 
 
-def test_the_compiled_rules_are_not_stale() -> None:
-    # numba's disk cache watches _kernels.py only: a change to rules.py must come with a
-    # new RULES_DIGEST there, or a cached kernel would keep running the old rules
-    from agents import _kernels, rules
+def test_the_kernel_cache_is_the_users_and_follows_the_code(tmp_path: Path,
+                                                            monkeypatch: pytest.MonkeyPatch) -> None:
+    # numba's own cache watches _kernels.py only, and sits beside the installed source: the
+    # kernels live in the user's cache folder under a digest of rules.py and _kernels.py
+    from agents import _kernel_cache, _kernels, rules
 
-    digest = hashlib.sha256(Path(rules.__file__).read_bytes()).hexdigest()[:16]
-    assert _kernels.RULES_DIGEST == digest, f"set RULES_DIGEST = {digest!r} in _kernels.py"
+    rules_text = Path(rules.__file__).read_bytes()
+    kernels_text = Path(_kernels.__file__).read_bytes()
+    assert _kernel_cache.DIGEST == _kernel_cache.code_digest((rules_text, kernels_text))
+    assert _kernel_cache.code_digest((rules_text + b"# edited", kernels_text)) != \
+        _kernel_cache.DIGEST
+    assert _kernel_cache.code_digest((rules_text + kernels_text, b"")) != _kernel_cache.DIGEST
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    locator = _kernel_cache.TabrlCacheLocator.from_function(_kernels._run_batch,
+                                                            _kernels.__file__)
+    assert locator is not None
+    assert Path(locator.get_cache_path()) == tmp_path / "tabrl" / "numba" / _kernel_cache.DIGEST
+    assert (tmp_path / "tabrl" / "numba" / _kernel_cache.DIGEST).is_dir()
+    assert locator.get_source_stamp() == _kernel_cache.DIGEST
+    # a function of any other file is left to numba's own locators
+    assert _kernel_cache.TabrlCacheLocator.from_function(rules.uniform, rules.__file__) is None
 
 
 def test_the_compiled_generator_is_numpys_sfc64() -> None:

@@ -91,7 +91,7 @@ def test_bad_scenarios_give_one_line_naming_the_file(tmp_path: Path, text: str, 
 
 
 def test_options_on_the_command_line_override_the_file(tmp_path: Path) -> None:
-    from tui.cli import app_config, build_parser
+    from tui.cli.app_options import app_config, build_parser
 
     path = tmp_path / "s.toml"
     path.write_text(GOOD)
@@ -132,7 +132,7 @@ def test_print_scenario_gives_a_file_that_runs_the_same(tmp_path: Path,
                 "--agent", "sarsa:alpha=0.3", "--agent", "q-learning:exploration=ucb,c=1.5"]
     main([*app_argv, "--print-scenario"])
     path.write_text(capsys.readouterr().out)
-    from tui.cli import app_config, build_parser
+    from tui.cli.app_options import app_config, build_parser
 
     direct = app_config(build_parser().parse_args(app_argv))
     printed = app_config(build_parser().parse_args(["--scenario", str(path)]))
@@ -172,8 +172,8 @@ def test_an_agent_that_sets_a_studied_value_runs_once(capsys: pytest.CaptureFixt
 def test_a_json_row_reruns_exactly(capsys: pytest.CaptureFixture[str]) -> None:
     import envs
     from agents.batch import run_batch
-    from tui.config import AgentSettings
-    from tui.settings import BY_KEY
+    from tui.lab.config import AgentSettings
+    from tui.lab.settings import BY_KEY
 
     out = _json(capsys, "--env", "cliff", "--agent", "expected-sarsa:alpha=0.4,epsilon=0.2",
                 "--episodes", "40", "--runs", "4", "--seed", "9")
@@ -201,8 +201,8 @@ def test_train_bad_specs_and_files(tmp_path: Path) -> None:
 
 
 def test_an_agent_on_its_own_env_takes_its_own_env_args(tmp_path: Path) -> None:
-    from tui.cli import app_config, build_parser
-    from tui.simulation import Simulation
+    from tui.cli.app_options import app_config, build_parser
+    from tui.lab.simulation import Simulation
 
     path = tmp_path / "own.toml"
     path.write_text("env = 'frozenlake'\n[env-args]\nmap_name = '8x8'\n"

@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 
 from tui.cli import main
-from tui.scenario import PRESET_DIR
+from tui.lab.scenario import PRESET_DIR
 
 ALPHAS = [round(0.1 * k, 1) for k in range(1, 11)]
 

@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 
 import agents
-from tui import labfile
-from tui.config import AgentSpec, ExperimentConfig
-from tui.labfile import LabFileError
-from tui.simulation import Simulation
+from tui.lab import labfile
+from tui.lab.config import AgentSpec, ExperimentConfig
+from tui.lab.labfile import LabFileError
+from tui.lab.simulation import Simulation
 
 
 def _sim(env: str = "cliff", *algorithms: str, seed: int = 5) -> Simulation:
@@ -217,7 +217,7 @@ def test_q_table_file_opens_a_run(tmp_path: Path) -> None:
 
 
 def test_shared_settings_and_own_envs_survive_the_file(tmp_path: Path) -> None:
-    from tui.config import AgentSettings
+    from tui.lab.config import AgentSettings
 
     config = ExperimentConfig(
         env="cliff", seed=3, shared=AgentSettings(alpha=0.1, schedule="linear", rate=0.01),
@@ -235,7 +235,7 @@ def test_shared_settings_and_own_envs_survive_the_file(tmp_path: Path) -> None:
 
 
 def test_a_drawn_map_resumes_exactly_with_its_edits(tmp_path: Path) -> None:
-    from tui.drawing import change_wind, paint_cell
+    from tui.lab.drawing import change_wind, paint_cell
 
     run = _sim("blocking-maze", "q-learning", "expected-sarsa")
     run.step(400)

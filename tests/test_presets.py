@@ -10,7 +10,7 @@ import pytest
 
 from tests.tui.helpers import preset_app
 from tui.cli import main
-from tui.scenario import PRESET_DIR, PRESETS, TRAIN_ONLY, presets
+from tui.lab.scenario import PRESET_DIR, PRESETS, TRAIN_ONLY, presets
 
 
 def _train(capsys: pytest.CaptureFixture[str], name: str) -> dict[str, dict]:

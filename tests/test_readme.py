@@ -34,8 +34,8 @@ def test_readme_quick_start_has_two_commands() -> None:
 
 
 def test_readme_scenario_example_opens_and_every_preset_is_listed(tmp_path: Path) -> None:
-    from tui.cli import app_config, build_parser
-    from tui.scenario import PRESETS
+    from tui.cli.app_options import app_config, build_parser
+    from tui.lab.scenario import PRESETS
 
     text = README.read_text()
     block, fragment = [b for b in re.findall(r"```toml\n(.*?)```", text, re.S)
@@ -48,7 +48,7 @@ def test_readme_scenario_example_opens_and_every_preset_is_listed(tmp_path: Path
     rows = re.findall(r"^\| `([a-z0-9.-]+)` \|", text[text.index("### The chapter's experiments"):], re.M)
     assert rows[:len(PRESETS)] == list(PRESETS)
     # the [[measure]] fragment reads as a scenario (over the cliff preset's agents)
-    from tui.scenario import Measure, from_mapping, tomllib
+    from tui.lab.scenario import Measure, from_mapping, tomllib
 
     draft = from_mapping(tomllib.loads(fragment), "README")
     assert draft.measures == [Measure("interim", 1000, 100)]
@@ -56,9 +56,9 @@ def test_readme_scenario_example_opens_and_every_preset_is_listed(tmp_path: Path
 
 
 def test_readme_lab_file_example_reads_a_saved_lab(tmp_path: Path, monkeypatch) -> None:  # type: ignore[no-untyped-def]
-    from tui import labfile
-    from tui.config import ExperimentConfig
-    from tui.simulation import Simulation
+    from tui.lab import labfile
+    from tui.lab.config import ExperimentConfig
+    from tui.lab.simulation import Simulation
 
     sim = Simulation(ExperimentConfig())
     sim.fast_forward(20)

@@ -174,9 +174,9 @@ def test_the_token_the_room_and_no_orphans(served: Served) -> None:
 
 
 def test_stopping_the_server_ends_every_app(tmp_path: Path) -> None:
-    from tui import labfile
-    from tui.config import ExperimentConfig
-    from tui.simulation import Simulation
+    from tui.lab import labfile
+    from tui.lab.config import ExperimentConfig
+    from tui.lab.simulation import Simulation
 
     lab = Simulation(ExperimentConfig(env="windy"))
     lab.fast_forward(5)

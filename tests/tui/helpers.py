@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-from tui.app import TabrlApp
-from tui.config import AgentSettings, ExperimentConfig
-from tui.simulation import Simulation
+from tui.lab.config import AgentSettings, ExperimentConfig
+from tui.lab.simulation import Simulation
+from tui.ui.app import TabrlApp
 
 
 def make_app(env: str = "cliff", agents: tuple[str, ...] = ("q-learning", "sarsa"),
@@ -16,7 +16,7 @@ def make_app(env: str = "cliff", agents: tuple[str, ...] = ("q-learning", "sarsa
 
 def preset_app(name: str) -> TabrlApp:
     """The app as ``tabrl-tui --preset NAME --paused`` opens it."""
-    from tui.cli import app_config, build_parser
+    from tui.cli.app_options import app_config, build_parser
 
     config, speed = app_config(build_parser().parse_args(["--preset", name]))
     return TabrlApp(Simulation(config), speed=speed, paused=True, show_rates=False)

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from tests.tui.helpers import advance, make_app
-from tui.widgets.curves import LearningCurves
-from tui.widgets.grid import GridView
-from tui.widgets.inspector import Inspector
+from tui.ui.widgets.curves import LearningCurves
+from tui.ui.widgets.grid import GridView
+from tui.ui.widgets.inspector import Inspector
 
 SIZE = (120, 40)
 
@@ -206,7 +206,7 @@ async def test_same_seed_same_screen_numbers() -> None:
 
 
 def test_counts_are_rounded_never_cut() -> None:
-    from tui.widgets.grid import fit_count
+    from tui.ui.widgets.grid import fit_count
 
     assert [fit_count(x, 3) for x in (7, 359, 999, 1000, 1234, 12345, 999_999)] == [
         "7", "359", "999", "1k", "1k", "12k", "1M"]
@@ -216,7 +216,7 @@ def test_counts_are_rounded_never_cut() -> None:
 
 
 def test_episode_history_stays_bounded_and_keeps_totals() -> None:
-    from tui.simulation import EpisodeHistory
+    from tui.lab.simulation import EpisodeHistory
 
     history = EpisodeHistory(capacity=100)
     returns = np.arange(1000, dtype=float)
@@ -291,8 +291,8 @@ async def test_f_moves_the_episode_count_on_screen_within_a_second_ten_launches(
 def test_fast_forward_gives_the_same_numbers_compiled_or_not(env: str) -> None:
     # Python fast-forward (before the kernel is loaded) and the batch engine's continue the
     # same streams with the same rules: which one ran must not show on the screen
-    from tui.cli import app_config, build_parser
-    from tui.simulation import Simulation
+    from tui.cli.app_options import app_config, build_parser
+    from tui.lab.simulation import Simulation
 
     config, _ = app_config(build_parser().parse_args(["--env", env, "--seed", "4"]))
     python, compiled = Simulation(config), Simulation(config)
@@ -309,7 +309,7 @@ def test_fast_forward_gives_the_same_numbers_compiled_or_not(env: str) -> None:
 
 
 def test_the_moving_average_widens_with_the_episodes_shown() -> None:
-    from tui.plotting import average_window
+    from tui.lab.series import average_window
 
     assert [average_window(n) for n in (0, 50, 1000, 1001, 16_000, 100_000, 3_000_000)] == [
         10, 10, 10, 20, 200, 1000, 50_000]

@@ -7,7 +7,7 @@ import sys
 
 import pytest
 
-from tui.cli import app_config, build_parser
+from tui.cli.app_options import app_config, build_parser
 
 
 def _run(*args: str) -> subprocess.CompletedProcess[str]:
@@ -151,7 +151,7 @@ def test_labels_are_unique_and_envs_per_agent() -> None:
 
 
 def test_env_args_reach_the_env() -> None:
-    from tui.simulation import Simulation
+    from tui.lab.simulation import Simulation
 
     config, _ = _config("--env", "frozenlake", "--env-arg", "is_slippery=false",
                         "--env-arg", "map_name=8x8")
@@ -161,7 +161,7 @@ def test_env_args_reach_the_env() -> None:
 
 
 def test_agents_on_different_envs_get_their_own_grids() -> None:
-    from tui.simulation import Simulation
+    from tui.lab.simulation import Simulation
 
     config, _ = _config("--env", "windy", "--agent", "sarsa", "--agent", "sarsa:env=windy-kings",
                         "--agent", "q-learning:env=cliff")
@@ -191,8 +191,8 @@ def test_a_train_only_preset_is_refused_by_the_app_with_the_command_to_use() -> 
 
 
 def test_a_narrow_panel_title_keeps_the_label_and_the_exploration_value() -> None:
-    from tui.format import lane_title
-    from tui.simulation import Simulation
+    from tui.lab.simulation import Simulation
+    from tui.ui.format import lane_title
 
     config, _ = _config("--agent", "q-learning:schedule=linear,rate=0.004", "--epsilon", "1")
     lane = Simulation(config).lanes[0]

@@ -8,7 +8,7 @@ import numpy as np
 
 import agents
 from tests.tui.helpers import advance, make_app
-from tui import labfile
+from tui.lab import labfile
 
 SIZE = (120, 40)
 

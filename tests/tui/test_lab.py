@@ -12,12 +12,12 @@ import pytest
 from textual.widgets import Input, Static
 
 from tests.tui.helpers import advance, make_app
-from tui import labfile
-from tui.app import TabrlApp
-from tui.screens.agent_settings import AgentSettingsScreen, ConfirmScreen
-from tui.widgets.curves import LearningCurves
-from tui.widgets.inspector import Inspector
-from tui.widgets.panel import AgentPanel
+from tui.lab import labfile
+from tui.ui.app import TabrlApp
+from tui.ui.screens.agent_settings import AgentSettingsScreen, ConfirmScreen
+from tui.ui.widgets.curves import LearningCurves
+from tui.ui.widgets.inspector import Inspector
+from tui.ui.widgets.panel import AgentPanel
 
 SIZE = (120, 40)
 

@@ -2,7 +2,7 @@
 
 Every agent (and every combination of listed settings) is run R times for E episodes by
 the batch engine; the results come back as a rich table, JSON, a CSV file or plotext
-curves. The options, agent specs and scenario files are the app's (:mod:`tui.options`).
+curves. The options, agent specs and scenario files are the app's (:mod:`tui.cli.options`).
 """
 
 from __future__ import annotations
@@ -13,16 +13,14 @@ import json
 import math
 import os
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, NoReturn
 
 import numpy as np
 
-from tui.config import ResolvedAgent
-from tui.files import replacing
-from tui.options import (
+from tui.cli.options import (
     PROG,
     Parser,
     Study,
@@ -33,11 +31,25 @@ from tui.options import (
     print_scenario,
     read_draft,
 )
-from tui.settings import AGENT_SETTINGS, FIELD_TO_KEY, format_value
+from tui.cli.study import (
+    TRAIN,
+    Z95,
+    Progress,
+    World,
+    Worlds,
+    ci95,
+    count_cut,
+    make_template,
+    offset,
+    shown,
+    study_jobs,
+    used_value,
+    varied_keys,
+)
+from tui.lab.config import ResolvedAgent
+from tui.lab.files import replacing
 
 LAST = 100
-Z95 = 1.959963984540054
-TRAIN = f"{PROG} train"
 TRAIN_RUN_KEYS = ("episodes", "runs", "max-steps")
 #: more varied settings than this share one "settings" column in the table
 MAX_SETTING_COLUMNS = 3
@@ -114,19 +126,10 @@ class Row:
         return float(self.last().mean())
 
     def ci_last(self) -> tuple[float, float]:
-        return _ci(self.last())
+        return ci95(self.last())
 
     def success_last(self) -> float | None:
         return float(self.successes[:, -LAST:].mean()) if self.has_goal else None
-
-
-def _ci(values: np.ndarray) -> tuple[float, float]:
-    """Normal-approximation 95% interval of the mean (nan for a single run)."""
-    mean = float(values.mean())
-    if values.size < 2:
-        return math.nan, math.nan
-    half = Z95 * float(values.std(ddof=1)) / math.sqrt(values.size)
-    return mean - half, mean + half
 
 
 def _check_csv(path: str, flag: str = "--csv") -> Path:
@@ -143,10 +146,10 @@ def _check_csv(path: str, flag: str = "--csv") -> Path:
 
 def save_q(path: Path, rows: list[Row], draft: Any) -> Path:
     """Every row's final tables (one [[agent]] each in the file's scenario)."""
-    from tui.config import ExperimentConfig
-    from tui.labfile import save_q as write
-    from tui.labfile import scenario_of
-    from tui.simulation import agent_spec
+    from tui.lab.config import ExperimentConfig
+    from tui.lab.labfile import save_q as write
+    from tui.lab.labfile import scenario_of
+    from tui.lab.simulation import agent_spec
 
     first = rows[0].spec
     base = ExperimentConfig(env=first.env, seed=draft.get("seed"),
@@ -157,41 +160,6 @@ def save_q(path: Path, rows: list[Row], draft: Any) -> Path:
     return write(path, scenario_of(config), [row.label for row in rows], tables)
 
 
-@dataclass
-class _World:
-    """One env as the batch engine needs it, made once per (env, env-args)."""
-
-    env_id: str
-    model: Any
-    goal: np.ndarray | None
-    optimal: dict[float, float | None]
-
-
-def _world(agent: ResolvedAgent) -> _World:
-    """The env's transition model (ValueError where it has none the engine can run)."""
-    import envs
-
-    env = envs.make(agent.env, **agent.env_args)
-    model = envs.transition_model(env)
-    if not model.exact:
-        raise ValueError(f"the batch engine needs a full transition model: {model.note}")
-    env_id = env.spec.id if env.spec is not None else agent.env
-    return _World(env_id, model, envs.goal_states(env), {})
-
-
-class _Worlds:
-    """Each (env, env-args) made once: checked while the study is built, run afterwards."""
-
-    def __init__(self) -> None:
-        self._made: dict[str, _World] = {}
-
-    def __call__(self, agent: ResolvedAgent) -> _World:
-        key = repr((agent.env, sorted(agent.env_args.items())))
-        if key not in self._made:
-            self._made[key] = _world(agent)
-        return self._made[key]
-
-
 def _start_value(q: np.ndarray, model: Any) -> float:
     """Mean over runs of sum_s start(s) max_a Q(s, a) over the valid actions."""
     masked = np.where(model.action_mask[None], q, -np.inf)
@@ -200,7 +168,7 @@ def _start_value(q: np.ndarray, model: Any) -> float:
     return float((best @ model.start).mean())
 
 
-def _optimal_start(world: _World, gamma: float) -> float | None:
+def _optimal_start(world: World, gamma: float) -> float | None:
     if gamma not in world.optimal:
         from agents.planning import value_iteration
 
@@ -212,56 +180,28 @@ def _optimal_start(world: _World, gamma: float) -> float | None:
     return world.optimal[gamma]
 
 
-def _jobs(study: Study) -> list[ResolvedAgent]:
-    """Every agent of every combination, each distinct one once (an agent that sets a
-    studied setting itself would otherwise run once per value)."""
-    out: list[ResolvedAgent] = []
-    seen: set[str] = set()
-    for _, config in study.configs:
-        for agent in config.resolved():
-            key = repr((agent.algorithm, agent.env, sorted(agent.env_args.items()),
-                        agent.settings, agent.label))
-            if key not in seen:
-                seen.add(key)
-                out.append(agent)
-    return out
-
-
-def _varied(jobs: Sequence[ResolvedAgent]) -> list[str]:
-    """The keys whose used values differ between jobs (env first)."""
-    keys = ["env"] + [s.key for s in AGENT_SETTINGS]
-    return [k for k in keys if len({repr(_used(job, k)) for job in jobs}) > 1]
-
-
-def _used(job: ResolvedAgent, key: str) -> Any:
-    if key == "env":
-        return job.env + (f" {dict(job.env_args)}" if job.env_args else "")
-    used = {FIELD_TO_KEY[f]: v for f, v in job.settings.relevant(job.algorithm).items()}
-    return used.get(key)
-
-
-def run(study: Study, args: argparse.Namespace, world_of: _Worlds | None = None) -> list[Row]:
+def run(study: Study, args: argparse.Namespace, world_of: Worlds | None = None) -> list[Row]:
     from agents.batch import run_batch, warm_up
 
     draft = study.draft
     episodes, runs, seed = draft.get("episodes"), draft.get("runs"), draft.get("seed")
     max_steps = draft.get("max-steps")
-    world_of = world_of or _Worlds()
-    jobs = _jobs(study)
-    varied = _varied(jobs)
+    world_of = world_of or Worlds()
+    jobs = study_jobs(study)
+    varied = varied_keys(jobs)
     rows: list[Row] = []
-    with _Progress(len(jobs) * runs) as progress:
+    with Progress(len(jobs) * runs) as progress:
         progress.note("compiling the batch engine (once per algorithm; cached afterwards)")
-        warm_up(*(_template(job, world_of) for job in jobs))
+        warm_up(*(make_template(job, world_of) for job in jobs))
         for index, job in enumerate(jobs):
             world = world_of(job)
             template = job.make_agent(world.model.n_states, world.model.n_actions)
-            progress.note(job.label + "".join(f" {k}={_used(job, k)}" for k in varied))
+            progress.note(job.label + "".join(f" {k}={used_value(job, k)}" for k in varied))
             row_seed = int(np.random.SeedSequence([seed, index]).generate_state(1)[0])
             result = run_batch(
                 world.model, template, runs=runs, episodes=episodes, seed=row_seed,
                 max_steps=max_steps, use_action_mask=not args.no_mask, goal_states=world.goal,
-                chunk_runs=max(1, runs // 20), progress=_offset(progress, index * runs),
+                chunk_runs=max(1, runs // 20), progress=offset(progress, index * runs),
                 return_q=True,
             )
             assert result.q is not None
@@ -270,23 +210,10 @@ def run(study: Study, args: argparse.Namespace, world_of: _Worlds | None = None)
                 world.goal is not None, result.greedy_returns,
                 _start_value(result.q, world.model),
                 _optimal_start(world, min(job.settings.gamma, 1.0)), result.updates_per_second,
-                {k: _used(job, k) for k in varied},
-                _cut(result.lengths, max_steps, world.model.time_limit), result.tables,
+                {k: used_value(job, k) for k in varied},
+                count_cut(result.lengths, max_steps, world.model.time_limit), result.tables,
             ))
     return rows
-
-
-def _template(job: ResolvedAgent, world_of: _Worlds) -> Any:
-    model = world_of(job).model
-    return job.make_agent(model.n_states, model.n_actions)
-
-
-def _cut(lengths: np.ndarray, max_steps: int, time_limit: int | None) -> int:
-    """How many episodes --max-steps cut (an episode that ended on its last allowed step
-    is counted too: the lengths cannot tell the two apart)."""
-    if time_limit is not None and time_limit <= max_steps:
-        return 0
-    return int((lengths >= max_steps).sum())
 
 
 def report_cuts(rows: list[Row], max_steps: int) -> None:
@@ -297,57 +224,8 @@ def report_cuts(rows: list[Row], max_steps: int) -> None:
                          f"{', '.join(cut)}\n")
 
 
-def _offset(progress: _Progress, done: int) -> Callable[[int], None]:
-    return lambda k: progress.update(done + k)
-
-
-class _Progress:
-    """A rich progress bar on stderr, only when stderr is a terminal."""
-
-    def __init__(self, total: int, unit: str = "runs") -> None:
-        self.total = total
-        self.unit = unit
-        self._bar: Any = None
-
-    def __enter__(self) -> _Progress:
-        if sys.stderr.isatty():
-            from rich.console import Console
-            from rich.progress import (
-                BarColumn,
-                MofNCompleteColumn,
-                Progress,
-                TextColumn,
-                TimeElapsedColumn,
-                TimeRemainingColumn,
-            )
-
-            self._bar = Progress(TextColumn("{task.description}"), BarColumn(),
-                                 MofNCompleteColumn(), TextColumn(self.unit),
-                                 TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn(),
-                                 console=Console(stderr=True), transient=True)
-            self._bar.__enter__()
-            self._task = self._bar.add_task(self.unit, total=self.total)
-        return self
-
-    def note(self, text: str) -> None:
-        if self._bar is not None:
-            self._bar.update(self._task, description=text)
-
-    def update(self, completed: int) -> None:
-        if self._bar is not None:
-            self._bar.update(self._task, completed=completed)
-
-    def __exit__(self, *exc: object) -> None:
-        if self._bar is not None:
-            self._bar.__exit__(*exc)
-
-
 def _fmt(x: float | None, digits: int = 2) -> str:
     return "—" if x is None or not math.isfinite(x) else f"{x:.{digits}f}"
-
-
-def _shown(value: Any) -> str:
-    return "—" if value is None else format_value(value)
 
 
 def _title(rows: list[Row], runs: int, episodes: int, seed: int) -> str:
@@ -380,9 +258,9 @@ def print_table(rows: list[Row], runs: int, episodes: int, seed: int) -> None:
         success = row.success_last()
         half = "—" if not math.isfinite(lo) else f"± {(hi - lo) / 2:.2f}"
         if together:
-            settings = [", ".join(f"{k}={_shown(v)}" for k, v in row.varied.items() if v is not None)]
+            settings = [", ".join(f"{k}={shown(v)}" for k, v in row.varied.items() if v is not None)]
         else:
-            settings = [_shown(row.varied[n]) for n in varied]
+            settings = [shown(row.varied[n]) for n in varied]
         table.add_row(row.label, *settings, _fmt(row.mean_last()), half,
                       "—" if success is None else f"{success:.1%}", _fmt(float(row.greedy.mean())),
                       f"{_fmt(row.start_value)} / {_fmt(row.start_optimal)}",
@@ -433,7 +311,7 @@ def write_csv(path: Path, rows: list[Row]) -> None:
             stats = [_columns(row.returns), _columns(row.lengths.astype(float))]
             for e in range(row.returns.shape[1]):
                 values = [f"{col[e]:.6g}" for block in stats for col in block]
-                writer.writerow([row.agent, *(_shown(row.varied[n]) for n in varied), e + 1,
+                writer.writerow([row.agent, *(shown(row.varied[n]) for n in varied), e + 1,
                                  *values, row.label])
 
 
@@ -448,9 +326,7 @@ def _columns(values: np.ndarray) -> tuple[np.ndarray, ...]:
 def plot(rows: list[Row], stream: Any) -> None:
     import plotext as plt
 
-    from tui.colors import PLOT_COLORS
-    from tui.plotting import nice_ticks
-    from tui.simulation import moving_average
+    from tui.lab.series import PLOT_COLORS, moving_average, nice_ticks
 
     plt.clear_figure()
     plt.theme("clear")
@@ -461,7 +337,7 @@ def plot(rows: list[Row], stream: Any) -> None:
         x = list(range(1, mean.size + 1))
         color = PLOT_COLORS[i % len(PLOT_COLORS)]
         window = max(1, mean.size // 50)
-        label = row.label + "".join(f" {k}={_shown(v)}" for k, v in row.varied.items()
+        label = row.label + "".join(f" {k}={shown(v)}" for k, v in row.varied.items()
                                     if v is not None and f"{k}=" not in row.label)
         if row.returns.shape[0] > 1:
             plt.plot(x, moving_average(lo, window).tolist(), color=color, marker="dot")
@@ -481,7 +357,7 @@ def plot(rows: list[Row], stream: Any) -> None:
 def train_main(argv: Sequence[str]) -> None:
     args = build_parser().parse_args(list(argv))
     draft = read_draft(args, study=True, run_keys=TRAIN_RUN_KEYS, prog=TRAIN)
-    worlds = _Worlds()
+    worlds = Worlds()
     study = build(draft, study=True, prog=TRAIN, check_env=worlds)
     if args.print_scenario:
         print_scenario(draft)
@@ -516,9 +392,9 @@ def train_main(argv: Sequence[str]) -> None:
         raise SystemExit(130) from None
 
 
-def _measures_main(study: Study, args: argparse.Namespace, worlds: _Worlds) -> None:
+def _measures_main(study: Study, args: argparse.Namespace, worlds: Worlds) -> None:
     """A study with [[measure]] tables: points, not curves (tui/figure.py)."""
-    from tui.figure import plot_points, points_json, print_points, run_measures, write_points_csv
+    from tui.cli.figure import plot_points, points_json, print_points, run_measures, write_points_csv
 
     draft = study.draft
     if args.save_q:

@@ -3,7 +3,7 @@
 Shared by the app and ``train``. The shared settings are every agent's defaults; an agent
 spec overrides some of them for that agent alone (``--agent sarsa:alpha=0.1``), and may
 put the agent on its own env. Everything is checked on construction, through the one
-table in :mod:`tui.settings`, so a bad value is reported before any screen is drawn.
+table in :mod:`tui.lab.settings`, so a bad value is reported before any screen is drawn.
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ from typing import Any
 import agents
 from agents.base import TDAgent
 from agents.schedules import Schedule, make_schedule
-from tui.settings import (
+from tui.lab.settings import (
     AGENT_SETTINGS,
     BY_KEY,
     RUN_BY_KEY,

@@ -1,7 +1,7 @@
 """The settings of one agent, edited while it learns (``s``), or of a new one (``a``).
 
 Every setting of the settings table, with its current value: choices as selects, numbers
-as inputs checked by the same :func:`tui.settings.coerce` the command line uses. A bad
+as inputs checked by the same :func:`tui.lab.settings.coerce` the command line uses. A bad
 value is refused where it is typed, naming the valid range; nothing is applied while any
 value is bad. Enter (or Apply) changes the agent from its next step on, keeping what it
 has learned; Restart gives it fresh tables on the same seed; escape cancels.
@@ -21,8 +21,8 @@ from textual.validation import ValidationResult, Validator
 from textual.widgets import Button, Input, Label, Select, Static
 
 import agents
-from tui.config import AgentSettings, ResolvedAgent, base_label
-from tui.settings import AGENT_SETTINGS, SPEC_ONLY, Setting, SettingError, coerce, format_value
+from tui.lab.config import AgentSettings, ResolvedAgent, base_label
+from tui.lab.settings import AGENT_SETTINGS, SPEC_ONLY, Setting, SettingError, coerce, format_value
 
 LABEL = next(s for s in SPEC_ONLY if s.key == "label")
 

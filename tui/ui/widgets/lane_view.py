@@ -15,7 +15,7 @@ from textual.reactive import reactive
 from textual.strip import Strip
 from textual.widget import Widget
 
-from tui.simulation import Lane
+from tui.lab.simulation import Lane
 
 VIEWS = ("policy", "q", "visits")
 VIEW_LABELS = {"policy": "policy over value", "q": "Q-values per action", "visits": "visit counts"}

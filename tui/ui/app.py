@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import csv
 import threading
 import time
 from collections.abc import Iterable, Iterator
@@ -22,23 +21,24 @@ from textual.widgets import Footer, Static
 from textual.worker import get_current_worker
 
 import agents.batch
-from tui import format as fmt
-from tui.files import replacing, stamp, unstamped
-from tui.screens.agent_settings import (
+from tui.lab.exports import write_curves
+from tui.lab.files import stamp, unstamped
+from tui.lab.simulation import Simulation
+from tui.ui import format as fmt
+from tui.ui.screens.agent_settings import (
     AgentSettingsScreen,
     ConfirmScreen,
     PromptScreen,
     SettingsResult,
 )
-from tui.screens.help import HelpScreen
-from tui.simulation import Simulation
-from tui.widgets.curves import LearningCurves
-from tui.widgets.grid import GridView
-from tui.widgets.inspector import Inspector
-from tui.widgets.lane_view import VIEW_LABELS, VIEWS, LaneView
-from tui.widgets.panel import AgentPanel
-from tui.widgets.status import StatusBar
-from tui.widgets.table import TableView
+from tui.ui.screens.help import HelpScreen
+from tui.ui.widgets.curves import LearningCurves
+from tui.ui.widgets.grid import GridView
+from tui.ui.widgets.inspector import Inspector
+from tui.ui.widgets.lane_view import VIEW_LABELS, VIEWS, LaneView
+from tui.ui.widgets.panel import AgentPanel
+from tui.ui.widgets.status import StatusBar
+from tui.ui.widgets.table import TableView
 
 MIN_SIZE = (80, 24)
 SPEED_STEPS = (1, 2, 5, 10, 20, 50, 100, 200, 500, 1000)
@@ -360,7 +360,7 @@ class TabrlApp(App[None]):
         sim = self.simulation
         left = f"tabrl · {sim.env_id} · seed {sim.config.seed} · {VIEW_LABELS[self.view]}"
         if self.drawing:
-            from tui.drawing import DRAW_HELP
+            from tui.lab.drawing import DRAW_HELP
 
             left = DRAW_HELP + (f" · ⚠ {self._draw_warning}" if self._draw_warning else "")
         elif sim.env_notice:
@@ -572,7 +572,7 @@ class TabrlApp(App[None]):
 
     def action_add_agent(self) -> None:
         """A new agent, on the focused one's settings to start from."""
-        from tui.config import APP_MAX_AGENTS
+        from tui.lab.config import APP_MAX_AGENTS
 
         if len(self.simulation.lanes) >= APP_MAX_AGENTS:
             self.notify(f"the app shows {APP_MAX_AGENTS} agents at most: remove one first (x)",
@@ -616,7 +616,7 @@ class TabrlApp(App[None]):
         self.notify(f"every agent restarted on {self.simulation.env_id}")
 
     def change_seed(self) -> None:
-        from tui.settings import RUN_BY_KEY
+        from tui.lab.settings import RUN_BY_KEY
 
         self._hold()
         self.push_screen(PromptScreen("the seed (every agent restarts from it)",
@@ -638,7 +638,7 @@ class TabrlApp(App[None]):
     async def _open_done(self, text: str | None) -> None:
         """The lab in the file in place of this one; a file that cannot be used leaves this
         lab as it is and says why."""
-        from tui.labfile import LabFileError, load
+        from tui.lab.labfile import LabFileError, load
 
         if not text or not text.strip():
             return
@@ -659,8 +659,8 @@ class TabrlApp(App[None]):
 
     async def open_preset(self, name: str) -> None:
         """The preset's experiment in place of this one (as --preset NAME opens it)."""
-        from tui.labfile import LabFileError, config_from_scenario
-        from tui.scenario import preset_path
+        from tui.lab.labfile import LabFileError, config_from_scenario
+        from tui.lab.scenario import preset_path
 
         self._hold()
         try:
@@ -679,7 +679,7 @@ class TabrlApp(App[None]):
 
     def action_draw(self) -> None:
         """Draw on the focused agent's map: paint cells under the cursor while they learn."""
-        from tui.drawing import is_map
+        from tui.lab.drawing import is_map
 
         if self.drawing:
             self.action_draw_done()
@@ -716,20 +716,20 @@ class TabrlApp(App[None]):
         self.refresh_all(curves=False)
 
     def action_paint(self, cell: str) -> None:
-        from tui.drawing import paint_cell
+        from tui.lab.drawing import paint_cell
 
         grid = self._grid(self.focused_lane)
         row, col = grid.cursor
         self._edit(lambda: paint_cell(self.simulation, self.focused_lane, row, col, cell))
 
     def action_wind(self, delta: int) -> None:
-        from tui.drawing import change_wind
+        from tui.lab.drawing import change_wind
 
         col = self._grid(self.focused_lane).cursor[1]
         self._edit(lambda: change_wind(self.simulation, self.focused_lane, col, delta))
 
     def _save_map(self) -> None:
-        from tui.drawing import save_map
+        from tui.lab.drawing import save_map
 
         try:
             path = save_map(self.simulation, self.focused_lane, self.folder)
@@ -744,7 +744,7 @@ class TabrlApp(App[None]):
 
     async def edit_as_map(self) -> None:
         """The focused agent's env as a map file, and every agent restarted on it."""
-        from tui.drawing import edit_as_map
+        from tui.lab.drawing import edit_as_map
 
         self._hold()
         try:
@@ -780,7 +780,7 @@ class TabrlApp(App[None]):
     def action_save_lab(self) -> None:
         """The whole lab to NAME-TIMESTAMP.npz (tabrl-tui --load FILE resumes it); in draw
         mode, the map as drawn to a map file."""
-        from tui.labfile import save
+        from tui.lab.labfile import save
 
         if self.drawing:
             self._save_map()
@@ -833,7 +833,7 @@ class TabrlApp(App[None]):
             yield SystemCommand(ACTION_TITLES.get(binding.action, binding.description),
                                 f"key {key}", self._runner(binding.action))
         import envs
-        from tui.scenario import PRESETS, TRAIN_ONLY
+        from tui.lab.scenario import PRESETS, TRAIN_ONLY
 
         for name, description in envs.available().items():
             yield SystemCommand(f"Switch env: {name}", f"{description} (every agent restarts)",
@@ -870,16 +870,3 @@ ACTION_TITLES = {
     "export_screen": "Export the screen as SVG", "help": "Help: keys and colours",
     "draw": "Draw on the map",
 }
-
-
-def write_curves(path: Path, simulation: Simulation) -> None:
-    """One row per agent and point of its history: episode (the point's centre), mean return
-    and length over the episodes it stands for (one, until the history is compacted)."""
-    with replacing(path, "w", newline="", encoding="utf-8") as handle:
-        writer = csv.writer(handle)
-        writer.writerow(["agent", "episode", "episodes_per_point", "return", "length"])
-        for lane in simulation.lanes:
-            x, returns, lengths = lane.history.series()
-            for e, g, n in zip(x, returns, lengths, strict=True):
-                writer.writerow([lane.label, f"{e:g}", lane.history.stride, f"{g:.10g}",
-                                 f"{n:.10g}"])

@@ -7,6 +7,8 @@ from functools import lru_cache
 
 from rich.style import Style
 
+from tui.lab.series import PLOT_COLORS  # noqa: F401  (the curves' colours, shared with train)
+
 #: low -> high, a viridis-like ramp that stays readable in 256-colour terminals too
 PALETTE = ((0x44, 0x01, 0x54), (0x3B, 0x52, 0x8B), (0x21, 0x91, 0x8C),
            (0x5E, 0xC9, 0x62), (0xFD, 0xE7, 0x25))
@@ -19,7 +21,6 @@ TRAIL = "#d0d0d0"
 OPTIMAL = "#ff4fd8"
 CURSOR = "#ffffff"
 AGENT_COLORS = ("#ff9f1c", "#4cc9f0", "#f72585", "#80ed99")
-PLOT_COLORS = ((255, 159, 28), (76, 201, 240), (247, 37, 133), (128, 237, 153))
 
 
 def heat(fraction: float) -> str:

@@ -36,11 +36,11 @@ from agents.base import UpdateRecord
 from agents.training import EpisodeRunner, StepRecord
 from envs.state import restore as restore_env
 from envs.state import snapshot as snapshot_env
-from tui import scenario
-from tui.config import AgentSettings, ExperimentConfig
-from tui.files import replacing
-from tui.settings import SettingError
-from tui.simulation import Lane, Simulation
+from tui.lab import scenario
+from tui.lab.config import AgentSettings, ExperimentConfig
+from tui.lab.files import replacing
+from tui.lab.settings import SettingError
+from tui.lab.simulation import Lane, Simulation
 
 if sys.version_info >= (3, 11):
     import tomllib

@@ -10,9 +10,9 @@ import numpy as np
 from rich.segment import Segment
 from textual import events
 
-from tui import colors
-from tui import paint as p
-from tui.widgets.lane_view import LaneView, Line
+from tui.ui import colors
+from tui.ui import paint as p
+from tui.ui.widgets.lane_view import LaneView, Line
 
 GREY = colors.style("#bbbbbb", None)
 

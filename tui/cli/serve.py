@@ -21,7 +21,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from tui.options import PROG, Parser, fail
+from tui.cli.options import PROG, Parser, fail
 
 SERVE = f"{PROG} serve"
 COOKIE = "tabrl_token"
@@ -40,7 +40,7 @@ def is_loopback(host: str) -> bool:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from tui.cli import add_app_options
+    from tui.cli.app_options import add_app_options
 
     parser = Parser(
         prog=SERVE,
@@ -77,7 +77,7 @@ def app_command(argv: Sequence[str]) -> str:
 
 def app_argv(args: argparse.Namespace, raw: Sequence[str]) -> list[str]:
     """The app options of the serve command line, checked as the app checks them."""
-    from tui.cli import build_parser as app_parser
+    from tui.cli.app_options import build_parser as app_parser
 
     serve_only = {"--host", "--port", "--max-users", "--token"}
     out: list[str] = []
@@ -98,7 +98,7 @@ def app_argv(args: argparse.Namespace, raw: Sequence[str]) -> list[str]:
     if parsed.print_scenario:
         fail("--print-scenario prints, it does not serve: tabrl-tui --print-scenario ...", SERVE)
     if parsed.load is not None:
-        from tui.cli import load_lab
+        from tui.cli.app_options import load_lab
 
         load_lab(parsed)  # a teacher's lab file must open, before anyone connects
         position = out.index("--load") if "--load" in out else -1
@@ -108,7 +108,7 @@ def app_argv(args: argparse.Namespace, raw: Sequence[str]) -> list[str]:
             out = [str(Path(a.split("=", 1)[1]).resolve()) if a.startswith("--load=") else a
                    for a in out]
     else:
-        from tui.cli import app_config
+        from tui.cli.app_options import app_config
 
         app_config(parsed)
     return out

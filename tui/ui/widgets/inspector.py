@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from tui.widgets.textbox import TextBox
+from tui.ui.widgets.textbox import TextBox
 
 
 class Inspector(TextBox):

@@ -6,10 +6,10 @@ from rich.text import Text
 from textual.app import ComposeResult
 from textual.containers import Vertical
 
-from tui import colors
-from tui import format as fmt
-from tui.widgets.lane_view import LaneView
-from tui.widgets.textbox import TextBox
+from tui.ui import colors
+from tui.ui import format as fmt
+from tui.ui.widgets.lane_view import LaneView
+from tui.ui.widgets.textbox import TextBox
 
 
 class AgentPanel(Vertical):

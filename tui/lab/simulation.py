@@ -14,8 +14,8 @@ import envs
 from agents.base import TDAgent, UpdateRecord
 from agents.training import EpisodeRunner, StepRecord, env_clock, split_seed, tick_clock
 from envs.layout import Layout
-from tui.config import AgentSpec, ExperimentConfig, ResolvedAgent
-from tui.settings import EPISODE_CAP, format_value
+from tui.lab.config import AgentSpec, ExperimentConfig, ResolvedAgent
+from tui.lab.settings import EPISODE_CAP, format_value
 
 
 class EpisodeHistory:
@@ -515,23 +515,3 @@ def _transition(env: object) -> envs.TransitionModel | None:
         return envs.transition_model(env)  # type: ignore[arg-type]
     except ValueError:  # no P: nothing to plan over, no masks to read
         return None
-
-
-def moving_average(values: np.ndarray, window: int) -> np.ndarray:
-    """Trailing mean over up to ``window`` values (shorter at the start)."""
-    if values.size == 0:
-        return values.astype(float)
-    cumulative = np.cumsum(np.insert(values.astype(float), 0, 0.0))
-    idx = np.arange(1, values.size + 1)
-    lo = np.maximum(idx - window, 0)
-    return (cumulative[idx] - cumulative[lo]) / (idx - lo)
-
-
-def decimate(x: np.ndarray, y: np.ndarray, max_points: int) -> tuple[np.ndarray, np.ndarray]:
-    """At most ``max_points`` points: means over equal bins of ``x``."""
-    if x.size <= max_points:
-        return x, y
-    edges = np.linspace(0, x.size, max_points + 1).astype(int)
-    xs = np.array([x[a:b].mean() for a, b in zip(edges[:-1], edges[1:], strict=True)])
-    ys = np.array([y[a:b].mean() for a, b in zip(edges[:-1], edges[1:], strict=True)])
-    return xs, ys

@@ -1,5 +1,5 @@
 """The options the app and ``train`` share, read once: flags, agent specs, scenario files,
-presets. Everything is layered into a :class:`~tui.scenario.Draft` (a preset or a scenario
+presets. Everything is layered into a :class:`~tui.lab.scenario.Draft` (a preset or a scenario
 file first, then the command line over it) and built into experiments; any bad value
 ends the program with one line naming the flag, the agent spec or the file and place.
 """
@@ -14,9 +14,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, NoReturn
 
-from tui.config import DEFAULT_AGENTS, AgentSettings, AgentSpec, ExperimentConfig, ResolvedAgent
-from tui.scenario import STUDY_KEYS, Draft, ScenarioError, load, preset_path
-from tui.settings import (
+from tui.lab.config import DEFAULT_AGENTS, AgentSettings, AgentSpec, ExperimentConfig, ResolvedAgent
+from tui.lab.scenario import STUDY_KEYS, Draft, ScenarioError, load, preset_path
+from tui.lab.settings import (
     AGENT_SETTINGS,
     RUN_BY_KEY,
     SPEC_KEYS,
@@ -243,6 +243,6 @@ def _agents_where(draft: Draft) -> str:
 
 
 def print_scenario(draft: Draft) -> None:
-    from tui.scenario import dump
+    from tui.lab.scenario import dump
 
     sys.stdout.write(dump(draft))

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 from textual_plotext import PlotextPlot
 
-from tui import colors
-from tui.plotting import average_window, nice_ticks
-from tui.simulation import Lane, decimate, moving_average
+from tui.lab.series import average_window, decimate, moving_average, nice_ticks
+from tui.lab.simulation import Lane
+from tui.ui import colors
 
 MAX_POINTS = 240
 

@@ -11,9 +11,10 @@ from __future__ import annotations
 from dataclasses import replace
 from pathlib import Path
 
-from envs.gridmap import GridMapEnv, MapError, as_map, goal_reachable, paint
-from tui.files import replacing, stamp, unstamped
-from tui.simulation import Lane, Simulation
+from envs.gridmap import GridMapEnv, MapError, goal_reachable, paint
+from envs.layout import as_map
+from tui.lab.files import replacing, stamp, unstamped
+from tui.lab.simulation import Lane, Simulation
 
 #: the keys of draw mode and the cell each paints
 PAINT_KEYS = {"#": "#", "C": "C", "H": "H", "G": "G", "S": "S", ".": "."}

@@ -22,8 +22,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from tui.config import AgentSpec
-from tui.settings import (
+from tui.lab.config import AgentSpec
+from tui.lab.settings import (
     AGENT_SETTINGS,
     BY_KEY,
     RUN_BY_KEY,

@@ -7,7 +7,7 @@ import numpy as np
 from agents.base import UpdateRecord
 from agents.planning import optimal_actions
 from envs.layout import Layout
-from tui.simulation import Lane
+from tui.lab.simulation import Lane
 
 SUBSCRIPTS = str.maketrans("0123456789", "₀₁₂₃₄₅₆₇₈₉")
 

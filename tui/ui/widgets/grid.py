@@ -3,7 +3,7 @@
 Three views: ``policy`` (greedy arrows over a value heatmap), ``q`` (every action's value
 in its own slot of the cell), ``visits`` (how often each state was updated). This widget
 sizes the cells, hit-tests clicks and gathers the facts of each cell from the lane and the
-env's layout; :mod:`tui.paint` turns them into characters. Nothing here changes the lane.
+env's layout; :mod:`tui.ui.paint` turns them into characters. Nothing here changes the lane.
 """
 
 from __future__ import annotations
@@ -17,10 +17,10 @@ from textual import events
 
 from agents.planning import optimal_actions
 from envs.layout import Layout
-from tui import colors
-from tui import paint as p
-from tui.paint import compact, fit_count  # noqa: F401  (part of this module's interface)
-from tui.widgets.lane_view import VIEW_LABELS, VIEWS, LaneView, Line
+from tui.ui import colors
+from tui.ui import paint as p
+from tui.ui.paint import compact, fit_count  # noqa: F401  (part of this module's interface)
+from tui.ui.widgets.lane_view import VIEW_LABELS, VIEWS, LaneView, Line
 
 __all__ = ["VIEWS", "VIEW_LABELS", "GridView", "Geometry", "compact", "fit_count"]
 

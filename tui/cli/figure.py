@@ -20,22 +20,22 @@ from typing import Any
 
 import numpy as np
 
-from tui.config import ResolvedAgent
-from tui.files import replacing
-from tui.headless import (
+from tui.cli.options import Study
+from tui.cli.study import (
     TRAIN,
-    _ci,
-    _cut,
-    _jobs,
-    _Progress,
-    _shown,
-    _template,
-    _used,
-    _varied,
-    _Worlds,
+    Progress,
+    Worlds,
+    ci95,
+    count_cut,
+    make_template,
+    shown,
+    study_jobs,
+    used_value,
+    varied_keys,
 )
-from tui.options import Study
-from tui.scenario import Measure
+from tui.lab.config import ResolvedAgent
+from tui.lab.files import replacing
+from tui.lab.scenario import Measure
 
 
 @dataclass(frozen=True)
@@ -58,18 +58,18 @@ class Point:
 
 
 def run_measures(study: Study, max_steps: int, no_mask: bool,
-                 worlds: _Worlds) -> list[Point]:
+                 worlds: Worlds) -> list[Point]:
     from agents.batch import run_batch, warm_up
 
     draft = study.draft
     seed = draft.get("seed")
-    jobs = _jobs(study)
-    varied = _varied(jobs)
+    jobs = study_jobs(study)
+    varied = varied_keys(jobs)
     total = sum(m.runs * m.episodes for m in draft.measures) * len(jobs)
     points: list[Point] = []
-    with _Progress(total, unit="episodes") as progress:
+    with Progress(total, unit="episodes") as progress:
         progress.note("compiling the batch engine (once per algorithm; cached afterwards)")
-        warm_up(*(_template(job, worlds) for job in jobs))
+        warm_up(*(make_template(job, worlds) for job in jobs))
         done = 0
         for m_index, measure in enumerate(draft.measures):
             # chunks of at least two runs keep both cores busy; about 20 updates a job
@@ -77,7 +77,7 @@ def run_measures(study: Study, max_steps: int, no_mask: bool,
             for index, job in enumerate(jobs):
                 world = worlds(job)
                 template = job.make_agent(world.model.n_states, world.model.n_actions)
-                shown = "".join(f" {k}={_used(job, k)}" for k in varied)
+                shown = "".join(f" {k}={used_value(job, k)}" for k in varied)
                 progress.note(f"{measure.name}: {job.label}{shown}")
                 row_seed = int(np.random.SeedSequence([seed, m_index, index]).generate_state(1)[0])
                 report = _report(progress, done, measure.episodes)
@@ -88,16 +88,16 @@ def run_measures(study: Study, max_steps: int, no_mask: bool,
                     progress=report,
                 )
                 per_run = result.returns.mean(axis=1)
-                cut = _cut(result.lengths, max_steps, world.model.time_limit)
-                points.append(Point(job, measure, {k: _used(job, k) for k in varied},
-                                    float(per_run.mean()), _ci(per_run), row_seed,
+                cut = count_cut(result.lengths, max_steps, world.model.time_limit)
+                points.append(Point(job, measure, {k: used_value(job, k) for k in varied},
+                                    float(per_run.mean()), ci95(per_run), row_seed,
                                     result.updates, result.updates_per_second, cut))
                 done += measure.runs * measure.episodes
                 progress.update(done)
     return points
 
 
-def _report(progress: _Progress, done: int, episodes: int) -> Callable[[int], None]:
+def _report(progress: Progress, done: int, episodes: int) -> Callable[[int], None]:
     return lambda runs: progress.update(done + runs * episodes)
 
 
@@ -147,7 +147,7 @@ def print_points(points: list[Point], seed: int) -> None:
     for row in by_job.values():
         first = next(iter(row.values()))
         cells = [_base_label(first.spec.label, keys[0]) if len(keys) == 1 else first.spec.label]
-        cells += [_shown(first.varied[k]) for k in keys]
+        cells += [shown(first.varied[k]) for k in keys]
         for m in measures:
             point = row.get(m.name)
             cells += ["—", "—"] if point is None else [f"{point.mean:.2f}", _interval(point.ci)]
@@ -164,7 +164,7 @@ def _interval(ci: tuple[float, float]) -> str:
 def plot_points(points: list[Point], stream: Any) -> None:
     import plotext as plt
 
-    from tui.colors import PLOT_COLORS
+    from tui.lab.series import PLOT_COLORS
 
     x_key = _x_key(points)
     if x_key is None:
@@ -194,7 +194,7 @@ def plot_points(points: list[Point], stream: Any) -> None:
     stream.write(text + "\n")
     if below:
         shown = ", ".join(f"{_base_label(p.spec.label, x_key)} ({p.measure.name}) at {x_key} "
-                          f"{_shown(p.varied[x_key])}: {p.mean:.1f}" for p in below)
+                          f"{shown(p.varied[x_key])}: {p.mean:.1f}" for p in below)
         stream.write(f"below the figure (drawn at its floor, {floor:.1f}): {shown}\n")
 
 
@@ -215,7 +215,7 @@ def write_points_csv(path: Path, points: list[Point]) -> None:
                          "ci95_low", "ci95_high", "seed", "label"])
         for p in points:
             writer.writerow([p.measure.name, p.spec.algorithm,
-                             *(_shown(p.varied[k]) for k in keys), p.measure.runs,
+                             *(shown(p.varied[k]) for k in keys), p.measure.runs,
                              p.measure.episodes, f"{p.mean:.6g}", f"{p.ci[0]:.6g}",
                              f"{p.ci[1]:.6g}", p.seed, p.spec.label])
 

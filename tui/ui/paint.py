@@ -17,7 +17,7 @@ from typing import NamedTuple
 
 from rich.segment import Segment
 
-from tui import colors
+from tui.ui import colors
 
 Mark = tuple
 """("put", row, col, text, fg, bg, bold, dim, underline) or

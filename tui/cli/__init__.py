@@ -1,0 +1,88 @@
+"""The ``tabrl-tui`` command: options, validation, then the app.
+
+Every value is checked before the terminal is touched: a bad one prints a single line
+naming the option (or the agent spec, or the scenario file and place) and its valid range,
+and exits with status 2. ``tabrl-tui train`` and ``tabrl-tui presets`` are dispatched from
+here; the options both commands share live in :mod:`tui.cli.options`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from tui.cli.app_options import APP_RUN_KEYS, app_config, build_parser, build_simulation, check_env, load_lab
+from tui.cli.options import PROG, build, fail, read_draft
+from tui.cli.options import print_scenario as _print_scenario
+
+
+def presets_main(argv: Sequence[str]) -> None:
+    """``tabrl-tui presets``: every built-in scenario with its one-line description."""
+    from tui.lab.scenario import TRAIN_ONLY, presets
+
+    if argv:
+        fail(f"presets takes no arguments, got {' '.join(argv)!r}", f"{PROG} presets")
+    items = presets()
+    width = max(map(len, items))
+    for name, description in items.items():
+        where = f"[{PROG} train only] " if name in TRAIN_ONLY else ""
+        print(f"{name:<{width}}  {where}{description}")
+    print(f"\nopen one: {PROG} --preset NAME · run it headless: {PROG} train --preset NAME"
+          f" · see its file: {PROG} --preset NAME --print-scenario")
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    """Entry point of ``tabrl-tui`` (and of ``tabrl-tui train`` and ``presets``)."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv[:1] == ["train"]:
+        from tui.cli.train import train_main
+
+        train_main(argv[1:])
+        return
+    if argv[:1] == ["presets"]:
+        presets_main(argv[1:])
+        return
+    if argv[:1] == ["serve"]:
+        from tui.cli.serve import serve_main
+
+        serve_main(argv[1:])
+        return
+    args = build_parser().parse_args(argv)
+    if args.load is not None:
+        _open_lab(args)
+        return
+    if args.run is not None:
+        fail("--run needs --load FILE (a Q-table file of tabrl-tui train --save-q)")
+    if args.print_scenario:
+        draft = read_draft(args, study=False, run_keys=APP_RUN_KEYS, prog=PROG)
+        build(draft, study=False, prog=PROG, check_env=check_env)  # refuse what would not run
+        _print_scenario(draft)
+        return
+    config, speed = app_config(args)
+    simulation = build_simulation(config)
+    from tui.ui.app import TabrlApp
+
+    name = args.preset or (Path(args.scenario).stem if args.scenario else "")
+    TabrlApp(simulation, speed=speed, paused=args.paused, name=name).run()
+
+
+def _open_lab(args: argparse.Namespace) -> None:
+    from tui.lab.settings import RUN_BY_KEY, SettingError, coerce
+
+    simulation, app = load_lab(args)
+    speed = app.get("speed", RUN_BY_KEY["speed"].default)
+    if args.speed is not None:
+        try:
+            speed = coerce(RUN_BY_KEY["speed"], args.speed, from_text=True)
+        except SettingError as exc:
+            fail(exc.named("--speed"))
+    from tui.ui.app import TabrlApp
+
+    TabrlApp(simulation, speed=int(speed), paused=args.paused or bool(app),
+             view=app.get("view"), lab_path=args.load).run()
+
+
+if __name__ == "__main__":
+    main()

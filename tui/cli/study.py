@@ -1,0 +1,155 @@
+"""What ``train`` and the figure runner share: the study's jobs and worlds, intervals,
+the progress bar, how values are shown. Public, so neither reaches into the other."""
+
+from __future__ import annotations
+
+import math
+import sys
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from tui.cli.options import PROG, Study
+from tui.lab.config import ResolvedAgent
+from tui.lab.settings import AGENT_SETTINGS, FIELD_TO_KEY, format_value
+
+TRAIN = f"{PROG} train"
+Z95 = 1.959963984540054
+"""the normal distribution's two-sided 95% point"""
+
+
+def ci95(values: np.ndarray) -> tuple[float, float]:
+    """Normal-approximation 95% interval of the mean (nan for a single run)."""
+    mean = float(values.mean())
+    if values.size < 2:
+        return math.nan, math.nan
+    half = Z95 * float(values.std(ddof=1)) / math.sqrt(values.size)
+    return mean - half, mean + half
+
+
+@dataclass
+class World:
+    """One env as the batch engine needs it, made once per (env, env-args)."""
+
+    env_id: str
+    model: Any
+    goal: np.ndarray | None
+    optimal: dict[float, float | None]
+
+
+def make_world(agent: ResolvedAgent) -> World:
+    """The env's transition model (ValueError where it has none the engine can run)."""
+    import envs
+
+    env = envs.make(agent.env, **agent.env_args)
+    model = envs.transition_model(env)
+    if not model.exact:
+        raise ValueError(f"the batch engine needs a full transition model: {model.note}")
+    env_id = env.spec.id if env.spec is not None else agent.env
+    return World(env_id, model, envs.goal_states(env), {})
+
+
+class Worlds:
+    """Each (env, env-args) made once: checked while the study is built, run afterwards."""
+
+    def __init__(self) -> None:
+        self._made: dict[str, World] = {}
+
+    def __call__(self, agent: ResolvedAgent) -> World:
+        key = repr((agent.env, sorted(agent.env_args.items())))
+        if key not in self._made:
+            self._made[key] = make_world(agent)
+        return self._made[key]
+
+
+def study_jobs(study: Study) -> list[ResolvedAgent]:
+    """Every agent of every combination, each distinct one once (an agent that sets a
+    studied setting itself would otherwise run once per value)."""
+    out: list[ResolvedAgent] = []
+    seen: set[str] = set()
+    for _, config in study.configs:
+        for agent in config.resolved():
+            key = repr((agent.algorithm, agent.env, sorted(agent.env_args.items()),
+                        agent.settings, agent.label))
+            if key not in seen:
+                seen.add(key)
+                out.append(agent)
+    return out
+
+
+def varied_keys(jobs: Sequence[ResolvedAgent]) -> list[str]:
+    """The keys whose used values differ between jobs (env first)."""
+    keys = ["env"] + [s.key for s in AGENT_SETTINGS]
+    return [k for k in keys if len({repr(used_value(job, k)) for job in jobs}) > 1]
+
+
+def used_value(job: ResolvedAgent, key: str) -> Any:
+    if key == "env":
+        return job.env + (f" {dict(job.env_args)}" if job.env_args else "")
+    used = {FIELD_TO_KEY[f]: v for f, v in job.settings.relevant(job.algorithm).items()}
+    return used.get(key)
+
+
+def make_template(job: ResolvedAgent, world_of: Worlds) -> Any:
+    model = world_of(job).model
+    return job.make_agent(model.n_states, model.n_actions)
+
+
+def count_cut(lengths: np.ndarray, max_steps: int, time_limit: int | None) -> int:
+    """How many episodes --max-steps cut (an episode that ended on its last allowed step
+    is counted too: the lengths cannot tell the two apart)."""
+    if time_limit is not None and time_limit <= max_steps:
+        return 0
+    return int((lengths >= max_steps).sum())
+
+
+def offset(progress: Progress, done: int) -> Callable[[int], None]:
+    return lambda k: progress.update(done + k)
+
+
+class Progress:
+    """A rich progress bar on stderr, only when stderr is a terminal."""
+
+    def __init__(self, total: int, unit: str = "runs") -> None:
+        self.total = total
+        self.unit = unit
+        self._bar: Any = None
+
+    def __enter__(self) -> Progress:
+        if sys.stderr.isatty():
+            from rich.console import Console
+            from rich.progress import (
+                BarColumn,
+                MofNCompleteColumn,
+                Progress,
+                TextColumn,
+                TimeElapsedColumn,
+                TimeRemainingColumn,
+            )
+
+            self._bar = Progress(TextColumn("{task.description}"), BarColumn(),
+                                 MofNCompleteColumn(), TextColumn(self.unit),
+                                 TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn(),
+                                 console=Console(stderr=True), transient=True)
+            self._bar.__enter__()
+            self._task = self._bar.add_task(self.unit, total=self.total)
+        return self
+
+    def note(self, text: str) -> None:
+        if self._bar is not None:
+            self._bar.update(self._task, description=text)
+
+    def update(self, completed: int) -> None:
+        if self._bar is not None:
+            self._bar.update(self._task, completed=completed)
+
+    def __exit__(self, *exc: object) -> None:
+        if self._bar is not None:
+            self._bar.__exit__(*exc)
+
+
+def shown(value: Any) -> str:
+    return "—" if value is None else format_value(value)
+
