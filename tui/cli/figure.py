@@ -28,7 +28,7 @@ from tui.cli.study import (
     ci95,
     count_cut,
     make_template,
-    shown,
+    show_value,
     study_jobs,
     used_value,
     varied_keys,
@@ -77,8 +77,8 @@ def run_measures(study: Study, max_steps: int, no_mask: bool,
             for index, job in enumerate(jobs):
                 world = worlds(job)
                 template = job.make_agent(world.model.n_states, world.model.n_actions)
-                shown = "".join(f" {k}={used_value(job, k)}" for k in varied)
-                progress.note(f"{measure.name}: {job.label}{shown}")
+                settings = "".join(f" {k}={used_value(job, k)}" for k in varied)
+                progress.note(f"{measure.name}: {job.label}{settings}")
                 row_seed = int(np.random.SeedSequence([seed, m_index, index]).generate_state(1)[0])
                 report = _report(progress, done, measure.episodes)
                 result = run_batch(
@@ -147,7 +147,7 @@ def print_points(points: list[Point], seed: int) -> None:
     for row in by_job.values():
         first = next(iter(row.values()))
         cells = [_base_label(first.spec.label, keys[0]) if len(keys) == 1 else first.spec.label]
-        cells += [shown(first.varied[k]) for k in keys]
+        cells += [show_value(first.varied[k]) for k in keys]
         for m in measures:
             point = row.get(m.name)
             cells += ["—", "—"] if point is None else [f"{point.mean:.2f}", _interval(point.ci)]
@@ -193,9 +193,9 @@ def plot_points(points: list[Point], stream: Any) -> None:
         text = plt.uncolorize(text)
     stream.write(text + "\n")
     if below:
-        shown = ", ".join(f"{_base_label(p.spec.label, x_key)} ({p.measure.name}) at {x_key} "
-                          f"{shown(p.varied[x_key])}: {p.mean:.1f}" for p in below)
-        stream.write(f"below the figure (drawn at its floor, {floor:.1f}): {shown}\n")
+        below_text = ", ".join(f"{_base_label(p.spec.label, x_key)} ({p.measure.name}) at {x_key} "
+                          f"{show_value(p.varied[x_key])}: {p.mean:.1f}" for p in below)
+        stream.write(f"below the figure (drawn at its floor, {floor:.1f}): {below_text}\n")
 
 
 def _floor(values: list[float]) -> float:
@@ -215,7 +215,7 @@ def write_points_csv(path: Path, points: list[Point]) -> None:
                          "ci95_low", "ci95_high", "seed", "label"])
         for p in points:
             writer.writerow([p.measure.name, p.spec.algorithm,
-                             *(shown(p.varied[k]) for k in keys), p.measure.runs,
+                             *(show_value(p.varied[k]) for k in keys), p.measure.runs,
                              p.measure.episodes, f"{p.mean:.6g}", f"{p.ci[0]:.6g}",
                              f"{p.ci[1]:.6g}", p.seed, p.spec.label])
 

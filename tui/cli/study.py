@@ -150,6 +150,6 @@ class Progress:
             self._bar.__exit__(*exc)
 
 
-def shown(value: Any) -> str:
+def show_value(value: Any) -> str:
     return "—" if value is None else format_value(value)
 

@@ -41,7 +41,7 @@ from tui.cli.study import (
     count_cut,
     make_template,
     offset,
-    shown,
+    show_value,
     study_jobs,
     used_value,
     varied_keys,
@@ -258,9 +258,9 @@ def print_table(rows: list[Row], runs: int, episodes: int, seed: int) -> None:
         success = row.success_last()
         half = "—" if not math.isfinite(lo) else f"± {(hi - lo) / 2:.2f}"
         if together:
-            settings = [", ".join(f"{k}={shown(v)}" for k, v in row.varied.items() if v is not None)]
+            settings = [", ".join(f"{k}={show_value(v)}" for k, v in row.varied.items() if v is not None)]
         else:
-            settings = [shown(row.varied[n]) for n in varied]
+            settings = [show_value(row.varied[n]) for n in varied]
         table.add_row(row.label, *settings, _fmt(row.mean_last()), half,
                       "—" if success is None else f"{success:.1%}", _fmt(float(row.greedy.mean())),
                       f"{_fmt(row.start_value)} / {_fmt(row.start_optimal)}",
@@ -311,7 +311,7 @@ def write_csv(path: Path, rows: list[Row]) -> None:
             stats = [_columns(row.returns), _columns(row.lengths.astype(float))]
             for e in range(row.returns.shape[1]):
                 values = [f"{col[e]:.6g}" for block in stats for col in block]
-                writer.writerow([row.agent, *(shown(row.varied[n]) for n in varied), e + 1,
+                writer.writerow([row.agent, *(show_value(row.varied[n]) for n in varied), e + 1,
                                  *values, row.label])
 
 
@@ -337,7 +337,7 @@ def plot(rows: list[Row], stream: Any) -> None:
         x = list(range(1, mean.size + 1))
         color = PLOT_COLORS[i % len(PLOT_COLORS)]
         window = max(1, mean.size // 50)
-        label = row.label + "".join(f" {k}={shown(v)}" for k, v in row.varied.items()
+        label = row.label + "".join(f" {k}={show_value(v)}" for k, v in row.varied.items()
                                     if v is not None and f"{k}=" not in row.label)
         if row.returns.shape[0] > 1:
             plt.plot(x, moving_average(lo, window).tolist(), color=color, marker="dot")
