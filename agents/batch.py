@@ -327,8 +327,8 @@ def _advance_recording(model: Any, agent: TDAgent, episodes: int, env_state: np.
     try:
         table = _cached(("table", use_action_mask), model, None,
                         lambda: EnvTable.of(model, use_action_mask))
-        _run_table(table, agent, returns, lengths, max_steps,
-                   env_stream, record_last=True, clock=clock)
+        _run_table(table, agent, returns, lengths, max_steps, env_stream, record_last=True,
+                   clock=clock)
     finally:
         agent.record_updates = recording
     elapsed = time.perf_counter() - started

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import time
 import weakref
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -203,6 +203,7 @@ def train(
     use_action_mask: bool = True,
     keep_agent_stream: bool = False,
     record_last: bool = False,
+    stop: Callable[[], bool] | None = None,
 ) -> TrainingResult:
     """Run ``n_episodes`` episodes, learning as it goes; returns per-episode returns and lengths.
 
@@ -210,7 +211,10 @@ def train(
     ``use_action_mask`` honours ``info["action_mask"]`` where the env gives one.
     ``keep_agent_stream`` leaves the agent's random stream where it is (``seed`` then
     seeds the env alone), as :func:`agents.batch.advance` does. ``record_last`` leaves the
-    UpdateRecords of the last episode in ``agent.last_updates``.
+    UpdateRecords of the last episode in ``agent.last_updates``. ``stop`` is asked between
+    episodes and every 1,024 steps within one: once it says True the episode under way
+    ends at that step, truncated as a time limit would end it, and no other begins (the
+    result then holds the episodes run, fewer than ``n_episodes``).
     """
     _check_run(n_episodes, max_steps)
     env_seed, agent_seed = split_seed(seed)
@@ -224,26 +228,29 @@ def train(
         clock = env_clock(env)  # (a map applies its due changes first)
         table = _table(env, use_action_mask)
         if table is not None:
-            _run_table(table, agent, returns, lengths, max_steps, RandomStream(env_seed),
-                       record_last, clock=clock)
+            _, done = _run_table(table, agent, returns, lengths, max_steps,
+                                 RandomStream(env_seed), record_last, clock=clock, stop=stop)
             tick_clock(env, int(lengths.sum()))
         else:
-            _run_env(env, agent, returns, lengths, max_steps, env_seed, use_action_mask,
-                     record_last)
+            done = _run_env(env, agent, returns, lengths, max_steps, env_seed, use_action_mask,
+                            record_last, stop)
     finally:
         agent.record_updates = recording
-    return TrainingResult(returns, lengths, time.perf_counter() - started, table is not None)
+    return TrainingResult(returns[:done], lengths[:done], time.perf_counter() - started,
+                          table is not None)
 
 
 def _run_table(
     table: EnvTable, agent: TDAgent, returns: np.ndarray, lengths: np.ndarray,
     max_steps: int | None, rng: RandomStream, record_last: bool = False, clock: int = 0,
-) -> int:
+    stop: Callable[[], bool] | None = None,
+) -> tuple[int, int]:
     """The env sampled from its table with ``rng``: the batch engine's episode loop, in
     Python. ``record_last`` keeps the UpdateRecords of the last episode in
     ``agent.last_updates`` (the app shows the last one after a fast-forward). ``clock``:
     the env's steps so far, on which a map's timed changes come (as the engine counts
-    them: a change at step n applies from the n+1-th step on). Returns the clock after."""
+    them: a change at step n applies from the n+1-th step on). ``stop``: as :func:`train`
+    takes it. Returns the clock after, and the episodes run."""
     limits = [x for x in (table.time_limit, max_steps) if x is not None]
     limit = min(limits) if limits else -1
     all_actions = agent._all_actions
@@ -263,7 +270,11 @@ def _run_table(
      start_cum) = layer(phase)
     sample = rules.sample_index
     begin, step = agent._begin, agent._step
+    episodes = len(returns)
     for episode in range(len(returns)):
+        if stop is not None and stop():
+            episodes = episode
+            break
         if record_last and episode == len(returns) - 1:
             agent.record_updates, agent.last_updates = True, []
         if clock == following:  # a timed change, due as the episode starts
@@ -272,7 +283,7 @@ def _run_table(
              start_cum) = layer(phase)
         s = starts[sample(start_cum, len(starts), rng)]
         a: int | None = begin(s, valid[s])
-        total, t = 0.0, 0
+        total, t, stopped = 0.0, 0, False
         while a is not None:
             if clock == following:  # a timed change: the new grid from this step on
                 phase += 1
@@ -287,31 +298,48 @@ def _run_table(
             s = next_states[s][a][k]
             t += 1
             total += r
-            a = step(r, s, term, t == limit, valid[s])
+            cut = t == limit
+            if stop is not None and (t & 1023) == 0 and not term and stop():
+                cut = stopped = True  # the episode ends here, as a time limit ends it
+            a = step(r, s, term, cut, valid[s])
         returns[episode] = total
         lengths[episode] = t
-    return clock
+        if stopped:
+            episodes = episode + 1
+            break
+    return clock, episodes
 
 
 def _run_env(
     env: Any, agent: TDAgent, returns: np.ndarray, lengths: np.ndarray,
     max_steps: int | None, env_seed: int | None, use_action_mask: bool,
-    record_last: bool = False,
-) -> None:
+    record_last: bool = False, stop: Callable[[], bool] | None = None,
+) -> int:
     last: tuple[UpdateRecord, ...] = ()
     runner = EpisodeRunner(env, agent, env_seed, max_steps, use_action_mask)
+    episodes = len(returns)
     for episode in range(len(returns)):
+        if stop is not None and stop():
+            episodes = episode
+            break
         if record_last and episode == len(returns) - 1:
             agent.record_updates = True
+        stopped = False
         while True:
+            if stop is not None and (runner.t & 1023) == 1023 and runner.in_episode and stop():
+                runner.cut_next = stopped = True
             record = runner.step()
             last = record.updates or last
             if record.done:
                 break
         returns[episode] = record.episode_return
         lengths[episode] = record.t + 1
+        if stopped:
+            episodes = episode + 1
+            break
     if record_last:
         agent.last_updates = list(last)
+    return episodes
 
 
 class EpisodeRunner:
@@ -335,6 +363,8 @@ class EpisodeRunner:
         self.action: int | None = None
         self.t = 0
         self.total = 0.0
+        self.cut_next = False
+        """end the episode at the next step, truncated (as a time limit would)"""
 
     def _mask(self, info: dict[str, Any]) -> list[int]:
         return self.agent._valid(info.get("action_mask") if self.use_action_mask else None)
@@ -352,7 +382,9 @@ class EpisodeRunner:
         agent.last_updates = []
         next_state, reward, terminated, truncated, info = env.step(action)
         next_state, reward = int(next_state), float(reward)
-        truncated = bool(truncated) or (self.max_steps is not None and t + 1 >= self.max_steps)
+        truncated = bool(truncated) or (self.max_steps is not None and t + 1 >= self.max_steps) \
+            or (self.cut_next and not terminated)
+        self.cut_next = False
         next_action = agent._step(reward, next_state, bool(terminated), truncated,
                                   self._mask(info))
         self.total += reward

@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import time
+
+from textual.pilot import Pilot
+
 from tui.lab.config import AgentSettings, ExperimentConfig
 from tui.lab.simulation import Simulation
 from tui.ui.app import TabrlApp
@@ -20,6 +24,22 @@ def preset_app(name: str) -> TabrlApp:
 
     config, speed = app_config(build_parser().parse_args(["--preset", name]))
     return TabrlApp(Simulation(config), speed=speed, paused=True, show_rates=False)
+
+
+async def until_free(pilot: Pilot[None], app: TabrlApp, timeout: float = 5.0) -> float:
+    """Wait until the fast-forward worker has handed the simulation back and what waited
+    for it is done; returns the seconds it took (AssertionError past ``timeout``)."""
+    started = time.perf_counter()
+    while app.fast_running or app._pending:
+        assert time.perf_counter() - started < timeout, "the worker kept the simulation"
+        await pilot.pause(0.01)
+    await pilot.pause()
+    return time.perf_counter() - started
+
+
+def screen_text(app: TabrlApp) -> str:
+    """Every line of the app's screen as the terminal shows it."""
+    return "\n".join(strip.text for strip in app.screen._compositor.render_strips())
 
 
 def advance(app: TabrlApp, episodes: int = 0, steps: int = 0) -> None:

@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import asyncio
+from pathlib import Path
 
 import numpy as np
 import pytest
 
-from tests.tui.helpers import advance, make_app
+from tests.tui.helpers import advance, make_app, screen_text, until_free
 from tui.ui.widgets.curves import LearningCurves
 from tui.ui.widgets.grid import GridView
 from tui.ui.widgets.inspector import Inspector
@@ -113,6 +114,7 @@ async def test_fast_forward_of_1000_episodes_leaves_the_app_responsive(
                 break
         await pilot.press("f")
         assert not app.fast
+        await until_free(pilot, app)
         episodes = [lane.episode for lane in app.simulation.lanes]
         assert min(episodes) >= 1000
         before = _steps(app)
@@ -281,8 +283,9 @@ async def test_f_moves_the_episode_count_on_screen_within_a_second_ten_launches(
                 await pilot.pause(0.02)
             assert _episode_on_screen(app) > 0
             assert app.fast_running and "▶▶ fast" in str(app._status.render())
-            await pilot.press("f")
-            assert not app.fast_running  # stopping waits for the chunk: the screen has it back
+            await pilot.press("f")  # answered at once; the worker hands the simulation back
+            assert "▶▶ fast" not in str(app._status.render())
+            await until_free(pilot, app)
             shown = _episode_on_screen(app)
             assert shown == app.simulation.lanes[0].episode
 
@@ -357,3 +360,99 @@ async def test_a_plotting_error_shows_a_line_instead_of_ending_the_app() -> None
         curves.refresh()
         await pilot.press("n")
         assert app.simulation.lanes[0].total_steps == 1
+
+
+def _panel_stats(app: object) -> list[str]:
+    """Each panel's statistics line as the screen shows it."""
+    import re
+
+    return re.findall(r"episode \d+ · step \d+ · return -?\d+ · last \S+ · steps \d+ ",
+                      screen_text(app))  # type: ignore[arg-type]
+
+
+async def test_r_keeps_the_screen_drawing_what_runs_after_it() -> None:
+    """r made new lanes while the panels kept drawing the old ones: the grids, the status
+    lines and the inspector froze for good while the simulation ran on."""
+    app = make_app()
+    async with app.run_test(size=SIZE) as pilot:
+        for _ in range(6):
+            await pilot.press("n")
+        assert all("step 6" in line for line in _panel_stats(app))
+        await pilot.press("r")
+        await pilot.pause()
+        assert all("episode 0 · step 0" in line for line in _panel_stats(app))
+        for _ in range(3):
+            await pilot.press("n")
+        await pilot.pause()
+        stats = _panel_stats(app)
+        assert len(stats) == 2 and all("step 3 " in line for line in stats), stats
+        inspector = str(app.query_one(Inspector).render())
+        assert "last update  Q(" in inspector
+        await pilot.press("space")
+        await pilot.pause(0.6)
+        await pilot.press("space")
+        await pilot.pause()
+        steps = app.simulation.lanes[0].t
+        assert steps > 3 and f"step {steps} " in _panel_stats(app)[0]
+
+
+def _nopath_map(folder: Path) -> Path:
+    path = folder / "nopath.toml"
+    path.write_text("name = \"No path\"\ngrid = '''\nS.#..\n..#.G\n'''\n", encoding="utf-8")
+    return path
+
+
+async def test_fast_forward_where_no_path_reaches_the_goal_answers_every_key(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Episodes of 100,000 steps on the Python path (before the engine is compiled): f, space
+    and ? are answered at once, and the status line says why the episodes are so long."""
+    import agents.batch
+
+    monkeypatch.setattr(agents.batch, "ready", lambda template=None: False)
+    monkeypatch.setattr(agents.batch, "warm_up", lambda *templates: None)
+    app = make_app(env=f"map:{_nopath_map(tmp_path)}")
+    async with app.run_test(size=SIZE) as pilot:
+        assert "no path reaches the goal" in screen_text(app)
+        await pilot.press("f")
+        await pilot.pause(0.5)
+        assert app.fast_running and "no path reaches the goal" in screen_text(app)
+        await pilot.press("f")  # stop: answered at once, the simulation back within a moment
+        assert "▶▶ fast" not in screen_text(app)
+        took = await until_free(pilot, app)
+        assert took < 2.0
+        steps = app.simulation.lanes[0].total_steps
+        assert 0 < steps < 100_000 * 2  # stopped inside its first long episode
+        await pilot.press("n")
+        await pilot.pause()
+        assert app.simulation.lanes[0].total_steps == steps + 1
+        assert f"steps {steps + 1}" in _panel_stats(app)[0]
+        await pilot.press("f")
+        await pilot.pause(0.3)
+        await pilot.press("space")  # space stops fast-forward too
+        assert "▶▶ fast" not in screen_text(app)
+        await until_free(pilot, app)
+        await pilot.press("f")
+        await pilot.pause(0.3)
+        await pilot.press("question_mark")  # help opens over a fast-forwarding app
+        await pilot.pause()
+        assert app.screen.__class__.__name__ == "HelpScreen"
+        await pilot.press("escape", "f")
+        await until_free(pilot, app)
+
+
+async def test_a_key_that_changes_the_lab_during_fast_forward_waits_for_the_worker(
+        tmp_path: Path) -> None:
+    """n, r and ctrl+s during fast-forward: each is answered at once and done once the
+    worker hands the simulation back (nothing touches it while the worker has it)."""
+    app = make_app()
+    app.folder = tmp_path
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.press("f")
+        await pilot.pause(0.3)
+        await pilot.press("ctrl+s")  # saved between two chunks; fast-forward goes on
+        await pilot.pause(0.3)
+        assert len(list(tmp_path.glob("lab-*.npz"))) == 1 and app.fast
+        await pilot.press("r")
+        await until_free(pilot, app)
+        assert not app.fast and all(lane.total_steps == 0 for lane in app.simulation.lanes)
+        assert all("episode 0 · step 0" in line for line in _panel_stats(app))

@@ -125,6 +125,20 @@ async def test_ctrl_s_saves_a_lab_that_resumes_exactly(tmp_path: Path) -> None:
                 np.testing.assert_array_equal(table, b.agent.tables()[name])
 
 
+async def test_two_saves_in_one_second_keep_both_files(tmp_path: Path) -> None:
+    app = make_app()
+    app.folder = tmp_path
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.press("ctrl+s")
+        advance(app, steps=3)
+        await pilot.press("ctrl+s", "c", "c")
+        await pilot.pause()
+    labs = sorted(tmp_path.glob("lab-*.npz"))
+    assert len(labs) == 2 and len(list(tmp_path.glob("lab-*-curves.csv"))) == 2
+    (first, _), (second, _) = labfile.load(labs[0]), labfile.load(labs[1])
+    assert {first.lanes[0].total_steps, second.lanes[0].total_steps} == {0, 3}
+
+
 async def test_a_loaded_lab_shows_the_same_screen(tmp_path: Path) -> None:
     app = make_app()
     app.folder = tmp_path

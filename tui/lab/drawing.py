@@ -13,7 +13,7 @@ from pathlib import Path
 
 from envs.gridmap import GridMapEnv, MapError, goal_reachable, paint
 from envs.layout import as_map
-from tui.lab.files import replacing, stamp, unstamped
+from tui.lab.files import new_path, replacing, unstamped
 from tui.lab.simulation import Lane, Simulation
 
 #: the keys of draw mode and the cell each paints
@@ -70,12 +70,7 @@ def change_wind(simulation: Simulation, index: int, col: int, delta: int) -> str
 def _write(folder: Path, stem: str, text: str) -> Path:
     """``text`` to a new file ``stem-TIMESTAMP.toml`` in ``folder`` (never over another),
     through a temporary name."""
-    when = stamp()
-    path = folder / f"{stem}-{when}.toml"
-    n = 2
-    while path.exists():
-        path = folder / f"{stem}-{when}-{n}.toml"
-        n += 1
+    path = new_path(folder, stem, ".toml")
     with replacing(path, "w", encoding="utf-8") as handle:
         handle.write(text)
     return path

@@ -39,6 +39,18 @@ def stamp() -> str:
     return time.strftime("%Y%m%d-%H%M%S")
 
 
+def new_path(folder: Path, stem: str, suffix: str) -> Path:
+    """``folder/stem-TIMESTAMP{suffix}``, or ``...-TIMESTAMP-2{suffix}`` and on where that
+    exists: a name no file has yet (two saves in one second keep both)."""
+    when = stamp()
+    path = folder / f"{stem}-{when}{suffix}"
+    n = 2
+    while path.exists() or path.is_symlink():
+        path = folder / f"{stem}-{when}-{n}{suffix}"
+        n += 1
+    return path
+
+
 def unstamped(stem: str) -> str:
     """A file name's stem without the timestamp :func:`stamp` gave it (and the ``-2`` a
     second file in the same second gets): saving twice gives maze-T1, maze-T2."""

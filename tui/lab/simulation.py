@@ -4,6 +4,7 @@ streams, all advancing in lockstep. Plain Python: the widgets only draw what thi
 from __future__ import annotations
 
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -122,6 +123,8 @@ class EpisodeHistory:
 
 
 FAST_EPISODE_CAP = EPISODE_CAP
+Stop = Callable[[], bool]
+"""asked now and then during long work: True to stop soon"""
 
 
 @dataclass
@@ -156,6 +159,7 @@ class Lane:
     markers: list[tuple[int, str]] = field(default_factory=list)
     """(episode, what changed): where its settings were changed, for the curves"""
     _table_seen: object = field(init=False, default=None, repr=False)
+    _reach: tuple[object, bool | None] = field(init=False, default=(None, None), repr=False)
     action_mask: np.ndarray | None = field(init=False, default=None)
     """(S, A) bool: the actions valid in each state, where the env restricts them"""
 
@@ -217,6 +221,18 @@ class Lane:
         self.__post_init__()
         return True
 
+    def goal_reachable(self) -> bool | None:
+        """Whether an episode from a start can reach the goal in the world as it is now
+        (drawn on, or after a timed change); None where the env has no goal or no model."""
+        self.refresh()
+        model = self.transition
+        if model is None:
+            return None
+        if self._reach[0] is not model:
+            goal = envs.goal_states(self.env)  # type: ignore[arg-type]
+            self._reach = (model, None if goal is None else model.reaches(goal))
+        return self._reach[1]
+
     def model(self) -> envs.TransitionModel | None:
         """The env's transition model, where it describes the env fully (else None)."""
         self.refresh()
@@ -227,23 +243,32 @@ class Lane:
     def in_episode(self) -> bool:
         return self.last is not None and not self.last.done
 
-    def finish_episode(self, limit: int = 1_000_000) -> int:
-        """Step until the current episode ends (or start and finish one); returns the steps."""
+    def finish_episode(self, limit: int = 1_000_000, stop: Stop | None = None) -> int:
+        """Step until the current episode ends (or start and finish one); returns the steps.
+        ``stop`` is asked every 1,024 steps: True leaves the episode under way where it is
+        (the next step goes on with it)."""
         steps = 0
         while steps < limit:
             steps += 1
             if self.step().done:
                 break
+            if stop is not None and (steps & 1023) == 0 and stop():
+                break
         return steps
 
-    def train_episodes(self, n: int, compiled: bool = False, record_last: bool = True) -> int:
+    def train_episodes(self, n: int, compiled: bool = False, record_last: bool = True,
+                       stop: Stop | None = None) -> int:
         """Finish the current episode, then train ``n`` more at full speed; returns steps.
 
         ``compiled`` uses the batch engine (where the env has a full model), else
         ``agents.train``. Episodes longer than FAST_EPISODE_CAP steps are truncated (as a
         time limit would): on envs without one, an unlucky agent can otherwise wander for
-        hundreds of millions of steps."""
-        steps = self.finish_episode() if self.in_episode else 0
+        hundreds of millions of steps. ``stop`` (asked every 1,024 steps, in Python) ends
+        the work early: an episode under way from stepping stays under way; one of
+        ``agents.train`` ends truncated, and the episodes run are the ones counted."""
+        steps = self.finish_episode(stop=stop) if self.in_episode else 0
+        if self.in_episode:  # stopped while finishing it
+            return steps
         model = self.model() if compiled else None
         if model is not None:
             clock = env_clock(self.env)
@@ -256,12 +281,12 @@ class Lane:
             # two give the same numbers, compiled or not
             result = agents.train(self.env, self.agent, n, seed=self._next_seed(),
                                   max_steps=FAST_EPISODE_CAP, keep_agent_stream=True,
-                                  record_last=record_last)
+                                  record_last=record_last, stop=stop)
         if record_last and self.agent.last_updates:  # the inspector shows the last update
             self.last_update = self.agent.last_updates[-1]
         self.refresh()  # a timed change may have come
         self.history.extend(result.returns, result.lengths)
-        self.episode += n
+        self.episode += int(result.lengths.size)  # (fewer than n where it was stopped)
         self.total_steps += result.updates
         self.runner = None  # the next step starts a fresh, freshly seeded episode
         self.trail = []
@@ -425,14 +450,30 @@ class Simulation:
         return all(agents.batch.ready(lane.agent) for lane in self.lanes)
 
     def fast_forward(self, episodes: int, compiled: bool = False,
-                     record_last: bool = True) -> int:
+                     record_last: bool = True, stop: Stop | None = None) -> int:
         """Train every lane ``episodes`` episodes at full speed; returns the steps taken.
-        ``record_last``: keep the last episode's last update for the inspector."""
-        return sum(lane.train_episodes(episodes, compiled, record_last) for lane in self.lanes)
+        ``record_last``: keep the last episode's last update for the inspector. ``stop``:
+        asked between lanes and within their work (see :meth:`Lane.train_episodes`)."""
+        steps = 0
+        for lane in self.lanes:
+            if stop is not None and stop():
+                break
+            steps += lane.train_episodes(episodes, compiled, record_last, stop)
+        return steps
 
     @property
     def total_steps(self) -> int:
         return sum(lane.total_steps for lane in self.lanes)
+
+    def goal_notice(self) -> str:
+        """A warning where some lane's goal cannot be reached from its start now (its
+        episodes then run to the time limit or FAST_EPISODE_CAP steps), else ""."""
+        cut_off = [lane for lane in self.lanes if lane.goal_reachable() is False]
+        if not cut_off:
+            return ""
+        whose = "" if len(cut_off) == len(self.lanes) else \
+            " for " + ", ".join(lane.label for lane in cut_off)
+        return f"⚠ no path reaches the goal{whose}: episodes run to their step limit"
 
     # -- value iteration, for the optimal-policy overlay ------------------------------
     def optimal_q(self, lane: Lane) -> np.ndarray | None:

@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import functools
+import inspect
 import threading
 import time
-from collections.abc import Iterable, Iterator
-from contextlib import contextmanager
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from textual import events, on, work
 from textual.app import App, ComposeResult, SystemCommand
@@ -22,7 +24,7 @@ from textual.worker import get_current_worker
 
 import agents.batch
 from tui.lab.exports import write_curves
-from tui.lab.files import stamp, unstamped
+from tui.lab.files import new_path, unstamped
 from tui.lab.simulation import Simulation
 from tui.ui import format as fmt
 from tui.ui.screens.agent_settings import (
@@ -47,9 +49,12 @@ MAX_TICK_RATE = 12
 person reads no more, and each frame costs the terminal a screen update)"""
 FAST_TICK = 0.1
 FAST_CHUNK = 10
-"""episodes per chunk in Python (agents.train)"""
+"""episodes per chunk in Python (agents.train; it is asked to stop every 1,024 steps)"""
 COMPILED_CHUNK = 100
-"""episodes per chunk once the batch engine is ready"""
+"""episodes per chunk once the batch engine is ready, at most"""
+COMPILED_STEPS = 200_000
+"""steps per lane a compiled chunk aims at (~20-40 ms here): the engine is not asked to
+stop mid-chunk, so chunks of long episodes get fewer of them"""
 CURVE_INTERVAL = 0.5
 #: actions of the main screen: not while a dialog (settings, help, a question) is open
 MAIN_ACTIONS = {"toggle_run", "step", "episode", "fast", "faster", "slower", "next_view",
@@ -59,6 +64,17 @@ MAIN_ACTIONS = {"toggle_run", "step", "episode", "fast", "faster", "slower", "ne
 DRAW_ACTIONS = {"paint", "wind", "draw_done"}
 
 
+
+
+def needs_simulation(method: Callable[..., Any]) -> Callable[..., Any]:
+    """The method's body runs once the simulation is the app's: at once, or when the
+    fast-forward worker hands it back (:meth:`TabrlApp._when_free`)."""
+
+    @functools.wraps(method)
+    async def wrapper(self: TabrlApp, *args: Any, **kwargs: Any) -> None:
+        await self._when_free(lambda: method(self, *args, **kwargs))
+
+    return wrapper
 
 
 class TabrlApp(App[None]):
@@ -140,6 +156,9 @@ class TabrlApp(App[None]):
         self._fast_stop = threading.Event()
         self._fast_done = threading.Event()
         self._fast_done.set()
+        #: changes to the simulation waiting for the fast-forward worker to hand it back
+        self._pending: list[Callable[[], object]] = []
+        self._goal_notice = ""
 
     # -- layout --------------------------------------------------------------------
     def compose(self) -> ComposeResult:
@@ -199,8 +218,10 @@ class TabrlApp(App[None]):
             self.advance(steps)
 
     def advance(self, steps: int) -> None:
-        """``steps`` steps for every agent, then redraw."""
-        self._stop_fast()
+        """``steps`` steps for every agent, then redraw (not while fast-forward has the
+        simulation: the ticker's steps are skipped then)."""
+        if self.fast_running:
+            return
         before = [lane.episode for lane in self.simulation.lanes]
         self.simulation.step(steps)
         if [lane.episode for lane in self.simulation.lanes] != before:
@@ -217,36 +238,56 @@ class TabrlApp(App[None]):
         steps: int
         drawn: threading.Event
 
+    @dataclass
+    class FastStopped(Message):
+        """The worker has handed the simulation back."""
+
     @work(thread=True, exclusive=True, group="fast")
     def _fast_forward(self) -> None:
         """Train in chunks of whole episodes, off the event loop, until asked to stop.
 
         Every FAST_TICK the worker hands the simulation to the screen for one frame (a
-        message, and a wait until it is drawn); stopping waits for the chunk under way."""
+        message, and a wait until it is drawn). A request to stop is seen between chunks
+        and, in Python, every 1,024 steps of a long episode; the event loop never waits for
+        it: what needs the simulation meanwhile waits in ``_pending`` (see _when_free)."""
         worker = get_current_worker()
+
+        def stop() -> bool:
+            # asked every 1,024 steps in Python: a moment without the GIL here lets the
+            # event loop in (without it, a key waited seconds behind a long episode)
+            time.sleep(0)
+            return self._fast_stop.is_set() or worker.is_cancelled
+
         steps, last_frame = 0, time.perf_counter()
+        per_episode = 1.0  # steps per episode and lane in the last chunk
         try:
-            while not self._fast_stop.is_set() and not worker.is_cancelled:
+            while not stop():
                 compiled = self.simulation.compiled()
                 # the chunk before a frame records its last episode's updates for the
                 # inspector (the others do not: that costs ~40% of the throughput)
                 due = time.perf_counter() - last_frame >= FAST_TICK
-                steps += self.simulation.fast_forward(
-                    COMPILED_CHUNK if compiled else FAST_CHUNK, compiled, record_last=due)
-                if due:
+                episodes = max(1, min(COMPILED_CHUNK, int(COMPILED_STEPS / per_episode))) \
+                    if compiled else FAST_CHUNK
+                done = self.simulation.fast_forward(episodes, compiled, record_last=due,
+                                                    stop=stop)
+                per_episode = max(1.0, done / (episodes * len(self.simulation.lanes)))
+                steps += done
+                if due and not stop():
                     drawn = threading.Event()
                     self.post_message(self.FastFrame(steps, drawn))
                     while not drawn.wait(0.02):
-                        if self._fast_stop.is_set() or worker.is_cancelled:
+                        if stop():
                             break
                     last_frame = time.perf_counter()
         finally:
             self._fast_done.set()
+            self.post_message(self.FastStopped())
 
-    def _stop_fast(self) -> None:
-        """Take the simulation back from the fast-forward worker (after its chunk)."""
-        self._fast_stop.set()
-        self._fast_done.wait()
+    def _request_stop(self) -> None:
+        """Ask the fast-forward worker to hand the simulation back (it does within a few
+        milliseconds); never waits."""
+        if self.fast_running:
+            self._fast_stop.set()
 
     def _start_fast(self) -> None:
         """Hand the simulation to a new fast-forward worker."""
@@ -254,16 +295,31 @@ class TabrlApp(App[None]):
         self._fast_done.clear()
         self._fast_forward()
 
-    @contextmanager
-    def _between_chunks(self) -> Iterator[None]:
-        """The simulation, taken from the fast-forward worker after its chunk for a change
-        or a file, and given back when fast-forward is on."""
-        self._stop_fast()
-        try:
-            yield
-        finally:
-            if self.fast and not self.fast_running:
-                self._start_fast()
+    async def _when_free(self, change: Callable[[], object]) -> None:
+        """Run ``change`` (a function of the simulation; a coroutine function is awaited)
+        now if no fast-forward worker has the simulation, else as soon as the worker hands
+        it back: the key that asked is answered at once either way. Fast-forward, if it is
+        still on then, goes on after the change."""
+        if self.fast_running:
+            self._pending.append(change)
+            self._request_stop()
+            self.refresh_status()
+            return
+        await self._apply_change(change)
+
+    async def _apply_change(self, change: Callable[[], object]) -> None:
+        result = change()
+        if inspect.isawaitable(result):
+            await result
+
+    @on(FastStopped)
+    async def _fast_stopped(self) -> None:
+        while self._pending and not self.fast_running:
+            await self._apply_change(self._pending.pop(0))
+        if self.fast and not self.fast_running:
+            self._start_fast()
+        else:
+            self.refresh_all()
 
     @on(FastFrame)
     def _fast_frame(self, message: FastFrame) -> None:
@@ -323,7 +379,7 @@ class TabrlApp(App[None]):
                 self._warm_up()
             self._start_fast()
         elif not self.fast:
-            self._stop_fast()
+            self._request_stop()
         self.refresh_status()
 
     def watch_speed(self) -> None:
@@ -359,13 +415,19 @@ class TabrlApp(App[None]):
             return
         sim = self.simulation
         left = f"tabrl · {sim.env_id} · seed {sim.config.seed} · {VIEW_LABELS[self.view]}"
+        if self.simulation_free:  # (during fast-forward: as the last frame found it)
+            self._goal_notice = sim.goal_notice()
         if self.drawing:
             from tui.lab.drawing import DRAW_HELP
 
             left = DRAW_HELP + (f" · ⚠ {self._draw_warning}" if self._draw_warning else "")
         elif sim.env_notice:
             left += f" · {sim.env_notice}"
-        if self.fast:
+        if self._goal_notice and not self.drawing:
+            left += f" · {self._goal_notice}"
+        if self.fast_running and not self.fast:
+            right = "■ stopping fast-forward"
+        elif self.fast:
             rate = f" · {self._fast_rate:,.0f} steps/s" if self.show_rates else ""
             right = f"▶▶ fast{rate}"
         else:
@@ -417,17 +479,20 @@ class TabrlApp(App[None]):
         else:
             self.running = not self.running
 
-    def action_step(self) -> None:
+    async def action_step(self) -> None:
         self.fast = False
         self.running = False
-        self.advance(1)
+        await self._when_free(lambda: self.advance(1))
 
-    def action_episode(self) -> None:
+    async def action_episode(self) -> None:
         self.fast = False
-        self._stop_fast()
-        self.simulation.finish_episodes()
-        self._curves_dirty = True
-        self.refresh_all()
+
+        def finish() -> None:
+            self.simulation.finish_episodes()
+            self._curves_dirty = True
+            self.refresh_all()
+
+        await self._when_free(finish)
 
     def action_fast(self) -> None:
         self.fast = not self.fast
@@ -487,11 +552,15 @@ class TabrlApp(App[None]):
         self._grid(event.index).show_cursor = True
         self.refresh_inspector()
 
-    def action_reset(self) -> None:
+    async def action_reset(self) -> None:
+        """Fresh tables, the same seed: new lanes, so new panels to draw them."""
         self.fast = False
-        self._stop_fast()
-        self.simulation.reset()
-        self.refresh_all()
+
+        async def reset() -> None:
+            self.simulation.reset()
+            await self._rebuild_panels()
+
+        await self._when_free(reset)
 
     def action_help(self) -> None:
         self.push_screen(HelpScreen())
@@ -507,12 +576,12 @@ class TabrlApp(App[None]):
 
     # -- changing the lab --------------------------------------------------------------
     def _hold(self) -> None:
-        """Stop running and take the simulation back (before changing it); a dialog that
-        closes calls :meth:`_resume` to run on if it was running (fast-forward stays off)."""
+        """Stop running and ask for the simulation back (before changing it: the change
+        itself goes through :meth:`_when_free`); a dialog that closes calls
+        :meth:`_resume` to run on if it was running (fast-forward stays off)."""
         self._was_running = self.running and not self.fast
         self.fast = False
         self.running = False
-        self._stop_fast()
 
     def _resume(self) -> None:
         if getattr(self, "_was_running", False):
@@ -544,6 +613,7 @@ class TabrlApp(App[None]):
         self.push_screen(AgentSettingsScreen(lane.spec, episode=lane.episode),
                          lambda result: self._settings_done(index, result))
 
+    @needs_simulation
     async def _settings_done(self, index: int, result: SettingsResult | None) -> None:
         try:
             await self._apply_settings(index, result)
@@ -594,6 +664,7 @@ class TabrlApp(App[None]):
                                        f"(ctrl+s saves the lab first)."),
                          lambda yes: self._remove_done(index, bool(yes)))
 
+    @needs_simulation
     async def _remove_done(self, index: int, yes: bool) -> None:
         if not yes:
             self._resume()
@@ -604,6 +675,7 @@ class TabrlApp(App[None]):
         self.notify(f"removed {label}")
         self._resume()
 
+    @needs_simulation
     async def switch_env(self, name: str) -> None:
         """Every agent on env ``name`` (they restart there)."""
         self._hold()
@@ -623,6 +695,7 @@ class TabrlApp(App[None]):
                                       str(self.simulation.config.seed), RUN_BY_KEY["seed"]),
                          self._seed_done)
 
+    @needs_simulation
     async def _seed_done(self, text: str | None) -> None:
         if text is None:
             return
@@ -635,6 +708,7 @@ class TabrlApp(App[None]):
         self.push_screen(PromptScreen("a lab file to open (saved with ctrl+s), or a Q-table "
                                       "file of tabrl-tui train --save-q", ""), self._open_done)
 
+    @needs_simulation
     async def _open_done(self, text: str | None) -> None:
         """The lab in the file in place of this one; a file that cannot be used leaves this
         lab as it is and says why."""
@@ -657,6 +731,7 @@ class TabrlApp(App[None]):
         await self._rebuild_panels(focus=int(state.get("focused", 0)))
         self.notify(f"opened {path}")
 
+    @needs_simulation
     async def open_preset(self, name: str) -> None:
         """The preset's experiment in place of this one (as --preset NAME opens it)."""
         from tui.lab.labfile import LabFileError, config_from_scenario
@@ -703,30 +778,30 @@ class TabrlApp(App[None]):
     def watch_drawing(self) -> None:
         self.refresh_status()
 
-    def _edit(self, change) -> None:  # type: ignore[no-untyped-def]
+    @needs_simulation
+    def _edit(self, change: Callable[[], str]) -> None:
         """Apply one edit (a function of the simulation that returns a warning) between two
         fast-forward chunks, then redraw."""
         from envs.gridmap import MapError
 
-        with self._between_chunks():
-            try:
-                self._draw_warning = change()
-            except MapError as exc:
-                self.notify(f"not painted: {exc}", severity="warning")
+        try:
+            self._draw_warning = change()
+        except MapError as exc:
+            self.notify(f"not painted: {exc}", severity="warning")
         self.refresh_all(curves=False)
 
-    def action_paint(self, cell: str) -> None:
+    async def action_paint(self, cell: str) -> None:
         from tui.lab.drawing import paint_cell
 
         grid = self._grid(self.focused_lane)
         row, col = grid.cursor
-        self._edit(lambda: paint_cell(self.simulation, self.focused_lane, row, col, cell))
+        await self._edit(lambda: paint_cell(self.simulation, self.focused_lane, row, col, cell))
 
-    def action_wind(self, delta: int) -> None:
+    async def action_wind(self, delta: int) -> None:
         from tui.lab.drawing import change_wind
 
         col = self._grid(self.focused_lane).cursor[1]
-        self._edit(lambda: change_wind(self.simulation, self.focused_lane, col, delta))
+        await self._edit(lambda: change_wind(self.simulation, self.focused_lane, col, delta))
 
     def _save_map(self) -> None:
         from tui.lab.drawing import save_map
@@ -742,6 +817,7 @@ class TabrlApp(App[None]):
             self.notify(f"saved the map to {path}; the lab's scenario refers to it now")
         self.refresh_status()
 
+    @needs_simulation
     async def edit_as_map(self) -> None:
         """The focused agent's env as a map file, and every agent restarted on it."""
         from tui.lab.drawing import edit_as_map
@@ -767,7 +843,8 @@ class TabrlApp(App[None]):
         atexit.register(shutil.rmtree, self.folder, ignore_errors=True)
 
     def _file(self, suffix: str) -> Path:
-        return self.folder / f"{self.lab_name}-{stamp()}{suffix}"
+        """A new file's name in the lab's folder (never one that exists)."""
+        return new_path(self.folder, self.lab_name, suffix)
 
     def _written(self, path: Path, what: str = "wrote") -> None:
         """Say where a file went: the path, or (served) a download of it."""
@@ -777,6 +854,7 @@ class TabrlApp(App[None]):
         else:
             self.notify(f"{what} {path}")
 
+    @needs_simulation
     def action_save_lab(self) -> None:
         """The whole lab to NAME-TIMESTAMP.npz (tabrl-tui --load FILE resumes it); in draw
         mode, the map as drawn to a map file."""
@@ -786,26 +864,25 @@ class TabrlApp(App[None]):
             self._save_map()
             return
         app = {"speed": self.speed, "view": self.view, "focused": self.focused_lane}
-        with self._between_chunks():  # the file holds whole episodes
-            try:
-                path = save(self.simulation, self._file(".npz"), app)
-            except OSError as exc:
-                self.notify(f"not saved: {exc}", severity="error")
-                return
+        try:  # (between fast-forward chunks: the file holds whole episodes)
+            path = save(self.simulation, self._file(".npz"), app)
+        except OSError as exc:
+            self.notify(f"not saved: {exc}", severity="error")
+            return
         if self.web:
             self._written(path)
         else:
             self.notify(f"saved {path} (tabrl-tui --load {path.name})")
 
+    @needs_simulation
     def action_export_curves(self) -> None:
         """Every agent's episode returns and lengths as CSV."""
         path = self._file("-curves.csv")
-        with self._between_chunks():
-            try:
-                write_curves(path, self.simulation)
-            except OSError as exc:
-                self.notify(f"not written: {exc}", severity="error")
-                return
+        try:
+            write_curves(path, self.simulation)
+        except OSError as exc:
+            self.notify(f"not written: {exc}", severity="error")
+            return
         self._written(path)
 
     def action_export_screen(self) -> None:
