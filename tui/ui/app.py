@@ -13,7 +13,6 @@ from typing import Any
 
 from textual import events, on, work
 from textual.app import App, ComposeResult, SystemCommand
-from textual.binding import Binding
 from textual.containers import Horizontal, Vertical
 from textual.message import Message
 from textual.reactive import reactive
@@ -26,6 +25,7 @@ import agents.batch
 from tui.lab.exports import write_curves
 from tui.lab.files import new_path, unstamped
 from tui.lab.simulation import Simulation
+from tui.ui import actions
 from tui.ui import format as fmt
 from tui.ui.screens.agent_settings import (
     AgentSettingsScreen,
@@ -52,16 +52,17 @@ FAST_CHUNK = 10
 """episodes per chunk in Python (agents.train; it is asked to stop every 1,024 steps)"""
 COMPILED_CHUNK = 100
 """episodes per chunk once the batch engine is ready, at most"""
+PYTHON_STEPS = 20_000
+"""steps per lane a Python chunk aims at (~0.1 s): a stop is seen within an episode, but a
+lane's chunk left undone leaves it behind the others by that chunk"""
 COMPILED_STEPS = 200_000
 """steps per lane a compiled chunk aims at (~20-40 ms here): the engine is not asked to
 stop mid-chunk, so chunks of long episodes get fewer of them"""
 CURVE_INTERVAL = 0.5
 #: actions of the main screen: not while a dialog (settings, help, a question) is open
-MAIN_ACTIONS = {"toggle_run", "step", "episode", "fast", "faster", "slower", "next_view",
-                "optimal", "next_agent", "cursor", "reset", "settings", "add_agent",
-                "remove_agent", "save_lab", "export_curves", "export_screen", "help", "draw"}
+MAIN_ACTIONS = actions.offered(actions.MAIN)
 #: the actions of draw mode (only while drawing)
-DRAW_ACTIONS = {"paint", "wind", "draw_done"}
+DRAW_ACTIONS = actions.offered(actions.DRAW)
 
 
 
@@ -82,44 +83,7 @@ class TabrlApp(App[None]):
 
     CSS_PATH = Path(__file__).with_name("app.tcss")
     TITLE = "tabrl"
-    BINDINGS = [
-        Binding("space", "toggle_run", "Run/Pause", id="toggle-run"),
-        Binding("n", "step", "Step", id="step"),
-        # (e, +/- and r are in the help screen and the palette; the footer keeps room for
-        # the lab's keys at 120 columns)
-        Binding("e", "episode", "Episode", show=False, id="episode"),
-        Binding("f", "fast", "Fast", id="fast"),
-        Binding("plus,equals_sign", "faster", "Speed", key_display="+/-", show=False,
-                id="faster"),
-        Binding("minus", "slower", "Slower", show=False, id="slower"),
-        Binding("v", "next_view", "View", id="view"),
-        Binding("o", "optimal", "Optimal", id="optimal"),
-        Binding("tab", "next_agent", "Agent", priority=True, id="next-agent"),
-        Binding("up", "cursor(-1, 0)", "Cursor", show=False),
-        Binding("down", "cursor(1, 0)", "Cursor", show=False),
-        Binding("left", "cursor(0, -1)", "Cursor", show=False),
-        Binding("right", "cursor(0, 1)", "Cursor", show=False),
-        Binding("r", "reset", "Reset", show=False, id="reset"),
-        Binding("s", "settings", "Settings", id="settings"),
-        Binding("a", "add_agent", "Add", id="add-agent"),
-        Binding("x", "remove_agent", "Remove", show=False, id="remove-agent"),
-        Binding("ctrl+s", "save_lab", "Save", id="save-lab"),
-        Binding("c", "export_curves", "CSV", show=False, id="export-curves"),
-        Binding("d", "draw", "Draw", id="draw"),
-        # draw mode's keys (check_action lets them through only while drawing)
-        Binding("number_sign", "paint('#')", "wall", show=False),
-        Binding("C", "paint('C')", "cliff", show=False),
-        Binding("H", "paint('H')", "hole", show=False),
-        Binding("G", "paint('G')", "goal", show=False),
-        Binding("S", "paint('S')", "start", show=False),
-        Binding("full_stop", "paint('.')", "open", show=False),
-        Binding("w", "wind(1)", "wind up", show=False),
-        Binding("W", "wind(-1)", "wind down", show=False),
-        Binding("escape", "draw_done", "Done", show=False),
-        Binding("p", "export_screen", "SVG", show=False, id="export-screen"),
-        Binding("question_mark", "help", "Help", id="help"),
-        Binding("q", "quit", "Quit", id="quit"),
-    ]
+    BINDINGS = actions.bindings()
 
     running: reactive[bool] = reactive(False)
     fast: reactive[bool] = reactive(False)
@@ -259,15 +223,20 @@ class TabrlApp(App[None]):
             return self._fast_stop.is_set() or worker.is_cancelled
 
         steps, last_frame = 0, time.perf_counter()
-        per_episode = 1.0  # steps per episode and lane in the last chunk
+        lanes = self.simulation.lanes
+        # steps per episode and lane: as the history has them, then as the last chunk did
+        # (none yet: as if one episode filled a chunk, so the first chunk is one episode)
+        per_episode = sum(lane.history.steps for lane in lanes) / \
+            max(sum(lane.history.episodes for lane in lanes), 1) or float(PYTHON_STEPS)
         try:
             while not stop():
                 compiled = self.simulation.compiled()
                 # the chunk before a frame records its last episode's updates for the
                 # inspector (the others do not: that costs ~40% of the throughput)
                 due = time.perf_counter() - last_frame >= FAST_TICK
-                episodes = max(1, min(COMPILED_CHUNK, int(COMPILED_STEPS / per_episode))) \
-                    if compiled else FAST_CHUNK
+                most, budget = (COMPILED_CHUNK, COMPILED_STEPS) if compiled else \
+                    (FAST_CHUNK, PYTHON_STEPS)
+                episodes = max(1, min(most, int(budget / per_episode)))
                 done = self.simulation.fast_forward(episodes, compiled, record_last=due,
                                                     stop=stop)
                 per_episode = max(1.0, done / (episodes * len(self.simulation.lanes)))
@@ -901,14 +870,9 @@ class TabrlApp(App[None]):
         yield from super().get_system_commands(screen)
         if screen is not self.screen_stack[0]:  # a dialog's palette: only Textual's own
             return
-        for binding in self.BINDINGS:
-            assert isinstance(binding, Binding)
-            if binding.action.startswith(("cursor", "paint", "wind", "draw_done")) or \
-                    binding.action == "quit":
-                continue
-            key = binding.key_display or binding.key.split(",")[0]
-            yield SystemCommand(ACTION_TITLES.get(binding.action, binding.description),
-                                f"key {key}", self._runner(binding.action))
+        for action in actions.palette():
+            yield SystemCommand(action.title, f"key {action.shown_key}",
+                                self._runner(action.action))
         import envs
         from tui.lab.scenario import PRESETS, TRAIN_ONLY
 
@@ -935,15 +899,3 @@ class TabrlApp(App[None]):
         async def run() -> None:
             await method(name)
         return run
-
-
-ACTION_TITLES = {
-    "toggle_run": "Run / pause", "step": "Step every agent once", "episode": "Finish the episode",
-    "fast": "Fast-forward", "faster": "Faster", "slower": "Slower", "next_view": "Next view",
-    "optimal": "Optimal policy overlay", "next_agent": "Focus the next agent",
-    "reset": "Reset: fresh tables, the same seed", "settings": "Settings of the focused agent",
-    "add_agent": "Add an agent", "remove_agent": "Remove the focused agent",
-    "save_lab": "Save the lab (a .npz file)", "export_curves": "Export the curves as CSV",
-    "export_screen": "Export the screen as SVG", "help": "Help: keys and colours",
-    "draw": "Draw on the map",
-}

@@ -10,30 +10,9 @@ from textual.containers import VerticalScroll
 from textual.screen import ModalScreen
 from textual.widgets import Static
 
-KEYS = (
-    ("space", "run / pause"),
-    ("n", "one step for every agent (pauses first)"),
-    ("e", "finish the current episode"),
-    ("f", "fast-forward: train at full speed until f or space"),
-    ("+ / -", "speed, 1 to 1000 steps per second"),
-    ("v", "next view: policy over value, Q-values per action, visit counts"),
-    ("o", "overlay the optimal policy from value iteration"),
-    ("tab", "focus the next agent (the inspector follows it)"),
-    ("arrows, click", "move the cursor over the focused grid"),
-    ("r", "reset: fresh Q tables, the same seed"),
-    ("s", "settings of the focused agent: enter applies them from its next step (keeping "
-          "what it learned), Restart starts it afresh, escape cancels"),
-    ("a  x", "add an agent (four at most) / remove the focused one (asks first)"),
-    ("ctrl+s", "save the whole lab to NAME-TIME.npz here (tabrl-tui --load FILE resumes it)"),
-    ("c  p", "export the curves as CSV / the screen as SVG, under a timestamped name here"),
-    ("ctrl+p", "command palette: every action by name, another env, a preset, the seed, "
-               "open a lab file, edit as map"),
-    ("d", "draw mode on a map: # C H G S . paint the cell under the cursor (wall, cliff, "
-          "hole, goal, start, open), w / W the column's wind, ctrl+s saves the map, d or "
-          "escape leaves"),
-    ("?  escape", "open / close this help"),
-    ("q", "quit"),
-)
+from tui.ui.actions import help_rows
+
+KEYS = help_rows()
 
 COLOURS = (
     ("cell background", "max Q(s,a) on a purple → teal → yellow ramp, low → high; the legend "

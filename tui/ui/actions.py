@@ -1,0 +1,128 @@
+"""Every action of the lab, defined once: its keys, its names, its help line, where it is
+offered. The bindings, the footer, the help screen and the command palette are built from
+this table (as harlequin's ``actions.py`` does), so an action added here is everywhere.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from textual.binding import Binding, BindingType
+
+MAIN, DRAW, ANYWHERE = "main", "draw", "anywhere"
+"""where an action is offered: on the main screen (not while a dialog is open), only in
+draw mode, or always"""
+
+
+@dataclass(frozen=True)
+class Action:
+    """One thing a key does."""
+
+    keys: str
+    """Textual's key names, comma-separated ("plus,equals_sign"); "" for a help line only"""
+    action: str
+    """the action it runs, with its arguments ("cursor(-1, 0)")"""
+    footer: str = ""
+    """its short name in the footer"""
+    title: str = ""
+    """its name in the command palette; "" keeps it out of the palette"""
+    help: str = ""
+    """its line in the help screen; "" for one that shares the line before it"""
+    help_keys: str = ""
+    """the keys as the help screen lists them (default: the first key as shown)"""
+    show: bool = False
+    """in the footer"""
+    where: str = MAIN
+    key_display: str | None = None
+    priority: bool = False
+
+    @property
+    def name(self) -> str:
+        """The action's name without arguments ("cursor")."""
+        return self.action.split("(", 1)[0]
+
+    @property
+    def shown_key(self) -> str:
+        return self.key_display or self.keys.split(",")[0]
+
+
+ACTIONS: tuple[Action, ...] = (
+    Action("space", "toggle_run", "Run/Pause", "Run / pause", "run / pause", show=True),
+    Action("n", "step", "Step", "Step every agent once",
+           "one step for every agent (pauses first)", show=True),
+    Action("e", "episode", "Episode", "Finish the episode", "finish the current episode"),
+    Action("f", "fast", "Fast", "Fast-forward",
+           "fast-forward: train at full speed until f or space", show=True),
+    Action("plus,equals_sign", "faster", "Speed", "Faster",
+           "speed, 1 to 1000 steps per second", help_keys="+ / -", key_display="+/-"),
+    Action("minus", "slower", "Slower", "Slower"),
+    Action("v", "next_view", "View", "Next view",
+           "next view: policy over value, Q-values per action, visit counts", show=True),
+    Action("o", "optimal", "Optimal", "Optimal policy overlay",
+           "overlay the optimal policy from value iteration", show=True),
+    Action("tab", "next_agent", "Agent", "Focus the next agent",
+           "focus the next agent (the inspector follows it)", show=True, priority=True),
+    Action("up", "cursor(-1, 0)", "Cursor",
+           help="move the cursor over the focused grid", help_keys="arrows, click"),
+    Action("down", "cursor(1, 0)", "Cursor"),
+    Action("left", "cursor(0, -1)", "Cursor"),
+    Action("right", "cursor(0, 1)", "Cursor"),
+    Action("r", "reset", "Reset", "Reset: fresh tables, the same seed",
+           "reset: fresh Q tables, the same seed"),
+    Action("s", "settings", "Settings", "Settings of the focused agent",
+           "settings of the focused agent: enter applies them from its next step (keeping "
+           "what it learned), Restart starts it afresh, escape cancels", show=True),
+    Action("a", "add_agent", "Add", "Add an agent",
+           "add an agent (four at most) / remove the focused one (asks first)",
+           help_keys="a  x", show=True),
+    Action("x", "remove_agent", "Remove", "Remove the focused agent"),
+    Action("ctrl+s", "save_lab", "Save", "Save the lab (a .npz file)",
+           "save the whole lab to NAME-TIME.npz here (tabrl-tui --load FILE resumes it)",
+           show=True),
+    Action("c", "export_curves", "CSV", "Export the curves as CSV",
+           "export the curves as CSV / the screen as SVG, under a timestamped name here",
+           help_keys="c  p"),
+    Action("p", "export_screen", "SVG", "Export the screen as SVG"),
+    Action("", "command_palette", help="command palette: every action by name, another env, "
+           "a preset, the seed, open a lab file, edit as map", help_keys="ctrl+p"),
+    Action("d", "draw", "Draw", "Draw on the map",
+           "draw mode on a map: # C H G S . paint the cell under the cursor (wall, cliff, "
+           "hole, goal, start, open), w / W the column's wind, ctrl+s saves the map, d or "
+           "escape leaves", show=True),
+    Action("number_sign", "paint('#')", "wall", where=DRAW),
+    Action("C", "paint('C')", "cliff", where=DRAW),
+    Action("H", "paint('H')", "hole", where=DRAW),
+    Action("G", "paint('G')", "goal", where=DRAW),
+    Action("S", "paint('S')", "start", where=DRAW),
+    Action("full_stop", "paint('.')", "open", where=DRAW),
+    Action("w", "wind(1)", "wind up", where=DRAW),
+    Action("W", "wind(-1)", "wind down", where=DRAW),
+    Action("escape", "draw_done", "Done", where=DRAW),
+    Action("question_mark", "help", "Help", "Help: keys and colours", "open / close this help",
+           help_keys="?  escape", show=True),
+    Action("q", "quit", "Quit", help="quit", show=True, where=ANYWHERE),
+)
+
+
+def bindings() -> list[BindingType]:
+    """The App's BINDINGS (an id for each action bound to one key alone, for keymaps)."""
+    names = [a.name for a in ACTIONS if a.keys]
+    return [Binding(a.keys, a.action, a.footer, show=a.show, key_display=a.key_display,
+                    priority=a.priority,
+                    id=a.name.replace("_", "-") if names.count(a.name) == 1 else None)
+            for a in ACTIONS if a.keys]
+
+
+def offered(where: str) -> frozenset[str]:
+    """The names of the actions offered only there (MAIN or DRAW)."""
+    return frozenset(a.name for a in ACTIONS if a.keys and a.where == where)
+
+
+def help_rows() -> tuple[tuple[str, str], ...]:
+    """(keys, what they do) for the help screen, one line per action or group."""
+    return tuple((a.help_keys or a.shown_key, a.help) for a in ACTIONS if a.help)
+
+
+def palette() -> tuple[Action, ...]:
+    """The actions the command palette lists by name."""
+    return tuple(a for a in ACTIONS if a.title and a.keys)
