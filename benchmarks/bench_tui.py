@@ -111,6 +111,65 @@ async def in_app(seconds: float) -> dict[str, float]:
     return figures
 
 
+NOPATH = "name = \"No path\"\ngrid = '''\nS.#..\n..#.G\n'''\n"
+
+
+async def keys_behind_a_long_episode(seconds: float) -> dict[str, float]:
+    """Keys during fast-forward on the Python path (the engine not loaded yet) where every
+    episode runs 100,000 steps (no path reaches the goal): from a key posted to its action,
+    and from f (stop) to the simulation back in the app's hands."""
+    import tempfile
+    from pathlib import Path
+
+    from textual import events
+
+    import agents.batch
+    from tui.lab.config import ExperimentConfig
+    from tui.lab.simulation import Simulation
+    from tui.ui.app import TabrlApp
+
+    folder = Path(tempfile.mkdtemp())
+    (folder / "nopath.toml").write_text(NOPATH, encoding="utf-8")
+    ready, warm = agents.batch.ready, agents.batch.warm_up
+    agents.batch.ready = lambda template=None: False  # type: ignore[assignment]
+    agents.batch.warm_up = lambda *templates: None  # type: ignore[assignment]
+    try:
+        app = TabrlApp(Simulation(ExperimentConfig(env=f"map:{folder / 'nopath.toml'}")),
+                       paused=True, show_rates=False)
+        async with app.run_test(size=(120, 40)) as pilot:
+            handled: list[float] = []
+            original = app.action_next_view
+
+            def timed_view() -> None:
+                handled.append(time.perf_counter())
+                original()
+
+            app.action_next_view = timed_view  # type: ignore[method-assign]
+            stops, latencies = [], []
+            started = time.perf_counter()
+            while time.perf_counter() - started < seconds:
+                await pilot.press("f")
+                await asyncio.sleep(0.3)  # well inside a 100,000-step episode
+                for _ in range(5):
+                    sent = time.perf_counter()
+                    app.post_message(events.Key("v", "v"))
+                    while not handled:
+                        await asyncio.sleep(0.0005)
+                    latencies.append(handled.pop() - sent)
+                    await asyncio.sleep(0.05)
+                sent = time.perf_counter()
+                app.post_message(events.Key("f", "f"))
+                while app.fast or app.fast_running:
+                    await asyncio.sleep(0.0005)
+                stops.append(time.perf_counter() - sent)
+        episode = app.simulation.lanes[0].history.steps / max(app.simulation.lanes[0].episode, 1)
+    finally:
+        agents.batch.ready, agents.batch.warm_up = ready, warm  # type: ignore[assignment]
+    return {"key_ms_median": statistics.median(latencies) * 1000,
+            "key_ms_max": max(latencies) * 1000, "stop_ms_median": statistics.median(stops) * 1000,
+            "stop_ms_max": max(stops) * 1000, "keys": len(latencies), "episode": episode}
+
+
 def main() -> None:
     bare, imports, first = startup(5)
     print("start-up, median of 5 launches")
@@ -126,6 +185,13 @@ def main() -> None:
           f"   {f['fast_rate'] / f['train_rate']:.2f}x   (target >= 100,000)")
     print(f"  key handled during fast-forward    median {f['key_ms_median']:.0f} ms,"
           f" max {f['key_ms_max']:.0f} ms   (target < 100 ms)")
+    k = asyncio.run(keys_behind_a_long_episode(4.0))
+    print("fast-forward in Python where no path reaches the goal (episodes of "
+          f"{k['episode']:,.0f} steps)")
+    print(f"  key handled ({k['keys']:.0f} keys)            median {k['key_ms_median']:.1f} ms,"
+          f" max {k['key_ms_max']:.1f} ms   (target < 100 ms)")
+    print(f"  f: the simulation back in the app  median {k['stop_ms_median']:.1f} ms,"
+          f" max {k['stop_ms_max']:.1f} ms   (target < 100 ms)")
 
 
 if __name__ == "__main__":

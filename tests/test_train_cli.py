@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import os
 import signal
 import subprocess
 import sys
@@ -127,19 +126,46 @@ def test_an_env_without_a_full_model_is_refused(capsys: pytest.CaptureFixture[st
     assert len(err) == 1 and "no transition table P" in err[0]
 
 
+ANNOUNCE = (
+    # the child says on stderr when the compiled kernel first runs (after the imports and
+    # the compile, however long a cold cache makes that), so Ctrl-C lands inside it
+    "import sys\n"
+    "import agents.batch as _batch\n"
+    "_run = _batch._interruptible\n"
+    "def _announce(*args, _said=[], **kwargs):\n"
+    "    if not _said:\n"
+    "        _said.append(1)\n"
+    "        sys.stderr.write('kernel running\\n')\n"
+    "        sys.stderr.flush()\n"
+    "    return _run(*args, **kwargs)\n"
+    "_batch._interruptible = _announce\n"
+)
+
+
+def _interrupt_inside_the_kernel(code: str) -> tuple[subprocess.Popen[str], float]:
+    """Start ``code``, wait until its kernel runs, let it run a second, send Ctrl-C; returns
+    the process (finished) and the seconds from the signal to its exit."""
+    proc = subprocess.Popen([sys.executable, "-c", ANNOUNCE + code], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, stdin=subprocess.DEVNULL)
+    assert proc.stderr is not None
+    assert proc.stderr.readline() == "kernel running\n"
+    time.sleep(1.0)
+    assert proc.poll() is None  # still at work: the signal lands inside the kernel
+    proc.send_signal(signal.SIGINT)
+    sent = time.perf_counter()
+    proc.wait(timeout=60)
+    return proc, time.perf_counter() - sent
+
+
 def test_ctrl_c_stops_cleanly_with_status_130(tmp_path: Path) -> None:
     path = tmp_path / "never.csv"
-    proc = subprocess.Popen(
-        # a tiny step size keeps Taxi's episodes at their 200-step limit: a long run on any
-        # machine (about 1.6e9 updates), in chunks of a few seconds
-        [sys.executable, "-m", "tui", "train", "--env", "taxi", "--alpha", "0.001", "--runs",
-         "400", "--episodes", "20000", "--csv", str(path)],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, stdin=subprocess.DEVNULL,
-        env={**os.environ, "PYTHONUNBUFFERED": "1"},
-    )
-    time.sleep(6)
-    proc.send_signal(signal.SIGINT)
-    out, err = proc.communicate(timeout=120)
+    # a tiny step size keeps Taxi's episodes at their 200-step limit: a long run on any
+    # machine (about 1.6e9 updates), in chunks of a few seconds
+    proc, _ = _interrupt_inside_the_kernel(
+        "from tui.cli import main\n"
+        f"main(['train', '--env', 'taxi', '--alpha', '0.001', '--runs', '400', '--episodes',"
+        f" '20000', '--csv', {str(path)!r}])\n")
+    err = proc.stderr.read() if proc.stderr else ""
     assert proc.returncode == 130, err
     assert err.strip().splitlines() == ["tabrl-tui train: interrupted"]
     assert list(tmp_path.iterdir()) == []  # no half-written file
@@ -187,19 +213,12 @@ def test_max_steps_cuts_endless_episodes_and_says_so(capsys: pytest.CaptureFixtu
 
 def test_ctrl_c_inside_one_endless_episode_stops_at_once() -> None:
     """One episode of a trillion steps: the kernel itself must notice Ctrl-C."""
-    code = ENDLESS + (
+    proc, waited = _interrupt_inside_the_kernel(ENDLESS + (
         "from tui.cli import main\n"
         "main(['train', '--env', 'tabrl-test/Endless-v0', '--runs', '1', '--episodes', '1',"
         " '--max-steps', '1000000000000'])\n"
-    )
-    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, stdin=subprocess.DEVNULL)
-    time.sleep(8)  # imports, the kernel loaded from its cache, well into the episode
-    assert proc.poll() is None
-    proc.send_signal(signal.SIGINT)
-    sent = time.perf_counter()
-    out, err = proc.communicate(timeout=60)
-    waited = time.perf_counter() - sent
+    ))
+    err = proc.stderr.read() if proc.stderr else ""
     assert proc.returncode == 130, err
     assert err.strip().splitlines() == ["tabrl-tui train: interrupted"]
     assert waited < 5  # 0.1-0.3 s here, exit included; the bound tells "stopped" from "ran on"

@@ -362,12 +362,12 @@ async def test_a_plotting_error_shows_a_line_instead_of_ending_the_app() -> None
         assert app.simulation.lanes[0].total_steps == 1
 
 
-def _panel_stats(app: object) -> list[str]:
-    """Each panel's statistics line as the screen shows it."""
+def _panel_stats(app: object) -> list[tuple[int, int]]:
+    """(episode, step) as each panel's statistics line shows it, in the panels' order."""
     import re
 
-    return re.findall(r"episode \d+ · step \d+ · return -?\d+ · last \S+ · steps \d+ ",
-                      screen_text(app))  # type: ignore[arg-type]
+    found = re.findall(r"\b(?:episode|ep) (\d+) · (?:step|t) (\d+) ", screen_text(app))  # type: ignore[arg-type]
+    return [(int(e), int(t)) for e, t in found]
 
 
 async def test_r_keeps_the_screen_drawing_what_runs_after_it() -> None:
@@ -377,23 +377,23 @@ async def test_r_keeps_the_screen_drawing_what_runs_after_it() -> None:
     async with app.run_test(size=SIZE) as pilot:
         for _ in range(6):
             await pilot.press("n")
-        assert all("step 6" in line for line in _panel_stats(app))
+        assert _panel_stats(app) == [(0, 6), (0, 6)]
         await pilot.press("r")
         await pilot.pause()
-        assert all("episode 0 · step 0" in line for line in _panel_stats(app))
+        assert _panel_stats(app) == [(0, 0), (0, 0)]
         for _ in range(3):
             await pilot.press("n")
         await pilot.pause()
-        stats = _panel_stats(app)
-        assert len(stats) == 2 and all("step 3 " in line for line in stats), stats
+        assert _panel_stats(app) == [(0, 3), (0, 3)]
         inspector = str(app.query_one(Inspector).render())
         assert "last update  Q(" in inspector
         await pilot.press("space")
         await pilot.pause(0.6)
         await pilot.press("space")
         await pilot.pause()
-        steps = app.simulation.lanes[0].t
-        assert steps > 3 and f"step {steps} " in _panel_stats(app)[0]
+        shown = [(lane.episode, lane.t) for lane in app.simulation.lanes]
+        assert shown[0][0] > 0 or shown[0][1] > 3
+        assert _panel_stats(app) == shown
 
 
 def _nopath_map(folder: Path) -> Path:
@@ -421,11 +421,17 @@ async def test_fast_forward_where_no_path_reaches_the_goal_answers_every_key(
         took = await until_free(pilot, app)
         assert took < 2.0
         steps = app.simulation.lanes[0].total_steps
-        assert 0 < steps < 100_000 * 2  # stopped inside its first long episode
+        await pilot.pause(0.3)
+        assert app.simulation.lanes[0].total_steps == steps > 0  # stopped: nothing trains
+        history = app.simulation.lanes[0].history
+        _, _, lengths = history.series()
+        assert history.episodes >= 1 and lengths.max() <= 100_000  # the cap, or cut by f
+        episodes = [lane.episode for lane in app.simulation.lanes]
+        assert max(episodes) - min(episodes) <= 1  # long episodes: a chunk of one each
         await pilot.press("n")
         await pilot.pause()
         assert app.simulation.lanes[0].total_steps == steps + 1
-        assert f"steps {steps + 1}" in _panel_stats(app)[0]
+        assert _panel_stats(app) == [(lane.episode, lane.t) for lane in app.simulation.lanes]
         await pilot.press("f")
         await pilot.pause(0.3)
         await pilot.press("space")  # space stops fast-forward too
@@ -455,4 +461,4 @@ async def test_a_key_that_changes_the_lab_during_fast_forward_waits_for_the_work
         await pilot.press("r")
         await until_free(pilot, app)
         assert not app.fast and all(lane.total_steps == 0 for lane in app.simulation.lanes)
-        assert all("episode 0 · step 0" in line for line in _panel_stats(app))
+        assert _panel_stats(app) == [(0, 0), (0, 0)]
