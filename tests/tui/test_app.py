@@ -54,11 +54,13 @@ async def test_e_ends_the_episode_and_the_curve_gains_a_point() -> None:
     async with app.run_test(size=SIZE) as pilot:
         await pilot.press("n", "n")
         await pilot.press("e")
+        await until_free(pilot, app)  # (stepped to its end by a worker)
         lanes = app.simulation.lanes
         assert [lane.episode for lane in lanes] == [1, 1]
         assert all(not lane.in_episode for lane in lanes)
         assert app.query_one(LearningCurves).points == {"Q-learning": 1, "SARSA": 1}
         await pilot.press("e")
+        await until_free(pilot, app)
         assert app.query_one(LearningCurves).points == {"Q-learning": 2, "SARSA": 2}
 
 
@@ -462,3 +464,22 @@ async def test_a_key_that_changes_the_lab_during_fast_forward_waits_for_the_work
         await until_free(pilot, app)
         assert not app.fast and all(lane.total_steps == 0 for lane in app.simulation.lanes)
         assert _panel_stats(app) == [(0, 0), (0, 0)]
+
+
+async def test_e_where_no_path_reaches_the_goal_finishes_off_the_event_loop(
+        tmp_path: Path) -> None:
+    """e steps each episode to its end: 100,000 steps here (no time limit, no path), in a
+    worker that keys interrupt, drawing as it goes."""
+    app = make_app(env=f"map:{_nopath_map(tmp_path)}")
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.press("e")
+        await pilot.pause(0.3)
+        assert app.fast_running  # still stepping, and the app answers meanwhile
+        await pilot.press("question_mark")
+        await pilot.pause()
+        assert app.screen.__class__.__name__ == "HelpScreen"
+        await pilot.press("escape", "n")  # n stops it where it is, then steps once
+        await until_free(pilot, app)
+        assert _panel_stats(app) == [(lane.episode, lane.t) for lane in app.simulation.lanes]
+        first = app.simulation.lanes[0]
+        assert first.in_episode and first.t > 1

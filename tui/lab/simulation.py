@@ -123,6 +123,8 @@ class EpisodeHistory:
 
 
 FAST_EPISODE_CAP = EPISODE_CAP
+FINISH_STEPS = 20_000
+"""steps of a stepped episode :meth:`Lane.train_episodes` finishes per call, at most"""
 Stop = Callable[[], bool]
 """asked now and then during long work: True to stop soon"""
 
@@ -258,7 +260,8 @@ class Lane:
 
     def train_episodes(self, n: int, compiled: bool = False, record_last: bool = True,
                        stop: Stop | None = None) -> int:
-        """Finish the current episode, then train ``n`` more at full speed; returns steps.
+        """Finish the current episode (FINISH_STEPS of it at most: a longer one goes on at
+        the next call), then train ``n`` more at full speed; returns steps.
 
         ``compiled`` uses the batch engine (where the env has a full model), else
         ``agents.train``. Episodes longer than FAST_EPISODE_CAP steps are truncated (as a
@@ -266,8 +269,8 @@ class Lane:
         hundreds of millions of steps. ``stop`` (asked every 1,024 steps, in Python) ends
         the work early: an episode under way from stepping stays under way; one of
         ``agents.train`` ends truncated, and the episodes run are the ones counted."""
-        steps = self.finish_episode(stop=stop) if self.in_episode else 0
-        if self.in_episode:  # stopped while finishing it
+        steps = self.finish_episode(FINISH_STEPS, stop) if self.in_episode else 0
+        if self.in_episode:  # a long one: the next call goes on with it (a frame between)
             return steps
         model = self.model() if compiled else None
         if model is not None:
@@ -473,7 +476,7 @@ class Simulation:
             return ""
         whose = "" if len(cut_off) == len(self.lanes) else \
             " for " + ", ".join(lane.label for lane in cut_off)
-        return f"⚠ no path reaches the goal{whose}: episodes run to their step limit"
+        return f"⚠ no path reaches the goal{whose}"
 
     # -- value iteration, for the optimal-policy overlay ------------------------------
     def optimal_q(self, lane: Lane) -> np.ndarray | None:

@@ -252,6 +252,36 @@ class TabrlApp(App[None]):
             self._fast_done.set()
             self.post_message(self.FastStopped())
 
+    @work(thread=True, exclusive=True, group="fast")
+    def _finish_episodes(self) -> None:
+        """Each lane's episode stepped to its end (one begun where none is under way), off
+        the event loop like fast-forward: an episode of a world whose goal cannot be
+        reached runs 100,000 steps and more. A frame after each FINISH_STEPS of every lane."""
+        from tui.lab.simulation import FINISH_STEPS
+
+        worker = get_current_worker()
+
+        def stop() -> bool:
+            time.sleep(0)  # (the GIL, for the event loop: see _fast_forward)
+            return self._fast_stop.is_set() or worker.is_cancelled
+
+        steps = 0
+        try:
+            todo = list(self.simulation.lanes)
+            while todo and not stop():
+                for lane in list(todo):
+                    steps += lane.finish_episode(FINISH_STEPS, stop)
+                    if not lane.in_episode:
+                        todo.remove(lane)
+                if todo and not stop():
+                    drawn = threading.Event()
+                    self.post_message(self.FastFrame(steps, drawn))
+                    while not drawn.wait(0.02) and not stop():
+                        pass
+        finally:
+            self._fast_done.set()
+            self.post_message(self.FastStopped())
+
     def _request_stop(self) -> None:
         """Ask the fast-forward worker to hand the simulation back (it does within a few
         milliseconds); never waits."""
@@ -457,9 +487,10 @@ class TabrlApp(App[None]):
         self.fast = False
 
         def finish() -> None:
-            self.simulation.finish_episodes()
             self._curves_dirty = True
-            self.refresh_all()
+            self._fast_stop.clear()
+            self._fast_done.clear()
+            self._finish_episodes()
 
         await self._when_free(finish)
 
