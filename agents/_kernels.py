@@ -266,7 +266,7 @@ def _run_one(run: int, model: Any, settings: Any, tables: Any, work: Any, out: A
                 if term:
                     _apply(q1, updates, counting, adaptive, alpha, s, a, td_target(r, 0.0, 0.0))
                 else:
-                    # the max of the target (q_learning_bootstrap) is argmax_ties' best; when
+                    # the max of the target (max_value) is argmax_ties' best; when
                     # the update left Q(s', ·) alone (s' != s), the next greedy choice can
                     # reuse the same pass: the same numbers drawn, the same action
                     best, ties, choice = argmax_ties(q1[s2], valid[s2], n_valid[s2])

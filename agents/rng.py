@@ -56,17 +56,6 @@ class RandomStream:
         self._index = i + 1
         return self._buffer[i]
 
-    def below(self, n: int) -> int:
-        """A uniform integer in ``range(n)`` (one uniform number)."""
-        k = int(self.uniform() * n)
-        return k if k < n else n - 1
-
-    def pick(self, items: list[int]) -> int:
-        """One of ``items``, uniformly; a single item costs no random number."""
-        if len(items) == 1:
-            return items[0]
-        return items[self.below(len(items))]
-
     # -- handing the stream to the compiled engine and back -----------------------------
     def position(self) -> np.ndarray:
         """The SFC64 state whose next number is this stream's next number (4 x uint64)."""

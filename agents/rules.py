@@ -293,11 +293,6 @@ def td_target(reward: float, discount: float, bootstrap: float) -> float:
     return reward + discount * bootstrap
 
 
-def q_learning_bootstrap(next_values: Any, valid: Any, n_valid: int) -> float:
-    """Q-learning: max_a Q(S', a)."""
-    return max_value(next_values, valid, n_valid)
-
-
 def double_q_pick(rng: Any) -> bool:
     """Double Q-learning's coin: True updates Q1 (evaluated by Q2), False the reverse."""
     return uniform(rng) < 0.5
