@@ -169,8 +169,8 @@ def test_the_token_the_room_and_no_orphans(served: Served) -> None:
         assert _wait(lambda: served.apps() == []), served.apps()
 
     asyncio.run(check())
-    _stop(served)
-    assert served.process.returncode is not None
+    _stop(served)  # Ctrl-C: the server ends cleanly (within _stop's 15 s, or it fails)
+    assert served.process.returncode == 0
 
 
 def test_stopping_the_server_ends_every_app(tmp_path: Path) -> None:
