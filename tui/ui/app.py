@@ -403,7 +403,7 @@ class TabrlApp(App[None]):
             return  # the panels are being rebuilt: they draw when mounted
         for panel in self._panels:
             panel.set_class(panel.index == self.focused_lane, "focused")
-            panel.update_frame()
+            self._draw_panel(panel)
         self.refresh_status()
         self.refresh_inspector()
         if curves:
@@ -545,6 +545,19 @@ class TabrlApp(App[None]):
         else:
             grid.show_cursor = True
         self.refresh_inspector()
+
+    def _draw_panel(self, panel: AgentPanel) -> None:
+        """One panel from its lane as it is now, with Q* where the overlay is on."""
+        sim = self.simulation
+        optimal = sim.optimal_q(panel.lane) if self.show_optimal else None
+        error = sim.q_error(panel.lane) if self.show_optimal else None
+        panel.update_frame(optimal, error)
+
+    @on(AgentPanel.Resized)
+    def _panel_resized(self, event: AgentPanel.Resized) -> None:
+        panel = event.control
+        if self.simulation_free and isinstance(panel, AgentPanel) and panel in self._panels:
+            self._draw_panel(panel)
 
     @on(LaneView.CellClicked)
     def _clicked(self, event: LaneView.CellClicked) -> None:

@@ -17,6 +17,7 @@ from textual import events
 
 from agents.planning import optimal_actions
 from envs.layout import Layout
+from tui.lab.simulation import Lane
 from tui.ui import colors
 from tui.ui import paint as p
 from tui.ui.paint import compact, fit_count  # noqa: F401  (part of this module's interface)
@@ -48,8 +49,8 @@ def _places(layout: Layout) -> tuple[tuple[int, int] | None, ...]:
 class GridView(LaneView):
     """The grid of one lane."""
 
-    def __init__(self, index: int, **kwargs: object) -> None:
-        super().__init__(index, **kwargs)
+    def __init__(self, index: int, lane: Lane, **kwargs: object) -> None:
+        super().__init__(index, lane, **kwargs)
         self._geometry: Geometry | None = None
         self._last_slice = (4, 0)  # Taxi: passenger in the taxi, bound for R
 

@@ -2,7 +2,8 @@
 
 The views (``policy``, ``q``, ``visits``), the optimal overlay, the cursor, clicks, and the
 redraw: a subclass builds its lines of segments from the lane; only the lines that differ
-from the last frame are repainted.
+from the last frame are repainted. A view is handed its lane (and Q* for the overlay) by
+the screen; it reads nothing else.
 """
 
 from __future__ import annotations
@@ -41,22 +42,20 @@ class LaneView(Widget):
             super().__init__()
             self.index, self.row, self.col = index, row, col
 
-    def __init__(self, index: int, **kwargs: object) -> None:
+    def __init__(self, index: int, lane: Lane, **kwargs: object) -> None:
         super().__init__(**kwargs)  # type: ignore[arg-type]
         self.index = index
+        self.lane = lane
+        """the lane this view draws (a new lane gets a new view)"""
+        self.optimal: np.ndarray | None = None
+        """Q* for the overlay, as the screen last handed it (None: not known)"""
         self.cursor = (0, 0)
         self._lines: list[Line] | None = None
         self._strips: list[Strip] = []
 
     # -- data ----------------------------------------------------------------------
-    @property
-    def lane(self) -> Lane:
-        return self.app.simulation.lanes[self.index]  # type: ignore[attr-defined]
-
     def q_star(self) -> np.ndarray | None:
-        if not self.show_optimal:
-            return None
-        return self.app.simulation.optimal_q(self.lane)  # type: ignore[attr-defined]
+        return self.optimal if self.show_optimal else None
 
     def cursor_state(self) -> int | None:
         raise NotImplementedError
@@ -76,7 +75,7 @@ class LaneView(Widget):
     def update_frame(self) -> None:
         """Redraw from the lane's current numbers (read now, while the caller holds them
         still); only the lines that changed are repainted."""
-        if not self.size.area or not self._current():
+        if not self.size.area:
             self._lines = None
             return
         lines = self.build()
@@ -97,17 +96,7 @@ class LaneView(Widget):
     def _strip(line: Line, width: int) -> Strip:
         return Strip(line).crop_extend(0, width, None)
 
-    def _current(self) -> bool:
-        """Whether this view's panel still shows a lane of the simulation (a removed or
-        replaced one draws nothing until the app has rebuilt the panels)."""
-        panel = self.parent
-        lanes = self.app.simulation.lanes  # type: ignore[attr-defined]
-        owner = getattr(panel, "lane", None)
-        return self.index < len(lanes) and (owner is None or lanes[self.index] is owner)
-
     def render_line(self, y: int) -> Strip:
-        if not self._current():
-            return Strip.blank(self.size.width)
         if self._lines is None and self.size.area:
             self._lines = self.build()
             self._strips = [self._strip(line, self.size.width) for line in self._lines]

@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import numpy as np
 from rich.text import Text
 from textual.app import ComposeResult
 from textual.containers import Vertical
+from textual.message import Message
 
+from tui.lab.simulation import Lane
 from tui.ui import colors
 from tui.ui import format as fmt
 from tui.ui.widgets.lane_view import LaneView
@@ -22,13 +25,23 @@ class AgentPanel(Vertical):
     AgentPanel > .stats { height: 1; color: $text; }
     """
 
-    def __init__(self, index: int, view: type[LaneView], lane: object = None) -> None:
+    class Resized(Message):
+        """The panel's size changed: the screen redraws it when the simulation is free."""
+
+        def __init__(self, panel: AgentPanel) -> None:
+            super().__init__()
+            self.panel = panel
+
+        @property
+        def control(self) -> AgentPanel:
+            return self.panel
+
+    def __init__(self, index: int, view: type[LaneView], lane: Lane) -> None:
         super().__init__(id=f"panel-{index}")
         self.index = index
         self.lane = lane
-        """the simulation's lane this panel was made for (the app rebuilds the panels when
-        the lanes change)"""
-        self.grid = view(index, id=f"grid-{index}")
+        """the lane this panel draws (the screen makes new panels when the lanes change)"""
+        self.grid = view(index, lane, id=f"grid-{index}")
         self._caption = TextBox("", classes="caption")
         self._stats = TextBox("", classes="stats")
         self._title: Text | None = None
@@ -39,17 +52,14 @@ class AgentPanel(Vertical):
         yield self._stats
 
     def on_resize(self) -> None:
-        self.update_frame()
+        self.post_message(self.Resized(self))
 
-    def update_frame(self) -> None:
+    def update_frame(self, optimal: np.ndarray | None = None, error: float | None = None) -> None:
+        """Redraw from the lane as it is now (the caller holds it still); ``optimal``: Q*
+        for the overlay, ``error``: max |Q − Q*|, where the overlay is on and they are known."""
         if not self._stats.is_mounted:  # a timer can fire before the panel is complete
             return
-        if not self.app.simulation_free:  # type: ignore[attr-defined]
-            return  # the fast-forward worker has it: its next frame redraws this
-        lanes = self.app.simulation.lanes  # type: ignore[attr-defined]
-        if self.index >= len(lanes) or lanes[self.index] is not self.lane:
-            return  # the app is rebuilding the panels
-        lane = lanes[self.index]
+        lane = self.lane
         color = colors.AGENT_COLORS[self.index % len(colors.AGENT_COLORS)]
         title = Text(fmt.lane_title(lane, (self.outer_size.width or 80) - 6))
         title.stylize(f"bold {color}", 0, len(lane.label))
@@ -60,11 +70,8 @@ class AgentPanel(Vertical):
             self.border_subtitle = subtitle
         caption = [text for text in (self.grid.caption(), fmt.format_move(lane)) if text]
         self._caption.show("  ·  ".join(caption))
-        extra = ""
-        if self.grid.show_optimal:
-            error = self.app.simulation.q_error(lane)  # type: ignore[attr-defined]
-            if error is not None:
-                extra = f" · |Q−Q*| {error:.1f}"
+        extra = f" · |Q−Q*| {error:.1f}" if self.grid.show_optimal and error is not None else ""
+        self.grid.optimal = optimal
         self._stats.show(
             fmt.lane_stats(lane, (self.content_size.width or 80) - len(extra)) + extra)
         self.grid.update_frame()
