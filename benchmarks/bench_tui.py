@@ -72,7 +72,7 @@ async def in_app(seconds: float) -> dict[str, float]:
     figures: dict[str, float] = {"train_rate": train_rate}
     async with app.run_test(size=(120, 40)) as pilot:
         app.simulation.fast_forward(200)
-        app.refresh_all()
+        app.lab.refresh_all()
         await pilot.pause()
         grids = list(app.query(GridView))
         times = []
@@ -90,13 +90,13 @@ async def in_app(seconds: float) -> dict[str, float]:
         started = time.perf_counter()
         latencies = []
         handled: list[float] = []
-        original = app.action_next_view
+        original = app.lab.action_next_view
 
         def timed_view() -> None:
             handled.append(time.perf_counter())
             original()
 
-        app.action_next_view = timed_view  # type: ignore[method-assign]
+        app.lab.action_next_view = timed_view  # type: ignore[method-assign]
         while time.perf_counter() - started < seconds:
             sent = time.perf_counter()
             await pilot.press("v")
@@ -138,13 +138,13 @@ async def keys_behind_a_long_episode(seconds: float) -> dict[str, float]:
                        paused=True, show_rates=False)
         async with app.run_test(size=(120, 40)) as pilot:
             handled: list[float] = []
-            original = app.action_next_view
+            original = app.lab.action_next_view
 
             def timed_view() -> None:
                 handled.append(time.perf_counter())
                 original()
 
-            app.action_next_view = timed_view  # type: ignore[method-assign]
+            app.lab.action_next_view = timed_view  # type: ignore[method-assign]
             stops, latencies = [], []
             started = time.perf_counter()
             while time.perf_counter() - started < seconds:
@@ -159,7 +159,7 @@ async def keys_behind_a_long_episode(seconds: float) -> dict[str, float]:
                     await asyncio.sleep(0.05)
                 sent = time.perf_counter()
                 app.post_message(events.Key("f", "f"))
-                while app.fast or app.fast_running:
+                while app.lab.fast or app.lab.fast_running:
                     await asyncio.sleep(0.0005)
                 stops.append(time.perf_counter() - sent)
         episode = app.simulation.lanes[0].history.steps / max(app.simulation.lanes[0].episode, 1)

@@ -30,7 +30,7 @@ async def until_free(pilot: Pilot[None], app: TabrlApp, timeout: float = 5.0) ->
     """Wait until the fast-forward worker has handed the simulation back and what waited
     for it is done; returns the seconds it took (AssertionError past ``timeout``)."""
     started = time.perf_counter()
-    while app.fast_running or app._pending:
+    while app.lab.fast_running or app.lab._pending:
         assert time.perf_counter() - started < timeout, "the worker kept the simulation"
         await pilot.pause(0.01)
     await pilot.pause()
@@ -48,4 +48,4 @@ def advance(app: TabrlApp, episodes: int = 0, steps: int = 0) -> None:
         app.simulation.fast_forward(episodes)
     if steps:
         app.simulation.step(steps)
-    app.refresh_all()
+    app.lab.refresh_all()

@@ -37,16 +37,16 @@ async def test_space_runs_and_pause_stops_stepping() -> None:
     app = make_app()
     async with app.run_test(size=SIZE) as pilot:
         await pilot.press("space")
-        assert app.running
+        assert app.lab.running
         await pilot.pause(0.4)
         await pilot.press("space")
-        assert not app.running
+        assert not app.lab.running
         moved = _steps(app)
         assert min(moved) > 0
         await pilot.pause(0.3)
         assert _steps(app) == moved
         await pilot.press("space", "n")  # n pauses first
-        assert not app.running
+        assert not app.lab.running
 
 
 async def test_e_ends_the_episode_and_the_curve_gains_a_point() -> None:
@@ -82,17 +82,17 @@ async def test_r_zeroes_the_tables_and_replays_the_same_run() -> None:
 async def test_speed_keys() -> None:
     app = make_app()
     async with app.run_test(size=SIZE) as pilot:
-        assert app.speed == 20
+        assert app.lab.speed == 20
         await pilot.press("plus")
-        assert app.speed == 50
+        assert app.lab.speed == 50
         await pilot.press("minus", "minus")
-        assert app.speed == 10
+        assert app.lab.speed == 10
         for _ in range(12):
             await pilot.press("minus")
-        assert app.speed == 1
+        assert app.lab.speed == 1
         for _ in range(12):
             await pilot.press("plus")
-        assert app.speed == 1000
+        assert app.lab.speed == 1000
 
 
 @pytest.mark.parametrize("compiled", [False, True], ids=["python", "batch-engine"])
@@ -109,13 +109,13 @@ async def test_fast_forward_of_1000_episodes_leaves_the_app_responsive(
     app = make_app()
     async with app.run_test(size=SIZE) as pilot:
         await pilot.press("f")
-        assert app.fast
+        assert app.lab.fast
         for _ in range(2400):
             await pilot.pause(0.05)
             if min(lane.episode for lane in app.simulation.lanes) >= 1000:
                 break
         await pilot.press("f")
-        assert not app.fast
+        assert not app.lab.fast
         await until_free(pilot, app)
         episodes = [lane.episode for lane in app.simulation.lanes]
         assert min(episodes) >= 1000
@@ -133,19 +133,19 @@ async def test_views_optimal_overlay_focus_and_cursor() -> None:
     async with app.run_test(size=SIZE) as pilot:
         advance(app, episodes=50)
         await pilot.press("v")
-        assert app.view == "q" and app.query_one("#grid-0", GridView).view == "q"
+        assert app.lab.view == "q" and app.query_one("#grid-0", GridView).view == "q"
         await pilot.press("v", "v")
-        assert app.view == "policy"
+        assert app.lab.view == "policy"
         await pilot.press("o")
         assert "max |Q − Q*|" in str(app.query_one(Inspector).render())
         await pilot.press("tab")
-        assert app.focused_lane == 1 and app.query_one("#panel-1").has_class("focused")
+        assert app.lab.focused_lane == 1 and app.query_one("#panel-1").has_class("focused")
         await pilot.press("up", "right")
         grid = app.query_one("#grid-1", GridView)
         assert grid.show_cursor and grid.cursor == (0, 1)
         assert "cursor (0,1) s=1" in str(app.query_one(Inspector).render())
         await pilot.press("tab")
-        assert app.focused_lane == 0
+        assert app.lab.focused_lane == 0
 
 
 async def test_click_moves_the_cursor() -> None:
@@ -246,7 +246,7 @@ async def test_help_over_a_running_and_fast_forwarding_app() -> None:
         await pilot.press("escape", "f", "question_mark")
         await pilot.pause(0.5)
         await pilot.press("escape", "f")
-        assert not app.fast and min(lane.episode for lane in app.simulation.lanes) > 0
+        assert not app.lab.fast and min(lane.episode for lane in app.simulation.lanes) > 0
 
 
 async def test_leaving_during_fast_forward_stops_the_worker() -> None:
@@ -265,7 +265,7 @@ def _episode_on_screen(app: object) -> int:
     """The episode number the first panel's statistics line shows."""
     import re
 
-    text = str(app._panels[0]._stats.render())  # type: ignore[attr-defined]
+    text = str(app.lab._panels[0]._stats.render())  # type: ignore[attr-defined]
     match = re.search(r"\b(?:episode|ep) (\d+)", text)
     return int(match.group(1)) if match else -1
 
@@ -284,9 +284,9 @@ async def test_f_moves_the_episode_count_on_screen_within_a_second_ten_launches(
             while _episode_on_screen(app) <= 0 and time.perf_counter() - started < 1.0:
                 await pilot.pause(0.02)
             assert _episode_on_screen(app) > 0
-            assert app.fast_running and "▶▶ fast" in str(app._status.render())
+            assert app.lab.fast_running and "▶▶ fast" in str(app.lab._status.render())
             await pilot.press("f")  # answered at once; the worker hands the simulation back
-            assert "▶▶ fast" not in str(app._status.render())
+            assert "▶▶ fast" not in str(app.lab._status.render())
             await until_free(pilot, app)
             shown = _episode_on_screen(app)
             assert shown == app.simulation.lanes[0].episode
@@ -326,7 +326,7 @@ async def test_the_curves_title_names_the_window_after_a_long_fast_forward() -> 
         curves = app.query_one(LearningCurves)
         assert curves.border_title == "return per episode (moving average of 10)"
         app.simulation.fast_forward(16_000, compiled=True)
-        app.redraw_curves()
+        app.lab.redraw_curves()
         await pilot.pause()
         assert curves.border_title == "return per episode (moving average of 200)"
 
@@ -341,7 +341,7 @@ async def test_curves_survive_an_agent_whose_every_point_is_below_the_scale() ->
         lanes = app.simulation.lanes
         lanes[0].history.extend(np.array([-2432.0]), np.array([650]))
         lanes[1].history.extend(-np.linspace(13.0, 40.0, 40), np.full(40, 13))
-        app.redraw_curves()
+        app.lab.redraw_curves()
         await pilot.pause()
         text = app.query_one(LearningCurves).plt.build()
         assert "Q-learning" in text and "SARSA" in text
@@ -417,7 +417,7 @@ async def test_fast_forward_where_no_path_reaches_the_goal_answers_every_key(
         assert "no path reaches the goal" in screen_text(app)
         await pilot.press("f")
         await pilot.pause(0.5)
-        assert app.fast_running and "no path reaches the goal" in screen_text(app)
+        assert app.lab.fast_running and "no path reaches the goal" in screen_text(app)
         await pilot.press("f")  # stop: answered at once, the simulation back within a moment
         assert "▶▶ fast" not in screen_text(app)
         took = await until_free(pilot, app)
@@ -459,10 +459,10 @@ async def test_a_key_that_changes_the_lab_during_fast_forward_waits_for_the_work
         await pilot.pause(0.3)
         await pilot.press("ctrl+s")  # saved between two chunks; fast-forward goes on
         await pilot.pause(0.3)
-        assert len(list(tmp_path.glob("lab-*.npz"))) == 1 and app.fast
+        assert len(list(tmp_path.glob("lab-*.npz"))) == 1 and app.lab.fast
         await pilot.press("r")
         await until_free(pilot, app)
-        assert not app.fast and all(lane.total_steps == 0 for lane in app.simulation.lanes)
+        assert not app.lab.fast and all(lane.total_steps == 0 for lane in app.simulation.lanes)
         assert _panel_stats(app) == [(0, 0), (0, 0)]
 
 
@@ -474,7 +474,7 @@ async def test_e_where_no_path_reaches_the_goal_finishes_off_the_event_loop(
     async with app.run_test(size=SIZE) as pilot:
         await pilot.press("e")
         await pilot.pause(0.3)
-        assert app.fast_running  # still stepping, and the app answers meanwhile
+        assert app.lab.fast_running  # still stepping, and the app answers meanwhile
         await pilot.press("question_mark")
         await pilot.pause()
         assert app.screen.__class__.__name__ == "HelpScreen"

@@ -21,12 +21,12 @@ async def test_d_on_a_built_in_env_says_how_to_make_it_a_map() -> None:
     app = make_app("cliff")
     async with app.run_test(size=SIZE) as pilot:
         await pilot.press("d")
-        assert not app.drawing
+        assert not app.lab.drawing
         assert any("Edit as map" in n for n in _notes(app))
 
 
 async def _cursor_to(pilot, row: int, col: int) -> None:  # type: ignore[no-untyped-def]
-    grid = pilot.app._grid(pilot.app.focused_lane)
+    grid = pilot.app.lab._grid(pilot.app.lab.focused_lane)
     grid.cursor = (row, col)
     grid.update_frame()
     await pilot.pause()
@@ -37,7 +37,7 @@ async def test_a_wall_on_the_greedy_path_changes_the_optimal_path() -> None:
     async with app.run_test(size=SIZE) as pilot:
         advance(app, episodes=30)
         await pilot.press("o", "d")
-        assert app.drawing and "draw: # wall" in app._status._left
+        assert app.lab.drawing and "draw: # wall" in app.lab._status._left
         lane = app.simulation.lanes[0]
         before = agents.greedy_path(app.simulation.optimal_q(lane), lane.model())
         q = lane.agent.Q.copy()
@@ -55,7 +55,7 @@ async def test_a_wall_on_the_greedy_path_changes_the_optimal_path() -> None:
         await pilot.press("full_stop")  # open again
         assert lane.layout.cell_kind(row, col) == "open"
         await pilot.press("d")
-        assert not app.drawing
+        assert not app.lab.drawing
 
 
 async def test_refused_and_warned_edits() -> None:
@@ -68,9 +68,9 @@ async def test_refused_and_warned_edits() -> None:
         assert any("only start" in n for n in _notes(app))
         await _cursor_to(pilot, 1, 8)  # the one way into the goal's corner ((0, 7) is a wall)
         await pilot.press("number_sign")
-        assert "no path reaches a goal" in app._status._left  # allowed, with a warning
+        assert "no path reaches a goal" in app.lab._status._left  # allowed, with a warning
         await pilot.press("full_stop")  # open again
-        assert "no path" not in app._status._left
+        assert "no path" not in app.lab._status._left
         await _cursor_to(pilot, 5, 4)
         await pilot.press("w", "w", "W")
         assert app.simulation.lanes[0].layout.wind == (0, 0, 0, 0, 1, 0, 0, 0, 0)
@@ -98,10 +98,10 @@ async def test_edit_as_map_turns_the_cliff_into_a_map_to_draw_on(tmp_path: Path)
     app = make_app("cliff")
     app.folder = tmp_path
     async with app.run_test(size=SIZE) as pilot:
-        await app.edit_as_map()
+        await app.lab.edit_as_map()
         await pilot.pause()
         path = next(tmp_path.glob("cliff-walking-*.toml"))
         assert app.simulation.config.env == f"map:{path}"
         assert app.simulation.lanes[0].layout.cell_kind(3, 5) == "cliff"
         await pilot.press("d")
-        assert app.drawing
+        assert app.lab.drawing

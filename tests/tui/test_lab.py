@@ -14,6 +14,7 @@ from textual.widgets import Input, Static
 from tests.tui.helpers import advance, make_app
 from tui.lab import labfile
 from tui.ui.app import TabrlApp
+from tui.ui.commands import lab_commands
 from tui.ui.screens.agent_settings import AgentSettingsScreen, ConfirmScreen
 from tui.ui.widgets.curves import LearningCurves
 from tui.ui.widgets.inspector import Inspector
@@ -92,7 +93,7 @@ async def test_agents_added_up_to_four_and_removed_after_asking() -> None:
             await pilot.pause()
             assert len(app.query(AgentPanel)) == expected
         assert [lane.label for lane in app.simulation.lanes][2:] == ["agent 3", "agent 4"]
-        assert app.focused_lane == 3
+        assert app.lab.focused_lane == 3
         await pilot.press("a")  # a fifth: refused with a message
         assert not isinstance(app.screen, AgentSettingsScreen)
         assert len(app.simulation.lanes) == 4
@@ -103,7 +104,7 @@ async def test_agents_added_up_to_four_and_removed_after_asking() -> None:
         await pilot.press("x", "y")
         await pilot.pause()
         assert len(app.simulation.lanes) == 3 and len(app.query(AgentPanel)) == 3
-        assert app.focused_lane == 2
+        assert app.lab.focused_lane == 2
         await pilot.press("n")
         assert [lane.total_steps for lane in app.simulation.lanes] == [2, 2, 2]
 
@@ -172,7 +173,7 @@ async def test_exports_write_csv_and_svg(tmp_path: Path) -> None:
 async def test_the_command_palette_switches_env_preset_and_seed() -> None:
     app = make_app()
     async with app.run_test(size=SIZE) as pilot:
-        commands = {c.title: c for c in app.get_system_commands(app.screen)}
+        commands = {c.title: c for c in lab_commands(app.lab)}
         assert {"Settings of the focused agent", "Add an agent", "Save the lab (a .npz file)",
                 "Switch env: windy", "Open preset: maxbias", "Change the seed"} <= set(commands)
         await commands["Switch env: windy"].callback()  # type: ignore[misc]
@@ -262,7 +263,7 @@ async def test_settings_markers_reach_the_curves() -> None:
         await _type(pilot, "alpha", "0.2")
         await pilot.press("enter")
         advance(app, episodes=40)
-        app.redraw_curves()
+        app.lab.redraw_curves()
         await pilot.pause()
         plot = app.query_one(LearningCurves)
         assert app.simulation.lanes[0].markers == [(40, "α 0.2")]
@@ -279,7 +280,7 @@ async def test_opening_a_bad_file_in_the_app_leaves_the_lab_untouched(tmp_path: 
     async with app.run_test(size=SIZE) as pilot:
         advance(app, steps=5)
         before = app.simulation
-        app.open_lab_file()
+        app.lab.open_lab_file()
         await pilot.pause()
         app.screen.query_one("#prompt", Input).value = "broken.npz"
         await pilot.press("enter")
@@ -287,7 +288,7 @@ async def test_opening_a_bad_file_in_the_app_leaves_the_lab_untouched(tmp_path: 
         assert app.simulation is before and before.lanes[0].total_steps == 5
         notes = [n.message for n in app._notifications]
         assert any("broken.npz: not a tabrl lab file" in n for n in notes), notes
-        app.open_lab_file()
+        app.lab.open_lab_file()
         await pilot.pause()
         app.screen.query_one("#prompt", Input).value = "windy.npz"
         await pilot.press("enter")
@@ -317,14 +318,14 @@ async def test_a_running_lab_pauses_for_the_dialog_and_runs_on_after_it() -> Non
     app = make_app()
     async with app.run_test(size=SIZE) as pilot:
         await pilot.press("space")
-        assert app.running
+        assert app.lab.running
         await pilot.press("s")
-        assert not app.running  # nothing moves under the form
+        assert not app.lab.running  # nothing moves under the form
         steps = app.simulation.total_steps
         await pilot.pause(0.3)
         assert app.simulation.total_steps == steps
         await pilot.press("escape")
-        assert app.running
+        assert app.lab.running
 
 
 async def test_served_apps_deliver_files_as_downloads(tmp_path: Path) -> None:
@@ -338,7 +339,7 @@ async def test_served_apps_deliver_files_as_downloads(tmp_path: Path) -> None:
         advance(app, episodes=3)
         await pilot.press("ctrl+s", "c", "p")
         await pilot.pause()
-        commands = {c.title for c in app.get_system_commands(app.screen)}
+        commands = {c.title for c in lab_commands(app.lab)}
     assert [name.rsplit(".", 1)[-1] for _, name in delivered] == ["npz", "csv", "svg"]
     for path, name in delivered:
         assert path.parent == app.folder and path.parent != tmp_path and path.name == name

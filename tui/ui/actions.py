@@ -38,8 +38,8 @@ class Action:
 
     @property
     def name(self) -> str:
-        """The action's name without arguments ("cursor")."""
-        return self.action.split("(", 1)[0]
+        """The action's name without arguments or namespace ("cursor", "quit")."""
+        return self.action.split("(", 1)[0].removeprefix("app.")
 
     @property
     def shown_key(self) -> str:
@@ -100,7 +100,7 @@ ACTIONS: tuple[Action, ...] = (
     Action("escape", "draw_done", "Done", where=DRAW),
     Action("question_mark", "help", "Help", "Help: keys and colours", "open / close this help",
            help_keys="?  escape", show=True),
-    Action("q", "quit", "Quit", help="quit", show=True, where=ANYWHERE),
+    Action("q", "app.quit", "Quit", help="quit", show=True, where=ANYWHERE),
 )
 
 

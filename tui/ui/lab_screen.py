@@ -1,0 +1,882 @@
+"""The lab screen: the panels, curves and inspector of one experiment, and every key.
+
+It owns the simulation (handed over by the App), its timers and the fast-forward worker;
+it hands each widget what it draws and runs the actions of :mod:`tui.ui.actions`.
+"""
+
+from __future__ import annotations
+
+import functools
+import inspect
+import threading
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from textual import events, on, work
+from textual.app import ComposeResult
+from textual.containers import Horizontal, Vertical
+from textual.reactive import reactive
+from textual.screen import Screen
+from textual.timer import Timer
+from textual.widgets import Footer, Static
+from textual.worker import get_current_worker
+
+import agents.batch
+from tui.lab.exports import write_curves
+from tui.lab.files import unstamped
+from tui.lab.simulation import Simulation
+from tui.ui import actions
+from tui.ui import format as fmt
+from tui.ui.commands import LabCommands
+from tui.ui.downloads import Files
+from tui.ui.messages import FastFrame, FastStopped
+from tui.ui.screens.agent_settings import (
+    AgentSettingsScreen,
+    ConfirmScreen,
+    PromptScreen,
+    SettingsResult,
+)
+from tui.ui.screens.help import HelpScreen
+from tui.ui.widgets.curves import LearningCurves
+from tui.ui.widgets.grid import GridView
+from tui.ui.widgets.inspector import Inspector
+from tui.ui.widgets.lane_view import VIEW_LABELS, VIEWS, LaneView
+from tui.ui.widgets.panel import AgentPanel
+from tui.ui.widgets.status import StatusBar
+from tui.ui.widgets.table import TableView
+
+MIN_SIZE = (80, 24)
+SPEED_STEPS = (1, 2, 5, 10, 20, 50, 100, 200, 500, 1000)
+MAX_TICK_RATE = 12
+"""frames per second at most while running: faster speeds take several steps a frame (a
+person reads no more, and each frame costs the terminal a screen update)"""
+FAST_TICK = 0.1
+FAST_CHUNK = 10
+"""episodes per chunk in Python (agents.train; it is asked to stop every 1,024 steps)"""
+COMPILED_CHUNK = 100
+"""episodes per chunk once the batch engine is ready, at most"""
+PYTHON_STEPS = 20_000
+"""steps per lane a Python chunk aims at (~0.1 s): a stop is seen within an episode, but a
+lane's chunk left undone leaves it behind the others by that chunk"""
+COMPILED_STEPS = 200_000
+"""steps per lane a compiled chunk aims at (~20-40 ms here): the engine is not asked to
+stop mid-chunk, so chunks of long episodes get fewer of them"""
+CURVE_INTERVAL = 0.5
+#: the actions of draw mode (only while drawing)
+DRAW_ACTIONS = actions.offered(actions.DRAW)
+#: the actions offered over a dialog too
+ANYWHERE_ACTIONS = actions.offered(actions.ANYWHERE)
+
+
+
+
+def needs_simulation(method: Callable[..., Any]) -> Callable[..., Any]:
+    """The method's body runs once the simulation is the screen's: at once, or when the
+    fast-forward worker hands it back (:meth:`LabScreen._when_free`)."""
+
+    @functools.wraps(method)
+    async def wrapper(self: LabScreen, *args: Any, **kwargs: Any) -> None:
+        await self._when_free(lambda: method(self, *args, **kwargs))
+
+    return wrapper
+
+
+class LabScreen(Screen[None]):
+    """Agents learning side by side on one env, step by step under the keyboard."""
+
+    BINDINGS = actions.bindings()
+    COMMANDS = {LabCommands}
+
+    running: reactive[bool] = reactive(False)
+    fast: reactive[bool] = reactive(False)
+    speed: reactive[int] = reactive(20)
+    view: reactive[str] = reactive("policy")
+    show_optimal: reactive[bool] = reactive(False)
+    focused_lane: reactive[int] = reactive(0)
+    drawing: reactive[bool] = reactive(False)
+
+    def __init__(self, simulation: Simulation, *, speed: int = 20, paused: bool = False,
+                 show_rates: bool = True, view: str | None = None, lab_name: str = "lab",
+                 files: Files | None = None) -> None:
+        super().__init__()
+        self.simulation = simulation
+        self.files = files or Files()
+        """where files go (the app's: served, they are downloads)"""
+        self._initial_view = view if view in VIEWS else None
+        self.lab_name = lab_name
+        """the start of the names files are saved under"""
+        self._start_running = not paused
+        self._initial_speed = speed
+        self.show_rates = show_rates
+        self._ticker: Timer | None = None
+        self._owed = 0.0
+        self._curves_dirty = True
+        self._fast_rate = 0.0
+        self._fast_clock = (0.0, 0)
+        self._curves_drawn = 0.0
+        self._in_frame = False
+        #: set to ask the fast-forward worker to stop; set by it when it has stopped
+        self._fast_stop = threading.Event()
+        self._fast_done = threading.Event()
+        self._fast_done.set()
+        #: changes to the simulation waiting for the fast-forward worker to hand it back
+        self._pending: list[Callable[[], object]] = []
+        self._goal_notice = ""
+
+    # -- layout --------------------------------------------------------------------
+    def compose(self) -> ComposeResult:
+        # the main screen's widgets, kept by reference: queries would search whichever
+        # screen is on top (the help screen, say)
+        n = len(self.simulation.lanes)
+        self._status = StatusBar(id="status")
+        self._panels = [AgentPanel(i, GridView if lane.layout.is_grid else TableView, lane)
+                        for i, lane in enumerate(self.simulation.lanes)]
+        self._curves = LearningCurves(id="curves")
+        self._inspector = Inspector(id="inspector")
+        with Vertical(id="main"):
+            yield self._status
+            with Horizontal(id="panels", classes="many" if n > 2 else "") as box:
+                self._panel_box = box
+                yield from self._panels
+            yield self._curves
+            yield self._inspector
+        yield Static(f"make the terminal larger: tabrl needs {MIN_SIZE[0]}x{MIN_SIZE[1]}",
+                     id="too-small")
+        yield Footer()
+
+    def on_mount(self) -> None:
+        if self._initial_view is not None:
+            self.view = self._initial_view
+        self.speed = self._initial_speed
+        self._restart_ticker()
+        self.set_interval(CURVE_INTERVAL, self._curves_tick)
+        self.running = self._start_running
+        self._check_size()
+        self.refresh_all()
+
+    def on_resize(self, event: events.Resize) -> None:
+        self._check_size(event.size.width, event.size.height)
+
+    def _check_size(self, width: int | None = None, height: int | None = None) -> None:
+        w, h = (width, height) if width is not None and height is not None else self.size
+        self.set_class(w < MIN_SIZE[0] or h < MIN_SIZE[1], "too-small")
+
+    # -- the simulation loop -------------------------------------------------------
+    def _tick_rate(self) -> float:
+        return float(min(self.speed, MAX_TICK_RATE))
+
+    def _restart_ticker(self) -> None:
+        if self._ticker is not None:
+            self._ticker.stop()
+        self._ticker = self.set_interval(1.0 / self._tick_rate(), self._tick,
+                                         pause=not (self.running and not self.fast))
+
+    def _tick(self) -> None:
+        self._owed += self.speed / self._tick_rate()
+        steps = int(self._owed)
+        self._owed -= steps
+        if steps:
+            self.advance(steps)
+
+    def advance(self, steps: int) -> None:
+        """``steps`` steps for every agent, then redraw (not while fast-forward has the
+        simulation: the ticker's steps are skipped then)."""
+        if self.fast_running:
+            return
+        before = [lane.episode for lane in self.simulation.lanes]
+        self.simulation.step(steps)
+        if [lane.episode for lane in self.simulation.lanes] != before:
+            self._curves_dirty = True
+        self.refresh_all(curves=False)
+
+    # -- fast-forward: the worker owns the simulation while it runs ------------------------
+    @work(thread=True, exclusive=True, group="fast")
+    def _fast_forward(self) -> None:
+        """Train in chunks of whole episodes, off the event loop, until asked to stop.
+
+        Every FAST_TICK the worker hands the simulation to the screen for one frame (a
+        message, and a wait until it is drawn). A request to stop is seen between chunks
+        and, in Python, every 1,024 steps of a long episode; the event loop never waits for
+        it: what needs the simulation meanwhile waits in ``_pending`` (see _when_free)."""
+        worker = get_current_worker()
+
+        def stop() -> bool:
+            # asked every 1,024 steps in Python: a moment without the GIL here lets the
+            # event loop in (without it, a key waited seconds behind a long episode)
+            time.sleep(0)
+            return self._fast_stop.is_set() or worker.is_cancelled
+
+        steps, last_frame = 0, time.perf_counter()
+        lanes = self.simulation.lanes
+        # steps per episode and lane: as the history has them, then as the last chunk did
+        # (none yet: as if one episode filled a chunk, so the first chunk is one episode)
+        per_episode = sum(lane.history.steps for lane in lanes) / \
+            max(sum(lane.history.episodes for lane in lanes), 1) or float(PYTHON_STEPS)
+        try:
+            while not stop():
+                compiled = self.simulation.compiled()
+                # the chunk before a frame records its last episode's updates for the
+                # inspector (the others do not: that costs ~40% of the throughput)
+                due = time.perf_counter() - last_frame >= FAST_TICK
+                most, budget = (COMPILED_CHUNK, COMPILED_STEPS) if compiled else \
+                    (FAST_CHUNK, PYTHON_STEPS)
+                episodes = max(1, min(most, int(budget / per_episode)))
+                done = self.simulation.fast_forward(episodes, compiled, record_last=due,
+                                                    stop=stop)
+                per_episode = max(1.0, done / (episodes * len(self.simulation.lanes)))
+                steps += done
+                if due and not stop():
+                    drawn = threading.Event()
+                    self.post_message(FastFrame(steps, drawn))
+                    while not drawn.wait(0.02):
+                        if stop():
+                            break
+                    last_frame = time.perf_counter()
+        finally:
+            self._fast_done.set()
+            self.post_message(FastStopped())
+
+    @work(thread=True, exclusive=True, group="fast")
+    def _finish_episodes(self) -> None:
+        """Each lane's episode stepped to its end (one begun where none is under way), off
+        the event loop like fast-forward: an episode of a world whose goal cannot be
+        reached runs 100,000 steps and more. A frame after each FINISH_STEPS of every lane."""
+        from tui.lab.simulation import FINISH_STEPS
+
+        worker = get_current_worker()
+
+        def stop() -> bool:
+            time.sleep(0)  # (the GIL, for the event loop: see _fast_forward)
+            return self._fast_stop.is_set() or worker.is_cancelled
+
+        steps = 0
+        try:
+            todo = list(self.simulation.lanes)
+            while todo and not stop():
+                for lane in list(todo):
+                    steps += lane.finish_episode(FINISH_STEPS, stop)
+                    if not lane.in_episode:
+                        todo.remove(lane)
+                if todo and not stop():
+                    drawn = threading.Event()
+                    self.post_message(FastFrame(steps, drawn))
+                    while not drawn.wait(0.02) and not stop():
+                        pass
+        finally:
+            self._fast_done.set()
+            self.post_message(FastStopped())
+
+    def _request_stop(self) -> None:
+        """Ask the fast-forward worker to hand the simulation back (it does within a few
+        milliseconds); never waits."""
+        if self.fast_running:
+            self._fast_stop.set()
+
+    def _start_fast(self) -> None:
+        """Hand the simulation to a new fast-forward worker."""
+        self._fast_stop.clear()
+        self._fast_done.clear()
+        self._fast_forward()
+
+    async def _when_free(self, change: Callable[[], object]) -> None:
+        """Run ``change`` (a function of the simulation; a coroutine function is awaited)
+        now if no fast-forward worker has the simulation, else as soon as the worker hands
+        it back: the key that asked is answered at once either way. Fast-forward, if it is
+        still on then, goes on after the change."""
+        if self.fast_running:
+            self._pending.append(change)
+            self._request_stop()
+            self.refresh_status()
+            return
+        await self._apply_change(change)
+
+    async def _apply_change(self, change: Callable[[], object]) -> None:
+        result = change()
+        if inspect.isawaitable(result):
+            await result
+
+    @on(FastStopped)
+    async def _fast_stopped(self) -> None:
+        while self._pending and not self.fast_running:
+            await self._apply_change(self._pending.pop(0))
+        if self.fast and not self.fast_running:
+            self._start_fast()
+        else:
+            self.refresh_all()
+
+    @on(FastFrame)
+    def _fast_frame(self, message: FastFrame) -> None:
+        try:
+            if not self._fast_done.is_set():  # the worker is waiting: the simulation is ours
+                now = time.perf_counter()
+                last_time, last_steps = self._fast_clock
+                if last_time:
+                    self._fast_rate = (message.steps - last_steps) / max(now - last_time, 1e-9)
+                self._fast_clock = (now, message.steps)
+                self._curves_dirty = True
+                self._in_frame = True
+                self.refresh_all(curves=now - self._curves_drawn >= CURVE_INTERVAL)
+        finally:
+            self._in_frame = False
+            message.drawn.set()
+
+    @work(thread=True, exclusive=True, group="warm-up")
+    def _warm_up(self) -> None:
+        """Load (or, the first time ever, compile) the batch engine for fast-forward."""
+        try:
+            agents.batch.warm_up(*(lane.agent for lane in self.simulation.lanes))
+        except Exception as exc:  # numba missing or broken: Python fast-forward goes on
+            self.log.warning(f"batch engine unavailable: {exc}")
+
+    @property
+    def fast_running(self) -> bool:
+        """Whether the fast-forward worker has the simulation now."""
+        return not self._fast_done.is_set()
+
+    def _curves_tick(self) -> None:
+        if self._curves_dirty and not self.fast_running:
+            self.redraw_curves()
+
+    def redraw_curves(self) -> None:
+        self._curves_dirty = False
+        self._curves_drawn = time.perf_counter()
+        if self._curves.is_mounted:
+            self._curves.redraw(self.simulation.lanes)
+
+    def watch_running(self) -> None:
+        self._sync_timers()
+
+    def watch_fast(self) -> None:
+        self._sync_timers()
+
+    def _sync_timers(self) -> None:
+        if self._ticker is None:
+            return
+        if self.running and not self.fast:
+            self._ticker.resume()
+        else:
+            self._ticker.pause()
+        if self.fast and not self.fast_running:
+            self._fast_clock = (0.0, 0)
+            if not self.simulation.compiled():
+                self._warm_up()
+            self._start_fast()
+        elif not self.fast:
+            self._request_stop()
+        self.refresh_status()
+
+    def watch_speed(self) -> None:
+        if self._ticker is not None:
+            self._restart_ticker()
+        self.refresh_status()
+
+    # -- drawing -------------------------------------------------------------------
+    @property
+    def simulation_free(self) -> bool:
+        """Whether the screen may read the simulation now: no fast-forward worker has it, or
+        the worker is waiting for the frame being drawn."""
+        return not self.fast_running or self._in_frame
+
+    def refresh_all(self, curves: bool = True) -> None:
+        if not self._status.is_mounted:  # starting up, or shutting down
+            return
+        if not self.simulation_free:  # the next frame of the fast-forward draws it
+            self.refresh_status()
+            return
+        if not self._panels_match():
+            return  # the panels are being rebuilt: they draw when mounted
+        for panel in self._panels:
+            panel.set_class(panel.index == self.focused_lane, "focused")
+            self._draw_panel(panel)
+        self.refresh_status()
+        self.refresh_inspector()
+        if curves:
+            self.redraw_curves()
+
+    def refresh_status(self) -> None:
+        if not self._status.is_mounted:
+            return
+        sim = self.simulation
+        left = f"tabrl · {sim.env_id} · seed {sim.config.seed} · {VIEW_LABELS[self.view]}"
+        if self.simulation_free:  # (during fast-forward: as the last frame found it)
+            self._goal_notice = sim.goal_notice()
+        if self.drawing:
+            from tui.lab.drawing import DRAW_HELP
+
+            left = DRAW_HELP + (f" · ⚠ {self._draw_warning}" if self._draw_warning else "")
+        elif sim.env_notice:
+            left += f" · {sim.env_notice}"
+        if self._goal_notice and not self.drawing:
+            left += f" · {self._goal_notice}"
+        if self.fast_running and not self.fast:
+            right = "■ stopping fast-forward"
+        elif self.fast:
+            rate = f" · {self._fast_rate:,.0f} steps/s" if self.show_rates else ""
+            right = f"▶▶ fast{rate}"
+        else:
+            state = "▶ running" if self.running else "■ paused"
+            right = f"{state} · {self.speed} steps/s"
+        self._status.show(left, right)
+
+    def _panels_match(self) -> bool:
+        """Whether the panels show the simulation's lanes (not while they are rebuilt)."""
+        lanes = self.simulation.lanes
+        return len(self._panels) == len(lanes) and self.focused_lane < len(lanes) and \
+            all(panel.lane is lane for panel, lane in zip(self._panels, lanes, strict=True))
+
+    def refresh_inspector(self) -> None:
+        if not self.simulation_free or not self._panels_match():
+            return
+        sim = self.simulation
+        lane = sim.lanes[self.focused_lane]
+        grid = self._grid(self.focused_lane)
+        inspector = self._inspector
+        inspector.border_title = f"inspector · {lane.label}"
+        lines = []
+        move = fmt.format_move(lane)
+        if lane.last_update is not None:
+            lines.append("last update  " + fmt.format_update(lane.last_update, lane.layout)
+                         + (f"  ({move})" if move else ""))
+        else:
+            lines.append("last update  (none yet: press n to step)")
+        q_star = sim.optimal_q(lane) if self.show_optimal else None
+        state = grid.cursor_state() if grid.show_cursor else lane.position
+        if state is not None:
+            label = "cursor" if grid.show_cursor else "agent at"
+            lines.append(fmt.format_cursor(lane, state, q_star, label))
+            lines.append(fmt.format_policy(lane, state, (inspector.content_size.width or 100)))
+        if self.show_optimal:
+            error = sim.q_error(lane)
+            lines.append("optimal policy: not available for this env" if error is None
+                         else f"max |Q − Q*| over updated pairs {error:.2f}")
+        inspector.show("\n".join(lines))
+
+    def _grid(self, index: int) -> LaneView:
+        return self._panels[index].grid
+
+    # -- actions -------------------------------------------------------------------
+    def action_toggle_run(self) -> None:
+        if self.fast:
+            self.fast = False
+            self.running = False
+        else:
+            self.running = not self.running
+
+    async def action_step(self) -> None:
+        self.fast = False
+        self.running = False
+        await self._when_free(lambda: self.advance(1))
+
+    async def action_episode(self) -> None:
+        self.fast = False
+
+        def finish() -> None:
+            self._curves_dirty = True
+            self._fast_stop.clear()
+            self._fast_done.clear()
+            self._finish_episodes()
+
+        await self._when_free(finish)
+
+    def action_fast(self) -> None:
+        self.fast = not self.fast
+        if not self.fast:
+            self.refresh_all()
+
+    def _set_speed(self, direction: int) -> None:
+        steps = SPEED_STEPS
+        if direction > 0:
+            self.speed = next((s for s in steps if s > self.speed), steps[-1])
+        else:
+            self.speed = next((s for s in reversed(steps) if s < self.speed), steps[0])
+
+    def action_faster(self) -> None:
+        self._set_speed(+1)
+
+    def action_slower(self) -> None:
+        self._set_speed(-1)
+
+    def action_next_view(self) -> None:
+        self.view = VIEWS[(VIEWS.index(self.view) + 1) % len(VIEWS)]
+
+    def watch_view(self) -> None:
+        for grid in (panel.grid for panel in self._panels):
+            grid.view = self.view
+        self.refresh_status()
+
+    def action_optimal(self) -> None:
+        self.show_optimal = not self.show_optimal
+
+    def watch_show_optimal(self) -> None:
+        for grid in (panel.grid for panel in self._panels):
+            grid.show_optimal = self.show_optimal
+        if self.is_mounted:
+            self.refresh_all(curves=False)
+
+    def action_next_agent(self) -> None:
+        self.focused_lane = (self.focused_lane + 1) % len(self.simulation.lanes)
+
+    def watch_focused_lane(self) -> None:
+        if self.is_mounted:
+            self.refresh_all(curves=False)
+
+    def action_cursor(self, d_row: int, d_col: int) -> None:
+        if not self._panels_match():
+            return
+        grid = self._grid(self.focused_lane)
+        if grid.show_cursor:
+            grid.move_cursor(d_row, d_col)
+        else:
+            grid.show_cursor = True
+        self.refresh_inspector()
+
+    def _draw_panel(self, panel: AgentPanel) -> None:
+        """One panel from its lane as it is now, with Q* where the overlay is on."""
+        sim = self.simulation
+        optimal = sim.optimal_q(panel.lane) if self.show_optimal else None
+        error = sim.q_error(panel.lane) if self.show_optimal else None
+        panel.update_frame(optimal, error)
+
+    @on(AgentPanel.Resized)
+    def _panel_resized(self, event: AgentPanel.Resized) -> None:
+        panel = event.control
+        if self.simulation_free and isinstance(panel, AgentPanel) and panel in self._panels:
+            self._draw_panel(panel)
+
+    @on(LaneView.CellClicked)
+    def _clicked(self, event: LaneView.CellClicked) -> None:
+        self.focused_lane = event.index
+        self._grid(event.index).show_cursor = True
+        self.refresh_inspector()
+
+    async def action_reset(self) -> None:
+        """Fresh tables, the same seed: new lanes, so new panels to draw them."""
+        self.fast = False
+
+        async def reset() -> None:
+            self.simulation.reset()
+            await self._rebuild_panels()
+
+        await self._when_free(reset)
+
+    def action_help(self) -> None:
+        self.app.push_screen(HelpScreen())
+
+    def check_action(self, action: str, parameters: tuple[object, ...]) -> bool | None:
+        """The lab's keys only while no dialog is over it (the footer under a dialog then
+        shows its own keys and q); draw mode's only while drawing."""
+        if action in ANYWHERE_ACTIONS:
+            return True
+        if not self.is_active:
+            return False
+        if action in DRAW_ACTIONS:
+            return self.drawing
+        return True
+
+    # -- changing the lab --------------------------------------------------------------
+    def _hold(self) -> None:
+        """Stop running and ask for the simulation back (before changing it: the change
+        itself goes through :meth:`_when_free`); a dialog that closes calls
+        :meth:`_resume` to run on if it was running (fast-forward stays off)."""
+        self._was_running = self.running and not self.fast
+        self.fast = False
+        self.running = False
+
+    def _resume(self) -> None:
+        if getattr(self, "_was_running", False):
+            self._was_running = False
+            self.running = True
+
+    async def _rebuild_panels(self, focus: int | None = None) -> None:
+        """New panels for the lanes as they are now (an agent added, removed, restarted,
+        another env); ``focus``: the lane to focus then."""
+        box = self._panel_box
+        await box.remove_children()
+        lanes = self.simulation.lanes
+        self._panels = [AgentPanel(i, GridView if lane.layout.is_grid else TableView, lane)
+                        for i, lane in enumerate(lanes)]
+        box.set_class(len(lanes) > 2, "many")
+        await box.mount_all(self._panels)
+        self.focused_lane = min(self.focused_lane if focus is None else focus, len(lanes) - 1)
+        for grid in (panel.grid for panel in self._panels):
+            grid.view = self.view
+            grid.show_optimal = self.show_optimal
+        self._curves_dirty = True
+        self.refresh_all()
+
+    def action_settings(self) -> None:
+        """The focused agent's settings: apply from its next step, or restart it."""
+        self._hold()
+        index = self.focused_lane
+        lane = self.simulation.lanes[index]
+        self.app.push_screen(AgentSettingsScreen(lane.spec, episode=lane.episode),
+                         lambda result: self._settings_done(index, result))
+
+    @needs_simulation
+    async def _settings_done(self, index: int, result: SettingsResult | None) -> None:
+        try:
+            await self._apply_settings(index, result)
+        finally:
+            self._resume()
+
+    async def _apply_settings(self, index: int, result: SettingsResult | None) -> None:
+        if result is None:
+            return
+        if result.action == "add":
+            self.simulation.add_agent(result.agent)
+            await self._rebuild_panels(focus=len(self.simulation.lanes) - 1)
+            self.notify(f"added {self.simulation.lanes[-1].label}")
+            return
+        restart = result.action == "restart"
+        self.simulation.change_agent(index, result.agent, restart=restart)
+        lane = self.simulation.lanes[index]
+        if restart:
+            await self._rebuild_panels()
+            self.notify(f"{lane.label} restarted: fresh tables, the same seed")
+        else:
+            self._curves_dirty = True
+            self.refresh_all()
+            marker = lane.markers[-1][1] if lane.markers else "no change"
+            self.notify(f"{lane.label}: {marker}, from its next step (episode {lane.episode})")
+
+    def action_add_agent(self) -> None:
+        """A new agent, on the focused one's settings to start from."""
+        from tui.lab.config import APP_MAX_AGENTS
+
+        if len(self.simulation.lanes) >= APP_MAX_AGENTS:
+            self.notify(f"the app shows {APP_MAX_AGENTS} agents at most: remove one first (x)",
+                        severity="warning")
+            return
+        self._hold()
+        spec = self.simulation.lanes[self.focused_lane].spec
+        self.app.push_screen(AgentSettingsScreen(spec, adding=True),
+                         lambda result: self._settings_done(-1, result))
+
+    def action_remove_agent(self) -> None:
+        if len(self.simulation.lanes) == 1:
+            self.notify("the last agent cannot be removed", severity="warning")
+            return
+        self._hold()
+        index = self.focused_lane
+        label = self.simulation.lanes[index].label
+        self.app.push_screen(ConfirmScreen(f"Remove {label}? What it learned is gone "
+                                       f"(ctrl+s saves the lab first)."),
+                         lambda yes: self._remove_done(index, bool(yes)))
+
+    @needs_simulation
+    async def _remove_done(self, index: int, yes: bool) -> None:
+        if not yes:
+            self._resume()
+            return
+        label = self.simulation.lanes[index].label
+        self.simulation.remove_agent(index)
+        await self._rebuild_panels()
+        self.notify(f"removed {label}")
+        self._resume()
+
+    @needs_simulation
+    async def switch_env(self, name: str) -> None:
+        """Every agent on env ``name`` (they restart there)."""
+        self._hold()
+        try:
+            self.simulation.switch(env=name)
+        except ValueError as exc:
+            self.notify(f"env {name}: {exc}", severity="error")
+            return
+        await self._rebuild_panels()
+        self.notify(f"every agent restarted on {self.simulation.env_id}")
+
+    def change_seed(self) -> None:
+        from tui.lab.settings import RUN_BY_KEY
+
+        self._hold()
+        self.app.push_screen(PromptScreen("the seed (every agent restarts from it)",
+                                      str(self.simulation.config.seed), RUN_BY_KEY["seed"]),
+                         self._seed_done)
+
+    @needs_simulation
+    async def _seed_done(self, text: str | None) -> None:
+        if text is None:
+            return
+        self.simulation.switch(seed=int(text))
+        await self._rebuild_panels()
+        self.notify(f"every agent restarted from seed {self.simulation.config.seed}")
+
+    def open_lab_file(self) -> None:
+        self._hold()
+        self.app.push_screen(PromptScreen("a lab file to open (saved with ctrl+s), or a Q-table "
+                                      "file of tabrl-tui train --save-q", ""), self._open_done)
+
+    @needs_simulation
+    async def _open_done(self, text: str | None) -> None:
+        """The lab in the file in place of this one; a file that cannot be used leaves this
+        lab as it is and says why."""
+        from tui.lab.labfile import LabFileError, load
+
+        if not text or not text.strip():
+            return
+        path = Path(text.strip()).expanduser()
+        if not path.is_absolute():
+            path = self.files.folder / path
+        try:
+            simulation, state = load(path)
+        except LabFileError as exc:
+            self.notify(str(exc).removeprefix("--load: "), severity="error", timeout=10)
+            return
+        self.simulation = simulation
+        self.lab_name = unstamped(path.stem)
+        if state.get("view") in VIEWS:
+            self.view = state["view"]
+        await self._rebuild_panels(focus=int(state.get("focused", 0)))
+        self.notify(f"opened {path}")
+
+    @needs_simulation
+    async def open_preset(self, name: str) -> None:
+        """The preset's experiment in place of this one (as --preset NAME opens it)."""
+        from tui.lab.labfile import LabFileError, config_from_scenario
+        from tui.lab.scenario import preset_path
+
+        self._hold()
+        try:
+            config = config_from_scenario(preset_path(name).read_text(encoding="utf-8"), f"preset {name}")
+            simulation = Simulation(config)
+        except (LabFileError, ValueError) as exc:
+            self.notify(str(exc), severity="error")
+            return
+        self.simulation = simulation
+        self.lab_name = name
+        await self._rebuild_panels()
+        self.notify(f"preset {name}: {simulation.env_id}, {len(simulation.lanes)} agents")
+
+    # -- draw mode ---------------------------------------------------------------------
+    _draw_warning = ""
+
+    def action_draw(self) -> None:
+        """Draw on the focused agent's map: paint cells under the cursor while they learn."""
+        from tui.lab.drawing import is_map
+
+        if self.drawing:
+            self.action_draw_done()
+            return
+        if not self._panels_match():
+            return
+        lane = self.simulation.lanes[self.focused_lane]
+        if not is_map(lane):
+            self.notify(f"{lane.layout.title} is not a map: ctrl+p, 'Edit as map' makes it one "
+                        f"(the agents restart on it)", severity="warning")
+            return
+        self.drawing = True
+        self._grid(self.focused_lane).show_cursor = True
+        self.refresh_all(curves=False)
+
+    def action_draw_done(self) -> None:
+        self.drawing = False
+        self._draw_warning = ""
+        self.refresh_all(curves=False)
+
+    def watch_drawing(self) -> None:
+        self.refresh_status()
+
+    @needs_simulation
+    def _edit(self, change: Callable[[], str]) -> None:
+        """Apply one edit (a function of the simulation that returns a warning) between two
+        fast-forward chunks, then redraw."""
+        from envs.gridmap import MapError
+
+        try:
+            self._draw_warning = change()
+        except MapError as exc:
+            self.notify(f"not painted: {exc}", severity="warning")
+        self.refresh_all(curves=False)
+
+    async def action_paint(self, cell: str) -> None:
+        from tui.lab.drawing import paint_cell
+
+        grid = self._grid(self.focused_lane)
+        row, col = grid.cursor
+        await self._edit(lambda: paint_cell(self.simulation, self.focused_lane, row, col, cell))
+
+    async def action_wind(self, delta: int) -> None:
+        from tui.lab.drawing import change_wind
+
+        col = self._grid(self.focused_lane).cursor[1]
+        await self._edit(lambda: change_wind(self.simulation, self.focused_lane, col, delta))
+
+    def _save_map(self) -> None:
+        from tui.lab.drawing import save_map
+
+        try:
+            path = save_map(self.simulation, self.focused_lane, self.files.folder)
+        except OSError as exc:
+            self.notify(f"map not saved: {exc}", severity="error")
+            return
+        if self.files.web:
+            self._written(path)
+        else:
+            self.notify(f"saved the map to {path}; the lab's scenario refers to it now")
+        self.refresh_status()
+
+    @needs_simulation
+    async def edit_as_map(self) -> None:
+        """The focused agent's env as a map file, and every agent restarted on it."""
+        from tui.lab.drawing import edit_as_map
+
+        self._hold()
+        try:
+            path = edit_as_map(self.simulation, self.focused_lane, self.files.folder)
+        except (ValueError, OSError) as exc:
+            self.notify(str(exc), severity="warning")
+            return
+        await self._rebuild_panels()
+        self.notify(f"wrote {path}: every agent restarted on it; d draws on it")
+
+    # -- files (the app's folder; served, delivered as downloads) ----------------------
+    def _file(self, suffix: str) -> Path:
+        """A new file's name in the lab's folder (never one that exists)."""
+        return self.files.new_file(self.lab_name, suffix)
+
+    def _written(self, path: Path, what: str = "wrote") -> None:
+        self.files.deliver(self.app, path, what)
+
+    @needs_simulation
+    def action_save_lab(self) -> None:
+        """The whole lab to NAME-TIMESTAMP.npz (tabrl-tui --load FILE resumes it); in draw
+        mode, the map as drawn to a map file."""
+        from tui.lab.labfile import save
+
+        if self.drawing:
+            self._save_map()
+            return
+        app = {"speed": self.speed, "view": self.view, "focused": self.focused_lane}
+        try:  # (between fast-forward chunks: the file holds whole episodes)
+            path = save(self.simulation, self._file(".npz"), app)
+        except OSError as exc:
+            self.notify(f"not saved: {exc}", severity="error")
+            return
+        if self.files.web:
+            self._written(path)
+        else:
+            self.notify(f"saved {path} (tabrl-tui --load {path.name})")
+
+    @needs_simulation
+    def action_export_curves(self) -> None:
+        """Every agent's episode returns and lengths as CSV."""
+        path = self._file("-curves.csv")
+        try:
+            write_curves(path, self.simulation)
+        except OSError as exc:
+            self.notify(f"not written: {exc}", severity="error")
+            return
+        self._written(path)
+
+    def action_export_screen(self) -> None:
+        """The screen as SVG (Textual's screenshot)."""
+        path = self._file(".svg")
+        try:
+            self.app.save_screenshot(path.name, str(path.parent))
+        except OSError as exc:
+            self.notify(f"not written: {exc}", severity="error")
+        else:
+            self._written(path)
