@@ -30,7 +30,7 @@ async def until_free(pilot: Pilot[None], app: TabrlApp, timeout: float = 5.0) ->
     """Wait until the fast-forward worker has handed the simulation back and what waited
     for it is done; returns the seconds it took (AssertionError past ``timeout``)."""
     started = time.perf_counter()
-    while app.lab.fast_running or app.lab._pending:
+    while app.lab.fast_running or app.lab.trainer.pending:
         assert time.perf_counter() - started < timeout, "the worker kept the simulation"
         await pilot.pause(0.01)
     await pilot.pause()

@@ -7,8 +7,6 @@ it hands each widget what it draws and runs the actions of :mod:`tui.ui.actions`
 from __future__ import annotations
 
 import functools
-import inspect
-import threading
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -21,13 +19,12 @@ from textual.reactive import reactive
 from textual.screen import Screen
 from textual.timer import Timer
 from textual.widgets import Footer, Static
-from textual.worker import get_current_worker
 
 import agents.batch
 from tui.lab.exports import write_curves
 from tui.lab.files import unstamped
 from tui.lab.simulation import Simulation
-from tui.ui import actions
+from tui.ui import actions, fast
 from tui.ui import format as fmt
 from tui.ui.commands import LabCommands
 from tui.ui.downloads import Files
@@ -52,17 +49,6 @@ SPEED_STEPS = (1, 2, 5, 10, 20, 50, 100, 200, 500, 1000)
 MAX_TICK_RATE = 12
 """frames per second at most while running: faster speeds take several steps a frame (a
 person reads no more, and each frame costs the terminal a screen update)"""
-FAST_TICK = 0.1
-FAST_CHUNK = 10
-"""episodes per chunk in Python (agents.train; it is asked to stop every 1,024 steps)"""
-COMPILED_CHUNK = 100
-"""episodes per chunk once the batch engine is ready, at most"""
-PYTHON_STEPS = 20_000
-"""steps per lane a Python chunk aims at (~0.1 s): a stop is seen within an episode, but a
-lane's chunk left undone leaves it behind the others by that chunk"""
-COMPILED_STEPS = 200_000
-"""steps per lane a compiled chunk aims at (~20-40 ms here): the engine is not asked to
-stop mid-chunk, so chunks of long episodes get fewer of them"""
 CURVE_INTERVAL = 0.5
 #: the actions of draw mode (only while drawing)
 DRAW_ACTIONS = actions.offered(actions.DRAW)
@@ -117,12 +103,8 @@ class LabScreen(Screen[None]):
         self._fast_clock = (0.0, 0)
         self._curves_drawn = 0.0
         self._in_frame = False
-        #: set to ask the fast-forward worker to stop; set by it when it has stopped
-        self._fast_stop = threading.Event()
-        self._fast_done = threading.Event()
-        self._fast_done.set()
-        #: changes to the simulation waiting for the fast-forward worker to hand it back
-        self._pending: list[Callable[[], object]] = []
+        self.trainer = fast.Trainer(self)
+        """the worker that has the simulation while it trains off the event loop"""
         self._goal_notice = ""
 
     # -- layout --------------------------------------------------------------------
@@ -191,116 +173,21 @@ class LabScreen(Screen[None]):
             self._curves_dirty = True
         self.refresh_all(curves=False)
 
-    # -- fast-forward: the worker owns the simulation while it runs ------------------------
-    @work(thread=True, exclusive=True, group="fast")
-    def _fast_forward(self) -> None:
-        """Train in chunks of whole episodes, off the event loop, until asked to stop.
-
-        Every FAST_TICK the worker hands the simulation to the screen for one frame (a
-        message, and a wait until it is drawn). A request to stop is seen between chunks
-        and, in Python, every 1,024 steps of a long episode; the event loop never waits for
-        it: what needs the simulation meanwhile waits in ``_pending`` (see _when_free)."""
-        worker = get_current_worker()
-
-        def stop() -> bool:
-            # asked every 1,024 steps in Python: a moment without the GIL here lets the
-            # event loop in (without it, a key waited seconds behind a long episode)
-            time.sleep(0)
-            return self._fast_stop.is_set() or worker.is_cancelled
-
-        steps, last_frame = 0, time.perf_counter()
-        lanes = self.simulation.lanes
-        # steps per episode and lane: as the history has them, then as the last chunk did
-        # (none yet: as if one episode filled a chunk, so the first chunk is one episode)
-        per_episode = sum(lane.history.steps for lane in lanes) / \
-            max(sum(lane.history.episodes for lane in lanes), 1) or float(PYTHON_STEPS)
-        try:
-            while not stop():
-                compiled = self.simulation.compiled()
-                # the chunk before a frame records its last episode's updates for the
-                # inspector (the others do not: that costs ~40% of the throughput)
-                due = time.perf_counter() - last_frame >= FAST_TICK
-                most, budget = (COMPILED_CHUNK, COMPILED_STEPS) if compiled else \
-                    (FAST_CHUNK, PYTHON_STEPS)
-                episodes = max(1, min(most, int(budget / per_episode)))
-                done = self.simulation.fast_forward(episodes, compiled, record_last=due,
-                                                    stop=stop)
-                per_episode = max(1.0, done / (episodes * len(self.simulation.lanes)))
-                steps += done
-                if due and not stop():
-                    drawn = threading.Event()
-                    self.post_message(FastFrame(steps, drawn))
-                    while not drawn.wait(0.02):
-                        if stop():
-                            break
-                    last_frame = time.perf_counter()
-        finally:
-            self._fast_done.set()
-            self.post_message(FastStopped())
-
-    @work(thread=True, exclusive=True, group="fast")
-    def _finish_episodes(self) -> None:
-        """Each lane's episode stepped to its end (one begun where none is under way), off
-        the event loop like fast-forward: an episode of a world whose goal cannot be
-        reached runs 100,000 steps and more. A frame after each FINISH_STEPS of every lane."""
-        from tui.lab.simulation import FINISH_STEPS
-
-        worker = get_current_worker()
-
-        def stop() -> bool:
-            time.sleep(0)  # (the GIL, for the event loop: see _fast_forward)
-            return self._fast_stop.is_set() or worker.is_cancelled
-
-        steps = 0
-        try:
-            todo = list(self.simulation.lanes)
-            while todo and not stop():
-                for lane in list(todo):
-                    steps += lane.finish_episode(FINISH_STEPS, stop)
-                    if not lane.in_episode:
-                        todo.remove(lane)
-                if todo and not stop():
-                    drawn = threading.Event()
-                    self.post_message(FastFrame(steps, drawn))
-                    while not drawn.wait(0.02) and not stop():
-                        pass
-        finally:
-            self._fast_done.set()
-            self.post_message(FastStopped())
-
-    def _request_stop(self) -> None:
-        """Ask the fast-forward worker to hand the simulation back (it does within a few
-        milliseconds); never waits."""
-        if self.fast_running:
-            self._fast_stop.set()
-
+    # -- fast-forward: the worker owns the simulation while it runs (tui/ui/fast.py) ----
     def _start_fast(self) -> None:
         """Hand the simulation to a new fast-forward worker."""
-        self._fast_stop.clear()
-        self._fast_done.clear()
-        self._fast_forward()
+        self.trainer.start(self.simulation, fast.fast_forward)
 
     async def _when_free(self, change: Callable[[], object]) -> None:
-        """Run ``change`` (a function of the simulation; a coroutine function is awaited)
-        now if no fast-forward worker has the simulation, else as soon as the worker hands
-        it back: the key that asked is answered at once either way. Fast-forward, if it is
-        still on then, goes on after the change."""
-        if self.fast_running:
-            self._pending.append(change)
-            self._request_stop()
+        """Run ``change`` now if no worker has the simulation, else as soon as the worker
+        hands it back: the key that asked is answered at once either way. Fast-forward,
+        if it is still on then, goes on after the change."""
+        if not await self.trainer.when_free(change):
             self.refresh_status()
-            return
-        await self._apply_change(change)
-
-    async def _apply_change(self, change: Callable[[], object]) -> None:
-        result = change()
-        if inspect.isawaitable(result):
-            await result
 
     @on(FastStopped)
     async def _fast_stopped(self) -> None:
-        while self._pending and not self.fast_running:
-            await self._apply_change(self._pending.pop(0))
+        await self.trainer.handed_back()
         if self.fast and not self.fast_running:
             self._start_fast()
         else:
@@ -309,7 +196,7 @@ class LabScreen(Screen[None]):
     @on(FastFrame)
     def _fast_frame(self, message: FastFrame) -> None:
         try:
-            if not self._fast_done.is_set():  # the worker is waiting: the simulation is ours
+            if self.trainer.running:  # the worker is waiting: the simulation is ours
                 now = time.perf_counter()
                 last_time, last_steps = self._fast_clock
                 if last_time:
@@ -333,7 +220,7 @@ class LabScreen(Screen[None]):
     @property
     def fast_running(self) -> bool:
         """Whether the fast-forward worker has the simulation now."""
-        return not self._fast_done.is_set()
+        return self.trainer.running
 
     def _curves_tick(self) -> None:
         if self._curves_dirty and not self.fast_running:
@@ -364,7 +251,7 @@ class LabScreen(Screen[None]):
                 self._warm_up()
             self._start_fast()
         elif not self.fast:
-            self._request_stop()
+            self.trainer.request_stop()
         self.refresh_status()
 
     def watch_speed(self) -> None:
@@ -474,9 +361,7 @@ class LabScreen(Screen[None]):
 
         def finish() -> None:
             self._curves_dirty = True
-            self._fast_stop.clear()
-            self._fast_done.clear()
-            self._finish_episodes()
+            self.trainer.start(self.simulation, fast.finish_episodes)
 
         await self._when_free(finish)
 
