@@ -186,8 +186,8 @@ def main() -> None:
     print(f"  key handled during fast-forward    median {f['key_ms_median']:.0f} ms,"
           f" max {f['key_ms_max']:.0f} ms   (target < 100 ms)")
     k = asyncio.run(keys_behind_a_long_episode(4.0))
-    print("fast-forward in Python where no path reaches the goal (episodes of "
-          f"{k['episode']:,.0f} steps)")
+    print("fast-forward in Python where no path reaches the goal (a mean episode of "
+          f"{k['episode']:,.0f} steps: 100,000, or cut by f)")
     print(f"  key handled ({k['keys']:.0f} keys)            median {k['key_ms_median']:.1f} ms,"
           f" max {k['key_ms_max']:.1f} ms   (target < 100 ms)")
     print(f"  f: the simulation back in the app  median {k['stop_ms_median']:.1f} ms,"

@@ -40,6 +40,19 @@ Frame = Callable[[int], None]
 Job = Callable[[Simulation, Stop, Frame], None]
 
 
+def yielding(stop: Stop) -> Stop:
+    """``stop`` that first lets the event loop have the GIL for a moment: for the Python
+    loops, which ask every 1,024 steps (without it a pilot pause of 0.5 s took 1.0 s beside
+    a long episode). Not for the compiled engine: it releases the GIL while it runs, and a
+    yield at each of its short chunks halved fast-forward (10.6M to 5.5M steps/s)."""
+
+    def check() -> bool:
+        time.sleep(0)
+        return stop()
+
+    return check
+
+
 def fast_forward(simulation: Simulation, stop: Stop, frame: Frame) -> None:
     """Train in chunks of whole episodes until asked to stop, a frame every FAST_TICK."""
     steps, last_frame = 0, time.perf_counter()
@@ -56,7 +69,8 @@ def fast_forward(simulation: Simulation, stop: Stop, frame: Frame) -> None:
         most, budget = (COMPILED_CHUNK, COMPILED_STEPS) if compiled else \
             (FAST_CHUNK, PYTHON_STEPS)
         episodes = max(1, min(most, int(budget / per_episode)))
-        done = simulation.fast_forward(episodes, compiled, record_last=due, stop=stop)
+        done = simulation.fast_forward(episodes, compiled, record_last=due,
+                                       stop=stop if compiled else yielding(stop))
         per_episode = max(1.0, done / (episodes * len(simulation.lanes)))
         steps += done
         if due and not stop():
@@ -70,9 +84,10 @@ def finish_episodes(simulation: Simulation, stop: Stop, frame: Frame) -> None:
     after each FINISH_STEPS of every lane."""
     steps = 0
     todo = list(simulation.lanes)
+    stepping = yielding(stop)
     while todo and not stop():
         for lane in list(todo):
-            steps += lane.finish_episode(FINISH_STEPS, stop)
+            steps += lane.finish_episode(FINISH_STEPS, stepping)
             if not lane.in_episode:
                 todo.remove(lane)
         if todo and not stop():
@@ -106,9 +121,6 @@ class Trainer:
         worker = get_current_worker()
 
         def stop() -> bool:
-            # asked every 1,024 steps in Python: a moment without the GIL here lets the
-            # event loop in (without it a pilot pause of 0.5 s took 1.0 s)
-            time.sleep(0)
             return self._stop.is_set() or worker.is_cancelled
 
         def frame(steps: int) -> None:
