@@ -166,11 +166,13 @@ class AgentSettingsScreen(ModalScreen[SettingsResult | None]):
         self.dismiss(SettingsResult(agent, action))
 
     def check_action(self, action: str, parameters: tuple[object, ...]) -> bool | None:
-        if action == "submit":
-            from textual.widgets._select import SelectOverlay
-
-            if isinstance(self.focused, (Button, SelectOverlay)):
-                return False  # the button's own press; the open list's choice
+        if action == "submit" and self.focused is not None:
+            if isinstance(self.focused, Button):
+                return False  # the button's own press
+            select = next((node for node in self.focused.ancestors_with_self
+                           if isinstance(node, Select)), None)
+            if select is not None and select.expanded:
+                return False  # the open list's choice
         return True
 
     def action_submit(self) -> None:
