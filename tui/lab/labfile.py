@@ -22,7 +22,6 @@ in the same directory, then a rename.
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import sys
 import zipfile
@@ -32,15 +31,11 @@ from typing import Any
 
 import numpy as np
 
-from agents.base import UpdateRecord
-from agents.training import EpisodeRunner, StepRecord
-from envs.state import restore as restore_env
-from envs.state import snapshot as snapshot_env
 from tui.lab import scenario
 from tui.lab.config import AgentSettings, ExperimentConfig
 from tui.lab.files import replacing
 from tui.lab.settings import SettingError
-from tui.lab.simulation import Lane, Simulation
+from tui.lab.simulation import Simulation
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -92,45 +87,13 @@ def save(simulation: Simulation, path: str | Path, app: Mapping[str, Any] | None
         "format": np.array(FORMAT), "kind": _text("lab"),
         "scenario": _text(scenario_text(simulation, (app or {}).get("speed"))),
     }
-    lanes = []
-    for i, lane in enumerate(simulation.lanes):
-        values, lane_arrays = _lane_state(lane)
-        lanes.append(values)
+    values, lab_arrays = simulation.state()
+    for i, lane_arrays in enumerate(lab_arrays):
         for name, array in lane_arrays.items():
             arrays[f"agent{i}/{name}"] = array
-    state = {"app": dict(app or {}), "lanes": lanes, "max_slot": simulation._max_slot}
-    arrays["state"] = _text(json.dumps(state))
+    arrays["state"] = _text(json.dumps({"app": dict(app or {}), **values}))
     write_npz(path, arrays)
     return path
-
-
-def _lane_state(lane: Lane) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
-    arrays = {name: np.array(array) for name, array in lane.agent.tables().items()}
-    history_arrays, history = lane.history.state()
-    arrays.update(history_arrays)
-    values = {
-        "slot": lane.slot, "spawned": lane.seeds.n_children_spawned,
-        "agent": lane.agent.progress(),
-        "runner": None if lane.runner is None else lane.runner.progress(),
-        "env": snapshot_env(lane.env), "history": history, "trail": list(lane.trail),
-        "position": lane.position, "last": _record(lane.last),
-        "last_update": None if lane.last_update is None else dataclasses.asdict(lane.last_update),
-        "episode": lane.episode, "t": lane.t, "episode_return": lane.episode_return,
-        "total_steps": lane.total_steps, "markers": [list(m) for m in lane.markers],
-    }
-    return values, arrays
-
-
-def _record(record: StepRecord | None) -> dict[str, Any] | None:
-    if record is None:
-        return None
-    out = {f.name: getattr(record, f.name) for f in dataclasses.fields(record)
-           if f.name not in ("updates", "info")}
-    out["updates"] = [dataclasses.asdict(u) for u in record.updates]
-    out["info"] = {k: (v.tolist() if isinstance(v, np.ndarray) else v)
-                   for k, v in record.info.items()
-                   if isinstance(v, (bool, int, float, str, np.ndarray)) or v is None}
-    return out
 
 
 # -- reading ------------------------------------------------------------------------------
@@ -217,62 +180,19 @@ def load(path: str | Path, run: int | None = None) -> tuple[Simulation, dict[str
         state = json.loads(_scalar_text(arrays, "state", name))
         lanes = state["lanes"]
         app = dict(state.get("app", {}))
-        max_slot = int(state.get("max_slot", -1))
     except (json.JSONDecodeError, KeyError, TypeError, ValueError) as exc:
         raise LabFileError(f"{name}: its state is not readable: {exc}") from None
     simulation = _simulation(config, name)
     if not isinstance(lanes, list) or len(lanes) != len(simulation.lanes):
         raise LabFileError(f"{name}: its state has {len(lanes) if isinstance(lanes, list) else 0}"
                            f" agents, its scenario {len(simulation.lanes)}")
-    simulation._max_slot = max_slot
-    for i, values in enumerate(lanes):
-        own = {key.split("/", 1)[1]: array for key, array in arrays.items()
-               if key.startswith(f"agent{i}/")}
-        try:
-            _restore_lane(simulation, i, values, own)
-        except (ValueError, KeyError, TypeError) as exc:
-            raise LabFileError(f"{name}: agent {i + 1} ({simulation.lanes[i].label}): "
-                               f"{str(exc).strip(chr(39))}") from None
-    simulation._sync_config()
+    lane_arrays = [{key.split("/", 1)[1]: array for key, array in arrays.items()
+                    if key.startswith(f"agent{i}/")} for i in range(len(lanes))]
+    try:
+        simulation.restore(state, lane_arrays)
+    except ValueError as exc:
+        raise LabFileError(f"{name}: {exc}") from None
     return simulation, app
-
-
-def _restore_lane(simulation: Simulation, i: int, values: dict[str, Any],
-                  arrays: dict[str, np.ndarray]) -> None:
-    slot = int(values["slot"])
-    lane = simulation._lane(i, simulation.lanes[i].spec, slot)
-    lane.seeds = np.random.SeedSequence(simulation.config.seed, spawn_key=(slot,),
-                                        n_children_spawned=int(values["spawned"]))
-    lane.agent.restore(arrays, values["agent"])
-    lane.history.restore(arrays, values["history"])
-    restore_env(lane.env, values["env"])
-    runner = values["runner"]
-    if runner is not None:
-        lane.runner = EpisodeRunner(lane.env, lane.agent)
-        lane.runner.resume(runner)
-    lane.trail = [int(x) for x in values["trail"]]
-    position = values["position"]
-    lane.position = None if position is None else int(position)
-    lane.last = _read_record(values["last"])
-    update = values["last_update"]
-    lane.last_update = None if update is None else UpdateRecord(**update)
-    lane.episode = int(values["episode"])
-    lane.t = int(values["t"])
-    lane.episode_return = float(values["episode_return"])
-    lane.total_steps = int(values["total_steps"])
-    lane.markers = [(int(e), str(text)) for e, text in values["markers"]]
-    lane.refresh()  # a map's restored grid and wind: its model and layout read again
-    simulation.lanes[i] = lane
-
-
-def _read_record(values: dict[str, Any] | None) -> StepRecord | None:
-    if values is None:
-        return None
-    data = dict(values)
-    data["updates"] = tuple(UpdateRecord(**u) for u in data["updates"])
-    data["info"] = {k: (np.asarray(v) if isinstance(v, list) else v)
-                    for k, v in data["info"].items()}
-    return StepRecord(**data)
 
 
 # -- Q tables from train ---------------------------------------------------------------------

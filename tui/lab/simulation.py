@@ -3,9 +3,11 @@ streams, all advancing in lockstep. Plain Python: the widgets only draw what thi
 
 from __future__ import annotations
 
+import dataclasses
 import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
+from typing import Any
 
 import numpy as np
 
@@ -15,6 +17,8 @@ import envs
 from agents.base import TDAgent, UpdateRecord
 from agents.training import EpisodeRunner, StepRecord, env_clock, split_seed, tick_clock
 from envs.layout import Layout
+from envs.state import restore as restore_env
+from envs.state import snapshot as snapshot_env
 from tui.lab.config import AgentSpec, ExperimentConfig, ResolvedAgent
 from tui.lab.settings import EPISODE_CAP, format_value
 
@@ -234,6 +238,23 @@ class Lane:
             goal = envs.goal_states(self.env)  # type: ignore[arg-type]
             self._reach = (model, None if goal is None else model.reaches(goal))
         return self._reach[1]
+
+    def state(self) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+        """Everything the lane holds: (JSON-ready values, arrays by name), for a lab file."""
+        arrays = {name: np.array(array) for name, array in self.agent.tables().items()}
+        history_arrays, history = self.history.state()
+        arrays.update(history_arrays)
+        values = {
+            "slot": self.slot, "spawned": self.seeds.n_children_spawned,
+            "agent": self.agent.progress(),
+            "runner": None if self.runner is None else self.runner.progress(),
+            "env": snapshot_env(self.env), "history": history, "trail": list(self.trail),
+            "position": self.position, "last": _record(self.last),
+            "last_update": None if self.last_update is None else dataclasses.asdict(self.last_update),
+            "episode": self.episode, "t": self.t, "episode_return": self.episode_return,
+            "total_steps": self.total_steps, "markers": [list(m) for m in self.markers],
+        }
+        return values, arrays
 
     def model(self) -> envs.TransitionModel | None:
         """The env's transition model, where it describes the env fully (else None)."""
@@ -468,6 +489,63 @@ class Simulation:
     def total_steps(self) -> int:
         return sum(lane.total_steps for lane in self.lanes)
 
+    # -- the whole lab as data, for lab files -----------------------------------------
+    def state(self) -> tuple[dict[str, Any], list[dict[str, np.ndarray]]]:
+        """Everything the lab holds: JSON-ready values, and each lane's arrays by name.
+        :meth:`restore` on a simulation of the same config puts it back exactly."""
+        values, arrays = [], []
+        for lane in self.lanes:
+            lane_values, lane_arrays = lane.state()
+            values.append(lane_values)
+            arrays.append(lane_arrays)
+        return {"lanes": values, "max_slot": self._max_slot}, arrays
+
+    def restore(self, values: dict[str, Any], arrays: list[dict[str, np.ndarray]]) -> None:
+        """Put back what :meth:`state` gave (this simulation made from the same config).
+        ValueError naming the agent where something does not fit."""
+        lanes = values["lanes"]
+        if len(lanes) != len(self.lanes) or len(arrays) != len(self.lanes):
+            raise ValueError(f"its state has {len(lanes)} agents, its scenario {len(self.lanes)}")
+        try:
+            self._max_slot = int(values.get("max_slot", -1))
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"its state is not readable: {exc}") from None
+        for i, (lane_values, lane_arrays) in enumerate(zip(lanes, arrays, strict=True)):
+            try:
+                self._restore_lane(i, lane_values, lane_arrays)
+            except (ValueError, KeyError, TypeError) as exc:
+                raise ValueError(f"agent {i + 1} ({self.lanes[i].label}): "
+                                 f"{str(exc).strip(chr(39))}") from None
+        self._sync_config()
+
+    def _restore_lane(self, i: int, values: dict[str, Any],
+                      arrays: dict[str, np.ndarray]) -> None:
+        """Lane ``i`` afresh on its seed stream, then as ``values`` and ``arrays`` say."""
+        slot = int(values["slot"])
+        lane = self._lane(i, self.lanes[i].spec, slot)
+        lane.seeds = np.random.SeedSequence(self.config.seed, spawn_key=(slot,),
+                                            n_children_spawned=int(values["spawned"]))
+        lane.agent.restore(arrays, values["agent"])
+        lane.history.restore(arrays, values["history"])
+        restore_env(lane.env, values["env"])
+        runner = values["runner"]
+        if runner is not None:
+            lane.runner = EpisodeRunner(lane.env, lane.agent)
+            lane.runner.resume(runner)
+        lane.trail = [int(x) for x in values["trail"]]
+        position = values["position"]
+        lane.position = None if position is None else int(position)
+        lane.last = _read_record(values["last"])
+        update = values["last_update"]
+        lane.last_update = None if update is None else UpdateRecord(**update)
+        lane.episode = int(values["episode"])
+        lane.t = int(values["t"])
+        lane.episode_return = float(values["episode_return"])
+        lane.total_steps = int(values["total_steps"])
+        lane.markers = [(int(e), str(text)) for e, text in values["markers"]]
+        lane.refresh()  # a map's restored grid and wind: its model and layout read again
+        self.lanes[i] = lane
+
     def goal_notice(self) -> str:
         """A warning where some lane's goal cannot be reached from its start now (its
         episodes then run to the time limit or FAST_EPISODE_CAP steps), else ""."""
@@ -559,3 +637,25 @@ def _transition(env: object) -> envs.TransitionModel | None:
         return envs.transition_model(env)  # type: ignore[arg-type]
     except ValueError:  # no P: nothing to plan over, no masks to read
         return None
+
+
+def _record(record: StepRecord | None) -> dict[str, Any] | None:
+    if record is None:
+        return None
+    out = {f.name: getattr(record, f.name) for f in dataclasses.fields(record)
+           if f.name not in ("updates", "info")}
+    out["updates"] = [dataclasses.asdict(u) for u in record.updates]
+    out["info"] = {k: (v.tolist() if isinstance(v, np.ndarray) else v)
+                   for k, v in record.info.items()
+                   if isinstance(v, (bool, int, float, str, np.ndarray)) or v is None}
+    return out
+
+
+def _read_record(values: dict[str, Any] | None) -> StepRecord | None:
+    if values is None:
+        return None
+    data = dict(values)
+    data["updates"] = tuple(UpdateRecord(**u) for u in data["updates"])
+    data["info"] = {k: (np.asarray(v) if isinstance(v, list) else v)
+                    for k, v in data["info"].items()}
+    return StepRecord(**data)
