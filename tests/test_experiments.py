@@ -237,3 +237,19 @@ def test_measures_belong_to_train_and_set_its_sizes(tmp_path: Path,
         data = json.loads(capsys.readouterr().out)
         runs.append([(p["label"], p["measure"], p["mean_return"]) for p in data["points"]])
     assert runs[0] == runs[1] and len(runs[0]) == 2
+
+
+def test_agent_settings_are_the_settings_table() -> None:
+    """One definition: AgentSettings has the table's fields, in its order, with its
+    defaults, and every setting has one name (the key with underscores)."""
+    import dataclasses
+
+    from tui.lab.config import AgentSettings
+    from tui.lab.settings import AGENT_SETTINGS
+
+    fields = dataclasses.fields(AgentSettings)
+    assert [f.name for f in fields] == [s.field for s in AGENT_SETTINGS]
+    assert [f.default for f in fields] == [s.default for s in AGENT_SETTINGS]
+    assert all(s.field == s.key.replace("-", "_") for s in AGENT_SETTINGS)
+    schedule = AgentSettings(schedule="linear", epsilon=0.5, epsilon_min=0.2).schedule_for()
+    assert schedule.value(10_000) == 0.2  # the floor reaches the schedule under its one name

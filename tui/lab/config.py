@@ -22,6 +22,7 @@ from tui.lab.settings import (
     SPEC_KEYS,
     SettingError,
     coerce,
+    default,
     did_you_mean,
     format_value,
     normal_key,
@@ -33,33 +34,34 @@ APP_MAX_AGENTS = 4
 
 @dataclass(frozen=True)
 class AgentSettings:
-    """The learning settings of one agent (every field checked in ``__post_init__``)."""
+    """The learning settings of one agent (every field checked in ``__post_init__``; the
+    defaults are the settings table's)."""
 
-    alpha: float | str = 0.5
+    alpha: float | str = default("alpha")
     """step size in (0, 1], or 'adaptive' for 1 / (1 + N(s, a))"""
-    gamma: float = 1.0
+    gamma: float = default("gamma")
     """discount factor in [0, 1]"""
-    epsilon: float = 0.1
+    epsilon: float = default("epsilon")
     """epsilon-greedy's epsilon in [0, 1] (the start value of its schedule)"""
-    exploration: str = "epsilon"
+    exploration: str = default("exploration")
     """epsilon, boltzmann or ucb"""
-    temperature: float = 1.0
+    temperature: float = default("temperature")
     """Boltzmann temperature, > 0 (the start value of its schedule)"""
-    c: float = 2.0
+    c: float = default("c")
     """UCB's exploration weight, >= 0"""
-    schedule: str = "constant"
+    schedule: str = default("schedule")
     """how epsilon (or the temperature) changes per episode"""
-    schedule_min: float = 0.01
+    epsilon_min: float = default("epsilon_min")
     """the floor of a decaying schedule"""
-    decay: float = 0.995
+    decay: float = default("decay")
     """exponential schedule's factor per episode"""
-    rate: float = 0.001
+    rate: float = default("rate")
     """linear schedule's decrease per episode"""
-    k: float = 100.0
+    k: float = default("k")
     """step schedule's k in start / (1 + t / k)"""
-    n: int = 3
+    n: int = default("n")
     """n for n-step SARSA"""
-    init_value: float = 0.0
+    init_value: float = default("init_value")
     """initial Q values (optimistic when above the returns)"""
 
     def __post_init__(self) -> None:
@@ -85,7 +87,7 @@ class AgentSettings:
         strength = {"epsilon": "epsilon", "boltzmann": "temperature", "ucb": "c"}[self.exploration]
         p[strength] = getattr(self, strength)
         if self.schedule != "constant":
-            p["schedule_min"] = self.schedule_min
+            p["epsilon_min"] = self.epsilon_min
             shape = {"exponential": "decay", "linear": "rate", "step": "k"}[self.schedule]
             p[shape] = getattr(self, shape)
         if algorithm == "n-step-sarsa":
@@ -98,7 +100,7 @@ class AgentSettings:
         start = self.temperature if self.exploration == "boltzmann" else self.epsilon
         if self.schedule == "constant":
             return make_schedule("constant", start)
-        return make_schedule(self.schedule, start, minimum=self.schedule_min, rate=self.rate,
+        return make_schedule(self.schedule, start, minimum=self.epsilon_min, rate=self.rate,
                              decay=self.decay, k=self.k)
 
     def make_agent(self, algorithm: str, n_states: int, n_actions: int) -> TDAgent:

@@ -4,7 +4,8 @@ The app's options, ``train``'s options, agent specs (``--agent sarsa:alpha=0.1``
 scenario files all read values through :func:`coerce`, so a value is checked in one place
 and a bad one is reported the same way wherever it was written. A key is the option's
 name without its dashes (``epsilon-min``); the Python field is the same with underscores
-(``schedule_min`` is the one exception, kept from the first release).
+(``epsilon_min``, as the agents' constructors name it too). :class:`~tui.lab.config.AgentSettings`
+takes its defaults from this table.
 """
 
 from __future__ import annotations
@@ -120,7 +121,7 @@ AGENT_SETTINGS: tuple[Setting, ...] = (
     Setting("c", "c", "real", 2.0, "UCB's exploration weight >= 0", _real(0.0, None)),
     Setting("schedule", "schedule", "choice", "constant",
             "how epsilon (or the temperature) changes per episode", choices=SCHEDULES),
-    Setting("epsilon-min", "schedule_min", "real", 0.01, "the floor of a decaying schedule",
+    Setting("epsilon-min", "epsilon_min", "real", 0.01, "the floor of a decaying schedule",
             _real(0.0, 1.0)),
     Setting("decay", "decay", "real", 0.995, "exponential schedule: factor per episode",
             _real(0.0, 1.0, low_open=True)),
@@ -154,6 +155,12 @@ BY_KEY: dict[str, Setting] = {s.key: s for s in AGENT_SETTINGS}
 RUN_BY_KEY: dict[str, Setting] = {s.key: s for s in RUN_SETTINGS}
 SPEC_KEYS: dict[str, Setting] = {**BY_KEY, **{s.key: s for s in SPEC_ONLY}}
 FIELD_TO_KEY: dict[str, str] = {s.field: s.key for s in AGENT_SETTINGS}
+BY_FIELD: dict[str, Setting] = {s.field: s for s in AGENT_SETTINGS}
+
+
+def default(field: str) -> Any:
+    """The default of the learning setting whose field is ``field``."""
+    return BY_FIELD[field].default
 
 
 def normal_key(key: str) -> str:
