@@ -34,7 +34,7 @@ from agents.validation import check_int, check_number
 Alpha = float | str
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(frozen=True, slots=True, kw_only=True)
 class UpdateRecord:
     """One change to one table entry, with every number that went into it.
 
@@ -254,15 +254,18 @@ class TDAgent:
         state: int,
         action: int,
         reward: float,
-        discount: float,
+        *,
         kind: str,
-        next_state: int | None,
-        next_action: int | None,
-        bootstrap: float,
+        discount: float = 0.0,
+        bootstrap: float = 0.0,
+        next_state: int | None = None,
+        next_action: int | None = None,
         table_id: int = 0,
         steps: int = 1,
     ) -> float:
-        """Q(s,a) <- Q(s,a) + alpha [reward + discount * bootstrap - Q(s,a)]; returns the TD error."""
+        """Q(s,a) <- Q(s,a) + alpha [reward + discount * bootstrap - Q(s,a)]; returns the TD
+        error. ``kind`` says how the bootstrap was formed (``terminal``: none, the default
+        discount 0); the rest is recorded for the inspector."""
         old = table.item(state, action)
         n = self.visit_counts.item(state, action)
         alpha = rules.step_size(self._alpha, self._adaptive, n)
@@ -272,12 +275,11 @@ class TDAgent:
         table[state, action] = new
         self.visit_counts[state, action] = n + 1
         if self.record_updates:
-            self.last_updates.append(
-                UpdateRecord(
-                    state, action, reward, discount, kind, next_state, next_action,
-                    bootstrap, target, old, new, alpha, td_error, table_id, steps,
-                )
-            )
+            self.last_updates.append(UpdateRecord(
+                state=state, action=action, reward=reward, discount=discount, kind=kind,
+                next_state=next_state, next_action=next_action, bootstrap=bootstrap,
+                target=target, old_value=old, new_value=new, alpha=alpha, td_error=td_error,
+                table=table_id, steps=steps))
         return td_error
 
     # -- the episode protocol ---------------------------------------------------------

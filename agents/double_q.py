@@ -44,15 +44,13 @@ class DoubleQLearningAgent(TDAgent):
         else:
             update, evaluate, table_id = self.Q2, self.Q1, 2
         if terminated:
-            return self._apply(
-                update, state, action, reward, 0.0, "terminal", None, None, 0.0, table_id
-            )
+            return self._apply(update, state, action, reward, kind="terminal", table_id=table_id)
         best, value = rules.double_q_bootstrap(
             update[next_state].tolist(), evaluate[next_state].tolist(), valid, len(valid),
             self._stream)
-        return self._apply(
-            update, state, action, reward, self.gamma, "double", next_state, best, value, table_id
-        )
+        return self._apply(update, state, action, reward, kind="double", discount=self.gamma,
+                           bootstrap=value, next_state=next_state, next_action=best,
+                           table_id=table_id)
 
     def _step(
         self, reward: float, next_state: int, terminated: bool, truncated: bool,

@@ -36,10 +36,11 @@ class ExpectedSARSAAgent(TDAgent):
     ) -> int | None:
         s, a = self._state, self._action
         if terminated:
-            self._apply(self.Q, s, a, reward, 0.0, "terminal", None, None, 0.0)
+            self._apply(self.Q, s, a, reward, kind="terminal")
         else:
             value = self.expected_value(next_state, valid)
-            self._apply(self.Q, s, a, reward, self.gamma, "expected", next_state, None, value)
+            self._apply(self.Q, s, a, reward, kind="expected", discount=self.gamma,
+                        bootstrap=value, next_state=next_state)
         return self._continue(next_state, None, terminated or truncated, valid)
 
     def update(
@@ -47,8 +48,7 @@ class ExpectedSARSAAgent(TDAgent):
     ) -> float:
         """One-transition update (Q-learning's signature); returns the TD error."""
         if done:
-            return self._apply(self.Q, state, action, reward, 0.0, "terminal", None, None, 0.0)
+            return self._apply(self.Q, state, action, reward, kind="terminal")
         value = self.expected_value(next_state)
-        return self._apply(
-            self.Q, state, action, reward, self.gamma, "expected", next_state, None, value
-        )
+        return self._apply(self.Q, state, action, reward, kind="expected", discount=self.gamma,
+                           bootstrap=value, next_state=next_state)

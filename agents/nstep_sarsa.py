@@ -96,12 +96,11 @@ class NStepSARSAAgent(TDAgent):
         s, a = self._ring_s[head], self._ring_a[head]
         g, discount = rules.n_step_return(self._ring_r, head, steps, self.gamma)
         if next_state is None or next_action is None:
-            self._apply(self.Q, s, a, g, 0.0, "terminal", None, None, 0.0, steps=steps)
+            self._apply(self.Q, s, a, g, kind="terminal", steps=steps)
         else:
             value = self.Q.item(next_state, next_action)
-            self._apply(
-                self.Q, s, a, g, discount, "sample", next_state, next_action, value, steps=steps
-            )
+            self._apply(self.Q, s, a, g, kind="sample", discount=discount, bootstrap=value,
+                        next_state=next_state, next_action=next_action, steps=steps)
         self._head = (head + 1) % self.n
         self._count -= 1
 

@@ -22,10 +22,11 @@ class QLearningAgent(TDAgent):
     ) -> int | None:
         s, a = self._state, self._action
         if terminated:
-            self._apply(self.Q, s, a, reward, 0.0, "terminal", None, None, 0.0)
+            self._apply(self.Q, s, a, reward, kind="terminal")
         else:
             best = self._max_value(self.Q, next_state, valid)
-            self._apply(self.Q, s, a, reward, self.gamma, "max", next_state, None, best)
+            self._apply(self.Q, s, a, reward, kind="max", discount=self.gamma, bootstrap=best,
+                        next_state=next_state)
         return self._continue(next_state, None, terminated or truncated, valid)
 
     def update(
@@ -33,6 +34,7 @@ class QLearningAgent(TDAgent):
     ) -> float:
         """The chapter's one-transition update; ``done`` means no bootstrap. Returns the TD error."""
         if done:
-            return self._apply(self.Q, state, action, reward, 0.0, "terminal", None, None, 0.0)
+            return self._apply(self.Q, state, action, reward, kind="terminal")
         best = self._max_value(self.Q, next_state, self._all_actions)
-        return self._apply(self.Q, state, action, reward, self.gamma, "max", next_state, None, best)
+        return self._apply(self.Q, state, action, reward, kind="max", discount=self.gamma,
+                           bootstrap=best, next_state=next_state)

@@ -23,11 +23,12 @@ class SARSAAgent(TDAgent):
     ) -> int | None:
         s, a = self._state, self._action
         if terminated:
-            self._apply(self.Q, s, a, reward, 0.0, "terminal", None, None, 0.0)
+            self._apply(self.Q, s, a, reward, kind="terminal")
             return self._continue(next_state, None, True, valid)
         next_action = self._select(next_state, valid)
         value = self.Q.item(next_state, next_action)
-        self._apply(self.Q, s, a, reward, self.gamma, "sample", next_state, next_action, value)
+        self._apply(self.Q, s, a, reward, kind="sample", discount=self.gamma, bootstrap=value,
+                    next_state=next_state, next_action=next_action)
         return self._continue(next_state, next_action, truncated, valid)
 
     def update(
@@ -41,8 +42,7 @@ class SARSAAgent(TDAgent):
     ) -> float:
         """The chapter's update from (S, A, R, S', A'); returns the TD error."""
         if done or next_action is None:
-            return self._apply(self.Q, state, action, reward, 0.0, "terminal", None, None, 0.0)
+            return self._apply(self.Q, state, action, reward, kind="terminal")
         value = self.Q.item(next_state, next_action)
-        return self._apply(
-            self.Q, state, action, reward, self.gamma, "sample", next_state, next_action, value
-        )
+        return self._apply(self.Q, state, action, reward, kind="sample", discount=self.gamma,
+                           bootstrap=value, next_state=next_state, next_action=next_action)

@@ -38,7 +38,7 @@ from tui.lab.files import replacing
 from tui.lab.scenario import Measure
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Point:
     """One agent with one value of the studied setting, under one measure."""
 
@@ -89,9 +89,11 @@ def run_measures(study: Study, max_steps: int, no_mask: bool,
                 )
                 per_run = result.returns.mean(axis=1)
                 cut = count_cut(result.lengths, max_steps, world.model.time_limit)
-                points.append(Point(job, measure, {k: used_value(job, k) for k in varied},
-                                    float(per_run.mean()), ci95(per_run), row_seed,
-                                    result.updates, result.updates_per_second, cut))
+                points.append(Point(
+                    spec=job, measure=measure, varied={k: used_value(job, k) for k in varied},
+                    mean=float(per_run.mean()), ci=ci95(per_run), seed=row_seed,
+                    updates=result.updates, updates_per_second=result.updates_per_second,
+                    cut=cut))
                 done += measure.runs * measure.episodes
                 progress.update(done)
     return points

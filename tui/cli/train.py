@@ -81,7 +81,7 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-@dataclass
+@dataclass(kw_only=True)
 class Row:
     """One agent with one combination of settings, and its results."""
 
@@ -206,12 +206,15 @@ def run(study: Study, args: argparse.Namespace, world_of: Worlds | None = None) 
             )
             assert result.q is not None
             rows.append(Row(
-                job, world.env_id, row_seed, result.returns, result.lengths, result.successes,
-                world.goal is not None, result.greedy_returns,
-                _start_value(result.q, world.model),
-                _optimal_start(world, min(job.settings.gamma, 1.0)), result.updates_per_second,
-                {k: used_value(job, k) for k in varied},
-                count_cut(result.lengths, max_steps, world.model.time_limit), result.tables,
+                spec=job, env_id=world.env_id, seed=row_seed, returns=result.returns,
+                lengths=result.lengths, successes=result.successes,
+                has_goal=world.goal is not None, greedy=result.greedy_returns,
+                start_value=_start_value(result.q, world.model),
+                start_optimal=_optimal_start(world, min(job.settings.gamma, 1.0)),
+                updates_per_second=result.updates_per_second,
+                varied={k: used_value(job, k) for k in varied},
+                cut=count_cut(result.lengths, max_steps, world.model.time_limit),
+                tables=result.tables,
             ))
     return rows
 
