@@ -26,11 +26,18 @@ from numba import types as nbtypes
 from numba.extending import intrinsic
 
 from agents import _kernel_cache, rules
+from agents.codes import (
+    BOLTZMANN,
+    DOUBLE_Q,
+    EPSILON_GREEDY,
+    EXPECTED_SARSA,
+    Q_LEARNING,
+    SARSA,
+    UCB,
+)
 
 _kernel_cache.install()  # compiled kernels are cached per user, by a digest of this code
 
-Q_LEARNING, SARSA, EXPECTED_SARSA, DOUBLE_Q, N_STEP_SARSA = 0, 1, 2, 3, 4
-EPSILON_GREEDY, BOLTZMANN, UCB = 0, 1, 2
 
 _TO_UNIT = 1.0 / 9007199254740992.0  # 2**-53, as numpy's random() turns 64 bits into a double
 

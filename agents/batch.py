@@ -24,6 +24,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from agents import codes
 from agents.base import TDAgent
 from agents.double_q import DoubleQLearningAgent
 from agents.expected_sarsa import ExpectedSARSAAgent
@@ -37,10 +38,12 @@ from agents.training import cumulative, split_seed
 from agents.validation import check_int
 
 _ALGORITHMS: dict[type, int] = {
-    QLearningAgent: 0, SARSAAgent: 1, ExpectedSARSAAgent: 2, DoubleQLearningAgent: 3,
-    NStepSARSAAgent: 4,
+    QLearningAgent: codes.Q_LEARNING, SARSAAgent: codes.SARSA,
+    ExpectedSARSAAgent: codes.EXPECTED_SARSA, DoubleQLearningAgent: codes.DOUBLE_Q,
+    NStepSARSAAgent: codes.N_STEP_SARSA,
 }
-_EXPLORATION: dict[type, int] = {EpsilonGreedy: 0, BoltzmannExploration: 1, UCBExploration: 2}
+_EXPLORATION: dict[type, int] = {EpsilonGreedy: codes.EPSILON_GREEDY,
+                                 BoltzmannExploration: codes.BOLTZMANN, UCBExploration: codes.UCB}
 _NO_LIMIT_EVAL = 1000
 
 
@@ -534,7 +537,8 @@ def ready(template: TDAgent | None = None) -> bool:
     default Q-learning with epsilon-greedy) is loaded in this process."""
     if _kernels is None:
         return False
-    algorithm, kind = (0, 0) if template is None else _pair(template)
+    algorithm, kind = (codes.Q_LEARNING, codes.EPSILON_GREEDY) if template is None \
+        else _pair(template)
     return bool(_kernels.compiled(algorithm, kind))
 
 

@@ -35,6 +35,8 @@ class TrainingResult:
     """seconds spent"""
     used_table: bool
     """whether the run stepped through the transition table rather than env.step"""
+    greedy_return: float | None = None
+    """with ``greedy_episodes``: the mean return of the greedy policy after training"""
 
     @property
     def updates(self) -> int:
@@ -204,6 +206,7 @@ def train(
     keep_agent_stream: bool = False,
     record_last: bool = False,
     stop: Callable[[], bool] | None = None,
+    greedy_episodes: int = 0,
 ) -> TrainingResult:
     """Run ``n_episodes`` episodes, learning as it goes; returns per-episode returns and lengths.
 
@@ -214,7 +217,11 @@ def train(
     UpdateRecords of the last episode in ``agent.last_updates``. ``stop`` is asked between
     episodes and every 1,024 steps within one: once it says True the episode under way
     ends at that step, truncated as a time limit would end it, and no other begins (the
-    result then holds the episodes run, fewer than ``n_episodes``).
+    result then holds the episodes run, fewer than ``n_episodes``). ``greedy_episodes``:
+    after training, that many episodes of the greedy policy (ties broken at random) from
+    the start, each at most the time limit or ``max_steps`` (1,000 with neither), learning
+    nothing; their mean return is ``greedy_return``. On an env with a table this is the
+    batch engine's evaluation, to the last bit (the same streams go on).
     """
     _check_run(n_episodes, max_steps)
     env_seed, agent_seed = split_seed(seed)
@@ -227,17 +234,84 @@ def train(
     try:
         clock = env_clock(env)  # (a map applies its due changes first)
         table = _table(env, use_action_mask)
+        greedy = None
         if table is not None:
-            _, done = _run_table(table, agent, returns, lengths, max_steps,
-                                 RandomStream(env_seed), record_last, clock=clock, stop=stop)
+            env_stream = RandomStream(env_seed)
+            end, done = _run_table(table, agent, returns, lengths, max_steps, env_stream,
+                                   record_last, clock=clock, stop=stop)
             tick_clock(env, int(lengths.sum()))
+            if greedy_episodes:
+                greedy = greedy_return(table, agent, env_stream, greedy_episodes,
+                                       _eval_limit(table.time_limit, max_steps), end)
         else:
             done = _run_env(env, agent, returns, lengths, max_steps, env_seed, use_action_mask,
                             record_last, stop)
+            if greedy_episodes:
+                greedy = _greedy_env(env, agent, greedy_episodes, use_action_mask,
+                                     _eval_limit(time_limit_of_env(env), max_steps))
     finally:
         agent.record_updates = recording
     return TrainingResult(returns[:done], lengths[:done], time.perf_counter() - started,
-                          table is not None)
+                          table is not None, greedy)
+
+
+GREEDY_LIMIT = 1000
+"""steps a greedy episode may last where neither a time limit nor max_steps bounds it"""
+
+
+def _eval_limit(time_limit: int | None, max_steps: int | None) -> int:
+    limits = [x for x in (time_limit, max_steps) if x is not None]
+    return min(limits) if limits else GREEDY_LIMIT
+
+
+def time_limit_of_env(env: Any) -> int | None:
+    """The TimeLimit wrapper's max_episode_steps, or None."""
+    spec = getattr(env, "spec", None)
+    return getattr(spec, "max_episode_steps", None)
+
+
+def greedy_return(table: EnvTable, agent: TDAgent, rng: RandomStream, episodes: int,
+                  limit: int, clock: int = 0) -> float:
+    """The mean return of ``episodes`` greedy episodes on ``table`` (its layer at step
+    ``clock``), from starts and outcomes drawn with ``rng``, ties broken with the agent's
+    stream: what the batch engine's evaluation after training does, in Python."""
+    layers = [table] + [later for _, later in table.changes]
+    layer = layers[sum(1 for at, _ in table.changes if at < clock)]
+    valid = [v if v is not None else agent._all_actions for v in layer.valid]
+    sample = rules.sample_index
+    total = 0.0
+    for _ in range(episodes):
+        s = layer.starts[sample(layer.start_cum, len(layer.starts), rng)]
+        g = 0.0
+        for _t in range(limit):
+            a = rules.greedy(agent._values(s), valid[s], len(valid[s]), agent._stream)
+            k = sample(layer.cum[s][a], layer.n_outcomes[s][a], rng)
+            r = layer.rewards[s][a][k]
+            if layer.reward_std is not None and layer.reward_std[s][a][k] > 0.0:
+                r += layer.reward_std[s][a][k] * rules.normal(rng)
+            g += r
+            if layer.terminals[s][a][k]:
+                break
+            s = layer.next_states[s][a][k]
+        total += g
+    return total / episodes
+
+
+def _greedy_env(env: Any, agent: TDAgent, episodes: int, use_action_mask: bool,
+                limit: int) -> float:
+    """:func:`greedy_return` through ``env.step`` (an env without a table)."""
+    total = 0.0
+    for _ in range(episodes):
+        state, info = env.reset()
+        for _t in range(limit):
+            mask = info.get("action_mask") if use_action_mask else None
+            valid = agent._valid(mask)
+            action = rules.greedy(agent._values(int(state)), valid, len(valid), agent._stream)
+            state, reward, terminated, truncated, info = env.step(action)
+            total += float(reward)
+            if terminated or truncated:
+                break
+    return total / episodes
 
 
 def _run_table(

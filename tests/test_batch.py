@@ -241,3 +241,39 @@ def test_advance_recording_the_last_episode_gives_the_same_numbers(name: str) ->
     table = recorded.Q if name != "double-q" else (recorded.Q1 if last.table == 1 else recorded.Q2)
     assert last.kind == "terminal" and table[last.state, last.action] == last.new_value
     assert not plain.last_updates and recorded.record_updates
+
+
+NOPATH_MAP = "name = \"No path\"\ngrid = '''\nS.#..\n..#.G\n'''\n"
+
+
+@pytest.mark.parametrize(("env_name", "algorithm", "episodes"), [
+    ("cliff", "q-learning", 30),  # deterministic: one evaluation episode
+    ("cliff", "sarsa", 3),  # barely trained: its greedy policy can loop to the cap
+    ("frozenlake", "expected-sarsa", 50),  # slippery: twenty, the starts and slips drawn
+    ("windy-stochastic", "double-q", 20),
+    ("taxi", "q-learning", 20),  # masked actions, a time limit
+    ("maxbias", "double-q", 30),  # Gaussian rewards
+    ("nopath", "n-step-sarsa", 2),  # no path to the goal: every greedy episode loops
+])
+def test_the_kernels_greedy_evaluation_is_pythons(tmp_path: Path, env_name: str,
+                                                  algorithm: str, episodes: int) -> None:
+    """run_batch's greedy_returns against agents.train(..., greedy_episodes=K): the same
+    streams going on after training, the same ties, the same caps: the same number."""
+    if env_name == "nopath":
+        path = tmp_path / "nopath.toml"
+        path.write_text(NOPATH_MAP, encoding="utf-8")
+        env_name = f"map:{path}"
+    env = envs.make(env_name)
+    n_s, n_a = env.observation_space.n, env.action_space.n  # type: ignore[attr-defined]
+    params = {"alpha": 0.5, "gamma": 0.9, "epsilon": 0.1}
+    for run in range(3):
+        seed = run_seed(11, run)
+        agent = agents.make_agent(algorithm, n_s, n_a, **params)
+        result = agents.train(env, agent, episodes, seed=seed, greedy_episodes=5,
+                              max_steps=5_000)
+        batch = run_batch(env, algorithm, runs=1, episodes=episodes, seed=seed, eval_episodes=5,
+                          max_steps=5_000, **params)
+        np.testing.assert_array_equal(result.returns, batch.returns[0])
+        assert result.greedy_return == batch.greedy_returns[0], (run, result.greedy_return)
+        if env_name.startswith("map:"):  # it loops: every step costs 1, to the cap
+            assert result.greedy_return == -5_000.0
