@@ -200,7 +200,7 @@ def test_advance_trains_the_agent_itself_exactly_as_train_does(name: str) -> Non
     np.testing.assert_array_equal(ours.action_counts, ref.action_counts)
     assert (ours.total_steps, ours.episodes_done) == (ref.total_steps, ref.episodes_done)
     # the agent's own stream goes on from where the engine left it, not a number skipped
-    assert [ours._stream.uniform() for _ in range(5)] == [ref._stream.uniform() for _ in range(5)]
+    assert ours.progress()["stream"] == ref.progress()["stream"]
 
 
 def test_advance_carries_schedules_counts_and_double_tables() -> None:
@@ -236,7 +236,7 @@ def test_advance_recording_the_last_episode_gives_the_same_numbers(name: str) ->
     b = advance(env, recorded, 12, seed=5, record_last=True)
     np.testing.assert_array_equal(a.returns, b.returns)
     np.testing.assert_array_equal(plain.Q, recorded.Q)
-    assert plain._stream.position().tolist() == recorded._stream.position().tolist()
+    assert plain.progress()["stream"] == recorded.progress()["stream"]
     last = recorded.last_updates[-1]
     table = recorded.Q if name != "double-q" else (recorded.Q1 if last.table == 1 else recorded.Q2)
     assert last.kind == "terminal" and table[last.state, last.action] == last.new_value

@@ -142,12 +142,13 @@ def test_changed_settings_keep_what_was_learned() -> None:
     sim = _sim("cliff", "q-learning")
     sim.step(500)
     lane = sim.lanes[0]
-    q, visits, stream = lane.agent.Q.copy(), lane.agent.visit_counts.copy(), lane.agent._stream
+    q, visits = lane.agent.Q.copy(), lane.agent.visit_counts.copy()
+    stream = lane.agent.progress()["stream"]
     sim.change_agent(0, _resolved(sim, 0, alpha=0.1, epsilon=0.05))
     lane = sim.lanes[0]
     np.testing.assert_array_equal(lane.agent.Q, q)
     np.testing.assert_array_equal(lane.agent.visit_counts, visits)
-    assert lane.agent._stream is stream and lane.agent.alpha == 0.1
+    assert lane.agent.progress()["stream"] == stream and lane.agent.alpha == 0.1
     assert lane.agent.epsilon == 0.05
     assert lane.markers == [(lane.episode, "α 0.1, ε 0.05")]
     state, action = lane.runner.state, lane.runner.action  # type: ignore[union-attr]

@@ -12,6 +12,7 @@ from tests.tui.helpers import advance, make_app, screen_text, until_free
 from tui.ui.widgets.curves import LearningCurves
 from tui.ui.widgets.grid import GridView
 from tui.ui.widgets.inspector import Inspector
+from tui.ui.widgets.status import StatusBar
 
 SIZE = (120, 40)
 
@@ -152,7 +153,7 @@ async def test_click_moves_the_cursor() -> None:
     app = make_app()
     async with app.run_test(size=SIZE) as pilot:
         grid = app.query_one("#grid-0", GridView)
-        geometry = grid._geometry
+        geometry = grid.geometry
         assert geometry is not None
         x = geometry.left + geometry.cell_w * 5 + 1
         y = geometry.top + geometry.cell_h * 2 + 1
@@ -263,11 +264,9 @@ async def test_leaving_during_fast_forward_stops_the_worker() -> None:
 
 def _episode_on_screen(app: object) -> int:
     """The episode number the first panel's statistics line shows."""
-    import re
 
-    text = str(app.lab._panels[0]._stats.render())  # type: ignore[attr-defined]
-    match = re.search(r"\b(?:episode|ep) (\d+)", text)
-    return int(match.group(1)) if match else -1
+    shown = _panel_stats(app)
+    return shown[0][0] if shown else -1
 
 
 async def test_f_moves_the_episode_count_on_screen_within_a_second_ten_launches() -> None:
@@ -284,9 +283,9 @@ async def test_f_moves_the_episode_count_on_screen_within_a_second_ten_launches(
             while _episode_on_screen(app) <= 0 and time.perf_counter() - started < 1.0:
                 await pilot.pause(0.02)
             assert _episode_on_screen(app) > 0
-            assert app.lab.fast_running and "▶▶ fast" in str(app.lab._status.render())
+            assert app.lab.fast_running and "▶▶ fast" in app.query_one(StatusBar).right
             await pilot.press("f")  # answered at once; the worker hands the simulation back
-            assert "▶▶ fast" not in str(app.lab._status.render())
+            assert "▶▶ fast" not in app.query_one(StatusBar).right
             await until_free(pilot, app)
             shown = _episode_on_screen(app)
             assert shown == app.simulation.lanes[0].episode

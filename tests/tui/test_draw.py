@@ -9,12 +9,14 @@ import numpy as np
 import agents
 from tests.tui.helpers import advance, make_app
 from tui.lab import labfile
+from tui.ui.widgets.grid import GridView
+from tui.ui.widgets.status import StatusBar
 
 SIZE = (120, 40)
 
 
 def _notes(app) -> list[str]:  # type: ignore[no-untyped-def]
-    return [n.message for n in app._notifications]
+    return list(app.notices)
 
 
 async def test_d_on_a_built_in_env_says_how_to_make_it_a_map() -> None:
@@ -26,7 +28,7 @@ async def test_d_on_a_built_in_env_says_how_to_make_it_a_map() -> None:
 
 
 async def _cursor_to(pilot, row: int, col: int) -> None:  # type: ignore[no-untyped-def]
-    grid = pilot.app.lab._grid(pilot.app.lab.focused_lane)
+    grid = pilot.app.query_one(f"#grid-{pilot.app.lab.focused_lane}", GridView)
     grid.cursor = (row, col)
     grid.update_frame()
     await pilot.pause()
@@ -37,7 +39,7 @@ async def test_a_wall_on_the_greedy_path_changes_the_optimal_path() -> None:
     async with app.run_test(size=SIZE) as pilot:
         advance(app, episodes=30)
         await pilot.press("o", "d")
-        assert app.lab.drawing and "draw: # wall" in app.lab._status._left
+        assert app.lab.drawing and "draw: # wall" in app.query_one(StatusBar).left
         lane = app.simulation.lanes[0]
         before = agents.greedy_path(app.simulation.optimal_q(lane), lane.model())
         q = lane.agent.Q.copy()
@@ -68,9 +70,9 @@ async def test_refused_and_warned_edits() -> None:
         assert any("only start" in n for n in _notes(app))
         await _cursor_to(pilot, 1, 8)  # the one way into the goal's corner ((0, 7) is a wall)
         await pilot.press("number_sign")
-        assert "no path reaches a goal" in app.lab._status._left  # allowed, with a warning
+        assert "no path reaches a goal" in app.query_one(StatusBar).left  # allowed, with a warning
         await pilot.press("full_stop")  # open again
-        assert "no path" not in app.lab._status._left
+        assert "no path" not in app.query_one(StatusBar).left
         await _cursor_to(pilot, 5, 4)
         await pilot.press("w", "w", "W")
         assert app.simulation.lanes[0].layout.wind == (0, 0, 0, 0, 1, 0, 0, 0, 0)

@@ -286,7 +286,7 @@ async def test_opening_a_bad_file_in_the_app_leaves_the_lab_untouched(tmp_path: 
         await pilot.press("enter")
         await pilot.pause()
         assert app.simulation is before and before.lanes[0].total_steps == 5
-        notes = [n.message for n in app._notifications]
+        notes = list(app.notices)
         assert any("broken.npz: not a tabrl lab file" in n for n in notes), notes
         app.lab.open_lab_file()
         await pilot.pause()
@@ -345,7 +345,7 @@ async def test_served_apps_deliver_files_as_downloads(tmp_path: Path) -> None:
         assert path.parent == app.folder and path.parent != tmp_path and path.name == name
     assert list(tmp_path.iterdir()) == []
     assert "Open a lab file" not in commands  # nobody names a path on the server
-    notes = [n.message for n in app._notifications]
+    notes = list(app.notices)
     assert sum(n.startswith("downloading ") for n in notes) == 3
 
 

@@ -4,6 +4,7 @@ the screen (:mod:`tui.ui.lab_screen`) holds the experiment and every key."""
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 from textual.app import App
 
@@ -29,6 +30,8 @@ class TabrlApp(App[None]):
             lab_name=name or (unstamped(Path(lab_path).stem) if lab_path else "lab"),
             files=self.files)
         """the lab screen: the experiment, its keys and its widgets"""
+        self.notices: list[str] = []
+        """what the app has told the person lately (its last 100 notifications), oldest first"""
 
     def get_default_screen(self) -> LabScreen:
         return self.lab
@@ -58,3 +61,9 @@ class TabrlApp(App[None]):
 
     def use_downloads(self) -> None:
         self.files.use_downloads()
+
+    def notify(self, message: str, **options: Any) -> None:
+        """Textual's notification, and the message kept in :attr:`notices`."""
+        self.notices.append(message)
+        del self.notices[:-100]
+        super().notify(message, **options)

@@ -54,6 +54,11 @@ class GridView(LaneView):
         self._geometry: Geometry | None = None
         self._last_slice = (4, 0)  # Taxi: passenger in the taxi, bound for R
 
+    @property
+    def geometry(self) -> Geometry | None:
+        """Where the cells are drawn (None before the first frame)."""
+        return self._geometry
+
     # -- the cursor and Taxi's slice ------------------------------------------------
     def cursor_state(self) -> int | None:
         return self.lane.layout.states_at(*self.cursor, *self.taxi_slice())

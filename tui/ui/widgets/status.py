@@ -16,6 +16,16 @@ class StatusBar(Widget):
         self._left = ""
         self._right = ""
 
+    @property
+    def left(self) -> str:
+        """The experiment, as shown on the left (before it is cut to fit)."""
+        return self._left
+
+    @property
+    def right(self) -> str:
+        """The run state and the speed, as shown on the right."""
+        return self._right
+
     def show(self, left: str, right: str) -> None:
         if (left, right) != (self._left, self._right):
             self._left, self._right = left, right
