@@ -11,6 +11,7 @@ import statistics
 import subprocess
 import sys
 import time
+from typing import Any
 
 CHILD = """
 import time, sys
@@ -41,6 +42,19 @@ def startup(repeats: int) -> tuple[float, float, float]:
         timed("import textual.app, gymnasium") for _ in range(repeats))
     first = statistics.median(timed(CHILD) for _ in range(repeats))
     return bare, imports, first
+
+
+def _time_the_view_key(app: Any) -> list[float]:
+    """A list that gets the time each v is handled (its action wrapped)."""
+    handled: list[float] = []
+    original = app.lab.action_next_view
+
+    def timed_view() -> None:
+        handled.append(time.perf_counter())
+        original()
+
+    app.lab.action_next_view = timed_view
+    return handled
 
 
 async def in_app(seconds: float) -> dict[str, float]:
@@ -89,14 +103,7 @@ async def in_app(seconds: float) -> dict[str, float]:
         await pilot.press("f")
         started = time.perf_counter()
         latencies = []
-        handled: list[float] = []
-        original = app.lab.action_next_view
-
-        def timed_view() -> None:
-            handled.append(time.perf_counter())
-            original()
-
-        app.lab.action_next_view = timed_view  # type: ignore[method-assign]
+        handled = _time_the_view_key(app)
         while time.perf_counter() - started < seconds:
             sent = time.perf_counter()
             await pilot.press("v")
@@ -137,14 +144,7 @@ async def keys_behind_a_long_episode(seconds: float) -> dict[str, float]:
         app = TabrlApp(Simulation(ExperimentConfig(env=f"map:{folder / 'nopath.toml'}")),
                        paused=True, show_rates=False)
         async with app.run_test(size=(120, 40)) as pilot:
-            handled: list[float] = []
-            original = app.lab.action_next_view
-
-            def timed_view() -> None:
-                handled.append(time.perf_counter())
-                original()
-
-            app.lab.action_next_view = timed_view  # type: ignore[method-assign]
+            handled = _time_the_view_key(app)
             stops, latencies = [], []
             started = time.perf_counter()
             while time.perf_counter() - started < seconds:

@@ -33,10 +33,11 @@ class Files:
         """A new file's name in the folder (never one that exists)."""
         return new_path(self.folder, stem, suffix)
 
-    def deliver(self, app: App[None], path: Path, what: str = "wrote") -> None:
-        """Say where a file went: the path, or (served) a download of it."""
+    def deliver(self, app: App[None], path: Path, said: str = "") -> None:
+        """Say where a file went: ``said`` (default: "wrote PATH"), or, served, a download
+        of it."""
         if self.web:
             app.deliver_binary(path, save_filename=path.name)
             app.notify(f"downloading {path.name}")
         else:
-            app.notify(f"{what} {path}")
+            app.notify(said or f"wrote {path}")

@@ -697,10 +697,7 @@ class LabScreen(Screen[None]):
         except OSError as exc:
             self.notify(f"map not saved: {exc}", severity="error")
             return
-        if self.files.web:
-            self._written(path)
-        else:
-            self.notify(f"saved the map to {path}; the lab's scenario refers to it now")
+        self._written(path, f"saved the map to {path}; the lab's scenario refers to it now")
         self.refresh_status()
 
     @needs_simulation
@@ -722,8 +719,8 @@ class LabScreen(Screen[None]):
         """A new file's name in the lab's folder (never one that exists)."""
         return self.files.new_file(self.lab_name, suffix)
 
-    def _written(self, path: Path, what: str = "wrote") -> None:
-        self.files.deliver(self.app, path, what)
+    def _written(self, path: Path, said: str = "") -> None:
+        self.files.deliver(self.app, path, said)
 
     @needs_simulation
     def action_save_lab(self) -> None:
@@ -740,10 +737,7 @@ class LabScreen(Screen[None]):
         except OSError as exc:
             self.notify(f"not saved: {exc}", severity="error")
             return
-        if self.files.web:
-            self._written(path)
-        else:
-            self.notify(f"saved {path} (tabrl-tui --load {path.name})")
+        self._written(path, f"saved {path} (tabrl-tui --load {path.name})")
 
     @needs_simulation
     def action_export_curves(self) -> None:
