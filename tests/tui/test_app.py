@@ -474,6 +474,7 @@ async def test_e_where_no_path_reaches_the_goal_finishes_off_the_event_loop(
         await pilot.press("e")
         await pilot.pause(0.3)
         assert app.lab.fast_running  # still stepping, and the app answers meanwhile
+        assert app.query_one(StatusBar).right == "▶ stepping to the episode's end"
         await pilot.press("question_mark")
         await pilot.pause()
         assert app.screen.__class__.__name__ == "HelpScreen"

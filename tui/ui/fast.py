@@ -104,6 +104,8 @@ class Trainer:
         self._done.set()
         self.pending: list[Callable[[], object]] = []
         """changes to the simulation waiting for the worker to hand it back"""
+        self.job: Job | None = None
+        """the job the worker runs now (None when none runs)"""
 
     @property
     def running(self) -> bool:
@@ -114,6 +116,7 @@ class Trainer:
         """Hand the simulation to a new worker running ``job``."""
         self._stop.clear()
         self._done.clear()
+        self.job = job
         self._screen.run_worker(lambda: self._run(simulation, job), thread=True,
                                 exclusive=True, group="fast")
 
@@ -132,6 +135,7 @@ class Trainer:
         try:
             job(simulation, stop, frame)
         finally:
+            self.job = None
             self._done.set()
             self._screen.post_message(FastStopped())
 

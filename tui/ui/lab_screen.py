@@ -297,7 +297,9 @@ class LabScreen(Screen[None]):
             left += f" · {sim.env_notice}"
         if self._goal_notice and not self.drawing:
             left += f" · {self._goal_notice}"
-        if self.fast_running and not self.fast:
+        if self.trainer.job is fast.finish_episodes:
+            right = "▶ stepping to the episode's end"
+        elif self.fast_running and not self.fast:
             right = "■ stopping fast-forward"
         elif self.fast:
             rate = f" · {self._fast_rate:,.0f} steps/s" if self.show_rates else ""
@@ -362,6 +364,7 @@ class LabScreen(Screen[None]):
         def finish() -> None:
             self._curves_dirty = True
             self.trainer.start(self.simulation, fast.finish_episodes)
+            self.refresh_status()
 
         await self._when_free(finish)
 
