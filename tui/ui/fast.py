@@ -78,17 +78,24 @@ def fast_forward(simulation: Simulation, stop: Stop, frame: Frame) -> None:
             last_frame = time.perf_counter()
 
 
+FINISH_LIMIT = 1_000_000
+"""steps e takes of one lane's episode at most (an episode that never ends stays under way)"""
+
+
 def finish_episodes(simulation: Simulation, stop: Stop, frame: Frame) -> None:
-    """Each lane's episode stepped to its end (one begun where none is under way): an
-    episode of a world whose goal cannot be reached runs 100,000 steps and more. A frame
-    after each FINISH_STEPS of every lane."""
+    """Each lane's episode stepped to its end (one begun where none is under way), FINISH_LIMIT
+    steps at most: an episode of a world whose goal cannot be reached, without a time limit,
+    never ends. A frame after each FINISH_STEPS of every lane."""
     steps = 0
+    taken = {id(lane): 0 for lane in simulation.lanes}
     todo = list(simulation.lanes)
     stepping = yielding(stop)
     while todo and not stop():
         for lane in list(todo):
-            steps += lane.finish_episode(FINISH_STEPS, stepping)
-            if not lane.in_episode:
+            done = lane.finish_episode(FINISH_STEPS, stepping)
+            steps += done
+            taken[id(lane)] += done
+            if not lane.in_episode or taken[id(lane)] >= FINISH_LIMIT:
                 todo.remove(lane)
         if todo and not stop():
             frame(steps)
