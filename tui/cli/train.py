@@ -132,8 +132,12 @@ class Row:
         return float(self.successes[:, -LAST:].mean()) if self.has_goal else None
 
 
-def _check_csv(path: str, flag: str = "--csv") -> Path:
+def _check_csv(path: str, flag: str = "--csv", inputs: Sequence[str | None] = ()) -> Path:
+    """An output path that can be written and is none of the command's ``inputs``."""
     target = Path(path)
+    for given in inputs:
+        if given and target.exists() and Path(given).exists() and os.path.samefile(target, given):
+            _fail(f"{flag}: {path} is {given}, which this command reads: write elsewhere")
     folder = target.parent if str(target.parent) else Path(".")
     if target.is_dir():
         _fail(f"{flag}: {path} is a directory")
@@ -368,11 +372,12 @@ def train_main(argv: Sequence[str]) -> None:
     if draft.measures:
         _measures_main(study, args, worlds)
         return
-    csv_path = _check_csv(args.csv) if args.csv else None
+    inputs = (args.scenario,)
+    csv_path = _check_csv(args.csv, inputs=inputs) if args.csv else None
     q_path = None
     if args.save_q:
         q_path = _check_csv(args.save_q if args.save_q.endswith(".npz") else args.save_q + ".npz",
-                            "--save-q")
+                            "--save-q", inputs)
     episodes, runs, seed = draft.get("episodes"), draft.get("runs"), draft.get("seed")
     try:
         rows = run(study, args, worlds)
@@ -406,7 +411,7 @@ def _measures_main(study: Study, args: argparse.Namespace, worlds: Worlds) -> No
         if key in draft.values:
             _fail(f"{draft.where(key)}: the [[measure]] tables set runs and episodes; "
                   f"edit them in the scenario (tabrl-tui train --print-scenario ...)")
-    csv_path = _check_csv(args.csv or f"{draft.name or 'measures'}.csv")
+    csv_path = _check_csv(args.csv or f"{draft.name or 'measures'}.csv", inputs=(args.scenario,))
     seed = draft.get("seed")
     try:
         points = run_measures(study, draft.get("max-steps"), args.no_mask, worlds)

@@ -1,4 +1,5 @@
-"""Writing files so that nothing a user wrote is lost: a temporary name, then a rename.
+"""Writing files so that nothing a user wrote is lost: a temporary name, then a rename;
+a symlink followed to its target, a replaced file's mode kept, devices written directly.
 
 Used by every file tabrl writes (train's CSVs, the figure's points, lab files, maps, the
 app's curves), and the timestamps their names carry. No textual here: ``train`` uses it.
@@ -8,7 +9,8 @@ from __future__ import annotations
 
 import os
 import re
-import tempfile
+import secrets
+import stat
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -22,16 +24,45 @@ _STAMP = re.compile(r"-\d{8}-\d{6}(-\d+)?$")
 def replacing(path: str | Path, mode: str = "w", **options: Any) -> Iterator[IO[Any]]:
     """An open file that becomes ``path`` when the block ends without an error: it is
     written under a temporary name beside ``path`` and renamed over it; on an error the
-    temporary file is removed and ``path`` is untouched. ``options`` go to ``open``."""
-    path = Path(path)
-    fd, temporary = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    temporary file is removed and ``path`` is untouched. ``options`` go to ``open``.
+
+    A symlink is followed: its target is written, the link stays. A file replaced keeps its
+    mode; a new file takes the umask's (as ``open`` would make it). A character device
+    (``/dev/null``) is written directly; a FIFO, a socket or a folder is refused (OSError)."""
+    target = Path(os.path.realpath(path))
     try:
-        with os.fdopen(fd, mode, **options) as handle:
+        info: os.stat_result | None = target.stat()
+    except FileNotFoundError:
+        info = None
+    if info is not None and not stat.S_ISREG(info.st_mode):
+        if stat.S_ISCHR(info.st_mode):
+            with open(target, mode, **options) as handle:
+                yield handle
+            return
+        raise OSError(f"{path} is not a regular file: tabrl writes only files and devices")
+    temporary = _temporary(target)
+    try:
+        with open(temporary, mode, **options) as handle:
             yield handle
-        os.replace(temporary, path)
+        if info is not None:
+            os.chmod(temporary, stat.S_IMODE(info.st_mode))
+        os.replace(temporary, target)
     except BaseException:
-        Path(temporary).unlink(missing_ok=True)
+        temporary.unlink(missing_ok=True)
         raise
+
+
+def _temporary(target: Path) -> Path:
+    """A new, empty file beside ``target`` (created with the umask's mode, as ``open`` makes
+    files), named so that nobody mistakes it for a result."""
+    for _ in range(100):
+        name = target.parent / f".{target.name}.{secrets.token_hex(4)}.tmp"
+        try:
+            os.close(os.open(name, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666))
+        except FileExistsError:
+            continue
+        return name
+    raise FileExistsError(f"no free temporary name beside {target}")
 
 
 def stamp() -> str:
