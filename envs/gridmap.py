@@ -267,8 +267,10 @@ def map_path(name: str) -> Path:
 def read(path: str | Path) -> tuple[GridMap, str]:
     """The map in ``path`` (or a built-in map's name), and its text."""
     path = map_path(str(path))
+    if path.exists() and not path.is_file():  # a folder, or a FIFO that would block for ever
+        raise MapError(f"{path}: not a regular file")
     try:
-        text = path.read_text(encoding="utf-8")
+        text = path.read_text(encoding="utf-8-sig")  # (a byte-order mark is read, not parsed)
     except FileNotFoundError:
         raise MapError(f"{path}: no such map file") from None
     except (OSError, UnicodeDecodeError) as exc:

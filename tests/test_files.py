@@ -101,3 +101,48 @@ def test_train_refuses_to_write_its_csv_over_its_scenario(tmp_path: Path) -> Non
         lines = out.stderr.strip().splitlines()
         assert len(lines) == 1 and "which this command reads" in lines[0]
         assert scenario.read_text() == before
+
+
+def _one_line_exit_2(*argv: str) -> str:
+    out = subprocess.run([sys.executable, "-m", "tui", *argv], capture_output=True, text=True,
+                         timeout=60, stdin=subprocess.DEVNULL)
+    lines = out.stderr.strip().splitlines()
+    assert out.returncode == 2 and len(lines) == 1, out.stderr
+    assert "Traceback" not in out.stderr
+    return lines[0]
+
+
+def test_a_fifo_named_as_an_input_is_refused_at_once(tmp_path: Path) -> None:
+    fifo = tmp_path / "pipe"
+    os.mkfifo(fifo)
+    started = time.perf_counter()
+    assert "not a regular file" in _one_line_exit_2("train", "--scenario", str(fifo))
+    assert "not a regular file" in _one_line_exit_2("--load", str(fifo))
+    assert "not a regular file" in _one_line_exit_2("train", "--env", f"map:{fifo}")
+    assert time.perf_counter() - started < 50  # three refusals, none blocked on the pipe
+
+
+def test_a_byte_order_mark_is_read_not_parsed(tmp_path: Path) -> None:
+    from envs.gridmap import read
+    from tui.lab.scenario import load
+
+    scenario = tmp_path / "bom.toml"
+    scenario.write_bytes("\ufeffenv = \"windy\"\nruns = 3\n".encode())
+    draft = load(scenario)
+    assert draft.get("env") == ["windy"] and draft.get("runs") == 3
+    world = tmp_path / "bom-map.toml"
+    world.write_bytes("\ufeffname = \"BOM\"\ngrid = '''\nS..G\n'''\n".encode())
+    grid, _ = read(world)
+    assert grid.name == "BOM" and grid.grid == ("S..G",)
+
+
+def test_load_of_a_file_that_is_not_a_lab_says_so_without_pickle_advice(tmp_path: Path) -> None:
+    import numpy as np
+
+    text = tmp_path / "notes.txt"
+    text.write_text("hello\n")
+    array = tmp_path / "array.npy"
+    np.save(array, np.zeros(3))
+    for path in (text, array):
+        line = _one_line_exit_2("--load", str(path))
+        assert "not a tabrl lab or Q-table file" in line and "pickle" not in line

@@ -223,7 +223,7 @@ def test_load_errors_are_one_line_and_status_2(tmp_path: Path) -> None:
     saved = labfile.save(make_app().simulation, tmp_path / "ok.npz")
     cases = [
         (("--load", str(tmp_path / "none.npz")), "none.npz: no such file"),
-        (("--load", str(bad)), "not a tabrl lab file"),
+        (("--load", str(bad)), "not a tabrl lab or Q-table file"),
         (("--load", str(saved), "--env", "windy"), "--load: the lab file holds its experiment; "
                                                    "drop --env"),
         (("--run", "1"), "--run needs --load FILE"),
@@ -287,7 +287,7 @@ async def test_opening_a_bad_file_in_the_app_leaves_the_lab_untouched(tmp_path: 
         await pilot.pause()
         assert app.simulation is before and before.lanes[0].total_steps == 5
         notes = list(app.notices)
-        assert any("broken.npz: not a tabrl lab file" in n for n in notes), notes
+        assert any("broken.npz: not a tabrl lab or Q-table file" in n for n in notes), notes
         app.lab.open_lab_file()
         await pilot.pause()
         app.screen.query_one("#prompt", Input).value = "windy.npz"

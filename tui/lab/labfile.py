@@ -105,12 +105,18 @@ def read(path: str | Path) -> dict[str, np.ndarray]:
         raise LabFileError(f"--load: {name}: no such file")
     if path.is_dir():
         raise LabFileError(f"--load: {name} is a directory")
+    if not path.is_file():
+        raise LabFileError(f"--load: {name} is not a regular file")  # (a FIFO would block)
     try:
-        with np.load(path, allow_pickle=False) as data:
+        data = np.load(path, allow_pickle=False)
+        if not hasattr(data, "files"):  # a bare .npy array: not ours either
+            raise ValueError("a single array")
+        with data:
             return {key: data[key] for key in data.files}
-    except (zipfile.BadZipFile, EOFError, OSError, ValueError, KeyError) as exc:
-        raise LabFileError(f"--load: {name}: not a tabrl lab file (an .npz archive): "
-                           f"{str(exc) or type(exc).__name__}") from None
+    except (zipfile.BadZipFile, EOFError, OSError, ValueError, KeyError):
+        # (numpy's own message for a file it cannot read advises unpickling it: never)
+        raise LabFileError(f"--load: {name}: not a tabrl lab or Q-table file "
+                           f"(those are .npz archives saved by ctrl+s or train --save-q)") from None
 
 
 def _scalar_text(arrays: Mapping[str, np.ndarray], key: str, name: str) -> str:

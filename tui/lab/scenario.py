@@ -127,8 +127,10 @@ def load(path: str | Path, draft: Draft | None = None, *, label: str | None = No
     problem, naming the file (``label``, if given, instead of its path)."""
     path = Path(path)
     name = label or str(path)
+    if path.exists() and not path.is_dir() and not path.is_file():
+        raise ScenarioError(f"--scenario: {name} is not a regular file")  # (a FIFO would block)
     try:
-        text = path.read_text(encoding="utf-8")
+        text = path.read_text(encoding="utf-8-sig")  # (a byte-order mark is read, not parsed)
     except FileNotFoundError:
         raise ScenarioError(f"--scenario: {name}: no such file") from None
     except IsADirectoryError:
