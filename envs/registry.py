@@ -98,6 +98,42 @@ def _make_map(name: str, **kwargs: Any) -> gym.Env:
                     max_episode_steps=world.time_limit, **kwargs)
 
 
+_TRUE = ("true", "yes", "on", "1")
+_FALSE = ("false", "no", "off", "0")
+_ARGUMENT_HINTS = {
+    "FrozenLake-v1": "map_name takes 4x4 or 8x8, desc rows of S F H G cells of one length "
+                     "(desc=SFFF,FHFH,FFFH,HFFG)",
+}
+
+
+def _booleans(name: str, gym_id: str, params: dict[str, Any]) -> dict[str, Any]:
+    """The env's boolean arguments read as booleans (true/false, yes/no, on/off, 1/0, any
+    case): "no" is a string, and any string is true. Anything else: one line naming it."""
+    import inspect
+
+    from gymnasium.envs.registration import load_env_creator
+
+    entry = gym.spec(gym_id).entry_point
+    creator: Any = load_env_creator(entry) if isinstance(entry, str) else entry
+    try:
+        defaults = {k: p.default for k, p in inspect.signature(creator).parameters.items()}
+    except (TypeError, ValueError):  # no signature to read: nothing to check
+        return params
+    out = dict(params)
+    if gym_id.startswith("FrozenLake") and isinstance(out.get("desc"), str):
+        out["desc"] = [row.strip() for row in out["desc"].split(",")]  # --env-arg desc=SF,HG
+    for key, value in params.items():
+        if not isinstance(defaults.get(key), bool) or isinstance(value, bool):
+            continue
+        text = str(value).strip().lower()
+        if text in _TRUE or text in _FALSE:
+            out[key] = text in _TRUE
+        else:
+            raise UnknownEnvError(f"bad arguments for {name!r}: {key} is true or false (or yes/no, "
+                                  f"on/off, 1/0), got {value!r}")
+    return out
+
+
 def make(name: str, **kwargs: Any) -> gym.Env:
     """Make an env by short name or gymnasium id, wrapped as ``gymnasium.make`` wraps."""
     if not isinstance(name, str) or not name:
@@ -118,12 +154,18 @@ def make(name: str, **kwargs: Any) -> gym.Env:
             )
         elif name not in gym.registry:
             raise UnknownEnvError(f"unknown env {name!r}; valid: {_valid_names()}")
+    params = _booleans(name, gym_id, params)
     try:
         env = gym.make(gym_id, **params)
     except TypeError as exc:
         raise UnknownEnvError(f"bad arguments for {name!r}: {exc}") from None
     except gym.error.Error as exc:
         raise UnknownEnvError(f"cannot make {name!r}: {exc}") from None
+    except (KeyError, ValueError, IndexError) as exc:  # the env's own checks, or none
+        given = ", ".join(f"{k}={v!r}" for k, v in kwargs.items())
+        hint = _ARGUMENT_HINTS.get(gym_id, "")
+        raise UnknownEnvError(f"bad arguments for {name!r} ({given}): "
+                              f"{hint or repr(exc)}") from None
     if not (
         isinstance(env.observation_space, spaces.Discrete)
         and isinstance(env.action_space, spaces.Discrete)

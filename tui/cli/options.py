@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import itertools
+import re
 import sys
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -29,11 +30,35 @@ from tui.lab.settings import (
 PROG = "tabrl-tui"
 
 
+_NEGATIVE = re.compile(r"^-(\d|\.\d|inf\b|nan\b)", re.IGNORECASE)
+
+
 class Parser(argparse.ArgumentParser):
-    """argparse, with its errors as one line and status 2."""
+    """argparse, with its errors as one line and status 2, and negative numbers read as
+    values: ``--init-value -1e3`` and ``--alpha -0.1,0.5`` reach the range check (argparse
+    took ``-1e3`` for an option and said "expected one argument")."""
 
     def error(self, message: str) -> NoReturn:
         fail(message, self.prog)
+
+    def parse_known_args(self, args: Sequence[str] | None = None,  # type: ignore[override]
+                         namespace: argparse.Namespace | None = None,
+                         ) -> tuple[argparse.Namespace, list[str]]:
+        given = list(sys.argv[1:] if args is None else args)
+        actions = getattr(self, "_option_string_actions", {})
+        joined: list[str] = []
+        i = 0
+        while i < len(given):
+            token = given[i]
+            action = actions.get(token)
+            if action is not None and action.nargs is None and i + 1 < len(given) \
+                    and _NEGATIVE.match(given[i + 1]):
+                joined.append(f"{token}={given[i + 1]}")
+                i += 2
+                continue
+            joined.append(token)
+            i += 1
+        return super().parse_known_args(joined, namespace)
 
 
 def fail(message: str, prog: str = PROG) -> NoReturn:
@@ -48,8 +73,8 @@ def _env_arg(text: str) -> tuple[str, object]:
     if not sep or not key.strip() or not key.strip().isidentifier():
         raise argparse.ArgumentTypeError(f"must be KEY=VALUE, got {text!r}")
     value: object = raw
-    if raw.lower() in ("true", "false"):
-        value = raw.lower() == "true"
+    if raw.lower() in ("true", "false"):  # (yes/no, on/off: the env's boolean arguments
+        value = raw.lower() == "true"     #  are read by envs.make, which knows which they are)
     else:
         for kind in (int, float):
             try:
@@ -174,14 +199,21 @@ def parse_agent(text: str, prog: str = PROG) -> AgentSpec:
         if key not in SPEC_KEYS:
             fail(f"{where}: unknown key {key!r}; valid: {', '.join(SPEC_KEYS)}"
                  + did_you_mean(key, SPEC_KEYS), prog)
+        if key in overrides:
+            fail(f"{where}: {key} is given twice; give it once", prog)
         try:
             overrides[key] = coerce(SPEC_KEYS[key], value, from_text=True)
         except SettingError as exc:
             fail(f"{where}: {exc}", prog)
     try:
-        return AgentSpec(name.strip(), overrides)
+        spec = AgentSpec(name.strip(), overrides)
     except SettingError as exc:
         fail(f"{where}: {exc.detail if exc.key == 'algorithm' else exc}", prog)
+    if "n" in overrides and spec.algorithm != "n-step-sarsa":
+        # (scenario files and lab files may name n for any agent: a lab file writes every
+        # setting of every agent, and n waits there for a change of algorithm)
+        fail(f"{where}: n is n-step SARSA's; {spec.algorithm} has no n", prog)
+    return spec
 
 
 # -- from a draft to experiments --------------------------------------------------------------

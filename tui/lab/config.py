@@ -67,6 +67,12 @@ class AgentSettings:
     def __post_init__(self) -> None:
         for setting in AGENT_SETTINGS:
             object.__setattr__(self, setting.field, coerce(setting, getattr(self, setting.field)))
+        strength = "temperature" if self.exploration == "boltzmann" else "epsilon"
+        start = getattr(self, strength)
+        if self.schedule != "constant" and self.exploration != "ucb" and self.epsilon_min > start:
+            raise SettingError("epsilon-min", f"{format_value(self.epsilon_min)} is above the "
+                               f"schedule's start ({strength} {format_value(start)}): a "
+                               f"decaying schedule's floor is at most its start")
 
     @classmethod
     def from_keys(cls, values: Mapping[str, Any], base: AgentSettings | None = None) -> AgentSettings:

@@ -1,0 +1,76 @@
+"""Values that meant something else: each now one line and exit 2, or read as meant."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+import envs
+from tui.cli import main
+
+
+def _refused(capsys: pytest.CaptureFixture[str], *argv: str) -> str:
+    with pytest.raises(SystemExit) as exit_info:
+        main(list(argv))
+    assert exit_info.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1, err
+    return err[0]
+
+
+def _json(capsys: pytest.CaptureFixture[str], *argv: str) -> dict:  # type: ignore[type-arg]
+    main(["train", "--runs", "2", "--episodes", "3", "--json", *argv])
+    return json.loads(capsys.readouterr().out)  # type: ignore[no-any-return]
+
+
+@pytest.mark.parametrize(("text", "slippery"), [("no", False), ("False", False), ("off", False),
+                                                ("0", False), ("YES", True), ("on", True),
+                                                ("1", True), ("true", True)])
+def test_an_envs_booleans_read_as_meant(text: str, slippery: bool) -> None:
+    env = envs.make("frozenlake", is_slippery=text)
+    assert (len(env.unwrapped.P[0][0]) == 3) is slippery  # type: ignore[attr-defined]
+
+
+def test_a_boolean_that_is_neither_is_refused_naming_its_key(
+        capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    line = _refused(capsys, "train", "--env", "frozenlake", "--env-arg", "is_slippery=maybe")
+    assert "is_slippery is true or false" in line and "'maybe'" in line
+    line = _refused(capsys, "train", "--env", "windy", "--env-arg", "king_moves=maybe")
+    assert "king_moves is true or false" in line
+    scenario = tmp_path / "lake.toml"
+    scenario.write_text('env = "frozenlake"\n[env-args]\nis_slippery = "maybe"\n')
+    assert "is_slippery is true or false" in _refused(capsys, "train", "--scenario", str(scenario))
+
+
+def test_bad_env_arguments_are_one_line_naming_what_the_env_takes(
+        capsys: pytest.CaptureFixture[str]) -> None:
+    for arg in ("map_name=16x16", "desc=SFF,FH"):  # (desc=SFHG is a lake of one row)
+        line = _refused(capsys, "train", "--env", "frozenlake", "--env-arg", arg)
+        assert arg.split("=")[0] in line and "map_name takes 4x4 or 8x8" in line
+    assert "Traceback" not in capsys.readouterr().err
+
+
+def test_a_lake_drawn_with_desc_runs(capsys: pytest.CaptureFixture[str]) -> None:
+    out = _json(capsys, "--env", "frozenlake", "--env-arg", "desc=SFF,FHF,FFG",
+                "--env-arg", "is_slippery=no")
+    assert len(out["results"]) == 2
+
+
+def test_agent_specs_that_say_two_things_are_refused(capsys: pytest.CaptureFixture[str]) -> None:
+    line = _refused(capsys, "train", "--agent", "sarsa:alpha=0.1,alpha=0.2")
+    assert "alpha is given twice" in line
+    line = _refused(capsys, "train", "--agent", "sarsa:n=3")
+    assert "n is n-step SARSA's; sarsa has no n" in line
+    line = _refused(capsys, "train", "--schedule", "linear", "--epsilon", "0.1",
+                    "--epsilon-min", "0.5")
+    assert line.endswith("--epsilon-min 0.5 is above the schedule's start (epsilon 0.1): a "
+                         "decaying schedule's floor is at most its start")
+
+
+def test_negative_numbers_reach_the_range_check(capsys: pytest.CaptureFixture[str]) -> None:
+    out = _json(capsys, "--agent", "q-learning", "--init-value", "-1e3")
+    assert out["results"][0]["params"]["init_value"] == -1000.0
+    line = _refused(capsys, "train", "--alpha", "-0.1,0.5")
+    assert "--alpha must be in (0, 1] or 'adaptive', got -0.1" in line
