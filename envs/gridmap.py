@@ -461,7 +461,35 @@ def paint(grid: tuple[str, ...], row: int, col: int, cell: str) -> tuple[str, ..
 def goal_reachable(env: Any) -> bool:
     """Whether some goal can be reached from a start (through the table P, any outcome)."""
     u = env.unwrapped
+    return _reaches(u.current.grid, u.P)
+
+
+def unreachable_goal(env: Any) -> str | None:
+    """Why a map has nothing to learn, or None: it has no goal, or no start reaches one in
+    its grid now nor after any of its timed changes still to come (every episode would run
+    to the step limit). None for any env that is not a map."""
+    u = env.unwrapped
+    if not isinstance(u, GridMapEnv):
+        return None
+    grids = [u.current.grid] + [grid for _, grid in u.world.changes[u.phase:]]
     cells = "".join(u.current.grid)
+    if "G" not in cells and not any("G" in "".join(grid) for grid in grids):
+        return f"{u.world.name} has no goal (a G cell): nothing to learn"
+    for grid in grids:
+        table = u.P if grid == u.current.grid else transitions(u.current.with_grid(grid))
+        if _reaches(grid, table):
+            return None
+    goal = cells.index("G") if "G" in cells else 0
+    cols = u.world.cols
+    return (f"the goal at ({goal // cols},{goal % cols}) cannot be reached from S"
+            + (", in any of its layers" if len(grids) > 1 else "")
+            + ": every episode would run to the step limit")
+
+
+def _reaches(grid: tuple[str, ...], table: Any) -> bool:
+    """Whether some goal of ``grid`` can be reached from one of its starts through
+    ``table`` (P: any outcome of positive probability)."""
+    cells = "".join(grid)
     frontier = [i for i, ch in enumerate(cells) if ch == "S"]
     seen = set(frontier)
     while frontier:
@@ -470,7 +498,7 @@ def goal_reachable(env: Any) -> bool:
             return True
         if cells[s] == "H":
             continue
-        for outcomes in u.P[s].values():
+        for outcomes in table[s].values():
             for p, nxt, _r, done in outcomes:
                 if p > 0 and nxt not in seen:
                     if done and cells[nxt] == "G":

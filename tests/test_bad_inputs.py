@@ -74,3 +74,25 @@ def test_negative_numbers_reach_the_range_check(capsys: pytest.CaptureFixture[st
     assert out["results"][0]["params"]["init_value"] == -1000.0
     line = _refused(capsys, "train", "--alpha", "-0.1,0.5")
     assert "--alpha must be in (0, 1] or 'adaptive', got -0.1" in line
+
+
+def test_a_world_with_nothing_to_learn_is_refused_in_train_and_the_app(
+        capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    walled = tmp_path / "walled.toml"
+    walled.write_text("name = \"Walled\"\ngrid = '''\nS.#..\n..#.G\n'''\n")
+    goalless = tmp_path / "goalless.toml"
+    goalless.write_text("name = \"Goalless\"\ngrid = '''\nS...\n'''\n")
+    for command in (["train"], []):
+        line = _refused(capsys, *command, "--env", f"map:{walled}")
+        assert line.endswith("--env: the goal at (1,4) cannot be reached from S: every episode "
+                             "would run to the step limit")
+        assert "Goalless has no goal" in _refused(capsys, *command, "--env", f"map:{goalless}")
+
+
+def test_a_goal_that_a_timed_change_opens_is_a_world_to_learn(
+        capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    later = tmp_path / "later.toml"
+    later.write_text("name = \"Later\"\ngrid = '''\nS#G\n'''\n[[change]]\nat-step = 50\n"
+                     "grid = '''\nS.G\n'''\n")
+    out = _json(capsys, "--env", f"map:{later}", "--agent", "q-learning")
+    assert out["results"][0]["agent"] == "q-learning"

@@ -82,8 +82,13 @@ def load_lab(args: argparse.Namespace) -> tuple[Simulation, dict]:
 def check_env(agent: ResolvedAgent) -> None:
     """An agent's env can be made (ValueError with envs' own message if not)."""
     import envs
+    from envs.gridmap import unreachable_goal
 
-    envs.make(agent.env, **agent.env_args).close()
+    env = envs.make(agent.env, **agent.env_args)
+    problem = unreachable_goal(env)
+    env.close()
+    if problem is not None:
+        raise ValueError(problem)
 
 
 def app_config(args: argparse.Namespace) -> tuple[ExperimentConfig, int]:

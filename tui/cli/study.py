@@ -42,8 +42,12 @@ class World:
 def make_world(agent: ResolvedAgent) -> World:
     """The env's transition model (ValueError where it has none the engine can run)."""
     import envs
+    from envs.gridmap import unreachable_goal
 
     env = envs.make(agent.env, **agent.env_args)
+    problem = unreachable_goal(env)
+    if problem is not None:
+        raise ValueError(problem)
     model = envs.transition_model(env)
     if not model.exact:
         raise ValueError(f"the batch engine needs a full transition model: {model.note}")
