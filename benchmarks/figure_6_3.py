@@ -3,7 +3,7 @@
 Interim performance (mean return of the first 100 episodes, 50,000 runs) and asymptotic
 performance (mean of 100,000 episodes, 10 runs) of SARSA, Expected SARSA and Q-learning
 for alpha 0.1 .. 1.0 on the cliff: exactly ``tabrl-tui train --preset figure-6.3``, which
-prints the table and the figure and writes figure-6.3.csv in the working directory. This
+prints the table and the figure and writes a figure-6.3 CSV (here: into a temporary folder). This
 prints the wall time of the run (the kernel compiled or loaded beforehand, and timed
 apart) and the updates per second over the whole study. ``--scale 0.1`` runs a tenth of
 the runs of each measure.

@@ -96,3 +96,19 @@ def test_a_goal_that_a_timed_change_opens_is_a_world_to_learn(
                      "grid = '''\nS.G\n'''\n")
     out = _json(capsys, "--env", f"map:{later}", "--agent", "q-learning")
     assert out["results"][0]["agent"] == "q-learning"
+
+
+def test_a_measure_run_never_writes_over_a_file_nobody_named(
+        capsys: pytest.CaptureFixture[str], tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    scenario = tmp_path / "study.toml"
+    scenario.write_text('env = "cliff"\nalpha = [0.5, 1.0]\n[[measure]]\nname = "tiny"\n'
+                        "runs = 2\nepisodes = 3\n[[agent]]\nalgorithm = \"sarsa\"\n")
+    (tmp_path / "study.csv").write_text("mine\n")  # a file of the person's, by that name
+    for _ in range(2):
+        main(["train", "--scenario", str(scenario), "--json"])
+        capsys.readouterr()
+    written = sorted(p.name for p in tmp_path.glob("study-*.csv"))
+    assert len(written) == 2 and (tmp_path / "study.csv").read_text() == "mine\n"
+    for flag in ("--csv", "--save-q"):
+        assert f"{flag} needs a file name" in _refused(capsys, "train", flag, "")

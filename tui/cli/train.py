@@ -47,7 +47,7 @@ from tui.cli.study import (
     varied_keys,
 )
 from tui.lab.config import ResolvedAgent
-from tui.lab.files import replacing
+from tui.lab.files import new_path, replacing
 
 LAST = 100
 TRAIN_RUN_KEYS = ("episodes", "runs", "max-steps")
@@ -134,6 +134,8 @@ class Row:
 
 def _check_csv(path: str, flag: str = "--csv", inputs: Sequence[str | None] = ()) -> Path:
     """An output path that can be written and is none of the command's ``inputs``."""
+    if not path.strip():
+        _fail(f"{flag} needs a file name (got an empty one)")
     target = Path(path)
     for given in inputs:
         if given and target.exists() and Path(given).exists() and os.path.samefile(target, given):
@@ -373,9 +375,11 @@ def train_main(argv: Sequence[str]) -> None:
         _measures_main(study, args, worlds)
         return
     inputs = (args.scenario,)
-    csv_path = _check_csv(args.csv, inputs=inputs) if args.csv else None
+    csv_path = _check_csv(args.csv, inputs=inputs) if args.csv is not None else None
     q_path = None
-    if args.save_q:
+    if args.save_q is not None:
+        if not args.save_q.strip():
+            _fail("--save-q needs a file name (got an empty one)")
         q_path = _check_csv(args.save_q if args.save_q.endswith(".npz") else args.save_q + ".npz",
                             "--save-q", inputs)
     episodes, runs, seed = draft.get("episodes"), draft.get("runs"), draft.get("seed")
@@ -405,13 +409,15 @@ def _measures_main(study: Study, args: argparse.Namespace, worlds: Worlds) -> No
     from tui.cli.figure import plot_points, points_json, print_points, run_measures, write_points_csv
 
     draft = study.draft
-    if args.save_q:
+    if args.save_q is not None:
         _fail("--save-q: a study with [[measure]] tables keeps no tables; drop --save-q")
     for key in ("episodes", "runs"):
         if key in draft.values:
             _fail(f"{draft.where(key)}: the [[measure]] tables set runs and episodes; "
                   f"edit them in the scenario (tabrl-tui train --print-scenario ...)")
-    csv_path = _check_csv(args.csv or f"{draft.name or 'measures'}.csv", inputs=(args.scenario,))
+    # (unnamed: a new file, never over an earlier run's; named: where the person said)
+    csv_path = _check_csv(args.csv, inputs=(args.scenario,)) if args.csv is not None else \
+        new_path(Path("."), draft.name or "measures", ".csv")
     seed = draft.get("seed")
     try:
         points = run_measures(study, draft.get("max-steps"), args.no_mask, worlds)
