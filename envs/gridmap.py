@@ -51,6 +51,9 @@ MAP_DIR = Path(__file__).with_name("maps")
 #: the maps shipped, opened by name like any env
 BUILTIN_MAPS = ("dyna-maze", "blocking-maze", "shortcut-maze")
 CELLS = {".": "open", "S": "start", "G": "goal", "#": "wall", "C": "cliff", "H": "hole"}
+MAX_REWARD = 1e12
+"""the largest reward a map may give, in magnitude: a return of a hundred thousand such
+steps, and its square for a variance, stay far from float64's limit"""
 KEYS = ("name", "grid", "step-reward", "goal-reward", "cliff-reward", "hole-reward", "wind",
         "stochastic-wind", "slip", "king-moves", "stay", "time-limit", "change")
 CHANGE_KEYS = ("at-step", "grid")
@@ -208,7 +211,11 @@ def parse(text: str, name: str = "map") -> GridMap:
                            f"got {value!r}")
         return value
 
-    step = number("step-reward", -1.0)
+    def reward(key: str, default: float) -> float:
+        """A reward, bounded so that no table, return or variance of them overflows."""
+        return number(key, default, -MAX_REWARD, MAX_REWARD)
+
+    step = reward("step-reward", -1.0)
     wind = data.get("wind", [])
     if not isinstance(wind, list) or not all(
             isinstance(w, int) and not isinstance(w, bool) and w >= 0 for w in wind):
@@ -251,8 +258,8 @@ def parse(text: str, name: str = "map") -> GridMap:
     if not isinstance(title, str) or not title.strip():
         raise MapError(f"{name}:{_line_of(text, 'name')}: name must be a non-empty string")
     return GridMap(
-        grid, title.strip(), step, number("goal-reward", step), number("cliff-reward", -100.0),
-        number("hole-reward", 0.0), tuple(wind), flag("stochastic-wind"),
+        grid, title.strip(), step, reward("goal-reward", step), reward("cliff-reward", -100.0),
+        reward("hole-reward", 0.0), tuple(wind), flag("stochastic-wind"),
         number("slip", 0.0, 0.0, 1.0), flag("king-moves"), flag("stay"), limit, tuple(changes),
     )
 

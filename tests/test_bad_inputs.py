@@ -112,3 +112,21 @@ def test_a_measure_run_never_writes_over_a_file_nobody_named(
     assert len(written) == 2 and (tmp_path / "study.csv").read_text() == "mine\n"
     for flag in ("--csv", "--save-q"):
         assert f"{flag} needs a file name" in _refused(capsys, "train", flag, "")
+
+
+def test_values_that_overflow_the_tables_are_refused_and_json_stays_strict(
+        capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    assert "--init-value must be in [-1e+12, 1e+12], got 1e+300" in _refused(
+        capsys, "train", "--init-value", "1e300")
+    big = tmp_path / "big.toml"
+    big.write_text("name = \"Big\"\ngrid = '''\nSCG\n...\n'''\ncliff-reward = 1e308\n")
+    assert "cliff-reward must be a number in [-1e+12, 1e+12], got 1e+308" in _refused(
+        capsys, "train", "--env", f"map:{big}")
+    main(["train", "--runs", "1", "--episodes", "3", "--json"])  # one run: no interval
+    text = capsys.readouterr().out
+
+    def refuse(constant: str) -> None:
+        raise ValueError(f"not JSON: {constant}")
+
+    data = json.loads(text, parse_constant=refuse)
+    assert data["results"][0]["ci95_last_100"] is None

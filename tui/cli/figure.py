@@ -10,7 +10,6 @@ agent and measure), a CSV file and, with ``--json``, JSON.
 from __future__ import annotations
 
 import csv
-import json
 import math
 import sys
 from collections.abc import Callable
@@ -29,6 +28,7 @@ from tui.cli.study import (
     count_cut,
     make_template,
     show_value,
+    strict_json,
     study_jobs,
     used_value,
     varied_keys,
@@ -223,7 +223,7 @@ def write_points_csv(path: Path, points: list[Point]) -> None:
 
 
 def points_json(points: list[Point], seed: int) -> str:
-    return json.dumps({
+    return strict_json({
         "seed": seed,
         "measures": [{"name": m.name, "runs": m.runs, "episodes": m.episodes}
                      for m in dict.fromkeys(p.measure for p in points)],

@@ -3,6 +3,7 @@ the progress bar, how values are shown. Public, so neither reaches into the othe
 
 from __future__ import annotations
 
+import json
 import math
 import sys
 from collections.abc import Callable, Sequence
@@ -16,6 +17,22 @@ from tui.lab.config import ResolvedAgent
 from tui.lab.settings import AGENT_SETTINGS, FIELD_TO_KEY, format_value
 
 TRAIN = f"{PROG} train"
+
+
+def strict_json(data: Any) -> str:
+    """JSON that any parser reads: a number that is not finite (a mean over no episode, a
+    band over one run) is null, never NaN or Infinity."""
+
+    def clean(value: Any) -> Any:
+        if isinstance(value, float):
+            return value if math.isfinite(value) else None
+        if isinstance(value, dict):
+            return {k: clean(v) for k, v in value.items()}
+        if isinstance(value, (list, tuple)):
+            return [clean(v) for v in value]
+        return value
+
+    return json.dumps(clean(data), allow_nan=False)
 Z95 = 1.959963984540054
 """the normal distribution's two-sided 95% point"""
 

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import argparse
 import csv
-import json
 import math
 import os
 import sys
@@ -42,6 +41,7 @@ from tui.cli.study import (
     make_template,
     offset,
     show_value,
+    strict_json,
     study_jobs,
     used_value,
     varied_keys,
@@ -302,8 +302,8 @@ def to_json(rows: list[Row], env: str, runs: int, episodes: int, seed: int) -> s
             "updates_per_second": row.updates_per_second,
         })
     envs_ = list(dict.fromkeys(row.env_id for row in rows))
-    return json.dumps({"env": envs_[0] if len(envs_) == 1 else env, "episodes": episodes,
-                       "runs": runs, "seed": seed, "results": results})
+    return strict_json({"env": envs_[0] if len(envs_) == 1 else env, "episodes": episodes,
+                        "runs": runs, "seed": seed, "results": results})
 
 
 def write_csv(path: Path, rows: list[Row]) -> None:
