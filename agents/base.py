@@ -362,6 +362,11 @@ class TDAgent:
                 raise ValueError(f"{name} has shape {value.shape}, the env needs {shape}")
             if not np.issubdtype(value.dtype, np.number):
                 raise ValueError(f"{name} is not numeric")
+            if not np.isfinite(value).all():
+                raise ValueError(f"{name} holds NaN or infinity")
+            if np.issubdtype(array.dtype, np.integer) and \
+                    ((value < 0).any() or (value != np.round(value)).any()):
+                raise ValueError(f"{name} must hold whole numbers >= 0")
             array[...] = value
         try:
             self.total_steps = int(progress["total_steps"])  # type: ignore[call-overload]
@@ -375,6 +380,8 @@ class TDAgent:
             raise ValueError(f"bad agent progress: {exc}") from None
         if stream.shape != (4,):
             raise ValueError("bad agent progress: the stream needs 4 words")
+        if min(self.total_steps, self.episodes_done, self._schedule_t, self._t) < 0:
+            raise ValueError("bad agent progress: a negative count")
         self._set_exploration_value(self.schedule.value(self._schedule_t))
         self._stream.resume(stream)
         self.last_updates = []

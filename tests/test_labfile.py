@@ -82,11 +82,23 @@ def test_the_file_is_plain_numpy(tmp_path: Path) -> None:
     assert not list(tmp_path.glob(".*tmp"))  # the temporary name is gone
 
 
+def _state_with(path: Path, where: str = "lane", **values: object) -> str:
+    """The lab file's state with the first lane's (or its agent's) values changed."""
+    import json
+
+    state = json.loads(str(labfile.read(path)["state"]))
+    target = state["lanes"][0] if where == "lane" else state["lanes"][0]["agent"]
+    target.update(values)
+    return json.dumps(state)
+
+
 def _rewrite(path: Path, **changes: object) -> Path:
     arrays = labfile.read(path)
     for key, value in changes.items():
         arrays[key.replace("__", "/")] = np.asarray(value)
-    out = path.with_name("changed.npz")
+    # a new name each time: the cases of one test are files side by side (one name for all
+    # kept only the last of them, and a dict of cases keyed by it tested that one alone)
+    out = path.with_name(f"changed-{len(list(path.parent.glob('changed-*.npz')))}.npz")
     labfile.write_npz(out, arrays)
     return out
 
@@ -113,7 +125,16 @@ def test_bad_files_are_refused_in_one_line(tmp_path: Path, saved: Path) -> None:
         _rewrite(saved, format=2): "format 2 is newer than this tabrl reads (1): upgrade",
         _rewrite(saved, scenario=scenario): "alpha must be in (0, 1]",
         _rewrite(saved, state="{"): "its state is not readable",
+        _rewrite(saved, agent0__Q=np.full((48, 4), np.nan)): "Q holds NaN or infinity",
+        _rewrite(saved, agent1__Q=np.full((48, 4), np.inf)): "Q holds NaN or infinity",
+        _rewrite(saved, agent0__visit_counts=np.full((48, 4), -1)):
+            "visit_counts must hold whole numbers >= 0",
+        _rewrite(saved, agent0__returns=np.array([np.nan])): "bad episode history",
+        _rewrite(saved, state=_state_with(saved, episode=-3)): "a negative episode",
+        _rewrite(saved, state=_state_with(saved, total_steps=-1, where="agent")):
+            "a negative count",
     }
+    assert len(cases) == 14  # every case its own file
     for path, message in cases.items():
         with pytest.raises(LabFileError) as caught:
             labfile.load(path)

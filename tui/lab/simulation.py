@@ -4,6 +4,7 @@ streams, all advancing in lockstep. Plain Python: the widgets only draw what thi
 from __future__ import annotations
 
 import dataclasses
+import math
 import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
@@ -117,6 +118,9 @@ class EpisodeHistory:
         if returns.ndim != 1 or returns.shape != lengths.shape or returns.size > capacity \
                 or stride < 1 or len(partial) >= stride:
             raise ValueError("bad episode history: its arrays do not fit together")
+        if not (np.isfinite(returns).all() and np.isfinite(lengths).all()) \
+                or (lengths < 0).any() or min(episodes, steps) < 0:
+            raise ValueError("bad episode history: NaN, infinity or a negative count in it")
         self.capacity = capacity - capacity % 2
         self.clear()
         self._returns[: returns.size] = returns
@@ -542,6 +546,10 @@ class Simulation:
         lane.t = int(values["t"])
         lane.episode_return = float(values["episode_return"])
         lane.total_steps = int(values["total_steps"])
+        if min(lane.episode, lane.t, lane.total_steps) < 0:
+            raise ValueError("a negative episode, step or step count")
+        if not math.isfinite(lane.episode_return):
+            raise ValueError("its return so far is not a finite number")
         lane.markers = [(int(e), str(text)) for e, text in values["markers"]]
         lane.refresh()  # a map's restored grid and wind: its model and layout read again
         self.lanes[i] = lane
