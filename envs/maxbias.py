@@ -21,6 +21,11 @@ MEAN_B, STD_B = -0.1, 1.0
 Transition = tuple[float, int, float, bool]
 
 
+MAX_ACTIONS_B = 10_000
+"""B's actions at most: the tables hold three states times this many actions per run, and
+the book uses 10 (100,000,000 asked for 5.8 GB, then failed)"""
+
+
 class MaximizationBiasEnv(gym.Env[int, int]):
     """A -> B -> end, or A -> end; B's rewards are N(-0.1, 1)."""
 
@@ -29,8 +34,10 @@ class MaximizationBiasEnv(gym.Env[int, int]):
     def __init__(self, render_mode: str | None = None, n_actions_b: int = 10) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']}")
-        if isinstance(n_actions_b, bool) or not isinstance(n_actions_b, int) or n_actions_b < 1:
-            raise ValueError(f"n_actions_b must be an integer >= 1, got {n_actions_b!r}")
+        if isinstance(n_actions_b, bool) or not isinstance(n_actions_b, int) or \
+                not 1 <= n_actions_b <= MAX_ACTIONS_B:
+            raise ValueError(f"n_actions_b must be an integer in [1, {MAX_ACTIONS_B:,}], "
+                             f"got {n_actions_b!r}")
         self.render_mode = render_mode
         self.n_actions_b = n_actions_b
         self.nS = 3

@@ -164,8 +164,8 @@ def make(name: str, **kwargs: Any) -> gym.Env:
     except (KeyError, ValueError, IndexError) as exc:  # the env's own checks, or none
         given = ", ".join(f"{k}={v!r}" for k, v in kwargs.items())
         hint = _ARGUMENT_HINTS.get(gym_id, "")
-        raise UnknownEnvError(f"bad arguments for {name!r} ({given}): "
-                              f"{hint or repr(exc)}") from None
+        said = str(exc) if isinstance(exc, ValueError) and str(exc) else repr(exc)
+        raise UnknownEnvError(f"bad arguments for {name!r} ({given}): {hint or said}") from None
     if not (
         isinstance(env.observation_space, spaces.Discrete)
         and isinstance(env.action_space, spaces.Discrete)

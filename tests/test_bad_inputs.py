@@ -130,3 +130,37 @@ def test_values_that_overflow_the_tables_are_refused_and_json_stays_strict(
 
     data = json.loads(text, parse_constant=refuse)
     assert data["results"][0]["ci95_last_100"] is None
+
+
+def test_a_study_that_does_not_fit_the_machine_is_refused_before_it_starts(
+        capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    import time
+
+    started = time.perf_counter()
+    for argv in (["--runs", "10000000000"], ["--runs", "100000000"],
+                 ["--episodes", "1000000000"]):
+        line = _refused(capsys, "train", *argv)
+        assert "this study would hold about" in line and "available: use fewer runs" in line
+    scenario = tmp_path / "huge.toml"
+    scenario.write_text('env = "cliff"\nruns = 1000000000\n')
+    assert "would hold about 26.2 TB" in _refused(capsys, "train", "--scenario", str(scenario))
+    assert time.perf_counter() - started < 30  # refused at once, nothing allocated
+    assert "n must be an integer in [1, 100000]" in _refused(
+        capsys, "train", "--agent", "n-step-sarsa:n=100000000")
+    assert "n_actions_b must be an integer in [1, 10,000], got 100000000" in _refused(
+        capsys, "train", "--env", "maxbias", "--env-arg", "n_actions_b=100000000")
+
+
+def test_the_estimate_counts_what_a_study_holds() -> None:
+    from tui.cli.options import build, read_draft
+    from tui.cli.study import Worlds
+    from tui.cli.train import TRAIN_RUN_KEYS, build_parser, memory_needed
+
+    args = build_parser().parse_args(["--agent", "q-learning", "--agent", "double-q",
+                                      "--runs", "10", "--episodes", "100"])
+    draft = read_draft(args, study=True, run_keys=TRAIN_RUN_KEYS, prog="train")
+    worlds = Worlds()
+    study = build(draft, study=True, prog="train", check_env=worlds)
+    pairs = 48 * 4  # the cliff
+    expected = 10 * (17 * 100 + 8 * pairs * 3) + 10 * (17 * 100 + 8 * pairs * 5)
+    assert memory_needed(study, worlds, 10, 100) == expected

@@ -186,6 +186,55 @@ def _optimal_start(world: World, gamma: float) -> float | None:
     return world.optimal[gamma]
 
 
+def memory_needed(study: Study, world_of: Worlds, runs: int, episodes: int) -> int:
+    """Bytes the study holds at its peak, about: per run and agent, every episode's return,
+    length and success (17 bytes), the final tables and counts (8 bytes a pair each), and
+    n-step SARSA's ring of pending updates."""
+    total = 0
+    for job in study_jobs(study):
+        model = world_of(job).model
+        tables = 3 if job.algorithm == "double-q" else 1  # (Q1, Q2 and their mean)
+        pairs = model.n_states * model.n_actions
+        ring = 24 * job.settings.n if job.algorithm == "n-step-sarsa" else 0
+        total += runs * (17 * episodes + 8 * pairs * (tables + 2) + ring)
+    return total
+
+
+def memory_available() -> int | None:
+    """Bytes of memory the machine has free now (Linux's MemAvailable), or None."""
+    try:
+        with open("/proc/meminfo", encoding="ascii") as info:
+            for line in info:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (OSError, ValueError, AttributeError):
+        return None
+
+
+def _size(n: float) -> str:
+    for unit in ("bytes", "KB", "MB", "GB", "TB", "PB"):
+        if n < 1000 or unit == "PB":
+            return f"{n:,.0f} {unit}" if unit == "bytes" else f"{n:,.1f} {unit}"
+        n /= 1000
+    return f"{n:.1f} PB"
+
+
+def check_memory(study: Study, world_of: Worlds) -> None:
+    """Refuse, before anything is allocated, a study that would not fit the machine."""
+    draft = study.draft
+    runs, episodes = draft.get("runs"), draft.get("episodes")
+    needed = memory_needed(study, world_of, runs, episodes)
+    available = memory_available()
+    if available is not None and needed > 0.8 * available:
+        _fail(f"this study would hold about {_size(needed)} ({len(study_jobs(study))} agent "
+              f"rows x {runs:,} runs x {episodes:,} episodes); the machine has "
+              f"{_size(available)} available: use fewer runs or episodes")
+
+
 def run(study: Study, args: argparse.Namespace, world_of: Worlds | None = None) -> list[Row]:
     from agents.batch import run_batch, warm_up
 
@@ -374,6 +423,7 @@ def train_main(argv: Sequence[str]) -> None:
     if draft.measures:
         _measures_main(study, args, worlds)
         return
+    check_memory(study, worlds)
     inputs = (args.scenario,)
     csv_path = _check_csv(args.csv, inputs=inputs) if args.csv is not None else None
     q_path = None

@@ -129,7 +129,7 @@ AGENT_SETTINGS: tuple[Setting, ...] = (
             _real(0.0, None)),
     Setting("k", "k", "real", 100.0, "step schedule: start / (1 + t / k), k > 0",
             _real(0.0, None, low_open=True)),
-    Setting("n", "n", "int", 3, "n for n-step SARSA", Range(1.0)),
+    Setting("n", "n", "int", 3, "n for n-step SARSA, at most 100,000", Range(1.0, 100_000.0)),
     Setting("init-value", "init_value", "real", 0.0, "initial Q values (optimistic if high), "
             "at most 1e12 in magnitude (beyond, the tables and their variances overflow)",
             _real(-1e12, 1e12)),
