@@ -142,13 +142,21 @@ ANNOUNCE = (
 )
 
 
+def _without_progress(err: str) -> list[str]:
+    """stderr's lines, less the progress lines a long run writes off a terminal."""
+    return [line for line in err.strip().splitlines() if " runs (" not in line]
+
+
 def _interrupt_inside_the_kernel(code: str) -> tuple[subprocess.Popen[str], float]:
     """Start ``code``, wait until its kernel runs, let it run a second, send Ctrl-C; returns
     the process (finished) and the seconds from the signal to its exit."""
     proc = subprocess.Popen([sys.executable, "-c", ANNOUNCE + code], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, stdin=subprocess.DEVNULL)
     assert proc.stderr is not None
-    assert proc.stderr.readline() == "kernel running\n"
+    line = proc.stderr.readline()
+    while line.startswith("tabrl-tui train: ") and " s" in line:  # progress (a cold compile)
+        line = proc.stderr.readline()
+    assert line == "kernel running\n"
     time.sleep(1.0)
     assert proc.poll() is None  # still at work: the signal lands inside the kernel
     proc.send_signal(signal.SIGINT)
@@ -165,9 +173,9 @@ def test_ctrl_c_stops_cleanly_with_status_130(tmp_path: Path) -> None:
         "from tui.cli import main\n"
         f"main(['train', '--env', 'taxi', '--alpha', '0.001', '--runs', '400', '--episodes',"
         f" '20000', '--csv', {str(path)!r}])\n")
-    err = proc.stderr.read() if proc.stderr else ""
+    err = _without_progress(proc.stderr.read() if proc.stderr else "")
     assert proc.returncode == 130, err
-    assert err.strip().splitlines() == ["tabrl-tui train: interrupted"]
+    assert err == ["tabrl-tui train: interrupted"]
     assert list(tmp_path.iterdir()) == []  # no half-written file
 
 
@@ -218,7 +226,23 @@ def test_ctrl_c_inside_one_endless_episode_stops_at_once() -> None:
         "main(['train', '--env', 'tabrl-test/Endless-v0', '--runs', '1', '--episodes', '1',"
         " '--max-steps', '1000000000000'])\n"
     ))
-    err = proc.stderr.read() if proc.stderr else ""
+    err = _without_progress(proc.stderr.read() if proc.stderr else "")
     assert proc.returncode == 130, err
-    assert err.strip().splitlines() == ["tabrl-tui train: interrupted"]
+    assert err == ["tabrl-tui train: interrupted"]
     assert waited < 5  # 0.1-0.3 s here, exit included; the bound tells "stopped" from "ran on"
+
+
+def test_off_a_terminal_long_work_says_where_it_is(capsys: pytest.CaptureFixture[str],
+                                                    monkeypatch: pytest.MonkeyPatch) -> None:
+    """stderr is no terminal here: a line every PROGRESS_EVERY seconds while train works (10
+    s in use; a tenth of a second here), naming the phase, the runs done and the time."""
+    import re
+
+    import tui.cli.study
+
+    monkeypatch.setattr(tui.cli.study, "PROGRESS_EVERY", 0.1)
+    main(["train", "--env", "taxi", "--runs", "200", "--episodes", "300", "--json"])
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert lines, "nothing said while it worked"
+    pattern = re.compile(r"^tabrl-tui train: .+ · [\d,]+/400 runs \(\d+%\) · \d+ s")
+    assert all(pattern.match(line) for line in lines), lines

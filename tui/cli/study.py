@@ -6,6 +6,8 @@ from __future__ import annotations
 import json
 import math
 import sys
+import threading
+import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -131,14 +133,23 @@ def offset(progress: Progress, done: int) -> Callable[[int], None]:
 
 
 class Progress:
-    """A rich progress bar on stderr, only when stderr is a terminal."""
+    """A rich progress bar on stderr when stderr is a terminal; off a terminal (``| tee``,
+    ``2>log``, CI) a line every PROGRESS_EVERY seconds while the work lasts: the phase
+    (the first compile, the agent at work), the runs done and the time to go. Work shorter
+    than that says nothing."""
 
     def __init__(self, total: int, unit: str = "runs") -> None:
         self.total = total
         self.unit = unit
         self._bar: Any = None
+        self._phase = ""
+        self._done = 0
+        self._started = time.monotonic()
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
 
     def __enter__(self) -> Progress:
+        self._started = time.monotonic()
         if sys.stderr.isatty():
             from rich.console import Console
             from rich.progress import (
@@ -156,19 +167,45 @@ class Progress:
                                  console=Console(stderr=True), transient=True)
             self._bar.__enter__()
             self._task = self._bar.add_task(self.unit, total=self.total)
+        else:
+            self._thread = threading.Thread(target=self._lines, name="tabrl-progress",
+                                            daemon=True)
+            self._thread.start()
         return self
 
+    def _lines(self) -> None:
+        while not self._stop.wait(PROGRESS_EVERY):
+            sys.stderr.write(self.line() + "\n")
+            sys.stderr.flush()
+
+    def line(self) -> str:
+        """Where the work is, as the off-terminal line says it."""
+        elapsed = time.monotonic() - self._started
+        done, total = self._done, max(self.total, 1)
+        text = f"{TRAIN}: {self._phase or 'working'} · {done:,}/{self.total:,} {self.unit}"
+        text += f" ({100 * done / total:.0f}%) · {elapsed:.0f} s"
+        if 0 < done < total:
+            text += f", about {elapsed * (total - done) / done:.0f} s to go"
+        return text
+
     def note(self, text: str) -> None:
+        self._phase = text
         if self._bar is not None:
             self._bar.update(self._task, description=text)
 
     def update(self, completed: int) -> None:
+        self._done = completed
         if self._bar is not None:
             self._bar.update(self._task, completed=completed)
 
     def __exit__(self, *exc: object) -> None:
+        self._stop.set()
         if self._bar is not None:
             self._bar.__exit__(*exc)
+
+
+PROGRESS_EVERY = 10.0
+"""seconds between two progress lines off a terminal"""
 
 
 def show_value(value: Any) -> str:
