@@ -246,3 +246,7 @@ def test_off_a_terminal_long_work_says_where_it_is(capsys: pytest.CaptureFixture
     assert lines, "nothing said while it worked"
     pattern = re.compile(r"^tabrl-tui train: .+ · [\d,]+/400 runs \(\d+%\) · \d+ s")
     assert all(pattern.match(line) for line in lines), lines
+    assert any(line.startswith("tabrl-tui train: SARSA · 200/400 runs") for line in lines)
+    monkeypatch.setattr(tui.cli.study, "PROGRESS_EVERY", 10.0)  # short work: not a word
+    main(["train", "--runs", "2", "--episodes", "3", "--json"])
+    assert capsys.readouterr().err == ""

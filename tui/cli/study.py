@@ -134,9 +134,9 @@ def offset(progress: Progress, done: int) -> Callable[[int], None]:
 
 class Progress:
     """A rich progress bar on stderr when stderr is a terminal; off a terminal (``| tee``,
-    ``2>log``, CI) a line every PROGRESS_EVERY seconds while the work lasts: the phase
-    (the first compile, the agent at work), the runs done and the time to go. Work shorter
-    than that says nothing."""
+    ``2>log``, CI) once the work has lasted PROGRESS_EVERY seconds, a line at each new phase
+    (the first compile, each agent at work) and every PROGRESS_EVERY seconds: the phase, the
+    runs done and the time to go. Work shorter than that says nothing."""
 
     def __init__(self, total: int, unit: str = "runs") -> None:
         self.total = total
@@ -192,6 +192,9 @@ class Progress:
         self._phase = text
         if self._bar is not None:
             self._bar.update(self._task, description=text)
+        elif self._thread is not None and time.monotonic() - self._started >= PROGRESS_EVERY:
+            sys.stderr.write(self.line() + "\n")
+            sys.stderr.flush()
 
     def update(self, completed: int) -> None:
         self._done = completed
