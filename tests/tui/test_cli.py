@@ -31,9 +31,9 @@ def _config(*argv: str):  # noqa: ANN202
         (("--exploration", "boltzman"), "--exploration must be one of epsilon, boltzmann, ucb, "
                                         "got 'boltzman' (did you mean 'boltzmann'?)"),
         (("--c", "-1"), "--c must be in [0, inf)"),
-        (("--n", "0"), "--n must be an integer >= 1"),
-        (("--n", "2.5"), "--n must be an integer >= 1, got '2.5'"),
-        (("--init-value", "inf"), "--init-value must be in (-inf, inf), got inf"),
+        (("--n", "0"), "--n must be an integer in [1, 100000]"),
+        (("--n", "2.5"), "--n must be an integer in [1, 100000], got '2.5'"),
+        (("--init-value", "inf"), "--init-value must be in [-1e+12, 1e+12], got inf"),
         (("--seed", "-1"), "--seed must be an integer >= 0, got -1"),
         (("--speed", "5000"), "--speed must be an integer in [1, 1000], got 5000"),
         (("--env", "nope"), "--env: unknown env 'nope'; valid: frozenlake"),
@@ -56,7 +56,8 @@ def _config(*argv: str):  # noqa: ANN202
         (("--agent", "sarsa:"), "--agent 'sarsa:': nothing after ':'"),
         (("--agent", "qlearnin"), "(did you mean"),
         (("--agent", "sarsa:env=nope"), "--agent 'sarsa:env=nope': unknown env 'nope'"),
-        (("--agent", "sarsa:n=0"), "--agent 'sarsa:n=0': n must be an integer >= 1, got 0"),
+        (("--agent", "sarsa:n=0"), "--agent 'sarsa:n=0': n must be an integer in [1, 100000], "
+                                   "got 0"),
         (("--preset", "clif"), "--preset: unknown preset 'clif'; valid: cliff, frozenlake"),
         (("--preset", "cliff", "--scenario", "x.toml"), "--preset and --scenario: give one of them"),
         (("--scenario", "/nonexistent/x.toml"), "--scenario: /nonexistent/x.toml: no such file"),

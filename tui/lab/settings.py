@@ -97,6 +97,9 @@ class Setting:
             return "one of " + ", ".join(self.choices)
         if self.kind == "int":
             low = self.range.low if self.range else None
+            high = self.range.high if self.range else None
+            if low is not None and high is not None:
+                return f"an integer in [{low:g}, {high:g}]"
             return f"an integer >= {low:g}" if low is not None else "an integer"
         if self.kind == "text":
             return "a non-empty string"
@@ -130,9 +133,8 @@ AGENT_SETTINGS: tuple[Setting, ...] = (
     Setting("k", "k", "real", 100.0, "step schedule: start / (1 + t / k), k > 0",
             _real(0.0, None, low_open=True)),
     Setting("n", "n", "int", 3, "n for n-step SARSA, at most 100,000", Range(1.0, 100_000.0)),
-    Setting("init-value", "init_value", "real", 0.0, "initial Q values (optimistic if high), "
-            "at most 1e12 in magnitude (beyond, the tables and their variances overflow)",
-            _real(-1e12, 1e12)),
+    Setting("init-value", "init_value", "real", 0.0,
+            "initial Q values (optimistic if high), |value| <= 1e12", _real(-1e12, 1e12)),
 )
 
 #: the settings of the experiment as a whole
