@@ -469,10 +469,6 @@ class Simulation:
             for lane in self.lanes:
                 lane.step()
 
-    def finish_episodes(self) -> None:
-        for lane in self.lanes:
-            lane.finish_episode()
-
     def compiled(self) -> bool:
         """Whether the batch engine is loaded for every lane's agent."""
         return all(agents.batch.ready(lane.agent) for lane in self.lanes)
