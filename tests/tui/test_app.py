@@ -120,6 +120,8 @@ async def test_fast_forward_of_1000_episodes_leaves_the_app_responsive(
         await until_free(pilot, app)
         episodes = [lane.episode for lane in app.simulation.lanes]
         assert min(episodes) >= 1000
+        if compiled:  # every lane gets each compiled chunk: stopping leaves them level
+            assert episodes[0] == episodes[1]
         before = _steps(app)
         await pilot.press("n")
         assert _steps(app) == [b + 1 for b in before]

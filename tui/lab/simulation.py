@@ -477,10 +477,12 @@ class Simulation:
                      record_last: bool = True, stop: Stop | None = None) -> int:
         """Train every lane ``episodes`` episodes at full speed; returns the steps taken.
         ``record_last``: keep the last episode's last update for the inspector. ``stop``:
-        asked between lanes and within their work (see :meth:`Lane.train_episodes`)."""
+        asked within the lanes' work in Python (see :meth:`Lane.train_episodes`), and
+        between lanes there; a compiled chunk is short (the caller sizes it), so every lane
+        gets it and the lanes stay the same number of episodes apart."""
         steps = 0
         for lane in self.lanes:
-            if stop is not None and stop():
+            if stop is not None and not compiled and stop():
                 break
             steps += lane.train_episodes(episodes, compiled, record_last, stop)
         return steps
