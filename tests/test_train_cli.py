@@ -241,7 +241,7 @@ def test_off_a_terminal_long_work_says_where_it_is(capsys: pytest.CaptureFixture
     import tui.cli.study
 
     monkeypatch.setattr(tui.cli.study, "PROGRESS_EVERY", 0.1)
-    main(["train", "--env", "taxi", "--runs", "200", "--episodes", "300", "--json"])
+    main(["train", "--env", "taxi", "--runs", "200", "--episodes", "1000", "--json"])
     lines = capsys.readouterr().err.strip().splitlines()
     assert lines, "nothing said while it worked"
     pattern = re.compile(r"^tabrl-tui train: .+ · [\d,]+/400 runs \(\d+%\) · \d+ s")
