@@ -34,7 +34,7 @@ from agents.nstep_sarsa import NStepSARSAAgent
 from agents.qlearning import QLearningAgent
 from agents.rng import sfc64_state
 from agents.sarsa import SARSAAgent
-from agents.training import cumulative, split_seed
+from agents.training import GREEDY_LIMIT, cumulative, split_seed
 from agents.validation import check_int
 
 _ALGORITHMS: dict[type, int] = {
@@ -44,7 +44,6 @@ _ALGORITHMS: dict[type, int] = {
 }
 _EXPLORATION: dict[type, int] = {EpsilonGreedy: codes.EPSILON_GREEDY,
                                  BoltzmannExploration: codes.BOLTZMANN, UCBExploration: codes.UCB}
-_NO_LIMIT_EVAL = 1000
 
 
 @dataclass(frozen=True)
@@ -475,7 +474,7 @@ def _run(
         limit=int(limit),
         params=np.array([schedule.value(first_episode + t) for t in range(episodes)], dtype=float),
         counting=template.alpha == "adaptive" or write_back, track_counts=write_back,
-        eval_episodes=int(eval_episodes), eval_limit=int(limit if limit > 0 else _NO_LIMIT_EVAL),
+        eval_episodes=int(eval_episodes), eval_limit=int(limit if limit > 0 else GREEDY_LIMIT),
         clock=int(getattr(model, "steps_taken", 0) if clock is None else clock),
     )
     runs = tables.q1.shape[0]

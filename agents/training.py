@@ -247,8 +247,10 @@ def train(
             done = _run_env(env, agent, returns, lengths, max_steps, env_seed, use_action_mask,
                             record_last, stop)
             if greedy_episodes:
+                from envs.model import time_limit_of
+
                 greedy = _greedy_env(env, agent, greedy_episodes, use_action_mask,
-                                     _eval_limit(time_limit_of_env(env), max_steps))
+                                     _eval_limit(time_limit_of(env), max_steps))
     finally:
         agent.record_updates = recording
     return TrainingResult(returns[:done], lengths[:done], time.perf_counter() - started,
@@ -262,12 +264,6 @@ GREEDY_LIMIT = 1000
 def _eval_limit(time_limit: int | None, max_steps: int | None) -> int:
     limits = [x for x in (time_limit, max_steps) if x is not None]
     return min(limits) if limits else GREEDY_LIMIT
-
-
-def time_limit_of_env(env: Any) -> int | None:
-    """The TimeLimit wrapper's max_episode_steps, or None."""
-    spec = getattr(env, "spec", None)
-    return getattr(spec, "max_episode_steps", None)
 
 
 def greedy_return(table: EnvTable, agent: TDAgent, rng: RandomStream, episodes: int,

@@ -48,26 +48,6 @@ class TransitionModel:
     def n_actions(self) -> int:
         return int(self.probs.shape[1])
 
-    def reaches(self, goal: np.ndarray) -> bool:
-        """Whether an episode from some start can end in a ``goal`` state (bool per state):
-        a search over every outcome of nonzero probability (valid actions only)."""
-        frontier = [int(s) for s in np.flatnonzero(self.start > 0)]
-        seen = set(frontier)
-        while frontier:
-            s = frontier.pop()
-            for a in np.flatnonzero(self.action_mask[s]):
-                for k in range(int(self.n_outcomes[s, a])):
-                    if self.probs[s, a, k] <= 0:
-                        continue
-                    nxt = int(self.next_states[s, a, k])
-                    if self.terminals[s, a, k]:
-                        if goal[nxt]:
-                            return True
-                    elif nxt not in seen:
-                        seen.add(nxt)
-                        frontier.append(nxt)
-        return False
-
     def absorbing_states(self) -> np.ndarray:
         """(S,) bool: states whose every action ends the episode where it stands (maxbias's
         end state): nothing is ever learned there."""

@@ -232,15 +232,17 @@ class Lane:
         return True
 
     def goal_reachable(self) -> bool | None:
-        """Whether an episode from a start can reach the goal in the world as it is now
-        (drawn on, or after a timed change); None where the env has no goal or no model."""
+        """Whether an episode from a start can reach the goal of a map as it is now (drawn
+        on, or after a timed change: draw mode's own check); None for an env that is not a
+        map (a built-in world's goal cannot be cut off)."""
+        from envs.gridmap import GridMapEnv, goal_reachable
+
         self.refresh()
-        model = self.transition
-        if model is None:
+        unwrapped = self.env.unwrapped  # type: ignore[attr-defined]
+        if not isinstance(unwrapped, GridMapEnv):
             return None
-        if self._reach[0] is not model:
-            goal = envs.goal_states(self.env)  # type: ignore[arg-type]
-            self._reach = (model, None if goal is None else model.reaches(goal))
+        if self._reach[0] is not unwrapped.P:
+            self._reach = (unwrapped.P, goal_reachable(self.env))
         return self._reach[1]
 
     def state(self) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
