@@ -67,8 +67,7 @@ class AgentSettings:
     def __post_init__(self) -> None:
         for setting in AGENT_SETTINGS:
             object.__setattr__(self, setting.field, coerce(setting, getattr(self, setting.field)))
-        strength = "temperature" if self.exploration == "boltzmann" else "epsilon"
-        start = getattr(self, strength)
+        strength, start = self.schedule_start()
         if self.schedule != "constant" and self.exploration != "ucb" and self.epsilon_min > start:
             raise SettingError("epsilon-min", f"{format_value(self.epsilon_min)} is above the "
                                f"schedule's start ({strength} {format_value(start)}): a "
@@ -102,8 +101,14 @@ class AgentSettings:
             p["init_value"] = self.init_value
         return p
 
+    def schedule_start(self) -> tuple[str, float]:
+        """The setting a schedule moves (the temperature for Boltzmann, else epsilon) and its
+        start value."""
+        name = "temperature" if self.exploration == "boltzmann" else "epsilon"
+        return name, float(getattr(self, name))
+
     def schedule_for(self) -> Schedule:
-        start = self.temperature if self.exploration == "boltzmann" else self.epsilon
+        _, start = self.schedule_start()
         if self.schedule == "constant":
             return make_schedule("constant", start)
         return make_schedule(self.schedule, start, minimum=self.epsilon_min, rate=self.rate,

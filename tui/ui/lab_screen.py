@@ -113,8 +113,7 @@ class LabScreen(Screen[None]):
         # screen is on top (the help screen, say)
         n = len(self.simulation.lanes)
         self._status = StatusBar(id="status")
-        self._panels = [AgentPanel(i, GridView if lane.layout.is_grid else TableView, lane)
-                        for i, lane in enumerate(self.simulation.lanes)]
+        self._panels = self._new_panels()
         self._curves = LearningCurves(id="curves")
         self._inspector = Inspector(id="inspector")
         with Vertical(id="main"):
@@ -477,14 +476,18 @@ class LabScreen(Screen[None]):
             self._was_running = False
             self.running = True
 
+    def _new_panels(self) -> list[AgentPanel]:
+        """A panel for each lane as it is now: a grid, or a table for a world without one."""
+        return [AgentPanel(i, GridView if lane.layout.is_grid else TableView, lane)
+                for i, lane in enumerate(self.simulation.lanes)]
+
     async def _rebuild_panels(self, focus: int | None = None) -> None:
         """New panels for the lanes as they are now (an agent added, removed, restarted,
         another env); ``focus``: the lane to focus then."""
         box = self._panel_box
         await box.remove_children()
         lanes = self.simulation.lanes
-        self._panels = [AgentPanel(i, GridView if lane.layout.is_grid else TableView, lane)
-                        for i, lane in enumerate(lanes)]
+        self._panels = self._new_panels()
         box.set_class(len(lanes) > 2, "many")
         await box.mount_all(self._panels)
         self.focused_lane = min(self.focused_lane if focus is None else focus, len(lanes) - 1)
