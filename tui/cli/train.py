@@ -466,8 +466,9 @@ def _measures_main(study: Study, args: argparse.Namespace, worlds: Worlds) -> No
             _fail(f"{draft.where(key)}: the [[measure]] tables set runs and episodes; "
                   f"edit them in the scenario (tabrl-tui train --print-scenario ...)")
     # (unnamed: a new file, never over an earlier run's; named: where the person said)
-    csv_path = _check_csv(args.csv, inputs=(args.scenario,)) if args.csv is not None else \
-        new_path(Path("."), draft.name or "measures", ".csv")
+    named = args.csv if args.csv is not None else \
+        str(new_path(Path("."), draft.name or "measures", ".csv"))
+    csv_path = _check_csv(named, inputs=(args.scenario,))
     seed = draft.get("seed")
     try:
         points = run_measures(study, draft.get("max-steps"), args.no_mask, worlds)
