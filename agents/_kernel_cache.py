@@ -4,8 +4,8 @@ numba's own cache sits beside the source (``agents/__pycache__``) or under a fol
 by the source's path, so every fresh clone, virtual environment or wheel install compiled
 every kernel again (~30 s each, 15 of them). Here the folder is
 ``$XDG_CACHE_HOME/tabrl/numba/DIGEST`` (``~/.cache/...`` by default), where DIGEST is the
-sha256 of ``rules.py`` and ``_kernels.py`` together, computed at import: the same code
-finds its kernels wherever it is installed, and a change to either file (numba itself
+sha256 of ``rules.py``, ``steps.py`` and ``_kernels.py`` together, computed at import: the
+same code finds its kernels wherever it is installed, and a change to any of them (numba itself
 only watches the file that holds the jitted function) gets a new folder. A folder that
 cannot be written leaves numba's own locators to do what they did before.
 """
@@ -20,11 +20,11 @@ from typing import Any
 from numba.core import caching
 
 _HERE = Path(__file__).resolve().parent
-SOURCES = ("rules.py", "_kernels.py")
+SOURCES = ("rules.py", "steps.py", "_kernels.py")
 
 
 def code_digest(texts: tuple[bytes, ...] | None = None) -> str:
-    """sha256 of the compiled code's sources (``rules.py``, ``_kernels.py``), 16 hex digits."""
+    """sha256 of the compiled code's sources (:data:`SOURCES`), 16 hex digits."""
     if texts is None:
         texts = tuple((_HERE / name).read_bytes() for name in SOURCES)
     h = hashlib.sha256()

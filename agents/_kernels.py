@@ -1,23 +1,27 @@
 """Compiled loops for the batch engine (numba; imported only when a batch runs).
 
-The loop here is only the episode protocol; every rule it applies (acting, the updates,
-sampling the env) is a function of ``agents/rules.py``, compiled from the same source the
-reference agents run as Python, with :func:`agents.rules.uniform` bound to an inline
-SFC64 step (bit for bit numpy's ``Generator(SFC64)``). Each run carries two streams, the
-agent's and the env's, exactly as ``agents.train`` does, so run r of a batch is
-``agents.train(..., seed=run_seed(seed, r))`` to the last bit.
+The loop here is only the episode protocol: each algorithm's step is its function in
+``agents/steps.py`` and every rule (acting, the updates, sampling the env) a function of
+``agents/rules.py``, compiled from the same source the reference agents run as Python.
+The steps' primitives (``act``, ``update`` ...) are bound here to functions on one run's
+arrays, and :func:`agents.rules.uniform` to an inline SFC64 step (bit for bit numpy's
+``Generator(SFC64)``). Each run carries two streams, the agent's and the env's, exactly
+as ``agents.train`` does, so run r of a batch is ``agents.train(..., seed=run_seed(seed,
+r))`` to the last bit.
 
 Two things make it fast: every array is read through :func:`unowned` (no reference
 counting in the loop), and :func:`kernel` compiles one copy of the loop per algorithm and
 exploration strategy, with the other rules pruned.
 
-Compiled kernels are kept in the user's cache folder, under a digest of this file and
-``rules.py`` (:mod:`agents._kernel_cache`): compiled once per user and version of the code.
+Compiled kernels are kept in the user's cache folder, under a digest of this file,
+``steps.py`` and ``rules.py`` (:mod:`agents._kernel_cache`): compiled once per user and
+version of the code.
 """
 
 from __future__ import annotations
 
 import types
+from collections import namedtuple
 from typing import Any
 
 import numpy as np
@@ -25,16 +29,9 @@ from numba import carray, njit, prange
 from numba import types as nbtypes
 from numba.extending import intrinsic
 
-from agents import _kernel_cache, rules
-from agents.codes import (
-    BOLTZMANN,
-    DOUBLE_Q,
-    EPSILON_GREEDY,
-    EXPECTED_SARSA,
-    Q_LEARNING,
-    SARSA,
-    UCB,
-)
+from agents import _kernel_cache, rules, steps
+from agents.codes import BOLTZMANN, DOUBLE_Q, EPSILON_GREEDY, Q_LEARNING, UCB
+from agents.steps import SECOND
 
 _kernel_cache.install()  # compiled kernels are cached per user, by a digest of this code
 
@@ -139,15 +136,6 @@ def _policy(kind: int, values: np.ndarray, counts: np.ndarray, valid: np.ndarray
 
 
 @njit(inline="always")
-def _apply(table: np.ndarray, updates: np.ndarray, counting: bool, adaptive: bool, alpha: float,
-           s: int, a: int, target: float) -> None:
-    n = updates[s, a] if counting else 0
-    table[s, a] = td_update(table[s, a], target, step_size(alpha, adaptive, n))
-    if counting:
-        updates[s, a] = n + 1
-
-
-@njit(inline="always")
 def _outcome(cum: np.ndarray, n_outcomes: np.ndarray, next_states: np.ndarray,
              rewards: np.ndarray, noisy: bool, reward_std: np.ndarray, terminals: np.ndarray,
              s: int, a: int, env: np.ndarray) -> tuple[int, float, bool]:
@@ -180,27 +168,98 @@ def _layer(model: Any, phase: int) -> tuple[Any, ...]:
             unowned(model.terminals[phase]))
 
 
-#: the algorithm and strategy of a kernel: constants in each compiled copy (see kernel())
+#: the algorithm and strategy of a kernel: constants in each compiled copy (see kernel()),
+#: and the algorithm's step (a function of agents.steps, compiled with the primitives below)
 ALGORITHM = Q_LEARNING
 KIND = EPSILON_GREEDY
+STEP = steps.q_learning
+
+#: one run's arrays and settings: the ``ctx`` a step hands its primitives (rebuilt at
+#: each episode, for the schedule's epsilon or temperature)
+Run = namedtuple("Run", ["q1", "q2", "updates", "counts", "valid", "n_valid", "regs",
+                         "scratch", "both", "rng", "ring_s", "ring_a", "ring_r", "ring_pos",
+                         "alpha", "adaptive", "counting", "track", "gamma", "c", "param"])
+
+
+# -- the steps' primitives (agents.steps says what each must do), on a Run -------------
+# Templates: _make_kernel compiles each into every kernel's namespace, under these names.
+
+
+def act(ctx: Any, s: int) -> int:
+    total = ctx.regs[0] + 1
+    ctx.regs[0] = total
+    a = _act(KIND, _values(ALGORITHM == DOUBLE_Q, ctx.q1, ctx.q2, s, ctx.both), ctx.counts[s],
+             ctx.valid[s], ctx.n_valid[s], ctx.param, ctx.c, total, ctx.scratch, ctx.rng)
+    if ctx.track:
+        ctx.counts[s, a] += 1
+    return a
+
+
+def act_known(ctx: Any, s: int, fresh: bool, best: float, ties: int, choice: int) -> int:
+    if KIND == EPSILON_GREEDY and fresh:
+        ctx.regs[0] += 1
+        a = epsilon_greedy_known(ctx.q1[s], ctx.valid[s], ctx.n_valid[s], ctx.param, best,
+                                 ties, choice, ctx.rng)
+        if ctx.track:
+            ctx.counts[s, a] += 1
+        return a
+    return act(ctx, s)
+
+
+def row(ctx: Any, table: int, s: int) -> np.ndarray:
+    return ctx.q2[s] if table == SECOND else ctx.q1[s]
+
+
+def value(ctx: Any, table: int, s: int, a: int) -> float:
+    return ctx.q2[s, a] if table == SECOND else ctx.q1[s, a]
+
+
+def valid(ctx: Any, s: int) -> np.ndarray:
+    return ctx.valid[s]
+
+
+def n_valid(ctx: Any, s: int) -> int:
+    return ctx.n_valid[s]
+
+
+def gamma(ctx: Any) -> float:
+    return ctx.gamma
+
+
+def stream(ctx: Any) -> np.ndarray:
+    return ctx.rng
+
+
+def expected(ctx: Any, s: int) -> float:
+    if KIND == EPSILON_GREEDY:
+        return epsilon_greedy_expectation(ctx.q1[s], ctx.valid[s], ctx.n_valid[s], ctx.param)
+    _policy(KIND, ctx.q1[s], ctx.counts[s], ctx.valid[s], ctx.n_valid[s], ctx.param, ctx.c,
+            ctx.regs[0] + 1, ctx.scratch)
+    return expectation(ctx.q1[s], ctx.scratch, ctx.valid[s], ctx.n_valid[s])
+
+
+def update(ctx: Any, table: int, s: int, a: int, reward: float, discount: float,
+           bootstrap: float, how: int, s2: int, a2: int, steps: int) -> None:
+    q = ctx.q2 if table == SECOND else ctx.q1
+    n = ctx.updates[s, a] if ctx.counting else 0
+    q[s, a] = td_update(q[s, a], td_target(reward, discount, bootstrap),
+                        step_size(ctx.alpha, ctx.adaptive, n))
+    if ctx.counting:
+        ctx.updates[s, a] = n + 1
+
+
+def ring(ctx: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    return ctx.ring_s, ctx.ring_a, ctx.ring_r, ctx.ring_pos
 
 
 def _run_one(run: int, model: Any, settings: Any, tables: Any, work: Any, out: Any,
              stop: np.ndarray) -> None:
-    """One run, every episode. A template: :func:`kernel` compiles a copy of it for each
-    algorithm and strategy, with ``ALGORITHM`` and ``KIND`` constants, so numba prunes
-    the branches of the other rules before it compiles."""
-    algorithm = ALGORITHM
-    kind = KIND
-    alpha = settings.alpha
-    adaptive = settings.adaptive
-    gamma = settings.gamma
-    c = settings.c
-    n = settings.n
+    """One run, every episode: the episode protocol around the algorithm's ``STEP``. A
+    template: :func:`kernel` compiles a copy of it for each algorithm and strategy, with
+    ``ALGORITHM``, ``KIND`` and ``STEP`` constants, so numba prunes the branches of the
+    other rules before it compiles."""
+    double = ALGORITHM == DOUBLE_Q
     limit = settings.limit
-    counting = settings.counting
-    double = algorithm == DOUBLE_Q
-    track = kind == UCB or settings.track_counts
     valid = unowned(model.valid)
     n_valid = unowned(model.n_valid)
     noisy = model.noisy
@@ -217,45 +276,42 @@ def _run_one(run: int, model: Any, settings: Any, tables: Any, work: Any, out: A
     params = unowned(settings.params)
     q1 = unowned(tables.q1[run])
     q2 = unowned(tables.q2[run]) if double else q1
-    updates = unowned(tables.updates[run])
-    counts = unowned(tables.counts[run])
     agent = unowned(tables.agent_rng[run])
     env = unowned(tables.env_rng[run])
-    scratch = unowned(work.scratch[run])
     both = unowned(work.both[run])
-    ring = max(n, 1)
-    ring_s = unowned(work.ring_s[run])
-    ring_a = unowned(work.ring_a[run])
-    ring_r = unowned(work.ring_r[run])
+    ring_pos = unowned(work.ring_pos[run])
     # results through local unowned arrays too (a store into a named tuple's field made
     # inside a function inlined into a parallel loop is lost: numba 0.68, found here)
     totals = unowned(tables.totals)
+    regs = unowned(work.regs[run])
+    regs[0] = totals[run]  # actions chosen so far (UCB's t), counted by act()
     returns = unowned(out.returns[run])
     lengths = unowned(out.lengths[run])
     successes = unowned(out.successes[run])
     greedy_returns = unowned(out.greedy)
-    total = totals[run]
     stopped = False  # (no early return: numba inlines this body into a parallel loop)
     for episode in range(params.shape[0]):
         if stop[0]:
             stopped = True
             break
-        param = params[episode]
+        ctx = Run(q1, q2, unowned(tables.updates[run]), unowned(tables.counts[run]), valid,
+                  n_valid, regs, unowned(work.scratch[run]), both, agent,
+                  unowned(work.ring_s[run]), unowned(work.ring_a[run]),
+                  unowned(work.ring_r[run]), ring_pos, settings.alpha, settings.adaptive,
+                  settings.counting, KIND == UCB or settings.track_counts, settings.gamma,
+                  settings.c, params[episode])
         if clock == following:  # a timed change, due as the episode starts
             phase += 1
             following = change_at[phase]
             (starts, start_cum, n_starts, cum, n_outcomes, next_states, rewards, reward_std,
              terminals) = _layer(model, phase)
         s = starts[sample_index(start_cum, n_starts, env)]
-        total += 1
-        a = _act(kind, _values(double, q1, q2, s, both), counts[s], valid[s], n_valid[s],
-                 param, c, total, scratch, agent)
-        if track:
-            counts[s, a] += 1
+        ring_pos[0] = 0
+        ring_pos[1] = 0
+        a = act(ctx, s)
         g = 0.0
         t = 0
-        head = 0
-        pending = 0
+        term = False
         while True:
             if clock == following:  # a timed change: the new layer from this step on
                 phase += 1
@@ -268,102 +324,18 @@ def _run_one(run: int, model: Any, settings: Any, tables: Any, work: Any, out: A
             t += 1
             g += r
             trunc = t == limit
-            a2 = -1
-            if algorithm == Q_LEARNING:
-                if term:
-                    _apply(q1, updates, counting, adaptive, alpha, s, a, td_target(r, 0.0, 0.0))
-                else:
-                    # the max of the target (max_value) is argmax_ties' best; when
-                    # the update left Q(s', ·) alone (s' != s), the next greedy choice can
-                    # reuse the same pass: the same numbers drawn, the same action
-                    best, ties, choice = argmax_ties(q1[s2], valid[s2], n_valid[s2])
-                    _apply(q1, updates, counting, adaptive, alpha, s, a,
-                           td_target(r, gamma, best))
-                    if kind == EPSILON_GREEDY and s2 != s and not trunc:
-                        total += 1
-                        a2 = epsilon_greedy_known(q1[s2], valid[s2], n_valid[s2], param, best,
-                                                  ties, choice, agent)
-                        if track:
-                            counts[s2, a2] += 1
-            elif algorithm == SARSA:
-                if term:
-                    _apply(q1, updates, counting, adaptive, alpha, s, a, td_target(r, 0.0, 0.0))
-                else:
-                    total += 1
-                    a2 = _act(kind, q1[s2], counts[s2], valid[s2], n_valid[s2], param, c, total,
-                              scratch, agent)
-                    if track:
-                        counts[s2, a2] += 1
-                    _apply(q1, updates, counting, adaptive, alpha, s, a,
-                           td_target(r, gamma, q1[s2, a2]))
-            elif algorithm == EXPECTED_SARSA:
-                if term:
-                    target = td_target(r, 0.0, 0.0)
-                else:
-                    if kind == EPSILON_GREEDY:
-                        value = epsilon_greedy_expectation(q1[s2], valid[s2], n_valid[s2], param)
-                    else:
-                        _policy(kind, q1[s2], counts[s2], valid[s2], n_valid[s2], param, c,
-                                total + 1, scratch)
-                        value = expectation(q1[s2], scratch, valid[s2], n_valid[s2])
-                    target = td_target(r, gamma, value)
-                _apply(q1, updates, counting, adaptive, alpha, s, a, target)
-            elif algorithm == DOUBLE_Q:
-                if double_q_pick(agent):
-                    upd, ev = q1, q2
-                else:
-                    upd, ev = q2, q1
-                if term:
-                    target = td_target(r, 0.0, 0.0)
-                else:
-                    _best, value = double_q_bootstrap(upd[s2], ev[s2], valid[s2], n_valid[s2],
-                                                      agent)
-                    target = td_target(r, gamma, value)
-                _apply(upd, updates, counting, adaptive, alpha, s, a, target)
-            else:  # n-step SARSA
-                slot = (head + pending) % ring
-                ring_s[slot] = s
-                ring_a[slot] = a
-                ring_r[slot] = r
-                pending += 1
-                if not term:
-                    total += 1
-                    a2 = _act(kind, q1[s2], counts[s2], valid[s2], n_valid[s2], param, c, total,
-                              scratch, agent)
-                    if track:
-                        counts[s2, a2] += 1
-                while pending > 0 and (pending == n or term or trunc):
-                    ret, discount = n_step_return(ring_r, head, pending, gamma)
-                    if term:
-                        target = td_target(ret, 0.0, 0.0)
-                    else:
-                        target = td_target(ret, discount, q1[s2, a2])
-                    _apply(q1, updates, counting, adaptive, alpha, ring_s[head], ring_a[head],
-                           target)
-                    head = (head + 1) % ring
-                    pending -= 1
-                    if not (term or trunc):
-                        break
-            if term or trunc:
-                s = s2
-                break
-            if (t & 1023) == 0 and stop[0]:  # asked to stop (Ctrl-C), even mid-episode
-                stopped = True
-                break
-            if a2 < 0:
-                total += 1
-                a2 = _act(kind, _values(double, q1, q2, s2, both), counts[s2], valid[s2],
-                          n_valid[s2], param, c, total, scratch, agent)
-                if track:
-                    counts[s2, a2] += 1
+            if (t & 1023) == 0 and not term and stop[0]:  # asked to stop (Ctrl-C), even
+                trunc = stopped = True  # mid-episode: it ends here, as a time limit ends it
+            a = STEP(ctx, s, a, r, s2, term, trunc)
             s = s2
-            a = a2
-        if stopped:
-            break
+            if a < 0:
+                break
         returns[episode] = g
         lengths[episode] = t
         successes[episode] = term and goal[s]
-    totals[run] = total
+        if stopped:
+            break
+    totals[run] = regs[0]
     # the greedy policy's return after training
     acc = 0.0
     for _ in range(0 if stopped else settings.eval_episodes):
@@ -394,6 +366,20 @@ def _run_batch(model: Any, settings: Any, tables: Any, work: Any, out: Any,
 def _make_kernel(algorithm: int, kind: int) -> Any:
     namespace = dict(globals())
     namespace["ALGORITHM"], namespace["KIND"] = algorithm, kind
+    # the steps' primitives as defined above, for one run's arrays; then every step (and
+    # the steps' constants) in the same namespace, calling those
+    for name in steps.PRIMITIVES:
+        template = globals()[name]
+        namespace[name] = njit(inline="always")(
+            types.FunctionType(template.__code__, namespace, name))
+    for name, value in vars(steps).items():
+        if isinstance(value, int) and name.isupper():
+            namespace[name] = value
+        elif isinstance(value, types.FunctionType) and value.__module__ == steps.__name__ \
+                and name not in steps.PRIMITIVES:
+            namespace[name] = njit(inline="always")(
+                types.FunctionType(value.__code__, namespace, name))
+    namespace["STEP"] = namespace[steps.STEPS[algorithm].__name__]
     one = types.FunctionType(_run_one.__code__, namespace, "_run_one")
     namespace["_run_one"] = njit(error_model="numpy")(one)
     # numba's disk cache names a function's entries by its qualified name: one per pair

@@ -1,8 +1,9 @@
 """What every tabular TD agent shares: tables, step sizes, exploration, the episode protocol.
 
-An algorithm file (``qlearning.py``, ``sarsa.py`` ...) supplies only its update rule, as a
-``_step`` method that reads like the book's formula; acting, step sizes, schedules, masks
-and the record of each update live here.
+An algorithm file (``qlearning.py``, ``sarsa.py`` ...) names its step, a function of
+:mod:`agents.steps` (the same function the batch engine compiles), and the chapter's call
+forms; acting, step sizes, schedules, masks and the record of each update live here, and
+are what the step's primitives ask of the agent.
 
 The episode protocol drives any agent one step at a time::
 
@@ -19,7 +20,7 @@ Truncation by a time limit bootstraps from the next state; termination does not.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import ClassVar
 
@@ -92,6 +93,8 @@ class TDAgent:
     name: ClassVar[str] = ""
     #: the label the app shows
     label: ClassVar[str] = ""
+    #: the algorithm's step (a function of agents.steps, run with the agent as its ctx)
+    rule: ClassVar[Callable[..., int]]
 
     def __init__(
         self,
@@ -126,9 +129,12 @@ class TDAgent:
         self.schedule = schedule
         self._stream = RandomStream(seed)
         self._all_actions = list(range(self.n_actions))
+        #: the valid actions where the step under way leads (steps.valid asks for them)
+        self._next_valid: Sequence[int] = self._all_actions
         #: whether step() keeps UpdateRecords (train() switches this off for speed)
         self.record_updates = True
         self.last_updates: list[UpdateRecord] = []
+        self._last_error = 0.0
         self.reset()
 
     @property
@@ -165,6 +171,8 @@ class TDAgent:
 
     def _init_tables(self, init_value: float) -> None:
         self.Q = np.full((self.n_states, self.n_actions), float(init_value))
+        #: the tables by the steps' numbers (steps.ONLY, FIRST, SECOND)
+        self._tables: tuple[np.ndarray, ...] = (self.Q, self.Q, self.Q)
 
     def _values(self, state: int) -> list[float]:
         """The values the behaviour policy acts on in ``state``."""
@@ -245,8 +253,15 @@ class TDAgent:
         return np.asarray(probs)
 
     # -- the update -------------------------------------------------------------------
-    def _max_value(self, table: np.ndarray, state: int, valid: Sequence[int]) -> float:
-        return rules.max_value(table[state].tolist(), valid, len(valid))
+    def _expected(self, state: int, valid: Sequence[int]) -> float:
+        """sum_a pi(a|state) Q(state, a) under the behaviour policy as it would act next."""
+        strategy = self.exploration
+        values = self._values(state)
+        if isinstance(strategy, EpsilonGreedy):  # one pass, no probabilities filled in
+            return rules.epsilon_greedy_expectation(values, valid, len(valid), strategy.epsilon)
+        counts = self.action_counts[state].tolist() if strategy.uses_counts else None
+        probs = strategy.policy(values, valid, counts, self.total_steps + 1)
+        return rules.expectation(values, probs, valid, len(valid))
 
     def _apply(
         self,
@@ -270,7 +285,7 @@ class TDAgent:
         n = self.visit_counts.item(state, action)
         alpha = rules.step_size(self._alpha, self._adaptive, n)
         target = rules.td_target(reward, discount, bootstrap)
-        td_error = target - old
+        td_error = self._last_error = target - old
         new = rules.td_update(old, target, alpha)
         table[state, action] = new
         self.visit_counts[state, action] = n + 1
@@ -314,17 +329,18 @@ class TDAgent:
         self, reward: float, next_state: int, terminated: bool, truncated: bool,
         valid: Sequence[int],
     ) -> int | None:
-        raise NotImplementedError
-
-    def _continue(self, next_state: int, action: int | None, over: bool, valid: Sequence[int]) -> int | None:
-        """Move on to ``next_state``: end the episode, or choose (or keep) the next action."""
+        """The algorithm's step (:attr:`rule`) on the transition from the pair under way;
+        the next action, or None once the episode is over."""
+        self._next_valid = valid
+        action = type(self).rule(self, self._state, self._action, reward, next_state,
+                                 terminated, truncated)
         self._t += 1
-        if over:
+        if action < 0:
             self._end_episode()
             return None
         self._state = next_state
-        self._action = self._select(next_state, valid) if action is None else action
-        return self._action
+        self._action = action
+        return action
 
     def _end_episode(self) -> None:
         self.episodes_done += 1

@@ -178,13 +178,16 @@ class Work(NamedTuple):
     ring_s: np.ndarray  # (R, n) n-step SARSA's pending states
     ring_a: np.ndarray  # (R, n) ... actions
     ring_r: np.ndarray  # (R, n) ... rewards
+    ring_pos: np.ndarray  # (R, 2) int64 ... where the oldest sits, how many are pending
+    regs: np.ndarray  # (R, 1) int64 the actions chosen so far, as the run goes
 
     @classmethod
     def of(cls, runs: int, n_actions: int, n: int) -> Work:
         ring = max(n, 1)
         return cls(np.zeros((runs, n_actions)), np.zeros((runs, n_actions)),
                    np.zeros((runs, ring), dtype=np.int64), np.zeros((runs, ring), dtype=np.int64),
-                   np.zeros((runs, ring)))
+                   np.zeros((runs, ring)), np.zeros((runs, 2), dtype=np.int64),
+                   np.zeros((runs, 1), dtype=np.int64))
 
     def chunk(self, lo: int, hi: int) -> Work:
         return Work(*(x[lo:hi] for x in self))

@@ -4,7 +4,8 @@ G = R_{t+1} + gamma R_{t+2} + ... + gamma^{n-1} R_{t+n} + gamma^n Q(S_{t+n}, A_{
 Q(S_t,A_t) <- Q(S_t,A_t) + alpha [G - Q(S_t,A_t)]
 
 Updates lag n steps behind; the pending ones are flushed when the episode ends (without a
-bootstrap on termination, with one on truncation).
+bootstrap on termination, with one on truncation). The step is
+:func:`agents.steps.n_step_sarsa`, run here and compiled into the batch engine.
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from agents import rules
+from agents import steps
 from agents.base import Alpha, TDAgent
 from agents.exploration import ExplorationStrategy
 from agents.rng import SeedLike
@@ -26,6 +27,7 @@ class NStepSARSAAgent(TDAgent):
 
     name = "n-step-sarsa"
     label = "n-step SARSA"
+    rule = staticmethod(steps.n_step_sarsa)
 
     def __init__(
         self,
@@ -48,8 +50,7 @@ class NStepSARSAAgent(TDAgent):
         self._ring_s = [0] * self.n
         self._ring_a = [0] * self.n
         self._ring_r = [0.0] * self.n
-        self._head = 0
-        self._count = 0
+        self._ring_pos = [0, 0]  # where the oldest sits, how many are pending
         super().__init__(
             n_states, n_actions, alpha, gamma, epsilon, epsilon_decay, epsilon_min,
             exploration=exploration, schedule=schedule, init_value=init_value, seed=seed,
@@ -57,16 +58,16 @@ class NStepSARSAAgent(TDAgent):
 
     def reset(self) -> None:
         super().reset()
-        self._head = self._count = 0
+        self._ring_pos = [0, 0]
 
     def _begin(self, state: int, valid: Sequence[int]) -> int:
-        self._head = self._count = 0
+        self._ring_pos = [0, 0]
         return super()._begin(state, valid)
 
     def progress(self) -> dict[str, object]:
         out = super().progress()
         out["ring"] = {"s": list(self._ring_s), "a": list(self._ring_a), "r": list(self._ring_r),
-                       "head": self._head, "count": self._count}
+                       "head": self._ring_pos[0], "count": self._ring_pos[1]}
         return out
 
     def restore(self, tables: dict[str, np.ndarray], progress: dict[str, object]) -> None:
@@ -83,43 +84,7 @@ class NStepSARSAAgent(TDAgent):
                 and 0 <= count <= self.n):
             raise ValueError(f"bad n-step progress: a ring of {self.n} slots expected")
         self._ring_s, self._ring_a, self._ring_r = s, a, r
-        self._head, self._count = head, count
-
-    def _push(self, state: int, action: int, reward: float) -> None:
-        slot = (self._head + self._count) % self.n
-        self._ring_s[slot], self._ring_a[slot], self._ring_r[slot] = state, action, reward
-        self._count += 1
-
-    def _update_oldest(self, next_state: int | None, next_action: int | None) -> None:
-        """Update the oldest pending pair from the rewards after it (and Q(S', A') if given)."""
-        head, steps = self._head, self._count
-        s, a = self._ring_s[head], self._ring_a[head]
-        g, discount = rules.n_step_return(self._ring_r, head, steps, self.gamma)
-        if next_state is None or next_action is None:
-            self._apply(self.Q, s, a, g, kind="terminal", steps=steps)
-        else:
-            value = self.Q.item(next_state, next_action)
-            self._apply(self.Q, s, a, g, kind="sample", discount=discount, bootstrap=value,
-                        next_state=next_state, next_action=next_action, steps=steps)
-        self._head = (head + 1) % self.n
-        self._count -= 1
-
-    def _step(
-        self, reward: float, next_state: int, terminated: bool, truncated: bool,
-        valid: Sequence[int],
-    ) -> int | None:
-        self._push(self._state, self._action, reward)
-        if terminated:
-            while self._count:
-                self._update_oldest(None, None)
-            return self._continue(next_state, None, True, valid)
-        next_action = self._select(next_state, valid)
-        if self._count == self.n:
-            self._update_oldest(next_state, next_action)
-        if truncated:
-            while self._count:
-                self._update_oldest(next_state, next_action)
-        return self._continue(next_state, next_action, truncated, valid)
+        self._ring_pos = [head, count]
 
     def update(
         self,
@@ -131,9 +96,8 @@ class NStepSARSAAgent(TDAgent):
         done: bool,
     ) -> None:
         """SARSA's call form, fed transition by transition within an episode."""
-        self._push(state, action, float(reward))
-        if done or next_action is None:
-            while self._count:
-                self._update_oldest(None, None)
-        elif self._count == self.n:
-            self._update_oldest(next_state, next_action)
+        self._next_valid = self._all_actions
+        over = bool(done) or next_action is None
+        steps.n_step_push(self, int(state), int(action), float(reward))
+        steps.n_step_flush(self, int(next_state), -1 if next_action is None else int(next_action),
+                           over, False)

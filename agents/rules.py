@@ -1,10 +1,10 @@
 """Every update rule, exploration strategy and env draw, once.
 
-These are the only definitions: the reference agents (``qlearning.py`` ...,
-``exploration.py``, ``training.py``) call them as plain Python on lists, and the batch
-engine (``_kernels.py``) compiles these same functions with numba and inlines them into
-its loop, on arrays. So the two cannot drift: for one seed they give the same numbers
-(``tests/test_batch.py`` checks bit-for-bit agreement).
+These are the only definitions: the reference agents (``steps.py``, ``exploration.py``,
+``training.py``) call them as plain Python on lists, and the batch engine (``_kernels.py``)
+compiles these same functions with numba and inlines them into its loop, on arrays. So the
+two cannot drift: for one seed they give the same numbers (``tests/test_batch.py`` checks
+bit-for-bit agreement).
 
 To be both, a function here uses only what numba compiles and what Python lists and numpy
 arrays share: scalars, ``math``, indexing, ``range`` loops, tuples, calls to the other

@@ -2,12 +2,13 @@
 
 Q(S,A) <- Q(S,A) + alpha [R + gamma Q(S',A') - Q(S,A)], with A' chosen by the same policy
 before the update is made.
+
+The step is :func:`agents.steps.sarsa`, run here and compiled into the batch engine.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-
+from agents import steps
 from agents.base import TDAgent
 
 
@@ -16,20 +17,7 @@ class SARSAAgent(TDAgent):
 
     name = "sarsa"
     label = "SARSA"
-
-    def _step(
-        self, reward: float, next_state: int, terminated: bool, truncated: bool,
-        valid: Sequence[int],
-    ) -> int | None:
-        s, a = self._state, self._action
-        if terminated:
-            self._apply(self.Q, s, a, reward, kind="terminal")
-            return self._continue(next_state, None, True, valid)
-        next_action = self._select(next_state, valid)
-        value = self.Q.item(next_state, next_action)
-        self._apply(self.Q, s, a, reward, kind="sample", discount=self.gamma, bootstrap=value,
-                    next_state=next_state, next_action=next_action)
-        return self._continue(next_state, next_action, truncated, valid)
+    rule = staticmethod(steps.sarsa)
 
     def update(
         self,
@@ -41,8 +29,7 @@ class SARSAAgent(TDAgent):
         done: bool,
     ) -> float:
         """The chapter's update from (S, A, R, S', A'); returns the TD error."""
-        if done or next_action is None:
-            return self._apply(self.Q, state, action, reward, kind="terminal")
-        value = self.Q.item(next_state, next_action)
-        return self._apply(self.Q, state, action, reward, kind="sample", discount=self.gamma,
-                           bootstrap=value, next_state=next_state, next_action=next_action)
+        over = bool(done) or next_action is None
+        steps.sarsa_update(self, int(state), int(action), float(reward), int(next_state),
+                           -1 if next_action is None else int(next_action), over)
+        return self._last_error

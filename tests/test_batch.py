@@ -108,15 +108,17 @@ def test_run_zero_is_the_seed_itself() -> None:
 def test_the_kernel_cache_is_the_users_and_follows_the_code(tmp_path: Path,
                                                             monkeypatch: pytest.MonkeyPatch) -> None:
     # numba's own cache watches _kernels.py only, and sits beside the installed source: the
-    # kernels live in the user's cache folder under a digest of rules.py and _kernels.py
-    from agents import _kernel_cache, _kernels, rules
+    # kernels live in the user's cache folder under a digest of rules.py, steps.py and
+    # _kernels.py (the three files compiled into them)
+    from agents import _kernel_cache, _kernels, rules, steps
 
-    rules_text = Path(rules.__file__).read_bytes()
-    kernels_text = Path(_kernels.__file__).read_bytes()
-    assert _kernel_cache.DIGEST == _kernel_cache.code_digest((rules_text, kernels_text))
-    assert _kernel_cache.code_digest((rules_text + b"# edited", kernels_text)) != \
+    texts = tuple(Path(module.__file__).read_bytes() for module in (rules, steps, _kernels))
+    assert _kernel_cache.DIGEST == _kernel_cache.code_digest(texts)
+    for i in range(3):  # an edit to any of them is a new digest
+        edited = tuple(text + b"# edited" if j == i else text for j, text in enumerate(texts))
+        assert _kernel_cache.code_digest(edited) != _kernel_cache.DIGEST
+    assert _kernel_cache.code_digest((texts[0] + texts[1], b"", texts[2])) != \
         _kernel_cache.DIGEST
-    assert _kernel_cache.code_digest((rules_text + kernels_text, b"")) != _kernel_cache.DIGEST
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
     locator = _kernel_cache.TabrlCacheLocator.from_function(_kernels._run_batch,
                                                             _kernels.__file__)
@@ -277,3 +279,26 @@ def test_the_kernels_greedy_evaluation_is_pythons(tmp_path: Path, env_name: str,
         assert result.greedy_return == batch.greedy_returns[0], (run, result.greedy_return)
         if env_name.startswith("map:"):  # it loops: every step costs 1, to the cap
             assert result.greedy_return == -5_000.0
+
+
+def test_each_algorithm_is_one_step_function_run_by_the_agent_and_the_kernel() -> None:
+    # the agents run their step from agents.steps; the engine compiles the same function
+    # (by its code), binding each primitive a step may call to a twin with the same
+    # parameters, and its loop names no algorithm
+    import inspect
+
+    from agents import _kernels, codes, steps
+
+    engine = {agents.QLearningAgent: codes.Q_LEARNING, agents.SARSAAgent: codes.SARSA,
+              agents.ExpectedSARSAAgent: codes.EXPECTED_SARSA,
+              agents.DoubleQLearningAgent: codes.DOUBLE_Q,
+              agents.NStepSARSAAgent: codes.N_STEP_SARSA}
+    for cls, code in engine.items():
+        assert cls.rule is steps.STEPS[code]
+    for name in steps.PRIMITIVES:
+        ours, twin = getattr(steps, name), getattr(_kernels, name)
+        assert list(inspect.signature(ours).parameters) == \
+            list(inspect.signature(twin).parameters), name
+    loop = inspect.getsource(_kernels._run_one)
+    for name in ("Q_LEARNING", "SARSA", "EXPECTED", "N_STEP", "td_update", "n_step_return"):
+        assert name not in loop, name
