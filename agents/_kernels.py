@@ -186,8 +186,10 @@ Run = namedtuple("Run", ["q1", "q2", "updates", "counts", "valid", "n_valid", "r
 
 
 def act(ctx: Any, s: int) -> int:
-    total = ctx.regs[0] + 1
-    ctx.regs[0] = total
+    total = 0
+    if KIND == UCB:  # UCB's t, counted as it goes (the others are counted per episode)
+        total = ctx.regs[0] + 1
+        ctx.regs[0] = total
     a = _act(KIND, _values(ALGORITHM == DOUBLE_Q, ctx.q1, ctx.q2, s, ctx.both), ctx.counts[s],
              ctx.valid[s], ctx.n_valid[s], ctx.param, ctx.c, total, ctx.scratch, ctx.rng)
     if ctx.track:
@@ -197,7 +199,6 @@ def act(ctx: Any, s: int) -> int:
 
 def act_known(ctx: Any, s: int, fresh: bool, best: float, ties: int, choice: int) -> int:
     if KIND == EPSILON_GREEDY and fresh:
-        ctx.regs[0] += 1
         a = epsilon_greedy_known(ctx.q1[s], ctx.valid[s], ctx.n_valid[s], ctx.param, best,
                                  ties, choice, ctx.rng)
         if ctx.track:
@@ -284,7 +285,8 @@ def _run_one(run: int, model: Any, settings: Any, tables: Any, work: Any, out: A
     # inside a function inlined into a parallel loop is lost: numba 0.68, found here)
     totals = unowned(tables.totals)
     regs = unowned(work.regs[run])
-    regs[0] = totals[run]  # actions chosen so far (UCB's t), counted by act()
+    regs[0] = totals[run]  # actions chosen so far: UCB's t, counted by act()
+    chosen = 0  # ... or the actions chosen here, counted per episode: one per step
     returns = unowned(out.returns[run])
     lengths = unowned(out.lengths[run])
     successes = unowned(out.successes[run])
@@ -332,10 +334,11 @@ def _run_one(run: int, model: Any, settings: Any, tables: Any, work: Any, out: A
                 break
         returns[episode] = g
         lengths[episode] = t
+        chosen += t  # the first action and one after every step but the last
         successes[episode] = term and goal[s]
         if stopped:
             break
-    totals[run] = regs[0]
+    totals[run] = regs[0] if KIND == UCB else totals[run] + chosen
     # the greedy policy's return after training
     acc = 0.0
     for _ in range(0 if stopped else settings.eval_episodes):
