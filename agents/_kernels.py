@@ -106,6 +106,7 @@ ucb_policy = _r["ucb_policy"]
 expectation = _r["expectation"]
 epsilon_greedy_expectation = _r["epsilon_greedy_expectation"]
 step_size = _r["step_size"]
+max_value = _r["max_value"]
 td_update = _r["td_update"]
 td_target = _r["td_target"]
 double_q_pick = _r["double_q_pick"]
@@ -133,6 +134,14 @@ def _policy(kind: int, values: np.ndarray, counts: np.ndarray, valid: np.ndarray
         boltzmann_policy(values, valid, n_valid, param, out)
     else:
         ucb_policy(values, counts, valid, n_valid, total, c, out)
+
+
+@njit(inline="always")
+def _row_sum(row: np.ndarray) -> int:
+    total = 0
+    for a in range(row.shape[0]):
+        total += row[a]
+    return total
 
 
 @njit(inline="always")
@@ -291,6 +300,13 @@ def _run_one(run: int, model: Any, settings: Any, tables: Any, work: Any, out: A
     lengths = unowned(out.lengths[run])
     successes = unowned(out.successes[run])
     greedy_returns = unowned(out.greedy)
+    # a probed state (the measures action-share and value), per episode
+    probe = settings.probe_state
+    probe_action = settings.probe_action
+    visits = unowned(out.visits[run])
+    hits = unowned(out.hits[run])
+    probe_values = unowned(out.values[run])
+    counts = unowned(tables.counts[run])
     stopped = False  # (no early return: numba inlines this body into a parallel loop)
     for episode in range(params.shape[0]):
         if stop[0]:
@@ -310,6 +326,11 @@ def _run_one(run: int, model: Any, settings: Any, tables: Any, work: Any, out: A
         s = starts[sample_index(start_cum, n_starts, env)]
         ring_pos[0] = 0
         ring_pos[1] = 0
+        seen = 0
+        taken = 0
+        if probe >= 0:  # (the action counts are kept when probing: the visits are theirs)
+            seen = -_row_sum(counts[probe])
+            taken = -counts[probe, probe_action]
         a = act(ctx, s)
         g = 0.0
         t = 0
@@ -335,25 +356,47 @@ def _run_one(run: int, model: Any, settings: Any, tables: Any, work: Any, out: A
         returns[episode] = g
         lengths[episode] = t
         chosen += t  # the first action and one after every step but the last
+        if probe >= 0:
+            visits[episode] = seen + _row_sum(counts[probe])
+            hits[episode] = taken + counts[probe, probe_action]
+            best = max_value(_values(double, q1, q2, probe, both), valid[probe], n_valid[probe])
+            probe_values[episode] = 0.5 * best if double else best
         successes[episode] = term and goal[s]
         if stopped:
             break
     totals[run] = regs[0] if KIND == UCB else totals[run] + chosen
     # the greedy policy's return after training
     acc = 0.0
+    reached = 0
+    reached_steps = 0
+    loops = 0
     for _ in range(0 if stopped else settings.eval_episodes):
         s = starts[sample_index(start_cum, n_starts, env)]
         g = 0.0
+        steps_taken = 0
+        term = False
         for _t in range(settings.eval_limit):
             a = greedy(_values(double, q1, q2, s, both), valid[s], n_valid[s], agent)
             s2, r, term = _outcome(cum, n_outcomes, next_states, rewards, noisy, reward_std,
                                    terminals, s, a, env)
             g += r
+            steps_taken += 1
+            s = s2
             if term:
                 break
-            s = s2
         acc += g
+        if not term:
+            loops += 1
+        elif goal[s]:
+            reached += 1
+            reached_steps += steps_taken
     greedy_returns[run] = acc / max(settings.eval_episodes, 1)
+    greedy_reached = unowned(out.greedy_reached)
+    greedy_steps = unowned(out.greedy_steps)
+    greedy_loops = unowned(out.greedy_loops)
+    greedy_reached[run] = reached
+    greedy_steps[run] = reached_steps
+    greedy_loops[run] = loops
 
 
 def _run_batch(model: Any, settings: Any, tables: Any, work: Any, out: Any,

@@ -16,6 +16,7 @@ number of threads or the chunking.
 
 from __future__ import annotations
 
+import dataclasses
 import threading
 import time
 from collections.abc import Callable, Sequence
@@ -47,6 +48,34 @@ _EXPLORATION: dict[type, int] = {EpsilonGreedy: codes.EPSILON_GREEDY,
 
 
 @dataclass(frozen=True)
+class Probe:
+    """One state watched through every episode (``run_batch(..., probe=(s, a))``)."""
+
+    state: int
+    action: int
+    visits: np.ndarray
+    """(R, E) int64: the actions taken in ``state`` during each episode"""
+    hits: np.ndarray
+    """(R, E) int64: how many of them were ``action``"""
+    values: np.ndarray
+    """(R, E) max over the valid actions of Q(state, ·) at each episode's end (Double Q:
+    of the mean of its two tables)"""
+
+
+@dataclass(frozen=True)
+class Greedy:
+    """The greedy episodes after training, per run (``eval_episodes`` of them each)."""
+
+    episodes: int
+    reached: np.ndarray
+    """(R,) int64: episodes that ended in a goal state"""
+    reached_steps: np.ndarray
+    """(R,) int64: the steps those took, summed"""
+    loops: np.ndarray
+    """(R,) int64: episodes that never ended (the evaluation's step cap)"""
+
+
+@dataclass(frozen=True)
 class BatchResult:
     """Per run and episode: returns, lengths and whether the episode reached a goal."""
 
@@ -64,6 +93,11 @@ class BatchResult:
     """seconds in the compiled loops"""
     tables: dict[str, np.ndarray] | None = None
     """(R, S, A) each final table by name (Q, or Q1 and Q2), when ``q`` was asked for"""
+    probe: Probe | None = None
+    """with ``probe``: per run and episode, the probed state's visits, the probed action's
+    share of them, and max_a Q(state, a) at the episode's end"""
+    greedy: Greedy | None = None
+    """how the greedy evaluation after training went, per run"""
 
     @property
     def updates(self) -> int:
@@ -153,6 +187,8 @@ class Settings(NamedTuple):
     eval_episodes: int
     eval_limit: int
     clock: int  # the env's steps so far, on which a map's timed changes come
+    probe_state: int  # the state watched each episode (-1: none)
+    probe_action: int
 
 
 class Tables(NamedTuple):
@@ -198,6 +234,21 @@ class Outputs(NamedTuple):
     lengths: np.ndarray  # (R, E) int64
     successes: np.ndarray  # (R, E) bool
     greedy: np.ndarray  # (R,)
+    greedy_reached: np.ndarray  # (R,) int64
+    greedy_steps: np.ndarray  # (R,) int64
+    greedy_loops: np.ndarray  # (R,) int64
+    visits: np.ndarray  # (R, E) int64 when probing, else (R, 1)
+    hits: np.ndarray  # (R, E) int64 when probing, else (R, 1)
+    values: np.ndarray  # (R, E) when probing, else (R, 1)
+
+    @classmethod
+    def of(cls, runs: int, episodes: int, probing: bool) -> Outputs:
+        probed = episodes if probing else 1
+        return cls(np.zeros((runs, episodes)), np.zeros((runs, episodes), dtype=np.int64),
+                   np.zeros((runs, episodes), dtype=bool), np.zeros(runs),
+                   np.zeros(runs, dtype=np.int64), np.zeros(runs, dtype=np.int64),
+                   np.zeros(runs, dtype=np.int64), np.zeros((runs, probed), dtype=np.int64),
+                   np.zeros((runs, probed), dtype=np.int64), np.zeros((runs, probed)))
 
     def chunk(self, lo: int, hi: int) -> Outputs:
         return Outputs(*(x[lo:hi] for x in self))
@@ -224,11 +275,11 @@ def run_streams(seed: int | Sequence[int], runs: int,
 
 
 def _fresh_tables(template: TDAgent, runs: int, n_states: int, n_actions: int,
-                  seed: int | Sequence[int]) -> Tables:
+                  seed: int | Sequence[int], probing: bool = False) -> Tables:
     double = isinstance(template, DoubleQLearningAgent)
     q1 = np.full((runs, n_states, n_actions), float(template.init_value))
     adaptive = template.alpha == "adaptive"
-    ucb = isinstance(template.exploration, UCBExploration)
+    ucb = isinstance(template.exploration, UCBExploration) or probing  # (counts kept)
     agent_rng, env_rng = run_streams(seed, runs)
     return Tables(
         q1, q1.copy() if double else np.zeros((runs, 1, 1)),
@@ -253,6 +304,7 @@ def run_batch(
     chunk_runs: int | None = None,
     progress: Callable[[int], None] | None = None,
     clock: int | None = None,
+    probe: tuple[int, int] | None = None,
     **params: Any,
 ) -> BatchResult:
     """Run ``runs`` independent copies of ``agent`` for ``episodes`` episodes each.
@@ -264,21 +316,29 @@ def run_batch(
     terminations count as successes. ``progress`` is called with the number of runs
     finished after each chunk of ``chunk_runs`` runs. ``clock``: the env's steps so far,
     for a map's timed changes (default: the model's ``steps_taken``, 0 for a fresh env).
+    ``probe=(state, action)`` watches that state through every episode (``result.probe``:
+    its visits, the action's share of them, its value); the numbers learned are the same.
     """
     runs = check_int("runs", runs, 1)
     model = _model_of(env_or_model)
     template = _template(agent, model.n_states, model.n_actions, params)
-    tables = _fresh_tables(template, runs, model.n_states, model.n_actions, seed)
+    if probe is not None:
+        state, action = check_int("probe state", probe[0], 0), check_int("probe action", probe[1], 0)
+        if state >= model.n_states or action >= model.n_actions:
+            raise ValueError(f"probe {probe}: the env has {model.n_states} states and "
+                             f"{model.n_actions} actions")
+        probe = (state, action)
+    tables = _fresh_tables(template, runs, model.n_states, model.n_actions, seed,
+                           probing=probe is not None)
     result = _run(model, template, tables, episodes=episodes, first_episode=0,
                   max_steps=max_steps, use_action_mask=use_action_mask, goal_states=goal_states,
                   eval_episodes=eval_episodes, write_back=False, chunk_runs=chunk_runs,
-                  progress=progress, clock=clock)
+                  progress=progress, clock=clock, probe=probe)
     if return_q:
         double = isinstance(template, DoubleQLearningAgent)
         q = (tables.q1 + tables.q2) / 2.0 if double else tables.q1
         named = {"Q1": tables.q1, "Q2": tables.q2} if double else {"Q": tables.q1}
-        result = BatchResult(result.returns, result.lengths, result.successes,
-                             result.greedy_returns, q, result.elapsed, named)
+        result = dataclasses.replace(result, q=q, tables=named)
     return result
 
 
@@ -446,6 +506,7 @@ def _run(
     max_steps: int | None, use_action_mask: bool, goal_states: np.ndarray | None,
     eval_episodes: int | None, write_back: bool, chunk_runs: int | None = None,
     progress: Callable[[int], None] | None = None, clock: int | None = None,
+    probe: tuple[int, int] | None = None,
 ) -> BatchResult:
     episodes = check_int("episodes", episodes, 1)
     if max_steps is not None:
@@ -476,13 +537,15 @@ def _run(
         n=int(getattr(template, "n", 1)), c=float(getattr(template.exploration, "c", 0.0)),
         limit=int(limit),
         params=np.array([schedule.value(first_episode + t) for t in range(episodes)], dtype=float),
-        counting=template.alpha == "adaptive" or write_back, track_counts=write_back,
+        counting=template.alpha == "adaptive" or write_back,
+        track_counts=write_back or probe is not None,
         eval_episodes=int(eval_episodes), eval_limit=int(limit if limit > 0 else GREEDY_LIMIT),
         clock=int(getattr(model, "steps_taken", 0) if clock is None else clock),
+        probe_state=-1 if probe is None else int(probe[0]),
+        probe_action=0 if probe is None else int(probe[1]),
     )
     runs = tables.q1.shape[0]
-    out = Outputs(np.zeros((runs, episodes)), np.zeros((runs, episodes), dtype=np.int64),
-                  np.zeros((runs, episodes), dtype=bool), np.zeros(runs))
+    out = Outputs.of(runs, episodes, probe is not None)
     work = Work.of(runs, n_actions, settings.n)
     for group in (arrays, tables, work, out):
         for x in group:
@@ -499,7 +562,11 @@ def _run(
         elapsed += time.perf_counter() - started
         if progress is not None:
             progress(hi)
-    return BatchResult(out.returns, out.lengths, out.successes, out.greedy, None, elapsed)
+    probed = None if probe is None else Probe(probe[0], probe[1], out.visits, out.hits,
+                                              out.values)
+    greedy = Greedy(int(eval_episodes), out.greedy_reached, out.greedy_steps, out.greedy_loops)
+    return BatchResult(out.returns, out.lengths, out.successes, out.greedy, None, elapsed,
+                       probe=probed, greedy=greedy)
 
 
 def _interruptible(kernel: Any, *args: Any) -> None:
