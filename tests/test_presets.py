@@ -47,17 +47,32 @@ def test_cliff(capsys: pytest.CaptureFixture[str]) -> None:
     assert sarsa["mean_return_last_100"] > q["mean_return_last_100"] + 10
     assert -30 < sarsa["mean_return_last_100"] < -20 and -55 < q["mean_return_last_100"] < -45
     assert q["greedy_return"] == -13.0
+    # the greedy episode after training: Q-learning's walks the cliff's edge in 13 steps in
+    # every run
+    assert q["greedy"] == {"episodes": 100, "reached_goal": 100, "mean_steps_reaching": 13.0,
+                           "loops": 0}
 
 
 def test_frozenlake(capsys: pytest.CaptureFixture[str]) -> None:
     for row in _train(capsys, "frozenlake").values():
         assert row["success_rate_last_100"] >= 0.95 and row["greedy_return"] >= 0.95
+        assert row["metric"]["name"] == "success" and row["metric"]["mean"] >= 95.0
+        assert row["greedy"]["reached_goal"] == row["greedy"]["episodes"]
+        assert 6.0 <= row["greedy"]["mean_steps_reaching"] < 7.0  # the shortest path: 6
 
 
 def test_windy(capsys: pytest.CaptureFixture[str]) -> None:
     row = _train(capsys, "windy")["SARSA"]
     done_by_8000 = int((np.cumsum(row["lengths_mean"]) <= 8000).sum())
     assert 145 <= done_by_8000 <= 180
+    # the preset's measure is Example 6.5's: episodes completed against time steps
+    metric = row["metric"]
+    assert metric["name"] == "episodes" and metric["x"] == "time step"
+    steps, curve = np.array(metric["steps"]), np.array(metric["curve"])
+    assert steps[0] == 0 and curve[0] == 0 and (np.diff(curve) >= 0).all()
+    assert 7000 < steps[-1] <= 8500 and 140 <= curve[-1] <= 180
+    at_2000 = curve[np.searchsorted(steps, 2000)]
+    assert at_2000 < 15  # the first episodes take most of the first two thousand steps
     assert -19 < row["start_value"] < -15.5 and row["start_value_optimal"] == -15.0
 
 
@@ -73,11 +88,16 @@ def test_windy_moves(capsys: pytest.CaptureFixture[str]) -> None:
 
 def test_maxbias(capsys: pytest.CaptureFixture[str]) -> None:
     rows = _train(capsys, "maxbias")
-    # an episode is 2 steps when the agent went left from A, 1 when it went right
-    left = {label: _mean(row, "lengths_mean", slice(0, 50)) - 1 for label, row in rows.items()}
-    assert left["Q-learning"] > 0.7 and left["Double Q"] < 0.4
-    late = {label: _mean(row, "lengths_mean", slice(-100, None)) - 1 for label, row in rows.items()}
-    assert late["Double Q"] < 0.12 and late["Q-learning"] < 0.25
+    # the preset's measure is Figure 6.5's: % left actions from A
+    left = {label: _mean(row["metric"], "curve", slice(0, 50)) for label, row in rows.items()}
+    assert left["Q-learning"] > 70 and left["Double Q"] < 40
+    late = {label: _mean(row["metric"], "curve", slice(-100, None)) for label, row in rows.items()}
+    assert late["Double Q"] < 12 and late["Q-learning"] < 25
+    for row in rows.values():
+        # an episode is 2 steps when the agent went left from A, 1 when it went right
+        assert row["metric"]["label"] == "% left from A"
+        np.testing.assert_allclose(row["metric"]["curve"],
+                                   100 * (np.array(row["lengths_mean"]) - 1), atol=1e-9)
 
 
 def test_epsilon_schedules(capsys: pytest.CaptureFixture[str]) -> None:
@@ -93,6 +113,11 @@ def test_double_q(capsys: pytest.CaptureFixture[str]) -> None:
     assert q["start_value_optimal"] == double["start_value_optimal"] == 0.0
     assert q["start_value"] > 0.05
     assert abs(double["start_value"]) < q["start_value"] / 4
+    # the preset's measure: V(A) = max_a Q(A, a) after each episode, its last the above
+    for row in (q, double):
+        assert row["metric"]["label"] == "max Q(A, ·)"
+        assert row["metric"]["curve"][-1] == pytest.approx(row["start_value"], abs=1e-12)
+    assert _mean(q["metric"], "curve", slice(-100, None)) > 0.05
 
 
 def test_n_step(capsys: pytest.CaptureFixture[str]) -> None:

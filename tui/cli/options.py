@@ -121,7 +121,8 @@ def add_run_options(parser: argparse._ActionsContainer, keys: Sequence[str]) -> 
     for key in keys:
         setting = RUN_BY_KEY[key]
         default = f" (default {setting.default})" if setting.default is not None else ""
-        parser.add_argument(setting.flag, dest=setting.field, metavar="N",
+        parser.add_argument(setting.flag, dest=setting.field,
+                            metavar="NAME" if setting.kind == "text" else "N",
                             help=f"{setting.help.split(': ', 1)[-1]}{default}")
 
 

@@ -16,6 +16,7 @@ import numpy as np
 
 from tui.cli.options import PROG, Study
 from tui.lab.config import ResolvedAgent
+from tui.lab.measures import Z95, Measure, resolve
 from tui.lab.settings import AGENT_SETTINGS, FIELD_TO_KEY, format_value
 
 TRAIN = f"{PROG} train"
@@ -35,8 +36,6 @@ def strict_json(data: Any) -> str:
         return value
 
     return json.dumps(clean(data), allow_nan=False)
-Z95 = 1.959963984540054
-"""the normal distribution's two-sided 95% point"""
 
 
 def ci95(values: np.ndarray) -> tuple[float, float]:
@@ -56,6 +55,18 @@ class World:
     model: Any
     goal: np.ndarray | None
     optimal: dict[float, float | None]
+    layout: Any = None
+    """how the world is drawn and named (its states' and actions' names)"""
+
+    @property
+    def start(self) -> int:
+        """The most likely start state."""
+        return int(np.argmax(self.model.start))
+
+    def measure(self, text: str) -> Measure:
+        """The measure ``text`` names, on this world (MeasureError if it cannot be)."""
+        return resolve(text, self.layout, self.start, self.model.n_states,
+                       self.model.n_actions, has_goal=self.goal is not None)
 
 
 def make_world(agent: ResolvedAgent) -> World:
@@ -71,7 +82,7 @@ def make_world(agent: ResolvedAgent) -> World:
     if not model.exact:
         raise ValueError(f"the batch engine needs a full transition model: {model.note}")
     env_id = env.spec.id if env.spec is not None else agent.env
-    return World(env_id, model, envs.goal_states(env), {})
+    return World(env_id, model, envs.goal_states(env), {}, envs.layout(env))
 
 
 class Worlds:

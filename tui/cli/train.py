@@ -32,7 +32,6 @@ from tui.cli.options import (
 )
 from tui.cli.study import (
     TRAIN,
-    Z95,
     Progress,
     World,
     Worlds,
@@ -48,9 +47,10 @@ from tui.cli.study import (
 )
 from tui.lab.config import ResolvedAgent
 from tui.lab.files import new_path, replacing
+from tui.lab.measures import Z95, Measure, MeasureError, Runs, series, summary
 
 LAST = 100
-TRAIN_RUN_KEYS = ("episodes", "runs", "max-steps")
+TRAIN_RUN_KEYS = ("episodes", "runs", "max-steps", "metric")
 #: more varied settings than this share one "settings" column in the table
 MAX_SETTING_COLUMNS = 3
 
@@ -105,6 +105,12 @@ class Row:
     """episodes that ran into --max-steps (0 where the env's own time limit comes first)"""
     tables: dict[str, np.ndarray] | None = None
     """every run's final tables by name (R, S, A)"""
+    measure: Measure | None = None
+    """the measure reported (--metric), resolved on this row's world"""
+    probe: Any = None
+    """the engine's watch of the measure's state (agents.batch.Probe), where it has one"""
+    greedy_runs: Any = None
+    """how the greedy episodes after training went (agents.batch.Greedy)"""
 
     @property
     def agent(self) -> str:
@@ -130,6 +136,43 @@ class Row:
 
     def success_last(self) -> float | None:
         return float(self.successes[:, -LAST:].mean()) if self.has_goal else None
+
+    def measure_label(self) -> str:
+        return self.measure.label if self.measure is not None else "return per episode"
+
+    def runs_data(self) -> Runs:
+        """The per-run, per-episode results, as the measures read them."""
+        p = self.probe
+        return Runs(self.returns, self.lengths, self.successes,
+                    None if p is None else p.visits, None if p is None else p.hits,
+                    None if p is None else p.values)
+
+    def greedy_text(self) -> str:
+        """The greedy episodes after training: where the world has a goal, the mean length
+        of those that reach it and how many do ("13.0 · 20/20"), and how many loop to the
+        step cap ("loops in 3 of 20"); else the mean greedy return."""
+        g = self.greedy_runs
+        if g is None or not self.has_goal:
+            return _fmt(float(self.greedy.mean()))
+        total = int(g.reached.size * g.episodes)
+        reached, loops = int(g.reached.sum()), int(g.loops.sum())
+        parts = []
+        if reached:
+            parts.append(f"{g.reached_steps.sum() / reached:.1f} · {reached}/{total}")
+        if loops:
+            parts.append(f"loops in {loops} of {total}")
+        if not parts:
+            parts.append(f"0/{total} reach")
+        return " · ".join(parts)
+
+    def greedy_json(self) -> dict[str, Any] | None:
+        g = self.greedy_runs
+        if g is None:
+            return None
+        reached = int(g.reached.sum())
+        return {"episodes": int(g.reached.size * g.episodes), "reached_goal": reached,
+                "mean_steps_reaching": float(g.reached_steps.sum() / reached) if reached else None,
+                "loops": int(g.loops.sum())}
 
 
 def _check_csv(path: str, flag: str = "--csv", inputs: Sequence[str | None] = ()) -> Path:
@@ -244,6 +287,7 @@ def run(study: Study, args: argparse.Namespace, world_of: Worlds | None = None) 
     world_of = world_of or Worlds()
     jobs = study_jobs(study)
     varied = varied_keys(jobs)
+    metric = draft.get("metric")
     rows: list[Row] = []
     with Progress(len(jobs) * runs) as progress:
         progress.note("compiling the batch engine (once per algorithm; cached afterwards)")
@@ -253,11 +297,13 @@ def run(study: Study, args: argparse.Namespace, world_of: Worlds | None = None) 
             template = job.make_agent(world.model.n_states, world.model.n_actions)
             progress.note(job.label + "".join(f" {k}={used_value(job, k)}" for k in varied))
             row_seed = int(np.random.SeedSequence([seed, index]).generate_state(1)[0])
+            measure = world.measure(metric)
+            probe = None if measure.state is None else (measure.state, measure.action or 0)
             result = run_batch(
                 world.model, template, runs=runs, episodes=episodes, seed=row_seed,
                 max_steps=max_steps, use_action_mask=not args.no_mask, goal_states=world.goal,
                 chunk_runs=max(1, runs // 20), progress=offset(progress, index * runs),
-                return_q=True,
+                return_q=True, probe=probe,
             )
             assert result.q is not None
             rows.append(Row(
@@ -269,9 +315,26 @@ def run(study: Study, args: argparse.Namespace, world_of: Worlds | None = None) 
                 updates_per_second=result.updates_per_second,
                 varied={k: used_value(job, k) for k in varied},
                 cut=count_cut(result.lengths, max_steps, world.model.time_limit),
-                tables=result.tables,
+                tables=result.tables, measure=measure, probe=result.probe,
+                greedy_runs=result.greedy,
             ))
     return rows
+
+
+def check_metric(study: Study, world_of: Worlds) -> None:
+    """Refuse, before anything runs, a measure some row's world cannot give."""
+    draft = study.draft
+    metric = draft.get("metric")
+    for job in study_jobs(study):
+        try:
+            world_of(job).measure(metric)
+        except MeasureError as exc:
+            _fail(f"{draft.where('metric')}: {exc}")
+
+
+def _measured(row: Row) -> bool:
+    """Whether the row reports a measure besides the return."""
+    return row.measure is not None and row.measure.name != "return"
 
 
 def report_cuts(rows: list[Row], max_steps: int) -> None:
@@ -307,8 +370,16 @@ def print_table(rows: list[Row], runs: int, episodes: int, seed: int) -> None:
             table.add_column(name, justify="right")
     table.add_column(f"return, last {min(LAST, episodes)}", justify="right")
     table.add_column("95% CI", justify="right")
+    extra = rows[0].measure if rows and _measured(rows[0]) else None
+    if extra is not None:
+        over = summary(extra, rows[0].runs_data())[3]
+        short = {"length": "steps", "success": "success", "cumulative-reward": "reward"}
+        name = short.get(extra.name, extra.label if extra.state is not None else extra.name)
+        table.add_column(f"{name} {over}" if extra.per_step else f"{name}, {over}",
+                         justify="right")
     table.add_column("success", justify="right")
-    table.add_column("greedy", justify="right")
+    table.add_column("greedy: steps · reached" if any(r.has_goal for r in rows) else "greedy",
+                     justify="right")
     table.add_column("V(s₀) / V*", justify="right")
     table.add_column("updates/s", justify="right")
     for row in rows:
@@ -319,12 +390,41 @@ def print_table(rows: list[Row], runs: int, episodes: int, seed: int) -> None:
             settings = [", ".join(f"{k}={show_value(v)}" for k, v in row.varied.items() if v is not None)]
         else:
             settings = [show_value(row.varied[n]) for n in varied]
-        table.add_row(row.label, *settings, _fmt(row.mean_last()), half,
-                      "—" if success is None else f"{success:.1%}", _fmt(float(row.greedy.mean())),
+        measured = []
+        if extra is not None:
+            measured = [_measure_cell(row)]
+        table.add_row(row.label, *settings, _fmt(row.mean_last()), half, *measured,
+                      "—" if success is None else f"{success:.1%}", row.greedy_text(),
                       f"{_fmt(row.start_value)} / {_fmt(row.start_optimal)}",
                       f"{row.updates_per_second:.3g}")
     # a pipe or a file gets 120 columns, not rich's 80: the table stays one line a row
     Console(width=None if sys.stdout.isatty() else 120).print(table)
+
+
+def _measure_cell(row: Row) -> str:
+    assert row.measure is not None
+    mean, low, high, _ = summary(row.measure, row.runs_data())
+    unit = "%" if row.measure.share else ""
+    if not math.isfinite(mean):
+        return "—"
+    half = f" ± {(high - low) / 2:.2f}" if math.isfinite(low) else ""
+    return f"{mean:.2f}{unit}{half}"
+
+
+def _measure_json(row: Row) -> dict[str, Any] | None:
+    if row.measure is None:
+        return None
+    m = row.measure
+    data = row.runs_data()
+    curve = series(m, data)
+    mean, low, high, over = summary(m, data)
+    out: dict[str, Any] = {"name": m.name, "spec": m.spec, "label": row.measure_label(),
+                           "x": m.x_label, "over": over, "mean": mean,
+                           "ci95": [low, high] if math.isfinite(low) else None,
+                           "curve": curve.mean.tolist()}
+    if m.per_step:
+        out["steps"] = curve.x.astype(int).tolist()
+    return out
 
 
 def to_json(rows: list[Row], env: str, runs: int, episodes: int, seed: int) -> str:
@@ -345,6 +445,8 @@ def to_json(rows: list[Row], env: str, runs: int, episodes: int, seed: int) -> s
             "returns_mean": row.returns.mean(axis=0).tolist(),
             "lengths_mean": row.lengths.mean(axis=0).tolist(),
             "greedy_return": float(row.greedy.mean()),
+            "greedy": row.greedy_json(),
+            "metric": _measure_json(row),
             "start_value": row.start_value,
             "start_value_optimal": row.start_optimal,
             "episodes_cut": row.cut,
@@ -355,18 +457,38 @@ def to_json(rows: list[Row], env: str, runs: int, episodes: int, seed: int) -> s
                         "runs": runs, "seed": seed, "results": results})
 
 
+def _stat_names(name: str) -> list[str]:
+    name = name.replace("-", "_")
+    return [f"{name}_mean", f"{name}_std", f"{name}_ci95_low", f"{name}_ci95_high"]
+
+
 def write_csv(path: Path, rows: list[Row]) -> None:
-    """Per episode and agent: mean, std and 95% interval of return and length. Written to a
-    temporary file beside ``path`` and renamed into place."""
+    """Per episode and agent: mean, std and 95% interval of return and length (and of the
+    measure, where --metric names another per-episode one); for a time-step measure
+    (episodes, cumulative-reward), per sampled time step instead: that measure's. Written
+    to a temporary file beside ``path`` and renamed into place."""
+    measure = rows[0].measure if rows and _measured(rows[0]) else None
     with replacing(path, "w", newline="") as handle:
         writer = csv.writer(handle)
         varied = list(rows[0].varied) if rows else []
-        writer.writerow(["agent", *varied, "episode",
-                         "return_mean", "return_std", "return_ci95_low", "return_ci95_high",
-                         "length_mean", "length_std", "length_ci95_low", "length_ci95_high",
-                         "label"])
+        if measure is not None and measure.per_step:
+            writer.writerow(["agent", *varied, "step", *_stat_names(measure.name), "label"])
+            for row in rows:
+                curve = series(measure, row.runs_data())
+                for i, step in enumerate(curve.x):
+                    values = [f"{col[i]:.6g}" for col in (curve.mean, curve.std, curve.low,
+                                                          curve.high)]
+                    writer.writerow([row.agent, *(show_value(row.varied[n]) for n in varied),
+                                     int(step), *values, row.label])
+            return
+        extra = _stat_names(measure.name) if measure is not None else []
+        writer.writerow(["agent", *varied, "episode", *_stat_names("return"),
+                         *_stat_names("length"), *extra, "label"])
         for row in rows:
             stats = [_columns(row.returns), _columns(row.lengths.astype(float))]
+            if measure is not None:
+                curve = series(measure, row.runs_data())
+                stats.append((curve.mean, curve.std, curve.low, curve.high))
             for e in range(row.returns.shape[1]):
                 values = [f"{col[e]:.6g}" for block in stats for col in block]
                 writer.writerow([row.agent, *(show_value(row.varied[n]) for n in varied), e + 1,
@@ -386,13 +508,20 @@ def plot(rows: list[Row], stream: Any) -> None:
 
     from tui.lab.series import PLOT_COLORS, moving_average, nice_ticks
 
+    measure = rows[0].measure if rows and _measured(rows[0]) else None
     plt.clear_figure()
     plt.theme("clear")
-    plt.title("mean return per episode, with its 95% confidence band")
-    plt.xlabel("episode")
+    what = "mean return per episode" if measure is None else f"mean {rows[0].measure_label()}"
+    plt.title(f"{what}, with its 95% confidence band")
+    plt.xlabel("episode" if measure is None else measure.x_label)
     for i, row in enumerate(rows):
-        mean, _, lo, hi = _columns(row.returns)
-        x = list(range(1, mean.size + 1))
+        if measure is None:
+            mean, _, lo, hi = _columns(row.returns)
+            x = list(range(1, mean.size + 1))
+        else:
+            curve = series(measure, row.runs_data())
+            mean, lo, hi = curve.mean, curve.low, curve.high
+            x = curve.x.tolist()
         color = PLOT_COLORS[i % len(PLOT_COLORS)]
         window = max(1, mean.size // 50)
         label = row.label + "".join(f" {k}={show_value(v)}" for k, v in row.varied.items()
@@ -402,8 +531,10 @@ def plot(rows: list[Row], stream: Any) -> None:
             plt.plot(x, moving_average(hi, window).tolist(), color=color, marker="dot")
         plt.plot(x, moving_average(mean, window).tolist(), color=color, marker="braille",
                  label=label)
-    episodes = rows[0].returns.shape[1] if rows else 1
-    ticks = nice_ticks(episodes)
+    span = rows[0].returns.shape[1] if rows else 1
+    if measure is not None and measure.per_step:
+        span = int(max(series(measure, row.runs_data()).x[-1] for row in rows)) or 1
+    ticks = nice_ticks(span)
     plt.xticks([float(t) for t in ticks], [str(t) for t in ticks])
     plt.plotsize(min(plt.terminal_width() or 100, 120), 25)
     text = plt.build()
@@ -424,6 +555,7 @@ def train_main(argv: Sequence[str]) -> None:
         _measures_main(study, args, worlds)
         return
     check_memory(study, worlds)
+    check_metric(study, worlds)
     inputs = (args.scenario,)
     csv_path = _check_csv(args.csv, inputs=inputs) if args.csv is not None else None
     q_path = None
@@ -461,6 +593,9 @@ def _measures_main(study: Study, args: argparse.Namespace, worlds: Worlds) -> No
     draft = study.draft
     if args.save_q is not None:
         _fail("--save-q: a study with [[measure]] tables keeps no tables; drop --save-q")
+    if draft.get("metric") != "return":
+        _fail(f"{draft.where('metric')}: a study with [[measure]] tables reports its own "
+              f"measures; drop the metric")
     for key in ("episodes", "runs"):
         if key in draft.values:
             _fail(f"{draft.where(key)}: the [[measure]] tables set runs and episodes; "

@@ -146,6 +146,10 @@ RUN_SETTINGS: tuple[Setting, ...] = (
     Setting("runs", "runs", "int", 100, "train: independent runs per agent", Range(1.0)),
     Setting("max-steps", "max_steps", "int", EPISODE_CAP,
             "train: cut episodes longer than this (as the app's fast-forward does)", Range(1.0)),
+    Setting("metric", "metric", "text", "return",
+            "the measure the curves show: return, length, episodes, cumulative-reward (the "
+            "app's m cycles these); train also takes success, action-share:STATE:ACTION, "
+            "value:STATE"),
 )
 
 #: keys of an agent spec beyond the learning settings

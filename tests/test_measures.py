@@ -1,0 +1,146 @@
+"""The book's measures (tui/lab/measures.py and train --metric): hand-worked small cases,
+names resolved on real worlds, and bad measures refused in one line."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import agents
+import envs
+from agents.batch import run_batch
+from tui.cli import main
+from tui.lab.measures import MeasureError, Runs, resolve, series, summary
+
+
+def _runs(returns: list[list[float]], lengths: list[list[int]], **extra: object) -> Runs:
+    r = np.array(returns, dtype=float)
+    return Runs(r, np.array(lengths, dtype=np.int64), np.zeros(r.shape, dtype=bool),
+                **extra)  # type: ignore[arg-type]
+
+
+def test_episodes_and_cumulative_reward_against_time_steps_by_hand() -> None:
+    # run 0: episodes of 3 and 2 steps (returns -3, +1); run 1: 1, 1 and 4 steps (5 in all)
+    runs = _runs([[-3.0, 1.0, 0.0], [2.0, 2.0, -4.0]], [[3, 2, 4], [1, 1, 4]])
+    episodes = series(resolve("episodes", None, 0, 5, 2), runs)
+    # the shortest run took 6 steps: steps 0..6; run 0 ends episodes at 3, 5 (and 9),
+    # run 1 at 1, 2, 6
+    np.testing.assert_array_equal(episodes.x, np.arange(7))
+    run0 = [0, 0, 0, 1, 1, 2, 2]
+    run1 = [0, 1, 2, 2, 2, 2, 3]
+    np.testing.assert_allclose(episodes.mean, (np.array(run0) + np.array(run1)) / 2)
+    reward = series(resolve("cumulative-reward", None, 0, 5, 2), runs)
+    np.testing.assert_allclose(reward.mean, [0, 1, 2, 0.5, 0.5, 1, -1])  # (run0 + run1) / 2
+    mean, low, high, over = summary(resolve("episodes", None, 0, 5, 2), runs)
+    assert (mean, over) == (2.5, "by step 6")
+    assert high - mean == pytest.approx(1.959963984540054 * np.std([2, 3], ddof=1) / np.sqrt(2))
+
+
+def test_action_share_leaves_out_episodes_that_never_visit_the_state() -> None:
+    m = resolve("action-share:1:0", None, 0, 3, 2)
+    runs = _runs([[0.0, 0.0], [0.0, 0.0]], [[2, 2], [2, 2]],
+                 visits=np.array([[2, 0], [1, 4]]), hits=np.array([[1, 0], [1, 1]]),
+                 values=None)
+    curve = series(m, runs)
+    # episode 1: 50% and 100%; episode 2: only run 1 visited, 1 of 4
+    np.testing.assert_allclose(curve.mean, [75.0, 25.0])
+    assert np.isnan(curve.std[1])  # one run counted: no spread
+    mean, *_rest, over = summary(m, runs)
+    assert over == "last 2"
+    assert mean == pytest.approx(((50.0) + (100.0 + 25.0) / 2) / 2)  # per run, then averaged
+
+
+def test_names_resolve_on_the_worlds_they_name() -> None:
+    maxbias = envs.make("maxbias")
+    layout = envs.layout(maxbias)
+    m = resolve("action-share:A:left", layout, 0, 3, 10)
+    assert (m.state, m.action, m.label) == (0, 0, "% left from A")
+    assert resolve("action-share:A:right", layout, 0, 3, 10).action == 1
+    assert resolve("value:B", layout, 0, 3, 10).state == 1
+    assert resolve("value", layout, 0, 3, 10).label == "max Q(A, ·)"
+    cliff = envs.layout(envs.make("cliff"))
+    assert resolve("value:3,0", cliff, 36, 48, 4).state == 36
+    assert resolve("action-share:start:up", cliff, 36, 48, 4).action == 0
+    assert resolve("length", cliff, 36, 48, 4).label == "steps per episode"
+    for bad, said in [("nope", "unknown measure 'nope'"), ("value:Z", "unknown state 'Z'"),
+                      ("action-share:A:jump", "unknown action 'jump'"),
+                      ("value:9", "not one of the world's 3 states"),
+                      ("return:A", "takes no state")]:
+        with pytest.raises(MeasureError, match=said):
+            resolve(bad, layout, 0, 3, 10)
+    with pytest.raises(MeasureError, match="no goal"):
+        resolve("success", layout, 0, 3, 10, has_goal=False)
+    with pytest.raises(MeasureError, match="has 4 rows and 12 columns"):
+        resolve("value:4,0", cliff, 36, 48, 4)
+
+
+def test_a_probe_changes_no_number_learned_and_counts_what_it_says() -> None:
+    env = envs.make("maxbias")
+    agent = agents.make_agent("q-learning", 3, 10, alpha=0.1, gamma=1.0, epsilon=0.1)
+    plain = run_batch(env, agent, runs=20, episodes=40, seed=3, return_q=True)
+    probed = run_batch(env, agent, runs=20, episodes=40, seed=3, return_q=True, probe=(0, 0))
+    np.testing.assert_array_equal(plain.returns, probed.returns)
+    np.testing.assert_array_equal(plain.q, probed.q)
+    p = probed.probe
+    assert p is not None and (p.visits == 1).all()  # every episode starts in A, once
+    np.testing.assert_array_equal(p.hits == 1, probed.lengths == 2)  # left: B next
+    assert probed.q is not None
+    np.testing.assert_array_equal(p.values[:, -1], probed.q[:, 0].max(axis=1))
+    with pytest.raises(ValueError, match="3 states"):
+        run_batch(env, agent, runs=1, episodes=1, probe=(3, 0))
+
+
+def _json(capsys: pytest.CaptureFixture[str], *argv: str) -> dict:  # type: ignore[type-arg]
+    main(["train", "--json", *argv])
+    return json.loads(capsys.readouterr().out)  # type: ignore[no-any-return]
+
+
+def test_train_reports_the_chosen_measure_in_table_json_and_csv(
+        capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    argv = ["--env", "cliff", "--agent", "q-learning", "--runs", "4", "--episodes", "30",
+            "--metric", "length"]
+    out = _json(capsys, *argv)
+    row = out["results"][0]
+    assert row["metric"]["curve"] == pytest.approx(row["lengths_mean"])
+    main(["train", *argv, "--csv", str(tmp_path / "c.csv")])
+    table = capsys.readouterr().out
+    assert "steps, last 30" in table
+    header = (tmp_path / "c.csv").read_text().splitlines()[0].split(",")
+    assert header[-5:] == ["length_mean", "length_std", "length_ci95_low", "length_ci95_high",
+                           "label"]
+    main(["train", "--env", "windy", "--agent", "sarsa", "--runs", "3", "--episodes", "20",
+          "--metric", "episodes", "--csv", str(tmp_path / "e.csv")])
+    assert "episodes by step" in capsys.readouterr().out
+    lines = (tmp_path / "e.csv").read_text().splitlines()
+    assert lines[0].split(",")[:3] == ["agent", "step", "episodes_mean"]
+    assert lines[1].split(",")[1:3] == ["0", "0"]
+
+
+def test_the_greedy_column_says_how_many_runs_reach_the_goal_and_how_many_loop(
+        capsys: pytest.CaptureFixture[str]) -> None:
+    # three episodes of SARSA on the cliff: some greedy policies loop to the step cap
+    out = _json(capsys, "--env", "cliff", "--agent", "sarsa", "--runs", "20", "--episodes", "3")
+    greedy = out["results"][0]["greedy"]
+    assert greedy["episodes"] == 20 and greedy["loops"] > 0
+    assert greedy["reached_goal"] + greedy["loops"] == 20  # (the cliff's v1 never ends early)
+    main(["train", "--env", "cliff", "--agent", "sarsa", "--runs", "20", "--episodes", "3"])
+    table = capsys.readouterr().out
+    assert f"loops in {greedy['loops']} of 20" in table
+
+
+@pytest.mark.parametrize(("argv", "said"), [
+    (["--metric", "nope"], "--metric: unknown measure 'nope'; known: return, length"),
+    (["--env", "maxbias", "--metric", "success"], "--metric: success: this world has no goal"),
+    (["--env", "maxbias", "--metric", "action-share:A:jump"], "unknown action 'jump'"),
+    (["--preset", "figure-6.3", "--metric", "length"], "reports its own measures"),
+])
+def test_a_measure_that_cannot_be_used_is_one_line_and_exit_2(
+        capsys: pytest.CaptureFixture[str], argv: list[str], said: str) -> None:
+    with pytest.raises(SystemExit) as exit_info:
+        main(["train", "--runs", "2", "--episodes", "2", *argv])
+    assert exit_info.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and said in err[0], err

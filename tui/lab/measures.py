@@ -1,0 +1,301 @@
+"""The book's measures: what an experiment plots, averaged over runs, in its own units.
+
+A measure is named as ``NAME`` or ``NAME:STATE[:ACTION]``:
+
+==================  =====================================================  ==========
+name                per run                                                 against
+==================  =====================================================  ==========
+return              the return of each episode (today's curve)             episode
+length              steps per episode (chapter 8's mazes)                  episode
+success             1 if the episode ended in a goal, else 0 (as a %)      episode
+action-share        the share of ACTION among the actions taken at STATE   episode
+                    in each episode, as a % (Figure 6.5: left from A);
+                    episodes that never visit STATE are left out
+value               max_a Q(STATE, a) at the end of each episode           episode
+                    (default STATE: the start; Double Q: the mean table)
+episodes            episodes completed by each time step (Example 6.5)     time step
+cumulative-reward   the reward of the episodes completed by each time      time step
+                    step (chapter 8's blocking and shortcut mazes)
+==================  =====================================================  ==========
+
+STATE is a state's number, its name (maxbias: ``A``, ``B``), ``ROW,COL`` on a grid, or
+``start``; ACTION a number or a name (``left``, ``up``; maxbias's ``left``/``right``).
+Per-episode measures are averaged over runs episode by episode; the time-step measures at
+common time steps, up to the step every run reached. Nothing here imports textual.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+Z95 = 1.959963984540054
+
+#: name: (what one run gives, the x axis, whether it is a share shown as %)
+MEASURES: dict[str, tuple[str, str, bool]] = {
+    "return": ("return per episode", "episode", False),
+    "length": ("steps per episode", "episode", False),
+    "success": ("episodes reaching the goal", "episode", True),
+    "action-share": ("share of an action at a state", "episode", True),
+    "value": ("max_a Q(s, a) at the episode's end", "episode", False),
+    "episodes": ("episodes completed", "time step", False),
+    "cumulative-reward": ("cumulative reward", "time step", False),
+}
+NAMES = tuple(MEASURES)
+#: at most this many time steps are sampled for a time-step measure's curve
+TIME_POINTS = 1000
+
+
+class MeasureError(ValueError):
+    """A measure that cannot be used (its message is one line, for the user)."""
+
+
+@dataclass(frozen=True)
+class Measure:
+    """One measure, resolved against a world: which state and action it probes."""
+
+    name: str
+    state: int | None = None
+    """the probed state (action-share, value); None: not probed"""
+    action: int | None = None
+    """the probed action (action-share)"""
+    label: str = ""
+    """what the curve shows, with the state and action named: "% left from A" """
+
+    @property
+    def per_step(self) -> bool:
+        """Whether it is plotted against time steps (else against episodes)."""
+        return MEASURES[self.name][1] == "time step"
+
+    @property
+    def share(self) -> bool:
+        return MEASURES[self.name][2]
+
+    @property
+    def x_label(self) -> str:
+        return MEASURES[self.name][1]
+
+    @property
+    def spec(self) -> str:
+        """The measure as it is written (``action-share:0:0``)."""
+        parts = [self.name]
+        if self.state is not None:
+            parts.append(str(self.state))
+        if self.action is not None:
+            parts.append(str(self.action))
+        return ":".join(parts)
+
+
+def _state(text: str, layout: object, start: int, n_states: int) -> int:
+    names = list(getattr(layout, "state_names", ()) or ())
+    if text in ("start", "s0"):
+        return start
+    if text.lstrip("-").isdigit():
+        s = int(text)
+        if not 0 <= s < n_states:
+            raise MeasureError(f"state {s} is not one of the world's {n_states} states")
+        return s
+    if text in names:
+        return names.index(text)
+    if "," in text and getattr(layout, "cols", None):
+        try:
+            row, col = (int(x) for x in text.split(","))
+        except ValueError:
+            raise MeasureError(f"state {text!r}: ROW,COL needs two numbers") from None
+        rows, cols = getattr(layout, "rows", 0) or 0, getattr(layout, "cols", 0) or 0
+        if not (0 <= row < rows and 0 <= col < cols):
+            raise MeasureError(f"state {text}: the grid has {rows} rows and {cols} columns")
+        return row * cols + col
+    known = ", ".join(names[:6]) if names else "a number, ROW,COL"
+    raise MeasureError(f"unknown state {text!r} (use start, {known})")
+
+
+def _action(text: str, layout: object, n_actions: int) -> int:
+    names = [str(n) for n in getattr(layout, "action_names", ()) or ()]
+    if text.isdigit():
+        a = int(text)
+        if not 0 <= a < n_actions:
+            raise MeasureError(f"action {a} is not one of the world's {n_actions} actions")
+        return a
+    for i, name in enumerate(names):  # the name, or its first word ("left (A) / b0")
+        if text == name or text == name.split(" ")[0]:
+            return i
+    shown = ", ".join(n.split(" ")[0] for n in names[:8])
+    raise MeasureError(f"unknown action {text!r} (the world's actions: {shown})")
+
+
+def state_name(layout: object, state: int) -> str:
+    names = getattr(layout, "state_names", ()) or ()
+    if state < len(names) and names[state]:
+        return str(names[state])
+    cols = getattr(layout, "cols", None)
+    if cols:
+        return f"({state // cols},{state % cols})"
+    return str(state)
+
+
+def action_name(layout: object, action: int) -> str:
+    names = getattr(layout, "action_names", ()) or ()
+    return str(names[action]).split(" ")[0] if action < len(names) else str(action)
+
+
+def check_name(text: str) -> str:
+    """``text``'s measure name, checked (MeasureError names the known ones)."""
+    name = text.split(":", 1)[0].strip()
+    if name not in MEASURES:
+        raise MeasureError(f"unknown measure {name!r}; known: {', '.join(NAMES)}")
+    return name
+
+
+def resolve(text: str, layout: object, start: int, n_states: int, n_actions: int,
+            has_goal: bool = True) -> Measure:
+    """The measure ``text`` names, on a world of that layout and start state."""
+    name = check_name(text)
+    parts = [p.strip() for p in text.split(":")[1:]]
+    if name == "action-share":
+        if len(parts) > 2:
+            raise MeasureError(f"{text}: action-share takes STATE:ACTION")
+        state = _state(parts[0], layout, start, n_states) if parts and parts[0] else start
+        action = _action(parts[1], layout, n_actions) if len(parts) > 1 else 0
+        label = f"% {action_name(layout, action)} from {state_name(layout, state)}"
+        return Measure(name, state, action, label)
+    if name == "value":
+        if len(parts) > 1:
+            raise MeasureError(f"{text}: value takes one STATE")
+        state = _state(parts[0], layout, start, n_states) if parts and parts[0] else start
+        return Measure(name, state, None, f"max Q({state_name(layout, state)}, ·)")
+    if parts:
+        raise MeasureError(f"{text}: {name} takes no state or action")
+    if name == "success" and not has_goal:
+        raise MeasureError("success: this world has no goal (use return, or action-share)")
+    labels = {"return": "return per episode", "length": "steps per episode",
+              "success": "% of episodes reaching the goal",
+              "episodes": "episodes completed", "cumulative-reward": "cumulative reward"}
+    return Measure(name, None, None, labels[name])
+
+
+@dataclass(frozen=True)
+class Series:
+    """A measure's curve over runs: x, the mean, and its 95% band (NaN where one run)."""
+
+    x: np.ndarray
+    mean: np.ndarray
+    low: np.ndarray
+    high: np.ndarray
+    std: np.ndarray
+    runs: int
+
+
+def _band(values: np.ndarray, counted: np.ndarray | None = None) -> tuple[np.ndarray, ...]:
+    """Mean, std, low, high over axis 0 (only where ``counted``, when given)."""
+    if counted is None:
+        counted = np.ones(values.shape, dtype=bool)
+    n = counted.sum(axis=0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        total = np.where(counted, values, 0.0).sum(axis=0)
+        mean = np.where(n > 0, total / np.maximum(n, 1), np.nan)
+        dev = np.where(counted, values - mean, 0.0)
+        var = np.where(n > 1, (dev ** 2).sum(axis=0) / np.maximum(n - 1, 1), np.nan)
+        std = np.sqrt(var)
+        half = Z95 * std / np.sqrt(np.maximum(n, 1))
+    return mean, std, mean - half, mean + half
+
+
+@dataclass(frozen=True)
+class Runs:
+    """What the batch engine gives per run and episode, for the measures to read."""
+
+    returns: np.ndarray
+    lengths: np.ndarray
+    successes: np.ndarray
+    visits: np.ndarray | None = None
+    """(R, E) visits to the probed state (action-share)"""
+    hits: np.ndarray | None = None
+    """(R, E) times the probed action was taken there"""
+    values: np.ndarray | None = None
+    """(R, E) max_a Q(probed state, a) at each episode's end"""
+
+
+def per_run(measure: Measure, runs: Runs) -> tuple[np.ndarray, np.ndarray | None]:
+    """(R, E) per-episode values of a per-episode measure, and which count (None: all)."""
+    name = measure.name
+    if name == "return":
+        return runs.returns, None
+    if name == "length":
+        return runs.lengths.astype(float), None
+    if name == "success":
+        return 100.0 * runs.successes.astype(float), None
+    if name == "action-share":
+        assert runs.visits is not None and runs.hits is not None
+        visited = runs.visits > 0
+        with np.errstate(invalid="ignore", divide="ignore"):
+            share = np.where(visited, 100.0 * runs.hits / np.maximum(runs.visits, 1), np.nan)
+        return share, visited
+    if name == "value":
+        assert runs.values is not None
+        return runs.values, None
+    raise ValueError(f"{name} is a time-step measure")
+
+
+def time_grid(lengths: np.ndarray, points: int = TIME_POINTS) -> np.ndarray:
+    """Time steps 0 .. T for a time-step measure: T the steps the shortest run took."""
+    end = int(lengths.sum(axis=1).min()) if lengths.size else 0
+    if end <= points:
+        return np.arange(end + 1, dtype=np.int64)
+    return np.unique(np.linspace(0, end, points + 1).round().astype(np.int64))
+
+
+def per_step(measure: Measure, runs: Runs, grid: np.ndarray) -> np.ndarray:
+    """(R, len(grid)) a time-step measure at each time step of ``grid``: the episodes
+    completed by then, or the reward those episodes brought."""
+    ends = np.cumsum(runs.lengths, axis=1)
+    out = np.zeros((ends.shape[0], grid.size))
+    for r in range(ends.shape[0]):
+        done = np.searchsorted(ends[r], grid, side="right")  # episodes ended by step t
+        if measure.name == "episodes":
+            out[r] = done
+        else:
+            reward = np.concatenate([[0.0], np.cumsum(runs.returns[r])])
+            out[r] = reward[done]
+    return out
+
+
+def series(measure: Measure, runs: Runs) -> Series:
+    """The measure's mean curve over runs, with its 95% band."""
+    count = runs.returns.shape[0]
+    if measure.per_step:
+        grid = time_grid(runs.lengths)
+        mean, std, low, high = _band(per_step(measure, runs, grid))
+        return Series(grid.astype(float), mean, low, high, std, count)
+    values, counted = per_run(measure, runs)
+    mean, std, low, high = _band(values, counted)
+    x = np.arange(1, values.shape[1] + 1, dtype=float)
+    return Series(x, mean, low, high, std, count)
+
+
+def summary(measure: Measure, runs: Runs, last: int = 100) -> tuple[float, float, float, str]:
+    """(mean, ci low, ci high, what it is): the last ``last`` episodes' mean per run,
+    averaged (a time-step measure: its value at the last common step)."""
+    if measure.per_step:
+        grid = time_grid(runs.lengths)
+        final = per_step(measure, runs, grid[-1:])[:, 0]
+        mean, _std, low, high = (float(x[0]) for x in _band(final[:, None]))
+        return mean, low, high, f"by step {int(grid[-1]):,}"
+    values, counted = per_run(measure, runs)
+    window = values[:, -last:]
+    if counted is not None:
+        seen = counted[:, -last:]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            per = np.where(seen.any(axis=1),
+                           np.where(seen, window, 0.0).sum(axis=1) / np.maximum(seen.sum(axis=1), 1),
+                           np.nan)
+        per = per[np.isfinite(per)]
+    else:
+        per = window.mean(axis=1)
+    if per.size == 0:
+        return math.nan, math.nan, math.nan, f"last {min(last, values.shape[1])}"
+    mean, _std, low, high = (float(x[0]) for x in _band(per[:, None]))
+    return mean, low, high, f"last {min(last, values.shape[1])}"
+
