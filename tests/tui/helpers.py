@@ -20,10 +20,12 @@ def make_app(env: str = "cliff", agents: tuple[str, ...] = ("q-learning", "sarsa
 
 def preset_app(name: str) -> TabrlApp:
     """The app as ``tabrl-tui --preset NAME --paused`` opens it."""
-    from tui.cli.app_options import app_config, build_parser
+    from tui.cli.app_options import app_about, app_config, build_parser
 
-    config, speed = app_config(build_parser().parse_args(["--preset", name]))
-    return TabrlApp(Simulation(config), speed=speed, paused=True, show_rates=False)
+    args = build_parser().parse_args(["--preset", name])
+    config, speed = app_config(args)
+    return TabrlApp(Simulation(config), speed=speed, paused=True, show_rates=False,
+                    about=app_about(args))
 
 
 async def until_free(pilot: Pilot[None], app: TabrlApp, timeout: float = 5.0) -> float:

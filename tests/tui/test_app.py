@@ -172,6 +172,91 @@ async def test_help_opens_and_closes() -> None:
         assert app.screen.__class__.__name__ != "HelpScreen"
 
 
+async def test_i_tells_what_the_experiment_is_about_and_the_header_names_it() -> None:
+    from tests.tui.helpers import preset_app
+
+    app = preset_app("windy")
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.pause()
+        assert "tabrl · Example 6.5: SARSA on the Windy Gridworld · seed 0" in screen_text(app)
+        await pilot.press("i")
+        text = screen_text(app)
+        assert "watch for" in text and "the claim" in text
+        assert "about 170 episodes are complete after the first 8000 time steps" in text
+        assert "tabrl-tui train --preset windy" in text
+        await pilot.press("escape")
+        assert "the claim" not in screen_text(app)
+        # another preset from the palette brings its own words
+        await app.lab.open_preset("maxbias")
+        await pilot.pause()
+        assert "tabrl · Example 6.7: Q-learning and Double Q-learning" in screen_text(app)
+    plain = make_app()  # no preset: the world's id, and i says where the book's are
+    async with plain.run_test(size=SIZE) as pilot:
+        await pilot.pause()
+        assert "tabrl · CliffWalking-v1 · seed" in screen_text(plain)
+        await pilot.press("i")
+        assert "No preset or scenario file says what this experiment is about" in \
+            screen_text(plain)
+
+
+async def test_m_cycles_the_measure_the_curves_show_and_a_preset_opens_with_its_own() -> None:
+    from tests.tui.helpers import preset_app
+
+    app = preset_app("windy")  # Example 6.5's figure: episodes completed against time steps
+    async with app.run_test(size=SIZE) as pilot:
+        advance(app, 30)
+        await pilot.pause()
+        curves = app.screen.query_one(LearningCurves)
+        assert curves.border_title.startswith("episodes completed against time steps")
+        assert "time step" in screen_text(app)
+        seen = []
+        for _ in range(4):
+            await pilot.press("m")
+            await pilot.pause()
+            seen.append(curves.border_title.split(" (")[0].split(" · ")[0])
+        assert seen == ["cumulative reward against time steps", "return per episode",
+                        "steps per episode", "episodes completed against time steps"]
+        # the curve itself: its last point is the episodes done, at the steps taken
+        from tui.lab.series import history_curve
+
+        lane = app.simulation.lanes[0]
+        x, returns, lengths = lane.history.series()
+        steps, done = history_curve(x, returns, lengths, lane.history.stride, "episodes")
+        assert done[-1] == lane.history.episodes and steps[-1] == lane.history.steps
+
+
+async def test_g_plays_the_greedy_policy_and_says_where_it_loops_or_how_long_it_takes() -> None:
+    app = make_app(agents=("q-learning",))
+    async with app.run_test(size=SIZE) as pilot:
+        # nothing learnt: every value 0, so the first action, up, from the start (3,0):
+        # (2,0), (1,0), (0,0), and up again stays at (0,0), a state met before
+        await pilot.press("g")
+        await pilot.pause()
+        assert "greedy: loops after 4 steps at (0,0) (g hides)" in screen_text(app)
+        assert screen_text(app).count("◆") == 4  # the start (no agent there yet) and those
+        await pilot.press("g")  # nothing learnt since: hidden
+        await pilot.pause()
+        assert "greedy:" not in screen_text(app) and "◆" not in screen_text(app)
+        advance(app, 300)
+        await pilot.press("g")
+        await pilot.pause()
+        text = screen_text(app)
+        # Q-learning's greedy path on the cliff: along the edge, the optimal 13 steps
+        assert "greedy: 13 steps to the goal, return -13 (g hides)" in text, text[:200]
+        assert text.count("◆") >= 11  # the path's cells but the start, the goal and the agent
+        assert app.simulation.lanes[0].total_steps == app.simulation.lanes[0].history.steps
+
+
+def test_the_greedy_check_on_a_stochastic_world_ends_or_stops_at_the_cap() -> None:
+    from tui.lab.greedy import greedy_run
+
+    app = make_app(env="frozenlake", agents=("q-learning",))
+    lane = app.simulation.lanes[0]
+    run = greedy_run(lane, seed=1)  # slippery: drawn outcomes, no loop claimed
+    assert run.outcome in ("terminal", "cap", "goal") and run.path[0] == 0
+    assert greedy_run(lane, seed=1) == run  # the same seed, the same episode
+
+
 async def test_resizing_keeps_everything_drawn_and_small_terminals_get_a_message() -> None:
     app = make_app()
     async with app.run_test(size=SIZE) as pilot:

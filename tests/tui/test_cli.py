@@ -61,6 +61,10 @@ def _config(*argv: str):  # noqa: ANN202
         (("--preset", "clif"), "--preset: unknown preset 'clif'; valid: cliff, frozenlake"),
         (("--preset", "cliff", "--scenario", "x.toml"), "--preset and --scenario: give one of them"),
         (("--scenario", "/nonexistent/x.toml"), "--scenario: /nonexistent/x.toml: no such file"),
+        (("--metric", "nope"), "--metric: unknown measure 'nope'; known: return, length"),
+        (("--metric", "action-share:A:left"), "--metric: the app's curves draw return, length, "
+                                              "episodes, cumulative-reward; action-share is "
+                                              "train's"),
     ],
 )
 def test_bad_values_exit_2_with_one_line(args: tuple[str, ...], message: str) -> None:

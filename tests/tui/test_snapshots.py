@@ -56,6 +56,16 @@ def test_help_screen(snap_compare: Callable) -> None:
     assert snap_compare(make_app(), terminal_size=SIZE, run_before=_before(keys=("question_mark",)))
 
 
+def test_about_screen_of_a_preset(snap_compare: Callable) -> None:
+    assert snap_compare(preset_app("maxbias"), terminal_size=SIZE, run_before=_before(keys=("i",)))
+
+
+@pytest.mark.parametrize("episodes", [0, 300])  # a policy that loops, one that reaches G
+def test_greedy_check(snap_compare: Callable, episodes: int) -> None:
+    app = make_app(agents=("q-learning", "sarsa"))
+    assert snap_compare(app, terminal_size=SIZE, run_before=_before(episodes, 0, keys=("g",)))
+
+
 def test_small_80x24(snap_compare: Callable) -> None:
     assert snap_compare(make_app(), terminal_size=(80, 24), run_before=_before(100, 3))
 
@@ -70,7 +80,8 @@ def test_too_small_terminal(snap_compare: Callable) -> None:
 
 
 @pytest.mark.parametrize(("preset", "episodes"),
-                         [("windy-moves", 150), ("epsilon-schedules", 300), ("n-step", 100)])
+                         [("windy-moves", 150), ("epsilon-schedules", 300), ("n-step", 100),
+                          ("windy", 100)])
 def test_presets(snap_compare: Callable, preset: str, episodes: int) -> None:
     assert snap_compare(preset_app(preset), terminal_size=SIZE, run_before=_before(episodes, 3))
 

@@ -13,7 +13,15 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from tui.cli.app_options import APP_RUN_KEYS, app_config, build_parser, build_simulation, check_env, load_lab
+from tui.cli.app_options import (
+    APP_RUN_KEYS,
+    app_about,
+    app_config,
+    build_parser,
+    build_simulation,
+    check_env,
+    load_lab,
+)
 from tui.cli.options import PROG, build, fail, read_draft
 from tui.cli.options import print_scenario as _print_scenario
 
@@ -65,7 +73,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     from tui.ui.app import TabrlApp
 
     name = args.preset or (Path(args.scenario).stem if args.scenario else "")
-    TabrlApp(simulation, speed=speed, paused=args.paused, name=name).run()
+    TabrlApp(simulation, speed=speed, paused=args.paused, name=name, about=app_about(args)).run()
 
 
 def _open_lab(args: argparse.Namespace) -> None:

@@ -3,15 +3,17 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 from typing import TYPE_CHECKING
 
 from tui.cli.options import PROG, Parser, add_experiment_options, add_run_options, build, fail, read_draft
 from tui.lab.config import ExperimentConfig, ResolvedAgent
+from tui.lab.scenario import About
 
 if TYPE_CHECKING:
     from tui.lab.simulation import Simulation
 
-APP_RUN_KEYS = ("speed",)
+APP_RUN_KEYS = ("speed", "metric")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -96,6 +98,32 @@ def app_config(args: argparse.Namespace) -> tuple[ExperimentConfig, int]:
     draft = read_draft(args, study=False, run_keys=APP_RUN_KEYS, prog=PROG)
     study = build(draft, study=False, prog=PROG, check_env=check_env)
     return study.configs[0][1], draft.get("speed")
+
+
+def app_about(args: argparse.Namespace) -> About:
+    """What the preset or scenario file the command line names says it is about, and the
+    measure its curves open with (``--metric`` over the file's)."""
+    import dataclasses
+
+    from tui.lab.measures import MeasureError, check_name
+    from tui.lab.scenario import about, preset_path
+    from tui.lab.series import APP_MEASURES
+
+    found = About()
+    if args.preset:
+        found = about(preset_path(args.preset), args.preset)
+    elif args.scenario:
+        found = about(args.scenario, Path(args.scenario).stem)
+    if args.metric is not None:
+        try:
+            name = check_name(args.metric)
+        except MeasureError as exc:
+            fail(f"--metric: {exc}")
+        if name not in APP_MEASURES:
+            fail(f"--metric: the app's curves draw {', '.join(APP_MEASURES)}; {name} is "
+                 f"train's (tabrl-tui train --metric {args.metric} --plot)")
+        found = dataclasses.replace(found, metric=name)
+    return found
 
 
 def build_simulation(config: ExperimentConfig) -> Simulation:

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -120,6 +121,63 @@ def presets() -> dict[str, str]:
         data = tomllib.loads(preset_path(name).read_text(encoding="utf-8"))
         out[name] = str(data.get("description", ""))
     return out
+
+
+@dataclass(frozen=True)
+class About:
+    """What an experiment is about, as its file's opening comment and description say."""
+
+    name: str = ""
+    """the preset's name, or the scenario file's stem"""
+    description: str = ""
+    story: str = ""
+    """the opening comment, before its "Watch for:" and "Claim" paragraphs"""
+    watch: str = ""
+    claim: str = ""
+    metric: str = "return"
+    """the measure it is about (its ``metric``)"""
+
+    @property
+    def title(self) -> str:
+        """The description without its settings ("Example 6.5: SARSA on the Windy
+        Gridworld"), cut at a word to at most TITLE_WIDTH characters."""
+        text = re.split(r",\s*(?:alpha|gamma|epsilon)\b", self.description)[0].strip()
+        if len(text) <= TITLE_WIDTH:
+            return text
+        return text[:TITLE_WIDTH - 1].rsplit(" ", 1)[0].rstrip(",;:") + "…"
+
+
+TITLE_WIDTH = 60
+
+
+WATCH, CLAIM = "Watch for:", "Claim"
+
+
+def about(path: str | Path, name: str = "") -> About:
+    """The opening comment of a scenario file, in its parts; an empty About for a file that
+    cannot be read (loading it reports that)."""
+    try:
+        text = Path(path).read_text(encoding="utf-8-sig")
+        data = tomllib.loads(text)
+        description = str(data.get("description", ""))
+        metric = str(data.get("metric", "return"))
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
+        return About(name)
+    lines = []
+    for line in text.splitlines():
+        if not line.startswith("#"):
+            break
+        lines.append(line[1:].strip())
+    parts: dict[str, list[str]] = {"story": [], "watch": [], "claim": []}
+    part = "story"
+    for line in lines:
+        if line.startswith(WATCH):
+            part, line = "watch", line[len(WATCH):].strip()
+        elif line.startswith(CLAIM):
+            part, line = "claim", line.split(":", 1)[-1].strip()
+        parts[part].append(line)
+    joined = {key: " ".join(x for x in value if x) for key, value in parts.items()}
+    return About(name, description, joined["story"], joined["watch"], joined["claim"], metric)
 
 
 def load(path: str | Path, draft: Draft | None = None, *, label: str | None = None) -> Draft:

@@ -48,3 +48,25 @@ def decimate(x: np.ndarray, y: np.ndarray, max_points: int) -> tuple[np.ndarray,
     xs = np.array([x[a:b].mean() for a, b in zip(edges[:-1], edges[1:], strict=True)])
     ys = np.array([y[a:b].mean() for a, b in zip(edges[:-1], edges[1:], strict=True)])
     return xs, ys
+
+
+#: the measures the app's curves draw from each lane's history (train --metric has more)
+APP_MEASURES = ("return", "length", "episodes", "cumulative-reward")
+
+
+def history_curve(x: np.ndarray, returns: np.ndarray, lengths: np.ndarray, stride: int,
+                  measure: str) -> tuple[np.ndarray, np.ndarray]:
+    """A lane's curve in ``measure`` from its history's points (each the mean of
+    ``stride`` episodes, centred on episode ``x``): per episode (return, length), or
+    against the time step each point's last episode ended at (episodes completed,
+    cumulative reward)."""
+    if measure == "return":
+        return x, returns
+    if measure == "length":
+        return x, lengths
+    steps = np.concatenate([[0.0], np.cumsum(lengths * stride)])  # (from step 0: none yet)
+    if measure == "episodes":
+        return steps, np.arange(x.size + 1, dtype=float) * stride
+    if measure == "cumulative-reward":
+        return steps, np.concatenate([[0.0], np.cumsum(returns * stride)])
+    raise ValueError(f"the app's curves draw {', '.join(APP_MEASURES)}, not {measure!r}")

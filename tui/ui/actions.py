@@ -58,6 +58,12 @@ ACTIONS: tuple[Action, ...] = (
     Action("minus", "slower", "Slower", "Slower"),
     Action("v", "next_view", "View", "Next view",
            "next view: policy over value, Q-values per action, visit counts", show=True),
+    Action("m", "next_measure", "Measure", "Next measure (the curves)",
+           "next measure for the curves: return, steps per episode, episodes completed "
+           "and cumulative reward against time steps"),
+    Action("g", "greedy", "Greedy", "Greedy check: play the greedy policy once",
+           "greedy check: one episode of the focused agent's greedy policy from the start, "
+           "drawn ◆ on its grid, its length, or where it loops (g again hides it)"),
     Action("o", "optimal", "Optimal", "Optimal policy overlay",
            "overlay the optimal policy from value iteration", show=True),
     Action("tab", "next_agent", "Agent", "Focus the next agent",
@@ -98,6 +104,8 @@ ACTIONS: tuple[Action, ...] = (
     Action("w", "wind(1)", "wind up", where=DRAW),
     Action("W", "wind(-1)", "wind down", where=DRAW),
     Action("escape", "draw_done", "Done", where=DRAW),
+    Action("i", "about", "About", "About this experiment",
+           "about this experiment: what it shows, what to watch for, its claim"),
     Action("question_mark", "help", "Help", "Help: keys and colours", "open / close this help",
            help_keys="?  escape", show=True),
     Action("q", "app.quit", "Quit", help="quit", show=True, where=ANYWHERE),

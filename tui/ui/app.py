@@ -9,6 +9,7 @@ from typing import Any
 from textual.app import App
 
 from tui.lab.files import unstamped
+from tui.lab.scenario import About
 from tui.lab.simulation import Simulation
 from tui.ui.downloads import Files
 from tui.ui.lab_screen import LabScreen
@@ -22,13 +23,14 @@ class TabrlApp(App[None]):
 
     def __init__(self, simulation: Simulation, *, speed: int = 20, paused: bool = False,
                  show_rates: bool = True, view: str | None = None, lab_path: str | None = None,
-                 name: str = "", folder: Path | None = None) -> None:
+                 name: str = "", folder: Path | None = None,
+                 about: About | None = None) -> None:
         super().__init__()
         self.files = Files(folder)
         self.lab = LabScreen(
             simulation, speed=speed, paused=paused, show_rates=show_rates, view=view,
             lab_name=name or (unstamped(Path(lab_path).stem) if lab_path else "lab"),
-            files=self.files)
+            files=self.files, about=about)
         """the lab screen: the experiment, its keys and its widgets"""
         self.notices: list[str] = []
         """what the app has told the person lately (its last 100 notifications), oldest first"""

@@ -18,6 +18,7 @@ KIND_FG = {"cliff": "#c0392b", "hole": "#7fa7d9", "goal": "#ffffff", "wall": "#8
 DEPOT_COLORS = ("#e74c3c", "#2ecc71", "#f1c40f", "#3498db")  # R G Y B
 AGENT_MARK = "#ff9f1c"
 TRAIL = "#d0d0d0"
+GREEDY_PATH = "#4cc9f0"
 OPTIMAL = "#ff4fd8"
 CURSOR = "#ffffff"
 AGENT_COLORS = ("#ff9f1c", "#4cc9f0", "#f72585", "#80ed99")

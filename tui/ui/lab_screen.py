@@ -12,6 +12,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 from textual import events, on, work
 from textual.app import ComposeResult
 from textual.containers import Horizontal, Vertical
@@ -23,12 +24,15 @@ from textual.widgets import Footer, Static
 import agents.batch
 from tui.lab.exports import write_curves
 from tui.lab.files import unstamped
+from tui.lab.scenario import About
+from tui.lab.series import APP_MEASURES
 from tui.lab.simulation import Simulation
 from tui.ui import actions, fast
 from tui.ui import format as fmt
 from tui.ui.commands import LabCommands
 from tui.ui.downloads import Files
 from tui.ui.messages import FastFrame, FastStopped
+from tui.ui.screens.about import AboutScreen
 from tui.ui.screens.agent_settings import (
     AgentSettingsScreen,
     ConfirmScreen,
@@ -82,12 +86,19 @@ class LabScreen(Screen[None]):
     show_optimal: reactive[bool] = reactive(False)
     focused_lane: reactive[int] = reactive(0)
     drawing: reactive[bool] = reactive(False)
+    measure: reactive[str] = reactive("return")
+    """what the curves show (one of tui.lab.series.APP_MEASURES)"""
 
     def __init__(self, simulation: Simulation, *, speed: int = 20, paused: bool = False,
                  show_rates: bool = True, view: str | None = None, lab_name: str = "lab",
-                 files: Files | None = None) -> None:
+                 files: Files | None = None, about: About | None = None) -> None:
         super().__init__()
         self.simulation = simulation
+        self.about = about or About()
+        """what the experiment is about (its preset's or scenario's words)"""
+        self._greedy_at = {}  # lane index: its step count at its last greedy check
+        if self.about.metric in APP_MEASURES:
+            self.set_reactive(LabScreen.measure, self.about.metric)
         self.files = files or Files()
         """where files go (the app's: served, they are downloads)"""
         self._initial_view = view if view in VIEWS else None
@@ -229,7 +240,7 @@ class LabScreen(Screen[None]):
         self._curves_dirty = False
         self._curves_drawn = time.perf_counter()
         if self._curves.is_mounted:
-            self._curves.redraw(self.simulation.lanes)
+            self._curves.redraw(self.simulation.lanes, self.measure)
 
     def watch_running(self) -> None:
         self._sync_timers()
@@ -285,7 +296,8 @@ class LabScreen(Screen[None]):
         if not self._status.is_mounted:
             return
         sim = self.simulation
-        left = f"tabrl · {sim.env_id} · seed {sim.config.seed} · {VIEW_LABELS[self.view]}"
+        title = self.about.title or sim.env_id
+        left = f"tabrl · {title} · seed {sim.config.seed} · {VIEW_LABELS[self.view]}"
         if self.simulation_free:  # (during fast-forward: as the last frame found it)
             self._goal_notice = sim.goal_notice()
         if self.drawing:
@@ -296,6 +308,10 @@ class LabScreen(Screen[None]):
             left += f" · {sim.env_notice}"
         if self._goal_notice and not self.drawing:
             left += f" · {self._goal_notice}"
+        if self._panels_match() and not self.drawing:
+            greedy = self._grid(self.focused_lane).greedy
+            if greedy is not None:
+                left = f"{greedy.describe()} (g hides) · " + left
         if self.trainer.job is fast.finish_episodes:
             right = "▶ stepping to the episode's end"
         elif self.fast_running and not self.fast:
@@ -385,6 +401,42 @@ class LabScreen(Screen[None]):
     def action_slower(self) -> None:
         self._set_speed(-1)
 
+    @needs_simulation
+    def action_greedy(self) -> None:
+        """One greedy episode of the focused agent (learning nothing), drawn on its grid;
+        pressed again, it is hidden."""
+        from tui.lab.greedy import greedy_run
+
+        if not self._panels_match():
+            return
+        view = self._grid(self.focused_lane)
+        lane = self.simulation.lanes[self.focused_lane]
+        if view.greedy is not None and self._greedy_at.get(self.focused_lane) == lane.total_steps:
+            view.greedy = None  # (pressed again with nothing learnt since: hidden)
+        else:
+            self._greedy_at[self.focused_lane] = lane.total_steps
+            self._greedy_checks += 1
+            seed = np.random.SeedSequence([int(self.simulation.config.seed), lane.slot,
+                                           self._greedy_checks]).generate_state(1)[0]
+            try:
+                view.greedy = greedy_run(lane, int(seed))
+            except ValueError as exc:
+                self.notify(str(exc), severity="warning")
+                return
+        self.refresh_all(curves=False)
+
+    _greedy_checks = 0
+    _greedy_at: dict[int, int]
+
+    def action_next_measure(self) -> None:
+        self.measure = APP_MEASURES[(APP_MEASURES.index(self.measure) + 1) % len(APP_MEASURES)]
+
+    def watch_measure(self) -> None:
+        if self.simulation_free:
+            self.redraw_curves()
+        else:  # (the fast-forward's next frame draws it)
+            self._curves_dirty = True
+
     def action_next_view(self) -> None:
         self.view = VIEWS[(VIEWS.index(self.view) + 1) % len(VIEWS)]
 
@@ -450,6 +502,10 @@ class LabScreen(Screen[None]):
 
     def action_help(self) -> None:
         self.app.push_screen(HelpScreen())
+
+    def action_about(self) -> None:
+        sim = self.simulation
+        self.app.push_screen(AboutScreen(self.about, sim.env_id, [lane.label for lane in sim.lanes]))
 
     def check_action(self, action: str, parameters: tuple[object, ...]) -> bool | None:
         """The lab's keys only while no dialog is over it (the footer under a dialog then
@@ -617,6 +673,7 @@ class LabScreen(Screen[None]):
             self.notify(str(exc).removeprefix("--load: "), severity="error", timeout=10)
             return
         self.simulation = simulation
+        self.about = About()
         self.lab_name = unstamped(path.stem)
         if state.get("view") in VIEWS:
             self.view = state["view"]
@@ -627,7 +684,7 @@ class LabScreen(Screen[None]):
     async def open_preset(self, name: str) -> None:
         """The preset's experiment in place of this one (as --preset NAME opens it)."""
         from tui.lab.labfile import LabFileError, config_from_scenario
-        from tui.lab.scenario import preset_path
+        from tui.lab.scenario import about, preset_path
 
         self._hold()
         try:
@@ -637,6 +694,8 @@ class LabScreen(Screen[None]):
             self.notify(str(exc), severity="error")
             return
         self.simulation = simulation
+        self.about = about(preset_path(name), name)
+        self.measure = self.about.metric if self.about.metric in APP_MEASURES else "return"
         self.lab_name = name
         await self._rebuild_panels()
         self.notify(f"preset {name}: {simulation.env_id}, {len(simulation.lanes)} agents")

@@ -7,10 +7,10 @@ from rich.text import Text
 from textual.app import ComposeResult
 from textual.binding import Binding
 from textual.containers import VerticalScroll
-from textual.screen import ModalScreen
 from textual.widgets import Static
 
 from tui.ui.actions import help_rows
+from tui.ui.screens.sheet import Sheet, sheet_css
 
 KEYS = help_rows()
 
@@ -43,15 +43,10 @@ def _table(rows: tuple[tuple[str, str], ...], key_style: str) -> Table:
     return table
 
 
-class HelpScreen(ModalScreen[None]):
+class HelpScreen(Sheet):
     """Keys and colours."""
 
-    DEFAULT_CSS = """
-    HelpScreen { align: center middle; }
-    HelpScreen > VerticalScroll { width: 96; max-width: 96%; height: auto; max-height: 90%;
-        border: round $accent; background: $surface; padding: 0 1; }
-    HelpScreen .heading { text-style: bold; color: $accent; margin-top: 1; }
-    """
+    DEFAULT_CSS = sheet_css("HelpScreen")
     BINDINGS = [
         Binding("escape,question_mark,q", "close", "Close", show=True),
     ]
@@ -62,6 +57,3 @@ class HelpScreen(ModalScreen[None]):
             yield Static(_table(KEYS, "bold #ff9f1c"))
             yield Static("colours", classes="heading")
             yield Static(_table(COLOURS, "bold"))
-
-    def action_close(self) -> None:
-        self.dismiss()

@@ -1,19 +1,28 @@
-"""LearningCurves: return per episode and its moving average, one colour per agent."""
+"""LearningCurves: each agent's curve in the chosen measure (return or length per episode
+with its moving average, or episodes completed and cumulative reward against time steps),
+one colour per agent."""
 
 from __future__ import annotations
 
 import numpy as np
 from textual_plotext import PlotextPlot
 
-from tui.lab.series import average_window, decimate, moving_average, nice_ticks
+from tui.lab.series import average_window, decimate, history_curve, moving_average, nice_ticks
 from tui.lab.simulation import Lane
 from tui.ui import colors
 
 MAX_POINTS = 240
 
 
-def curves_title(window: int) -> str:
-    return f"return per episode (moving average of {window:,})"
+LABELS = {"return": "return per episode", "length": "steps per episode",
+          "episodes": "episodes completed", "cumulative-reward": "cumulative reward"}
+PER_STEP = ("episodes", "cumulative-reward")
+
+
+def curves_title(window: int, measure: str = "return") -> str:
+    if measure in PER_STEP:
+        return f"{LABELS[measure]} against time steps"
+    return f"{LABELS[measure]} (moving average of {window:,})"
 
 
 class LearningCurves(PlotextPlot):
@@ -30,38 +39,53 @@ class LearningCurves(PlotextPlot):
         self.points = {}
         self.border_title = curves_title(average_window(0))
 
-    def redraw(self, lanes: list[Lane]) -> None:
+    def redraw(self, lanes: list[Lane], measure: str = "return") -> None:
         plt = self.plt
         plt.clear_data()
         plt.clear_figure()
-        plt.xlabel("episode")
+        per_step = measure in PER_STEP
+        plt.xlabel("time step" if per_step else "episode")
         drawn = False
         self.points = {lane.label: len(lane.history) for lane in lanes}
         # the window follows the episodes shown (10 up to a thousand, then about 1%)
         episodes = max((len(lane.history) for lane in lanes), default=0)
         window = average_window(episodes)
-        title = curves_title(window)
+        title = curves_title(window, measure)
         if self.border_title != title:
             self.border_title = title
-        series = [lane.history.series() for lane in lanes]
-        everything = np.concatenate([y for _, y, _ in series]) if series else np.zeros(0)
+        series = []
+        for lane in lanes:
+            x, returns, lengths = lane.history.series()
+            series.append(history_curve(x, returns, lengths, lane.history.stride, measure))
+        everything = np.concatenate([y for _, y in series]) if series else np.zeros(0)
         bottom = None
         floor, ceiling = -np.inf, np.inf
         if everything.size:
             # the first random episodes can be a hundred times worse than the rest: keep the
             # scale for the part of the curve worth reading
-            lo, hi = float(np.percentile(everything, 5)), float(everything.max())
+            low = 0 if per_step else 5  # (a time-step curve starts at 0 and only climbs)
+            lo, hi = float(np.percentile(everything, low)), float(everything.max())
             if hi > lo:
                 margin = 0.05 * (hi - lo)
-                floor, ceiling = lo - margin, hi + margin
+                floor, ceiling = (lo if per_step else lo - margin), hi + margin
                 plt.ylim(floor, ceiling)
                 bottom = lo
-            ticks = nice_ticks(max(len(lane.history) for lane in lanes))
-            plt.xticks([float(t) for t in ticks], [str(t) for t in ticks])
-        for lane, (x, y, _) in zip(lanes, series, strict=True):
+            span = max((float(x[-1]) for x, _ in series if x.size), default=1.0) \
+                if per_step else max(len(lane.history) for lane in lanes)
+            ticks = nice_ticks(int(span))
+            if per_step:  # time steps count from 0
+                ticks[0] = 0
+            plt.xticks([float(t) for t in ticks], [f"{t:,}" for t in ticks])
+        for lane, (x, y) in zip(lanes, series, strict=True):
             if not y.size:
                 continue
             color = colors.PLOT_COLORS[lane.index % len(colors.PLOT_COLORS)]
+            if per_step:  # a line that only climbs: no scatter, no average
+                xa, ya = decimate(x, np.clip(y, floor, ceiling), MAX_POINTS)
+                plt.plot(xa.tolist(), ya.tolist(), color=color, marker="braille",
+                         label=lane.label)
+                drawn = True
+                continue
             # outliers sit on the floor of the scale: plotext drops points outside it, and
             # a labelled series with no point left breaks its legend
             xr, yr = decimate(x, np.clip(y, floor, ceiling), MAX_POINTS)
@@ -72,7 +96,7 @@ class LearningCurves(PlotextPlot):
             plt.plot(xa.tolist(), ya.tolist(), color=color, marker="braille",
                      label=lane.label)
             drawn = True
-        for lane in lanes:  # where an agent's settings changed: a line and what changed
+        for lane in lanes if not per_step else ():  # where an agent's settings changed
             color = colors.PLOT_COLORS[lane.index % len(colors.PLOT_COLORS)]
             for episode, what in lane.markers:
                 if episode <= 0 or not len(lane.history):

@@ -53,6 +53,7 @@ class GridView(LaneView):
         super().__init__(index, lane, **kwargs)
         self._geometry: Geometry | None = None
         self._last_slice = (4, 0)  # Taxi: passenger in the taxi, bound for R
+        self._greedy_path: frozenset[int] = frozenset()
 
     @property
     def geometry(self) -> Geometry | None:
@@ -145,6 +146,7 @@ class GridView(LaneView):
             lo, hi = self.scale(values[flat], seen_state[flat])
             legend = p.legend("value", lo, hi)
         trail = set(lane.trail)
+        self._greedy_path = frozenset(self.greedy.path) if self.greedy is not None else frozenset()
         lines: list[Line] = []
         pad: tuple[Segment, ...] = (Segment(" " * g.left),) if g.left else ()
         if layout.wind:
@@ -214,8 +216,11 @@ class GridView(LaneView):
             if (r, c) in taxi.walls_east:
                 marks += p.wall_marks(w, h)
         carrying = taxi is not None and taxi.carrying(passenger)
-        marks += p.agent_marks(self.lane.position == s, s in trail and not fixed, carrying,
-                               slot, h)
+        here = self.lane.position == s
+        if s in self._greedy_path and not here and not fixed:  # the greedy check's path
+            marks.append(p.put(h // 2, slot, "◆", colors.GREEDY_PATH, bold=True))
+        else:
+            marks += p.agent_marks(here, s in trail and not fixed, carrying, slot, h)
         if self.show_cursor and self.cursor == (r, c):
             marks += p.cursor_marks(w, h)
         return p.CellSpec(w, h, bg, tuple(marks))

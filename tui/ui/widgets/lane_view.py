@@ -16,6 +16,7 @@ from textual.reactive import reactive
 from textual.strip import Strip
 from textual.widget import Widget
 
+from tui.lab.greedy import GreedyRun
 from tui.lab.simulation import Lane
 
 VIEWS = ("policy", "q", "visits")
@@ -50,6 +51,8 @@ class LaneView(Widget):
         self.optimal: np.ndarray | None = None
         """Q* for the overlay, as the screen last handed it (None: not known)"""
         self.cursor = (0, 0)
+        self.greedy: GreedyRun | None = None
+        """the last greedy check's episode, drawn over the grid until the next (g)"""
         self._lines: list[Line] | None = None
         self._strips: list[Strip] = []
 
