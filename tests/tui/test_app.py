@@ -257,6 +257,24 @@ def test_the_greedy_check_on_a_stochastic_world_ends_or_stops_at_the_cap() -> No
     assert greedy_run(lane, seed=1) == run  # the same seed, the same episode
 
 
+async def test_four_windy_panels_show_every_row_of_their_grids() -> None:
+    # 120x40 showed four and five of Windy's seven rows in a 2 x 2 layout, with no hint
+    from tests.tui.helpers import preset_app
+
+    app = preset_app("windy-moves")
+    async with app.run_test(size=SIZE) as pilot:
+        advance(app, 20, 3)
+        await pilot.pause()
+        grids = list(app.screen.query(GridView))
+        assert len(grids) == 4
+        for grid in grids:
+            layout = grid.lane.layout
+            assert layout.rows == 7 and grid.geometry is not None
+            shown = (grid.size.height - grid.geometry.top) // grid.geometry.cell_h
+            assert shown >= layout.rows, (grid.lane.label, grid.size, grid.geometry)
+        assert app.screen.query_one(LearningCurves).size.height >= 5  # the curves stay
+
+
 async def test_resizing_keeps_everything_drawn_and_small_terminals_get_a_message() -> None:
     app = make_app()
     async with app.run_test(size=SIZE) as pilot:

@@ -49,6 +49,11 @@ from tui.ui.widgets.status import StatusBar
 from tui.ui.widgets.table import TableView
 
 MIN_SIZE = (80, 24)
+#: lines the rest of the screen keeps beside the panels: the status line, the curves (8
+#: and a border: four rows of plot and its axis), the inspector (two lines and its
+#: border), the footer. On 40 lines four Windy panels then show all seven rows; a
+#: panel's legend line is what a shorter screen gives up first
+PANELS_BESIDE = 1 + 10 + 4 + 1
 SPEED_STEPS = (1, 2, 5, 10, 20, 50, 100, 200, 500, 1000)
 MAX_TICK_RATE = 12
 """frames per second at most while running: faster speeds take several steps a frame (a
@@ -154,6 +159,24 @@ class LabScreen(Screen[None]):
     def _check_size(self, width: int | None = None, height: int | None = None) -> None:
         w, h = (width, height) if width is not None and height is not None else self.size
         self.set_class(w < MIN_SIZE[0] or h < MIN_SIZE[1], "too-small")
+        self._fit_panels(h)
+
+    def _fit_panels(self, height: int | None = None) -> None:
+        """Room for every row of every grid, one line a row at least (Windy's seven rows in
+        a 2 x 2 layout were cut to four): the panels take it from the curves, which keep
+        CURVES_MIN lines, and the inspector."""
+        height = self.size.height if height is None else height
+        lanes = self.simulation.lanes
+        need = 0
+        for lane in lanes:
+            layout = lane.layout
+            if layout.is_grid:
+                assert layout.rows is not None
+                lines = layout.rows + (1 if layout.wind else 0) + 1  # + the legend
+                need = max(need, lines + 2 + 2)  # + the caption, the stats, the borders
+        need *= 2 if len(lanes) > 2 else 1
+        room = height - PANELS_BESIDE if height else need
+        self._panel_box.styles.min_height = max(8, min(need, room))
 
     # -- the simulation loop -------------------------------------------------------
     def _tick_rate(self) -> float:
@@ -546,6 +569,7 @@ class LabScreen(Screen[None]):
         self._panels = self._new_panels()
         box.set_class(len(lanes) > 2, "many")
         await box.mount_all(self._panels)
+        self._fit_panels()
         self.focused_lane = min(self.focused_lane if focus is None else focus, len(lanes) - 1)
         for grid in (panel.grid for panel in self._panels):
             grid.view = self.view
