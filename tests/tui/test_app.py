@@ -275,6 +275,20 @@ async def test_four_windy_panels_show_every_row_of_their_grids() -> None:
         assert app.screen.query_one(LearningCurves).size.height >= 5  # the curves stay
 
 
+@pytest.mark.parametrize("width", [100, 104, 108, 112, 116, 120])
+async def test_every_panels_stats_line_takes_the_same_form(width: int) -> None:
+    # one panel's long numbers once put "ep 1 · t 141 · G -438" beside "episode 0 · step
+    # 350 · return -1736"
+    app = make_app()
+    async with app.run_test(size=(width, 40)) as pilot:
+        advance(app, 3, 350)
+        await pilot.pause()
+        lines = screen_text(app).splitlines()
+        long = sum(line.count("│ episode ") for line in lines)
+        short = sum(line.count("│ ep ") for line in lines)
+        assert long + short == 2 and 0 in (long, short), (long, short)
+
+
 async def test_resizing_keeps_everything_drawn_and_small_terminals_get_a_message() -> None:
     app = make_app()
     async with app.run_test(size=SIZE) as pilot:

@@ -146,12 +146,19 @@ def lane_title(lane: Lane, width: int | None = None) -> str:
     return f"{lane.label} · {exploration_text(lane)}"
 
 
-def lane_stats(lane: Lane, width: int = 80) -> str:
-    """Episode, step, return so far, last return and total steps (shorter when narrow)."""
+def lane_stats(lane: Lane, width: int = 80, short: bool | None = None) -> str:
+    """Episode, step, return so far, last return and total steps; the short form where
+    ``short`` says so (by default: where the long one is wider than ``width``)."""
     last_return = lane.history.last_return
     last = "–" if last_return is None else f"{last_return:.0f}"
     text = (f"episode {lane.episode} · step {lane.t} · return {lane.episode_return:.0f}"
             f" · last {last} · steps {lane.total_steps}")
-    if len(text) > width:
+    if short if short is not None else len(text) > width:
         text = f"ep {lane.episode} · t {lane.t} · G {lane.episode_return:.0f} · last {last}"
     return text
+
+
+def stats_short(panels: list[tuple[Lane, int]]) -> bool:
+    """Whether the panels' stats lines take the short form, all of them alike: when one
+    panel's long form does not fit its ``width``."""
+    return any(len(lane_stats(lane, 10**9)) > width for lane, width in panels)

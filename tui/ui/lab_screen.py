@@ -499,7 +499,8 @@ class LabScreen(Screen[None]):
         sim = self.simulation
         optimal = sim.optimal_q(panel.lane) if self.show_optimal else None
         error = sim.q_error(panel.lane) if self.show_optimal else None
-        panel.update_frame(optimal, error)
+        short = fmt.stats_short([(p.lane, p.stats_width()) for p in self._panels])
+        panel.update_frame(optimal, error, short)
 
     @on(AgentPanel.Resized)
     def _panel_resized(self, event: AgentPanel.Resized) -> None:

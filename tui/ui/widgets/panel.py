@@ -54,9 +54,16 @@ class AgentPanel(Vertical):
     def on_resize(self) -> None:
         self.post_message(self.Resized(self))
 
-    def update_frame(self, optimal: np.ndarray | None = None, error: float | None = None) -> None:
+    def stats_width(self) -> int:
+        """The room for the stats line (beside the |Q−Q*| the overlay adds)."""
+        extra = 12 if self.grid.show_optimal else 0
+        return (self.content_size.width or 80) - extra
+
+    def update_frame(self, optimal: np.ndarray | None = None, error: float | None = None,
+                     short: bool | None = None) -> None:
         """Redraw from the lane as it is now (the caller holds it still); ``optimal``: Q*
-        for the overlay, ``error``: max |Q − Q*|, where the overlay is on and they are known."""
+        for the overlay, ``error``: max |Q − Q*|, where the overlay is on and they are known;
+        ``short``: the stats line's form (the screen keeps every panel's alike)."""
         if not self._stats.is_mounted:  # a timer can fire before the panel is complete
             return
         lane = self.lane
@@ -73,5 +80,5 @@ class AgentPanel(Vertical):
         extra = f" · |Q−Q*| {error:.1f}" if self.grid.show_optimal and error is not None else ""
         self.grid.optimal = optimal
         self._stats.show(
-            fmt.lane_stats(lane, (self.content_size.width or 80) - len(extra)) + extra)
+            fmt.lane_stats(lane, (self.content_size.width or 80) - len(extra), short) + extra)
         self.grid.update_frame()
