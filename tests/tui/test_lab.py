@@ -381,3 +381,20 @@ async def test_enter_on_a_focused_button_presses_that_button() -> None:
         await pilot.pause()
         assert not isinstance(app.screen, AgentSettingsScreen)
         assert app.simulation.lanes[0].episode == 0  # restarted, not applied
+
+
+async def test_a_label_follows_a_change_of_algorithm_unless_it_was_given() -> None:
+    from dataclasses import replace
+
+    app = make_app(agents=("q-learning", "q-learning"))
+    async with app.run_test(size=SIZE) as pilot:
+        sim = app.simulation
+        assert [lane.label for lane in sim.lanes] == ["Q-learning", "Q-learning #2"]
+        sim.change_agent(1, replace(sim.lanes[1].spec, algorithm="expected-sarsa"))
+        app.lab.refresh_all()
+        await pilot.pause()
+        assert sim.lanes[1].label == "Expected SARSA"
+        assert "Expected SARSA" in str(app.query_one("#panel-1", AgentPanel).border_title)
+        sim.change_agent(0, replace(sim.lanes[0].spec, label="mine"))
+        sim.change_agent(0, replace(sim.lanes[0].spec, algorithm="sarsa"))
+        assert sim.lanes[0].label == "mine"  # given by hand: kept

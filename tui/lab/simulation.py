@@ -20,7 +20,7 @@ from agents.training import EpisodeRunner, StepRecord, env_clock, split_seed, ti
 from envs.layout import Layout
 from envs.state import restore as restore_env
 from envs.state import snapshot as snapshot_env
-from tui.lab.config import AgentSpec, ExperimentConfig, ResolvedAgent
+from tui.lab.config import AgentSpec, ExperimentConfig, ResolvedAgent, base_label
 from tui.lab.settings import EPISODE_CAP, format_value
 
 
@@ -412,6 +412,10 @@ class Simulation:
         from its first value); ``restart``: fresh tables and history, its seed stream
         from the start."""
         old = self.lanes[index]
+        if spec.algorithm != old.spec.algorithm and spec.label == old.spec.label \
+                and _given_label(old.spec) is None:
+            # the label was the algorithm's own name ("Q-learning #2"): it follows the change
+            spec = replace(spec, label=base_label(spec.algorithm, spec.settings))
         spec = self._unique(spec, index)
         if restart:
             self.lanes[index] = self._lane(index, spec, old.slot)
@@ -587,6 +591,16 @@ class Simulation:
         if q_star is None:
             return None
         return agents.planning.q_error(lane.agent.Q, q_star, lane.agent.visit_counts > 0)
+
+
+def _given_label(spec: ResolvedAgent) -> str | None:
+    """The label, where someone gave it (anything but the algorithm's own name, with its
+    `` #2`` or its differing settings); None where it is the default."""
+    name = base_label(spec.algorithm, spec.settings)
+    label = spec.label
+    if label == name or label.startswith(name + " #") or label.startswith(name + " · "):
+        return None
+    return label
 
 
 def agent_spec(agent: ResolvedAgent, config: ExperimentConfig) -> AgentSpec:
