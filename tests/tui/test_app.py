@@ -289,6 +289,21 @@ async def test_every_panels_stats_line_takes_the_same_form(width: int) -> None:
         assert long + short == 2 and 0 in (long, short), (long, short)
 
 
+async def test_a_lab_on_another_world_is_saved_under_that_worlds_name(tmp_path: Path) -> None:
+    from tests.tui.helpers import preset_app
+
+    app = preset_app("cliff")
+    app.folder = tmp_path
+    async with app.run_test(size=SIZE) as pilot:
+        await app.lab.switch_env("windy")
+        await pilot.pause()
+        assert "tabrl · tabrl/WindyGridworld-v0 · seed 0" in screen_text(app)  # not the cliff's
+        await pilot.press("ctrl+s")
+        await until_free(pilot, app)
+        saved = [p.name for p in tmp_path.glob("*.npz")]
+        assert len(saved) == 1 and saved[0].startswith("windy-"), saved
+
+
 async def test_resizing_keeps_everything_drawn_and_small_terminals_get_a_message() -> None:
     app = make_app()
     async with app.run_test(size=SIZE) as pilot:

@@ -657,6 +657,10 @@ class LabScreen(Screen[None]):
         except ValueError as exc:
             self.notify(f"env {name}: {exc}", severity="error")
             return
+        # files saved from now on hold another world: named after it, and the preset's
+        # words no longer describe the lab
+        self.lab_name = name.replace(":", "-").replace("/", "-")
+        self.about = About()
         await self._rebuild_panels()
         self.notify(f"every agent restarted on {self.simulation.env_id}")
 
