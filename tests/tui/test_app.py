@@ -304,6 +304,23 @@ async def test_a_lab_on_another_world_is_saved_under_that_worlds_name(tmp_path: 
         assert len(saved) == 1 and saved[0].startswith("windy-"), saved
 
 
+async def test_h_shows_the_first_or_the_last_500_episodes_after_a_long_run() -> None:
+    app = make_app()
+    async with app.run_test(size=SIZE) as pilot:
+        advance(app, 2000)
+        await pilot.pause()
+        curves = app.screen.query_one(LearningCurves)
+        assert curves.border_title == "return per episode (moving average of 20)"
+        titles = []
+        for _ in range(3):
+            await pilot.press("h")
+            await pilot.pause()
+            titles.append(curves.border_title)
+        assert titles == ["return per episode (moving average of 10) · episodes 1–500",
+                          "return per episode (moving average of 10) · episodes 1,501–2,000",
+                          "return per episode (moving average of 20)"]
+
+
 async def test_resizing_keeps_everything_drawn_and_small_terminals_get_a_message() -> None:
     app = make_app()
     async with app.run_test(size=SIZE) as pilot:

@@ -61,6 +61,9 @@ ACTIONS: tuple[Action, ...] = (
     Action("m", "next_measure", "Measure", "Next measure (the curves)",
            "next measure for the curves: return, steps per episode, episodes completed "
            "and cumulative reward against time steps"),
+    Action("h", "next_span", "Span", "Curves: all, the first or the last 500 episodes",
+           "the curves' span: every episode, the first 500, the last 500 (the early "
+           "episodes, where maxbias and n-step make their point, after a fast-forward)"),
     Action("g", "greedy", "Greedy", "Greedy check: play the greedy policy once",
            "greedy check: one episode of the focused agent's greedy policy from the start, "
            "drawn ◆ on its grid, its length, or where it loops (g again hides it)"),

@@ -40,7 +40,7 @@ from tui.ui.screens.agent_settings import (
     SettingsResult,
 )
 from tui.ui.screens.help import HelpScreen
-from tui.ui.widgets.curves import LearningCurves
+from tui.ui.widgets.curves import SPANS, LearningCurves
 from tui.ui.widgets.grid import GridView
 from tui.ui.widgets.inspector import Inspector
 from tui.ui.widgets.lane_view import VIEW_LABELS, VIEWS, LaneView
@@ -93,6 +93,8 @@ class LabScreen(Screen[None]):
     drawing: reactive[bool] = reactive(False)
     measure: reactive[str] = reactive("return")
     """what the curves show (one of tui.lab.series.APP_MEASURES)"""
+    span: reactive[str] = reactive("all")
+    """which episodes the curves show (one of tui.ui.widgets.curves.SPANS)"""
 
     def __init__(self, simulation: Simulation, *, speed: int = 20, paused: bool = False,
                  show_rates: bool = True, view: str | None = None, lab_name: str = "lab",
@@ -263,7 +265,7 @@ class LabScreen(Screen[None]):
         self._curves_dirty = False
         self._curves_drawn = time.perf_counter()
         if self._curves.is_mounted:
-            self._curves.redraw(self.simulation.lanes, self.measure)
+            self._curves.redraw(self.simulation.lanes, self.measure, self.span)
 
     def watch_running(self) -> None:
         self._sync_timers()
@@ -453,6 +455,12 @@ class LabScreen(Screen[None]):
 
     def action_next_measure(self) -> None:
         self.measure = APP_MEASURES[(APP_MEASURES.index(self.measure) + 1) % len(APP_MEASURES)]
+
+    def action_next_span(self) -> None:
+        self.span = SPANS[(SPANS.index(self.span) + 1) % len(SPANS)]
+
+    def watch_span(self) -> None:
+        self.watch_measure()
 
     def watch_measure(self) -> None:
         if self.simulation_free:

@@ -19,10 +19,18 @@ LABELS = {"return": "return per episode", "length": "steps per episode",
 PER_STEP = ("episodes", "cumulative-reward")
 
 
-def curves_title(window: int, measure: str = "return") -> str:
+#: how many episodes the first or the last span shows (h cycles all, first, last)
+SPAN_EPISODES = 500
+SPANS = ("all", "first", "last")
+
+
+def curves_title(window: int, measure: str = "return", span: str = "all", first: int = 1,
+                 last: int = 0) -> str:
     if measure in PER_STEP:
         return f"{LABELS[measure]} against time steps"
-    return f"{LABELS[measure]} (moving average of {window:,})"
+    where = {"all": "", "first": f" · episodes 1–{last:,}",
+             "last": f" · episodes {first:,}–{last:,}"}[span]
+    return f"{LABELS[measure]} (moving average of {window:,}){where}"
 
 
 class LearningCurves(PlotextPlot):
@@ -39,7 +47,9 @@ class LearningCurves(PlotextPlot):
         self.points = {}
         self.border_title = curves_title(average_window(0))
 
-    def redraw(self, lanes: list[Lane], measure: str = "return") -> None:
+    def redraw(self, lanes: list[Lane], measure: str = "return", span: str = "all") -> None:
+        """Each lane's curve in ``measure``; ``span``: all its episodes, the first or the
+        last SPAN_EPISODES of them (per-episode measures; a time-step one shows all)."""
         plt = self.plt
         plt.clear_data()
         plt.clear_figure()
@@ -47,17 +57,28 @@ class LearningCurves(PlotextPlot):
         plt.xlabel("time step" if per_step else "episode")
         drawn = False
         self.points = {lane.label: len(lane.history) for lane in lanes}
-        # the window follows the episodes shown (10 up to a thousand, then about 1%)
         episodes = max((len(lane.history) for lane in lanes), default=0)
-        window = average_window(episodes)
-        title = curves_title(window, measure)
+        first, last = 1.0, float(max(episodes, 1))  # the episodes in view
+        if not per_step and span == "first":
+            last = float(min(episodes, SPAN_EPISODES))
+        elif not per_step and span == "last":
+            first = float(max(episodes - SPAN_EPISODES + 1, 1))
+        # the moving average follows the episodes in view (10 up to a thousand, then 1%)
+        window = average_window(int(last - first + 1))
+        title = curves_title(window, measure, span if not per_step else "all", int(first),
+                             int(last))
         if self.border_title != title:
             self.border_title = title
-        series = []
+        shown = []
         for lane in lanes:
             x, returns, lengths = lane.history.series()
-            series.append(history_curve(x, returns, lengths, lane.history.stride, measure))
-        everything = np.concatenate([y for _, y in series]) if series else np.zeros(0)
+            x, y = history_curve(x, returns, lengths, lane.history.stride, measure)
+            # the average over the whole curve, then cut: the first points in view average
+            # the episodes before them too
+            avg = y if per_step else moving_average(y, max(1, window // lane.history.stride))
+            keep = np.ones(x.size, dtype=bool) if per_step else (x >= first - 1) & (x <= last + 1)
+            shown.append((x[keep], y[keep], avg[keep]))
+        everything = np.concatenate([y for _, y, _ in shown]) if shown else np.zeros(0)
         bottom = None
         floor, ceiling = -np.inf, np.inf
         if everything.size:
@@ -70,13 +91,16 @@ class LearningCurves(PlotextPlot):
                 floor, ceiling = (lo if per_step else lo - margin), hi + margin
                 plt.ylim(floor, ceiling)
                 bottom = lo
-            span = max((float(x[-1]) for x, _ in series if x.size), default=1.0) \
-                if per_step else max(len(lane.history) for lane in lanes)
-            ticks = nice_ticks(int(span))
-            if per_step:  # time steps count from 0
-                ticks[0] = 0
+            if per_step:
+                end = max((float(x[-1]) for x, _, _ in shown if x.size), default=1.0)
+                ticks = nice_ticks(int(end))
+                ticks[0] = 0  # time steps count from 0
+            else:
+                ticks = [int(first)] + [t for t in nice_ticks(int(last))[1:] if t > first]
+                if span != "all":
+                    plt.xlim(first, max(last, first + 1))
             plt.xticks([float(t) for t in ticks], [f"{t:,}" for t in ticks])
-        for lane, (x, y) in zip(lanes, series, strict=True):
+        for lane, (x, y, avg) in zip(lanes, shown, strict=True):
             if not y.size:
                 continue
             color = colors.PLOT_COLORS[lane.index % len(colors.PLOT_COLORS)]
@@ -90,16 +114,14 @@ class LearningCurves(PlotextPlot):
             # a labelled series with no point left breaks its legend
             xr, yr = decimate(x, np.clip(y, floor, ceiling), MAX_POINTS)
             plt.scatter(xr.tolist(), yr.tolist(), color=color, marker="dot")
-            # a point may stand for several episodes (see EpisodeHistory)
-            points = max(1, window // lane.history.stride)
-            xa, ya = decimate(x, np.clip(moving_average(y, points), floor, ceiling), MAX_POINTS)
+            xa, ya = decimate(x, np.clip(avg, floor, ceiling), MAX_POINTS)
             plt.plot(xa.tolist(), ya.tolist(), color=color, marker="braille",
                      label=lane.label)
             drawn = True
         for lane in lanes if not per_step else ():  # where an agent's settings changed
             color = colors.PLOT_COLORS[lane.index % len(colors.PLOT_COLORS)]
             for episode, what in lane.markers:
-                if episode <= 0 or not len(lane.history):
+                if episode <= 0 or not len(lane.history) or not first <= episode <= last:
                     continue
                 plt.vline(float(episode), color)
                 if bottom is not None:  # at the foot of the line: the legend is at the top
