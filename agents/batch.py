@@ -569,6 +569,12 @@ def _run(
                        probe=probed, greedy=greedy)
 
 
+#: one kernel call at a time in a process: numba's default threading layer (workqueue)
+#: must not run two parallel regions at once, and the app has two callers (its
+#: fast-forward and its background average), each calling in chunks
+_KERNEL_LOCK = threading.Lock()
+
+
 def _interruptible(kernel: Any, *args: Any) -> None:
     """Run the kernel (which releases the GIL) in a thread while this one waits in short
     joins, so that Ctrl-C lands here at once; it then sets the kernel's stop flag, waits
@@ -578,13 +584,15 @@ def _interruptible(kernel: Any, *args: Any) -> None:
     per call would cost more than the app's short chunks: the kernel is called directly."""
     stop = np.zeros(1, dtype=np.bool_)
     if threading.current_thread() is not threading.main_thread():
-        kernel(*args, stop)
+        with _KERNEL_LOCK:
+            kernel(*args, stop)
         return
     failure: list[BaseException] = []
 
     def call() -> None:
         try:
-            kernel(*args, stop)
+            with _KERNEL_LOCK:
+                kernel(*args, stop)
         except BaseException as exc:  # re-raised in the caller's thread
             failure.append(exc)
 

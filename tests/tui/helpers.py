@@ -18,14 +18,18 @@ def make_app(env: str = "cliff", agents: tuple[str, ...] = ("q-learning", "sarsa
     return TabrlApp(Simulation(config), paused=True, show_rates=False)
 
 
-def preset_app(name: str) -> TabrlApp:
-    """The app as ``tabrl-tui --preset NAME --paused`` opens it."""
+def preset_app(name: str, average: bool = False) -> TabrlApp:
+    """The app as ``tabrl-tui --preset NAME --paused`` opens it; without the preset's
+    background average unless asked (a picture must not depend on when it finishes)."""
+    from dataclasses import replace
+
     from tui.cli.app_options import app_about, app_config, build_parser
 
     args = build_parser().parse_args(["--preset", name])
     config, speed = app_config(args)
+    about = app_about(args)
     return TabrlApp(Simulation(config), speed=speed, paused=True, show_rates=False,
-                    about=app_about(args))
+                    about=about if average else replace(about, average=0))
 
 
 async def until_free(pilot: Pilot[None], app: TabrlApp, timeout: float = 5.0) -> float:

@@ -321,6 +321,41 @@ async def test_h_shows_the_first_or_the_last_500_episodes_after_a_long_run() -> 
                           "return per episode (moving average of 20)"]
 
 
+async def test_the_average_beside_the_live_run_is_trains_mean(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    import json
+
+    from tui.cli import main
+    from tui.cli.app_options import app_about, app_config, build_parser
+    from tui.lab.simulation import Simulation
+    from tui.ui.app import TabrlApp
+
+    scenario = tmp_path / "cliff.toml"
+    scenario.write_text('env = "cliff"\nseed = 4\nepisodes = 30\naverage = 20\n'
+                        'alpha = 0.5\n[[agent]]\nalgorithm = "sarsa"\n'
+                        '[[agent]]\nalgorithm = "q-learning"\n')
+    args = build_parser().parse_args(["--scenario", str(scenario), "--paused"])
+    config, speed = app_config(args)
+    app = TabrlApp(Simulation(config), speed=speed, paused=True, about=app_about(args))
+    async with app.run_test(size=SIZE) as pilot:
+        curves = app.screen.query_one(LearningCurves)
+        for _ in range(600):  # (the first call may load the compiled kernels)
+            await pilot.pause(0.05)
+            if len(app.lab.averages) == 2:
+                break
+        await pilot.pause()
+        assert curves.border_title.endswith("· mean of 20 runs, 95% band")
+        assert "SARSA, mean" in screen_text(app)
+        averaged = {i: runs.returns.mean(axis=0) for i, runs in app.lab.averages.items()}
+        await pilot.press("A")  # off
+        await pilot.pause()
+        assert app.lab.averages == {} and "mean of" not in str(curves.border_title)
+    main(["train", "--scenario", str(scenario), "--runs", "20", "--json"])
+    rows = json.loads(capsys.readouterr().out)["results"]
+    for i, row in enumerate(rows):  # the same numbers, to the last bit
+        assert averaged[i].tolist() == row["returns_mean"], row["label"]
+
+
 async def test_resizing_keeps_everything_drawn_and_small_terminals_get_a_message() -> None:
     app = make_app()
     async with app.run_test(size=SIZE) as pilot:

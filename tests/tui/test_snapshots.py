@@ -66,6 +66,21 @@ def test_greedy_check(snap_compare: Callable, episodes: int) -> None:
     assert snap_compare(app, terminal_size=SIZE, run_before=_before(episodes, 0, keys=("g",)))
 
 
+def test_average_beside_the_live_run(snap_compare: Callable) -> None:
+    # Example 6.6 as the book draws it: the mean of 100 runs of each, beside one live run
+    async def run_before(pilot: Pilot) -> None:
+        app = pilot.app
+        for _ in range(1200):
+            await pilot.pause(0.05)
+            if len(app.lab.averages) == 2:  # type: ignore[attr-defined]
+                break
+        advance(app, 100, 3)  # type: ignore[arg-type]
+        await pilot.pause()
+
+    assert snap_compare(preset_app("cliff", average=True), terminal_size=SIZE,
+                        run_before=run_before)
+
+
 def test_small_80x24(snap_compare: Callable) -> None:
     assert snap_compare(make_app(), terminal_size=(80, 24), run_before=_before(100, 3))
 

@@ -13,7 +13,7 @@ from tui.lab.scenario import About
 if TYPE_CHECKING:
     from tui.lab.simulation import Simulation
 
-APP_RUN_KEYS = ("speed", "metric")
+APP_RUN_KEYS = ("speed", "metric", "average")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -123,6 +123,14 @@ def app_about(args: argparse.Namespace) -> About:
             fail(f"--metric: the app's curves draw {', '.join(APP_MEASURES)}; {name} is "
                  f"train's (tabrl-tui train --metric {args.metric} --plot)")
         found = dataclasses.replace(found, metric=name)
+    if args.average is not None:
+        from tui.lab.settings import RUN_BY_KEY, SettingError, coerce
+
+        try:
+            runs = coerce(RUN_BY_KEY["average"], args.average, from_text=True)
+        except SettingError as exc:
+            fail(exc.named("--average"))
+        found = dataclasses.replace(found, average=runs)
     return found
 
 

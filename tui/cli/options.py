@@ -123,7 +123,7 @@ def add_run_options(parser: argparse._ActionsContainer, keys: Sequence[str]) -> 
         default = f" (default {setting.default})" if setting.default is not None else ""
         parser.add_argument(setting.flag, dest=setting.field,
                             metavar="NAME" if setting.kind == "text" else "N",
-                            help=f"{setting.help.split(': ', 1)[-1]}{default}")
+                            help=f"{setting.help.split(': ', 1)[-1]}{default}".replace("%", "%%"))
 
 
 # -- from the command line to a draft -------------------------------------------------------

@@ -136,6 +136,10 @@ class About:
     claim: str = ""
     metric: str = "return"
     """the measure it is about (its ``metric``)"""
+    episodes: int = 500
+    """how many episodes its averaged curves cover (the file's ``episodes``)"""
+    average: int = 0
+    """how many runs the app averages (the file's ``average``; 0: none)"""
 
     @property
     def title(self) -> str:
@@ -161,6 +165,10 @@ def about(path: str | Path, name: str = "") -> About:
         data = tomllib.loads(text)
         description = str(data.get("description", ""))
         metric = str(data.get("metric", "return"))
+        episodes = data.get("episodes", About.episodes)
+        average = data.get("average", 0)
+        if not isinstance(episodes, int) or not isinstance(average, int):
+            episodes, average = About.episodes, 0  # (loading the file says what is wrong)
     except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
         return About(name)
     lines = []
@@ -177,7 +185,8 @@ def about(path: str | Path, name: str = "") -> About:
             part, line = "claim", line.split(":", 1)[-1].strip()
         parts[part].append(line)
     joined = {key: " ".join(x for x in value if x) for key, value in parts.items()}
-    return About(name, description, joined["story"], joined["watch"], joined["claim"], metric)
+    return About(name, description, joined["story"], joined["watch"], joined["claim"], metric,
+                 episodes, average)
 
 
 def load(path: str | Path, draft: Draft | None = None, *, label: str | None = None) -> Draft:

@@ -146,6 +146,9 @@ RUN_SETTINGS: tuple[Setting, ...] = (
     Setting("runs", "runs", "int", 100, "train: independent runs per agent", Range(1.0)),
     Setting("max-steps", "max_steps", "int", EPISODE_CAP,
             "train: cut episodes longer than this (as the app's fast-forward does)", Range(1.0)),
+    Setting("average", "average", "int", 0,
+            "app: runs of each agent averaged in the background, drawn with a 95% band "
+            "beside the live curves (0: none; A toggles)", Range(0.0, 100_000.0)),
     Setting("metric", "metric", "text", "return",
             "the measure the curves show: return, length, episodes, cumulative-reward (the "
             "app's m cycles these); train also takes success, action-share:STATE:ACTION, "

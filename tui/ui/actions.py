@@ -64,6 +64,10 @@ ACTIONS: tuple[Action, ...] = (
     Action("h", "next_span", "Span", "Curves: all, the first or the last 500 episodes",
            "the curves' span: every episode, the first 500, the last 500 (the early "
            "episodes, where maxbias and n-step make their point, after a fast-forward)"),
+    Action("A", "average", "Average", "Average: the book's figure beside the live run",
+           "average: R runs of each agent's settings on the compiled engine (the preset's "
+           "R, or 100), their mean and 95% band beside the live curves; again when a "
+           "setting changes; A again hides it"),
     Action("g", "greedy", "Greedy", "Greedy check: play the greedy policy once",
            "greedy check: one episode of the focused agent's greedy policy from the start, "
            "drawn ◆ on its grid, its length, or where it loops (g again hides it)"),

@@ -22,8 +22,10 @@ from textual.timer import Timer
 from textual.widgets import Footer, Static
 
 import agents.batch
+from tui.lab.average import AverageJob, Cancelled, average_jobs, average_runs
 from tui.lab.exports import write_curves
 from tui.lab.files import unstamped
+from tui.lab.measures import Runs
 from tui.lab.scenario import About
 from tui.lab.series import APP_MEASURES
 from tui.lab.simulation import Simulation
@@ -49,6 +51,8 @@ from tui.ui.widgets.status import StatusBar
 from tui.ui.widgets.table import TableView
 
 MIN_SIZE = (80, 24)
+#: runs averaged when A turns the average on and the experiment names no number
+DEFAULT_AVERAGE = 100
 #: lines the rest of the screen keeps beside the panels: the status line, the curves (8
 #: and a border: four rows of plot and its axis), the inspector (two lines and its
 #: border), the footer. On 40 lines four Windy panels then show all seven rows; a
@@ -95,6 +99,8 @@ class LabScreen(Screen[None]):
     """what the curves show (one of tui.lab.series.APP_MEASURES)"""
     span: reactive[str] = reactive("all")
     """which episodes the curves show (one of tui.ui.widgets.curves.SPANS)"""
+    average: reactive[int] = reactive(0, init=False)
+    """how many runs of each agent the curves average beside the live run (0: none)"""
 
     def __init__(self, simulation: Simulation, *, speed: int = 20, paused: bool = False,
                  show_rates: bool = True, view: str | None = None, lab_name: str = "lab",
@@ -104,6 +110,12 @@ class LabScreen(Screen[None]):
         self.about = about or About()
         """what the experiment is about (its preset's or scenario's words)"""
         self._greedy_at = {}  # lane index: its step count at its last greedy check
+        self.averages: dict[int, Runs] = {}
+        """each lane's averaged runs, by lane index, as far as they are done"""
+        self.average_note = ""
+        """what the average is doing, as the curves' title says it"""
+        self._average_generation = 0
+        self._initial_average = self.about.average
         if self.about.metric in APP_MEASURES:
             self.set_reactive(LabScreen.measure, self.about.metric)
         self.files = files or Files()
@@ -154,6 +166,8 @@ class LabScreen(Screen[None]):
         self.running = self._start_running
         self._check_size()
         self.refresh_all()
+        if self._initial_average:
+            self.average = self._initial_average
 
     def on_resize(self, event: events.Resize) -> None:
         self._check_size(event.size.width, event.size.height)
@@ -265,7 +279,8 @@ class LabScreen(Screen[None]):
         self._curves_dirty = False
         self._curves_drawn = time.perf_counter()
         if self._curves.is_mounted:
-            self._curves.redraw(self.simulation.lanes, self.measure, self.span)
+            self._curves.redraw(self.simulation.lanes, self.measure, self.span,
+                                self.averages, self.average_note)
 
     def watch_running(self) -> None:
         self._sync_timers()
@@ -456,6 +471,61 @@ class LabScreen(Screen[None]):
     def action_next_measure(self) -> None:
         self.measure = APP_MEASURES[(APP_MEASURES.index(self.measure) + 1) % len(APP_MEASURES)]
 
+    # -- the book's figure: R runs of every agent, averaged in the background ----------
+    def action_average(self) -> None:
+        """The averaged curves on (R runs of each agent's settings) or off."""
+        self.average = 0 if self.average else (self.about.average or DEFAULT_AVERAGE)
+
+    def watch_average(self) -> None:
+        self._average_stale()
+
+    def _average_stale(self) -> None:
+        """The settings changed: what was averaged no longer holds; average again."""
+        self._average_generation += 1
+        self.averages = {}
+        self.workers.cancel_group(self, "average")
+        if self.average:
+            sim = self.simulation
+            jobs = average_jobs(int(sim.config.seed), [lane.spec for lane in sim.lanes])
+            self.average_note = f"averaging {self.average:,} runs…"
+            self._average_worker(self._average_generation, jobs, self.average,
+                                 self.about.episodes)
+        else:
+            self.average_note = ""
+        self._curves_dirty = True
+        self.watch_measure()
+
+    @work(thread=True, exclusive=True, group="average")
+    def _average_worker(self, generation: int, jobs: list[AverageJob], runs: int,
+                        episodes: int) -> None:
+        from textual.worker import get_current_worker
+
+        worker = get_current_worker()
+        for job in jobs:
+            try:
+                result = average_runs(job, runs, episodes, lambda: worker.is_cancelled)
+            except Cancelled:
+                return
+            except ValueError as exc:
+                self.app.call_from_thread(self._average_failed, generation, str(exc))
+                return
+            self.app.call_from_thread(self._average_done, generation, job.index, result)
+
+    def _average_done(self, generation: int, index: int, result: Runs) -> None:
+        if generation != self._average_generation:
+            return  # (an average of settings since changed)
+        self.averages[index] = result
+        done = len(self.averages) == len(self.simulation.lanes)
+        self.average_note = f"mean of {self.average:,} runs, 95% band" if done else \
+            f"averaging {self.average:,} runs… {len(self.averages)}/{len(self.simulation.lanes)}"
+        self._curves_dirty = True
+        self.watch_measure()
+
+    def _average_failed(self, generation: int, why: str) -> None:
+        if generation == self._average_generation:
+            self.average_note = ""
+            self.notify(f"no average: {why}", severity="warning")
+
     def action_next_span(self) -> None:
         self.span = SPANS[(SPANS.index(self.span) + 1) % len(SPANS)]
 
@@ -584,6 +654,7 @@ class LabScreen(Screen[None]):
             grid.view = self.view
             grid.show_optimal = self.show_optimal
         self._curves_dirty = True
+        self._average_stale()
         self.refresh_all()
 
     def action_settings(self) -> None:
@@ -617,6 +688,7 @@ class LabScreen(Screen[None]):
             self.notify(f"{lane.label} restarted: fresh tables, the same seed")
         else:
             self._curves_dirty = True
+            self._average_stale()
             self.refresh_all()
             marker = lane.markers[-1][1] if lane.markers else "no change"
             self.notify(f"{lane.label}: {marker}, from its next step (episode {lane.episode})")

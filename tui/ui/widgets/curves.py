@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 from textual_plotext import PlotextPlot
 
+from tui.lab.measures import Measure, Runs, series
 from tui.lab.series import average_window, decimate, history_curve, moving_average, nice_ticks
 from tui.lab.simulation import Lane
 from tui.ui import colors
@@ -47,9 +48,13 @@ class LearningCurves(PlotextPlot):
         self.points = {}
         self.border_title = curves_title(average_window(0))
 
-    def redraw(self, lanes: list[Lane], measure: str = "return", span: str = "all") -> None:
+    def redraw(self, lanes: list[Lane], measure: str = "return", span: str = "all",
+               averages: dict[int, Runs] | None = None, note: str = "") -> None:
         """Each lane's curve in ``measure``; ``span``: all its episodes, the first or the
-        last SPAN_EPISODES of them (per-episode measures; a time-step one shows all)."""
+        last SPAN_EPISODES of them (per-episode measures; a time-step one shows all);
+        ``averages``: by lane index, runs averaged beside it (their mean, and a 95% band);
+        ``note``: what the average is doing, for the title."""
+        averages = averages or {}
         plt = self.plt
         plt.clear_data()
         plt.clear_figure()
@@ -57,7 +62,9 @@ class LearningCurves(PlotextPlot):
         plt.xlabel("time step" if per_step else "episode")
         drawn = False
         self.points = {lane.label: len(lane.history) for lane in lanes}
-        episodes = max((len(lane.history) for lane in lanes), default=0)
+        mean_curves = {i: series(Measure(measure), runs) for i, runs in averages.items()}
+        episodes = max([len(lane.history) for lane in lanes]
+                       + [c.x.size for c in mean_curves.values() if not per_step], default=0)
         first, last = 1.0, float(max(episodes, 1))  # the episodes in view
         if not per_step and span == "first":
             last = float(min(episodes, SPAN_EPISODES))
@@ -67,6 +74,8 @@ class LearningCurves(PlotextPlot):
         window = average_window(int(last - first + 1))
         title = curves_title(window, measure, span if not per_step else "all", int(first),
                              int(last))
+        if note:
+            title += f" · {note}"
         if self.border_title != title:
             self.border_title = title
         shown = []
@@ -78,7 +87,13 @@ class LearningCurves(PlotextPlot):
             avg = y if per_step else moving_average(y, max(1, window // lane.history.stride))
             keep = np.ones(x.size, dtype=bool) if per_step else (x >= first - 1) & (x <= last + 1)
             shown.append((x[keep], y[keep], avg[keep]))
-        everything = np.concatenate([y for _, y, _ in shown]) if shown else np.zeros(0)
+        means = {}
+        for i, curve in mean_curves.items():
+            keep = np.ones(curve.x.size, dtype=bool) if per_step else \
+                (curve.x >= first) & (curve.x <= last)
+            means[i] = (curve.x[keep], curve.mean[keep], curve.low[keep], curve.high[keep])
+        parts = [y for _, y, _ in shown] + [m[np.isfinite(m)] for _, m, _, _ in means.values()]
+        everything = np.concatenate(parts) if parts else np.zeros(0)
         bottom = None
         floor, ceiling = -np.inf, np.inf
         if everything.size:
@@ -92,7 +107,8 @@ class LearningCurves(PlotextPlot):
                 plt.ylim(floor, ceiling)
                 bottom = lo
             if per_step:
-                end = max((float(x[-1]) for x, _, _ in shown if x.size), default=1.0)
+                end = max([float(x[-1]) for x, _, _ in shown if x.size]
+                          + [float(m[0][-1]) for m in means.values() if m[0].size], default=1.0)
                 ticks = nice_ticks(int(end))
                 ticks[0] = 0  # time steps count from 0
             else:
@@ -117,6 +133,24 @@ class LearningCurves(PlotextPlot):
             xa, ya = decimate(x, np.clip(avg, floor, ceiling), MAX_POINTS)
             plt.plot(xa.tolist(), ya.tolist(), color=color, marker="braille",
                      label=lane.label)
+            drawn = True
+        for lane in lanes:  # the average beside the live run: its band, then its mean
+            if lane.index not in means:
+                continue
+            color = colors.PLOT_COLORS[lane.index % len(colors.PLOT_COLORS)]
+            mx, mean, band_low, band_high = means[lane.index]
+            if mx.size == 0:
+                continue
+            for band in (band_low, band_high):
+                ok = np.isfinite(band)
+                if ok.any():
+                    xb, yb = decimate(mx[ok], np.clip(band[ok], floor, ceiling),
+                                      MAX_POINTS // 3)  # (a light band: the mean reads)
+                    plt.plot(xb.tolist(), yb.tolist(), color=color, marker="dot")
+            ok = np.isfinite(mean)
+            xm, ym = decimate(mx[ok], np.clip(mean[ok], floor, ceiling), MAX_POINTS)
+            plt.plot(xm.tolist(), ym.tolist(), color=color, marker="hd",
+                     label=f"{lane.label}, mean")
             drawn = True
         for lane in lanes if not per_step else ():  # where an agent's settings changed
             color = colors.PLOT_COLORS[lane.index % len(colors.PLOT_COLORS)]

@@ -1,0 +1,66 @@
+"""The book's figure beside the live run: R runs of each agent's current settings on the
+compiled engine, from a fresh world, with the very seeds ``tabrl-tui train`` gives its rows,
+so the mean the app draws is the mean ``train`` reports (tested). Nothing here imports
+textual; the app runs :func:`average_runs` in a worker thread, one agent after another.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+import envs
+from tui.lab.config import ResolvedAgent
+from tui.lab.measures import Runs
+from tui.lab.settings import EPISODE_CAP
+
+
+class Cancelled(Exception):
+    """The average was asked to stop (a setting changed, or it was switched off)."""
+
+
+@dataclass(frozen=True)
+class AverageJob:
+    """One agent's average: which lane, its settings, its seed (train's row seed)."""
+
+    index: int
+    spec: ResolvedAgent
+    seed: int
+
+
+def row_seed(seed: int, index: int) -> int:
+    """The batch seed of row ``index`` of ``tabrl-tui train --seed SEED`` (one row per
+    agent, in order)."""
+    return int(np.random.SeedSequence([seed, index]).generate_state(1)[0])
+
+
+def average_jobs(seed: int, specs: list[ResolvedAgent]) -> list[AverageJob]:
+    return [AverageJob(i, spec, row_seed(seed, i)) for i, spec in enumerate(specs)]
+
+
+def average_runs(job: AverageJob, runs: int, episodes: int,
+                 stop: Callable[[], bool] = lambda: False) -> Runs:
+    """``runs`` runs of ``episodes`` episodes of the job's agent, as train runs its row
+    (ValueError where the world has no table the engine can run; Cancelled once ``stop``
+    says so, checked between chunks of runs)."""
+    from agents.batch import run_batch
+
+    spec = job.spec
+    env = envs.make(spec.env, **spec.env_args)
+    model = envs.transition_model(env)
+    if not model.exact:
+        raise ValueError(f"the batch engine needs a full transition model: {model.note}")
+    template = spec.make_agent(model.n_states, model.n_actions)
+
+    def progress(_done: int) -> None:
+        if stop():
+            raise Cancelled
+
+    if stop():
+        raise Cancelled
+    result = run_batch(model, template, runs=runs, episodes=episodes, seed=job.seed,
+                       max_steps=EPISODE_CAP, goal_states=envs.goal_states(env),
+                       chunk_runs=max(1, runs // 20), progress=progress)
+    return Runs(result.returns, result.lengths, result.successes)
