@@ -170,6 +170,52 @@ async def keys_behind_a_long_episode(seconds: float) -> dict[str, float]:
             "stop_ms_max": max(stops) * 1000, "keys": len(latencies), "episode": episode}
 
 
+async def keys_during_an_average(runs: int) -> dict[str, float]:
+    """The background average (A): the process's CPU seconds per wall second while it runs
+    and after it ends (the app running at its normal speed), and how long a key waits
+    while it runs."""
+    import agents
+    from agents.batch import warm_up
+    from tui.lab.config import ExperimentConfig
+    from tui.lab.scenario import About
+    from tui.lab.simulation import Simulation
+    from tui.ui.app import TabrlApp
+
+    warm_up(*(agents.make_agent(n, 1, 1) for n in ("q-learning", "sarsa")))
+    app = TabrlApp(Simulation(ExperimentConfig()), paused=False, show_rates=False,
+                   about=About(episodes=500))
+    figures: dict[str, float] = {}
+    async with app.run_test(size=(120, 40)) as pilot:
+        await pilot.pause(0.5)
+        cpu, wall = time.process_time(), time.perf_counter()
+        await pilot.pause(1.0)
+        figures["cpu_idle"] = (time.process_time() - cpu) / (time.perf_counter() - wall)
+        app.lab.average = runs
+        handled = _time_the_view_key(app)
+        latencies, lags = [], []
+        cpu, wall = time.process_time(), time.perf_counter()
+        while len(app.lab.averages) < 2 and time.perf_counter() - wall < 120:
+            sent = time.perf_counter()
+            await pilot.press("v")
+            if handled:
+                latencies.append(handled.pop() - sent)
+            for _ in range(5):  # how late the event loop wakes from a 10 ms sleep
+                t = time.perf_counter()
+                await asyncio.sleep(0.01)
+                lags.append(time.perf_counter() - t - 0.01)
+        figures["average_s"] = time.perf_counter() - wall
+        figures["lag_ms_median"] = statistics.median(lags) * 1000
+        figures["lag_ms_max"] = max(lags) * 1000
+        figures["cpu_during"] = (time.process_time() - cpu) / figures["average_s"]
+        cpu, wall = time.process_time(), time.perf_counter()
+        await pilot.pause(1.0)
+        figures["cpu_after"] = (time.process_time() - cpu) / (time.perf_counter() - wall)
+    figures["key_ms_median"] = statistics.median(latencies) * 1000 if latencies else 0.0
+    figures["key_ms_max"] = max(latencies) * 1000 if latencies else 0.0
+    figures["keys"] = len(latencies)
+    return figures
+
+
 def main() -> None:
     bare, imports, first = startup(5)
     print("start-up, median of 5 launches")
@@ -192,6 +238,19 @@ def main() -> None:
           f" max {k['key_ms_max']:.1f} ms   (target < 100 ms)")
     print(f"  f: the simulation back in the app  median {k['stop_ms_median']:.1f} ms,"
           f" max {k['stop_ms_max']:.1f} ms   (target < 100 ms)")
+    runs = 20_000
+    a = asyncio.run(keys_during_an_average(runs))
+    print(f"the background average (A): {runs:,} runs x 500 episodes of each agent, the app "
+          f"running at 20 steps/s")
+    print(f"  CPU before it (the app alone)      {a['cpu_idle']:.2f} s per s   1.00x")
+    print(f"  CPU while it runs ({a['average_s']:.1f} s)        {a['cpu_during']:.2f} s per s"
+          f"   {a['cpu_during'] / max(a['cpu_idle'], 1e-9):.1f}x")
+    print(f"  CPU after it                       {a['cpu_after']:.2f} s per s"
+          f"   {a['cpu_after'] / max(a['cpu_idle'], 1e-9):.1f}x")
+    print(f"  key handled while it runs ({a['keys']:.0f} keys)  median "
+          f"{a['key_ms_median']:.1f} ms, max {a['key_ms_max']:.1f} ms   (target < 100 ms)")
+    print(f"  the event loop's lag while it runs  median {a['lag_ms_median']:.1f} ms,"
+          f" max {a['lag_ms_max']:.1f} ms   (target < 100 ms)")
 
 
 if __name__ == "__main__":

@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 from textual_plotext import PlotextPlot
 
-from tui.lab.measures import Measure, Runs, series
+from tui.lab.measures import Measure, Runs, Series, series
 from tui.lab.series import average_window, decimate, history_curve, moving_average, nice_ticks
 from tui.lab.simulation import Lane
 from tui.ui import colors
@@ -44,7 +44,17 @@ class LearningCurves(PlotextPlot):
     #: how many episodes each agent's curve holds, as last drawn
     points: dict[str, int]
 
+    def _mean(self, runs: Runs, measure: str) -> Series:
+        """An average's curve in ``measure``, computed once (its runs may be many)."""
+        key = (id(runs), measure)
+        if key not in self._means or self._means[key][0] is not runs:
+            if len(self._means) > 16:
+                self._means.clear()
+            self._means[key] = (runs, series(Measure(measure), runs))
+        return self._means[key][1]
+
     def on_mount(self) -> None:
+        self._means: dict[tuple[int, str], tuple[Runs, Series]] = {}
         self.points = {}
         self.border_title = curves_title(average_window(0))
 
@@ -62,7 +72,7 @@ class LearningCurves(PlotextPlot):
         plt.xlabel("time step" if per_step else "episode")
         drawn = False
         self.points = {lane.label: len(lane.history) for lane in lanes}
-        mean_curves = {i: series(Measure(measure), runs) for i, runs in averages.items()}
+        mean_curves = {i: self._mean(runs, measure) for i, runs in averages.items()}
         episodes = max([len(lane.history) for lane in lanes]
                        + [c.x.size for c in mean_curves.values() if not per_step], default=0)
         first, last = 1.0, float(max(episodes, 1))  # the episodes in view
