@@ -38,8 +38,8 @@ def test_readme_scenario_example_opens_and_every_preset_is_listed(tmp_path: Path
     from tui.lab.scenario import PRESETS
 
     text = README.read_text()
-    block, fragment = [b for b in re.findall(r"```toml\n(.*?)```", text, re.S)
-                       if "grid =" not in b]
+    block, checked, fragment = [b for b in re.findall(r"```toml\n(.*?)```", text, re.S)
+                                if "grid =" not in b]
     path = tmp_path / "readme.toml"
     path.write_text(block)
     config, _ = app_config(build_parser().parse_args(["--scenario", str(path)]))
@@ -53,6 +53,14 @@ def test_readme_scenario_example_opens_and_every_preset_is_listed(tmp_path: Path
     draft = from_mapping(tomllib.loads(fragment), "README")
     assert draft.measures == [Measure("interim", 1000, 100)]
     assert draft.get("alpha") == [0.1, 0.5, 1.0]
+    # the [[check]] fragment: what the app checks on its average
+    from tui.lab.checks import Check
+    from tui.lab.scenario import about
+
+    path.write_text(checked)
+    found = about(path)
+    assert (found.metric, found.average) == ("return", 100)
+    assert found.checks == (Check("return", "last 100", "SARSA", "Q-learning"),)
 
 
 def test_readme_lab_file_example_reads_a_saved_lab(tmp_path: Path, monkeypatch) -> None:  # type: ignore[no-untyped-def]

@@ -356,6 +356,27 @@ async def test_the_average_beside_the_live_run_is_trains_mean(
         assert averaged[i].tolist() == row["returns_mean"], row["label"]
 
 
+@pytest.mark.parametrize("preset", ["cliff", "maxbias", "double-q", "exploration"])
+async def test_a_presets_claim_is_checked_on_its_averaged_curves(preset: str) -> None:
+    from tests.tui.helpers import preset_app
+
+    app = preset_app(preset, average=True)
+    async with app.run_test(size=SIZE) as pilot:
+        lanes = len(app.simulation.lanes)
+        for _ in range(2400):
+            await pilot.pause(0.05)
+            if len(app.lab.averages) == lanes and app.lab.claims:
+                break
+        claims = app.lab.claims
+        assert claims and all(c.holds for c in claims), [c.text for c in claims]
+        curves = app.screen.query_one(LearningCurves)
+        assert f"✓ the claim ({len(claims)}/{len(claims)}: i)" in str(curves.border_title)
+        await pilot.press("i")
+        text = screen_text(app)
+        for claim in claims:  # each with its numbers, as the about screen shows it
+            assert f"✓ {claim.text[:40]}" in text, claim.text
+
+
 async def test_resizing_keeps_everything_drawn_and_small_terminals_get_a_message() -> None:
     app = make_app()
     async with app.run_test(size=SIZE) as pilot:

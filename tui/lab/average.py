@@ -12,8 +12,9 @@ from dataclasses import dataclass
 import numpy as np
 
 import envs
+from tui.lab.checks import Check, Outcome, evaluate
 from tui.lab.config import ResolvedAgent
-from tui.lab.measures import Runs
+from tui.lab.measures import Measure, Runs, resolve
 from tui.lab.settings import EPISODE_CAP
 
 
@@ -40,11 +41,20 @@ def average_jobs(seed: int, specs: list[ResolvedAgent]) -> list[AverageJob]:
     return [AverageJob(i, spec, row_seed(seed, i)) for i, spec in enumerate(specs)]
 
 
+def measure_on(spec: ResolvedAgent, text: str) -> Measure:
+    """The measure ``text`` names, on the agent's world (MeasureError if it cannot be)."""
+    env = envs.make(spec.env, **spec.env_args)
+    model = envs.transition_model(env)
+    return resolve(text, envs.layout(env), int(np.argmax(model.start)), model.n_states,
+                   model.n_actions, has_goal=envs.goal_states(env) is not None)
+
+
 def average_runs(job: AverageJob, runs: int, episodes: int,
-                 stop: Callable[[], bool] = lambda: False) -> Runs:
+                 stop: Callable[[], bool] = lambda: False, watch: str | None = None) -> Runs:
     """``runs`` runs of ``episodes`` episodes of the job's agent, as train runs its row
     (ValueError where the world has no table the engine can run; Cancelled once ``stop``
-    says so, checked between chunks of runs)."""
+    says so, checked between chunks of runs). ``watch``: a measure with a state
+    (``action-share:A:left``) whose state the engine watches (the numbers do not change)."""
     from agents.batch import run_batch
 
     spec = job.spec
@@ -53,6 +63,11 @@ def average_runs(job: AverageJob, runs: int, episodes: int,
     if not model.exact:
         raise ValueError(f"the batch engine needs a full transition model: {model.note}")
     template = spec.make_agent(model.n_states, model.n_actions)
+    probe = None
+    if watch is not None:
+        measure = measure_on(spec, watch)
+        if measure.state is not None:
+            probe = (measure.state, measure.action or 0)
 
     def progress(_done: int) -> None:
         if stop():
@@ -62,5 +77,27 @@ def average_runs(job: AverageJob, runs: int, episodes: int,
         raise Cancelled
     result = run_batch(model, template, runs=runs, episodes=episodes, seed=job.seed,
                        max_steps=EPISODE_CAP, goal_states=envs.goal_states(env),
-                       chunk_runs=max(1, runs // 20), progress=progress)
-    return Runs(result.returns, result.lengths, result.successes)
+                       chunk_runs=max(1, runs // 20), progress=progress, probe=probe)
+    p = result.probe
+    return Runs(result.returns, result.lengths, result.successes,
+                None if p is None else p.visits, None if p is None else p.hits,
+                None if p is None else p.values)
+
+
+def check_claims(checks: tuple[Check, ...], specs: list[ResolvedAgent],
+                 results: dict[int, Runs]) -> list[Outcome]:
+    """Each check on the averaged runs (by lane index, labels from ``specs``)."""
+    by_label = {specs[i].label: runs for i, runs in results.items() if i < len(specs)}
+    out = []
+    for check in checks:
+        try:
+            measure = measure_on(specs[0], check.measure)
+        except ValueError as exc:
+            out.append(Outcome(False, f"? {check.measure}: {exc}"))
+            continue
+        needs_probe = measure.state is not None
+        if needs_probe and any(r.visits is None for r in by_label.values()):
+            out.append(Outcome(False, f"? {check.measure}: not watched in this average"))
+            continue
+        out.append(evaluate(check, measure, by_label))
+    return out

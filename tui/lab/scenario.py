@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from tui.lab.checks import Check, CheckError
 from tui.lab.config import AgentSpec
 from tui.lab.settings import (
     AGENT_SETTINGS,
@@ -48,7 +49,7 @@ PRESETS = ("cliff", "frozenlake", "windy", "windy-moves", "maxbias", "epsilon-sc
 TRAIN_ONLY = ("figure-6.3",)
 #: keys that may hold a list of values (a study, in train)
 STUDY_KEYS = ("env", *(s.key for s in AGENT_SETTINGS))
-TOP_KEYS = ("description", "env-args", "agent", "measure", *RUN_BY_KEY, *BY_KEY)
+TOP_KEYS = ("description", "env-args", "agent", "measure", "check", *RUN_BY_KEY, *BY_KEY)
 MEASURE_KEYS = ("name", "runs", "episodes")
 #: a measure's runs x episodes may not exceed this (the engine keeps every return in memory)
 MAX_MEASURE_EPISODES = 10_000_000
@@ -140,6 +141,8 @@ class About:
     """how many episodes its averaged curves cover (the file's ``episodes``)"""
     average: int = 0
     """how many runs the app averages (the file's ``average``; 0: none)"""
+    checks: tuple[Check, ...] = ()
+    """the claim, as the app checks it on its average (the file's [[check]] tables)"""
 
     @property
     def title(self) -> str:
@@ -169,7 +172,8 @@ def about(path: str | Path, name: str = "") -> About:
         average = data.get("average", 0)
         if not isinstance(episodes, int) or not isinstance(average, int):
             episodes, average = About.episodes, 0  # (loading the file says what is wrong)
-    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
+        checks = _checks(data.get("check", []), str(path))
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError, ScenarioError):
         return About(name)
     lines = []
     for line in text.splitlines():
@@ -186,7 +190,7 @@ def about(path: str | Path, name: str = "") -> About:
         parts[part].append(line)
     joined = {key: " ".join(x for x in value if x) for key, value in parts.items()}
     return About(name, description, joined["story"], joined["watch"], joined["claim"], metric,
-                 episodes, average)
+                 episodes, average, checks)
 
 
 def load(path: str | Path, draft: Draft | None = None, *, label: str | None = None) -> Draft:
@@ -229,9 +233,21 @@ def from_mapping(data: dict[str, Any], name: str, draft: Draft | None = None) ->
             draft.agents, draft.agent_origin = _agents(value, name)
         elif key == "measure":
             draft.measures = _measures(value, name)
+        elif key == "check":  # (the app checks them on its average: see about())
+            _checks(value, name)
         else:
             draft.set(key, _value(key, value, name), name)
     return draft
+
+
+def _checks(value: Any, name: str) -> tuple[Check, ...]:
+    """The [[check]] tables (ScenarioError naming the table for a bad one)."""
+    tables = value if isinstance(value, list) else [value]
+    try:
+        return tuple(Check.of(table, f"{name}: [[check]] {i}") for i, table in
+                     enumerate(tables, 1))
+    except CheckError as exc:
+        raise ScenarioError(str(exc)) from None
 
 
 def _value(key: str, value: Any, name: str) -> Any:

@@ -22,7 +22,8 @@ from textual.timer import Timer
 from textual.widgets import Footer, Static
 
 import agents.batch
-from tui.lab.average import AverageJob, Cancelled, average_jobs, average_runs
+from tui.lab.average import AverageJob, Cancelled, average_jobs, average_runs, check_claims
+from tui.lab.checks import Outcome
 from tui.lab.exports import write_curves
 from tui.lab.files import unstamped
 from tui.lab.measures import Runs
@@ -114,6 +115,8 @@ class LabScreen(Screen[None]):
         """each lane's averaged runs, by lane index, as far as they are done"""
         self.average_note = ""
         """what the average is doing, as the curves' title says it"""
+        self.claims: list[Outcome] = []
+        """the preset's checks on the average, once every agent's is done"""
         self._average_generation = 0
         self._initial_average = self.about.average
         if self.about.metric in APP_MEASURES:
@@ -484,12 +487,15 @@ class LabScreen(Screen[None]):
         self._average_generation += 1
         self.averages = {}
         self.workers.cancel_group(self, "average")
+        self.claims = []
         if self.average:
             sim = self.simulation
             jobs = average_jobs(int(sim.config.seed), [lane.spec for lane in sim.lanes])
             self.average_note = f"averaging {self.average:,} runs…"
+            # a check about a state (action-share:A:left) needs the engine to watch it
+            watch = next((c.measure for c in self.about.checks if ":" in c.measure), None)
             self._average_worker(self._average_generation, jobs, self.average,
-                                 self.about.episodes)
+                                 self.about.episodes, watch)
         else:
             self.average_note = ""
         self._curves_dirty = True
@@ -497,27 +503,38 @@ class LabScreen(Screen[None]):
 
     @work(thread=True, exclusive=True, group="average")
     def _average_worker(self, generation: int, jobs: list[AverageJob], runs: int,
-                        episodes: int) -> None:
+                        episodes: int, watch: str | None) -> None:
         from textual.worker import get_current_worker
 
         worker = get_current_worker()
+        results: dict[int, Runs] = {}
         for job in jobs:
             try:
-                result = average_runs(job, runs, episodes, lambda: worker.is_cancelled)
+                result = average_runs(job, runs, episodes, lambda: worker.is_cancelled, watch)
             except Cancelled:
                 return
             except ValueError as exc:
                 self.app.call_from_thread(self._average_failed, generation, str(exc))
                 return
-            self.app.call_from_thread(self._average_done, generation, job.index, result)
+            results[job.index] = result
+            claims = check_claims(self.about.checks, [j.spec for j in jobs], results) \
+                if len(results) == len(jobs) else []
+            self.app.call_from_thread(self._average_done, generation, job.index, result,
+                                      claims)
 
-    def _average_done(self, generation: int, index: int, result: Runs) -> None:
+    def _average_done(self, generation: int, index: int, result: Runs,
+                      claims: list[Outcome]) -> None:
         if generation != self._average_generation:
             return  # (an average of settings since changed)
         self.averages[index] = result
         done = len(self.averages) == len(self.simulation.lanes)
+        self.claims = claims
         self.average_note = f"mean of {self.average:,} runs, 95% band" if done else \
             f"averaging {self.average:,} runs… {len(self.averages)}/{len(self.simulation.lanes)}"
+        if claims:
+            held = sum(c.holds for c in claims)
+            mark = "✓" if held == len(claims) else "✗"
+            self.average_note += f" · {mark} the claim ({held}/{len(claims)}: i)"
         self._curves_dirty = True
         self.watch_measure()
 
@@ -607,7 +624,8 @@ class LabScreen(Screen[None]):
 
     def action_about(self) -> None:
         sim = self.simulation
-        self.app.push_screen(AboutScreen(self.about, sim.env_id, [lane.label for lane in sim.lanes]))
+        self.app.push_screen(AboutScreen(self.about, sim.env_id, [lane.label for lane in sim.lanes],
+                                         self.claims, self.average))
 
     def check_action(self, action: str, parameters: tuple[object, ...]) -> bool | None:
         """The lab's keys only while no dialog is over it (the footer under a dialog then

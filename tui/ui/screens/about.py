@@ -8,6 +8,7 @@ from textual.binding import Binding
 from textual.containers import VerticalScroll
 from textual.widgets import Static
 
+from tui.lab.checks import Outcome
 from tui.lab.scenario import About
 from tui.lab.series import APP_MEASURES
 from tui.ui.screens.sheet import Sheet, sheet_css
@@ -19,14 +20,19 @@ class AboutScreen(Sheet):
     DEFAULT_CSS = sheet_css("AboutScreen", width=90) + """
     AboutScreen .title { text-style: bold; }
     AboutScreen .hint { color: $text-muted; margin-top: 1; }
+    AboutScreen .held { color: $success; text-style: bold; }
+    AboutScreen .failed { color: $error; text-style: bold; }
     """
     BINDINGS = [Binding("escape,i,q", "close", "Close", show=True)]
 
-    def __init__(self, about: About, world: str, agents: list[str]) -> None:
+    def __init__(self, about: About, world: str, agents: list[str],
+                 claims: list[Outcome] | None = None, average: int = 0) -> None:
         super().__init__()
         self.about = about
         self.world = world
         self.agents = agents
+        self.claims = claims or []
+        self.average = average
 
     def compose(self) -> ComposeResult:
         about = self.about
@@ -50,6 +56,12 @@ class AboutScreen(Sheet):
             if about.claim:
                 yield Static("the claim", classes="heading")
                 yield Static(about.claim)
+                for claim in self.claims:
+                    yield Static(f"{'✓' if claim.holds else '✗'} {claim.text}",
+                                 classes="held" if claim.holds else "failed")
+                if about.checks and not self.claims:
+                    how = "it is averaging" if self.average else "A averages the runs"
+                    yield Static(f"checked on the averaged curves: {how}", classes="hint")
                 if about.name:
                     yield Static(f"checked over many runs: tabrl-tui train --preset "
                                  f"{about.name}", classes="hint")

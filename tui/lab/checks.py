@@ -1,0 +1,127 @@
+"""A preset's claim, checked on the averaged curves and said with its numbers.
+
+A scenario file states its claim in words (its opening comment) and, for the app to check,
+as ``[[check]]`` tables::
+
+    [[check]]
+    measure = "return"            # any measure of tui.lab.measures
+    episodes = "last 100"         # or "first 50", or "all"
+    agent = "SARSA"               # the agent the check is about (its label)
+    above = "Q-learning"          # ... whose value is above this agent's ...
+    by = 0                        # ... by more than this (default 0)
+    # or a range instead of a comparison:
+    # at-least = 70
+    # at-most = 40
+
+Evaluated on R runs of each agent (the app's background average), a check reads
+"✓ SARSA -25.9 above Q-learning -50.1 (return, last 100 episodes, 100 runs)". Nothing here
+imports textual.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+from tui.lab.measures import Measure, Runs, per_run
+
+KEYS = ("measure", "episodes", "agent", "above", "by", "at-least", "at-most")
+
+
+class CheckError(ValueError):
+    """A [[check]] table that cannot be used (a one-line message)."""
+
+
+@dataclass(frozen=True)
+class Check:
+    measure: str
+    episodes: str
+    """"all", "first N" or "last N" """
+    agent: str
+    above: str | None = None
+    by: float = 0.0
+    at_least: float | None = None
+    at_most: float | None = None
+
+    @classmethod
+    def of(cls, table: Any, where: str) -> Check:
+        if not isinstance(table, dict):
+            raise CheckError(f"{where}: a [[check]] must be a table")
+        unknown = [k for k in table if k not in KEYS]
+        if unknown:
+            raise CheckError(f"{where}: unknown key {unknown[0]!r}; valid: {', '.join(KEYS)}")
+        for key in ("measure", "agent"):
+            if not isinstance(table.get(key), str) or not table[key].strip():
+                raise CheckError(f"{where}: {key} must be a non-empty string")
+        episodes = str(table.get("episodes", "all"))
+        _window(episodes, where)
+        numbers = {}
+        for key in ("by", "at-least", "at-most"):
+            value = table.get(key)
+            if value is not None and (isinstance(value, bool) or not isinstance(value, (int, float))):
+                raise CheckError(f"{where}: {key} must be a number, got {value!r}")
+            numbers[key] = None if value is None else float(value)
+        above = table.get("above")
+        if above is None and numbers["at-least"] is None and numbers["at-most"] is None:
+            raise CheckError(f"{where}: a check needs above = AGENT, at-least or at-most")
+        return cls(table["measure"], episodes, table["agent"], above,
+                   numbers["by"] or 0.0, numbers["at-least"], numbers["at-most"])
+
+
+def _window(text: str, where: str = "check") -> tuple[str, int]:
+    parts = text.split()
+    if parts == ["all"]:
+        return "all", 0
+    if len(parts) == 2 and parts[0] in ("first", "last") and parts[1].isdigit() \
+            and int(parts[1]) > 0:
+        return parts[0], int(parts[1])
+    raise CheckError(f"{where}: episodes must be 'all', 'first N' or 'last N', got {text!r}")
+
+
+def value_over(measure: Measure, runs: Runs, episodes: str) -> float:
+    """The measure's mean over the window of episodes, per run, averaged over runs."""
+    kind, n = _window(episodes)
+    values, counted = per_run(measure, runs)
+    part = slice(None) if kind == "all" else slice(0, n) if kind == "first" else slice(-n, None)
+    window = values[:, part]
+    if counted is None:
+        return float(window.mean())
+    seen = counted[:, part]
+    return float(window[seen].mean()) if seen.any() else math.nan
+
+
+@dataclass(frozen=True)
+class Outcome:
+    holds: bool
+    text: str
+
+
+def evaluate(check: Check, measure: Measure, runs_by_label: dict[str, Runs]) -> Outcome:
+    """Whether the check holds on these runs, said with its numbers."""
+    if check.agent not in runs_by_label or (check.above and check.above not in runs_by_label):
+        missing = check.agent if check.agent not in runs_by_label else check.above
+        return Outcome(False, f"? no agent {missing!r} to check")
+    unit = "%" if measure.share else ""
+    runs = runs_by_label[check.agent]
+    mine = value_over(measure, runs, check.episodes)
+    count = runs.returns.shape[0]
+    where = f"({measure.label}, {_span(check.episodes)}, {count:,} runs)"
+    if check.above is not None:
+        other = value_over(measure, runs_by_label[check.above], check.episodes)
+        holds = mine > other + check.by
+        margin = f" by more than {check.by:g}" if check.by else ""
+        text = (f"{check.agent} {mine:.1f}{unit} above {check.above} {other:.1f}{unit}"
+                f"{margin} {where}")
+        return Outcome(holds, text)
+    holds = (check.at_least is None or mine >= check.at_least) and \
+        (check.at_most is None or mine <= check.at_most)
+    bound = " and ".join(x for x in (
+        f"at least {check.at_least:g}{unit}" if check.at_least is not None else "",
+        f"at most {check.at_most:g}{unit}" if check.at_most is not None else "") if x)
+    return Outcome(holds, f"{check.agent} {mine:.1f}{unit}, {bound} {where}")
+
+
+def _span(episodes: str) -> str:
+    kind, n = _window(episodes)
+    return "all episodes" if kind == "all" else f"{kind} {n} episodes"
