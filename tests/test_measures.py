@@ -144,3 +144,30 @@ def test_a_measure_that_cannot_be_used_is_one_line_and_exit_2(
     assert exit_info.value.code == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and said in err[0], err
+
+
+def test_a_check_says_whether_it_holds_with_its_numbers() -> None:
+    from tui.lab.checks import Check, CheckError, evaluate
+
+    low = _runs([[-50.0, -40.0], [-60.0, -30.0]], [[9, 9], [9, 9]])
+    high = _runs([[-20.0, -10.0], [-30.0, -20.0]], [[9, 9], [9, 9]])
+    m = resolve("return", None, 0, 3, 2)
+    check = Check.of({"measure": "return", "episodes": "last 1", "agent": "B", "above": "A",
+                      "by": 10}, "t")
+    out = evaluate(check, m, {"A": low, "B": high})
+    # last episode: B (-10 - 20) / 2 = -15, A (-40 - 30) / 2 = -35: above by 20 > 10
+    assert out.holds and out.text == ("B -15.0 above A -35.0 by more than 10 (return per "
+                                      "episode, last 1 episodes, 2 runs)")
+    out = evaluate(Check("return", "first 1", "A", at_least=-50), m, {"A": low})
+    assert not out.holds and out.text.startswith("A -55.0, at least -50")
+    episodes = resolve("episodes", None, 0, 3, 2)  # 9 steps an episode: 1 done by step 9
+    out = evaluate(Check("episodes", "all", "A", at_least=1, at_most=1, step=9), episodes,
+                   {"A": low})
+    assert out.holds and "step 9" in out.text
+    for table, said in [({"measure": "return", "agent": "A"}, "needs above"),
+                        ({"measure": "return", "agent": "A", "above": "B", "x": 1},
+                         "unknown key 'x'"),
+                        ({"measure": "return", "agent": "A", "above": "B",
+                          "episodes": "middle 5"}, "'first N' or 'last N'")]:
+        with pytest.raises(CheckError, match=said):
+            Check.of(table, "t")

@@ -356,7 +356,7 @@ async def test_the_average_beside_the_live_run_is_trains_mean(
         assert averaged[i].tolist() == row["returns_mean"], row["label"]
 
 
-@pytest.mark.parametrize("preset", ["cliff", "maxbias", "double-q", "exploration"])
+@pytest.mark.parametrize("preset", ["cliff", "windy", "maxbias", "double-q", "exploration"])
 async def test_a_presets_claim_is_checked_on_its_averaged_curves(preset: str) -> None:
     from tests.tui.helpers import preset_app
 

@@ -5,7 +5,7 @@ as ``[[check]]`` tables::
 
     [[check]]
     measure = "return"            # any measure of tui.lab.measures
-    episodes = "last 100"         # or "first 50", or "all"
+    episodes = "last 100"         # or "first 50", or "all"; a time-step measure: step = N
     agent = "SARSA"               # the agent the check is about (its label)
     above = "Q-learning"          # ... whose value is above this agent's ...
     by = 0                        # ... by more than this (default 0)
@@ -24,9 +24,11 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-from tui.lab.measures import Measure, Runs, per_run
+import numpy as np
 
-KEYS = ("measure", "episodes", "agent", "above", "by", "at-least", "at-most")
+from tui.lab.measures import Measure, Runs, per_run, per_step
+
+KEYS = ("measure", "episodes", "step", "agent", "above", "by", "at-least", "at-most")
 
 
 class CheckError(ValueError):
@@ -43,6 +45,8 @@ class Check:
     by: float = 0.0
     at_least: float | None = None
     at_most: float | None = None
+    step: int | None = None
+    """a time-step measure (episodes, cumulative-reward): its value at this step"""
 
     @classmethod
     def of(cls, table: Any, where: str) -> Check:
@@ -65,8 +69,12 @@ class Check:
         above = table.get("above")
         if above is None and numbers["at-least"] is None and numbers["at-most"] is None:
             raise CheckError(f"{where}: a check needs above = AGENT, at-least or at-most")
+        step = table.get("step")
+        if step is not None and (isinstance(step, bool) or not isinstance(step, int)
+                                 or step < 0):
+            raise CheckError(f"{where}: step must be an integer >= 0, got {step!r}")
         return cls(table["measure"], episodes, table["agent"], above,
-                   numbers["by"] or 0.0, numbers["at-least"], numbers["at-most"])
+                   numbers["by"] or 0.0, numbers["at-least"], numbers["at-most"], step)
 
 
 def _window(text: str, where: str = "check") -> tuple[str, int]:
@@ -79,8 +87,14 @@ def _window(text: str, where: str = "check") -> tuple[str, int]:
     raise CheckError(f"{where}: episodes must be 'all', 'first N' or 'last N', got {text!r}")
 
 
-def value_over(measure: Measure, runs: Runs, episodes: str) -> float:
-    """The measure's mean over the window of episodes, per run, averaged over runs."""
+def value_over(measure: Measure, runs: Runs, episodes: str, step: int | None = None) -> float:
+    """The measure's mean over the window of episodes, per run, averaged over runs; a
+    time-step measure's mean over runs at ``step`` (a run that ended before it counts
+    what it had done)."""
+    if measure.per_step:
+        if step is None:
+            raise CheckError(f"{measure.name} is against time steps: the check needs step = N")
+        return float(per_step(measure, runs, np.array([step]))[:, 0].mean())
     kind, n = _window(episodes)
     values, counted = per_run(measure, runs)
     part = slice(None) if kind == "all" else slice(0, n) if kind == "first" else slice(-n, None)
@@ -104,11 +118,12 @@ def evaluate(check: Check, measure: Measure, runs_by_label: dict[str, Runs]) -> 
         return Outcome(False, f"? no agent {missing!r} to check")
     unit = "%" if measure.share else ""
     runs = runs_by_label[check.agent]
-    mine = value_over(measure, runs, check.episodes)
+    mine = value_over(measure, runs, check.episodes, check.step)
     count = runs.returns.shape[0]
-    where = f"({measure.label}, {_span(check.episodes)}, {count:,} runs)"
+    span = f"step {check.step:,}" if measure.per_step else _span(check.episodes)
+    where = f"({measure.label}, {span}, {count:,} runs)"
     if check.above is not None:
-        other = value_over(measure, runs_by_label[check.above], check.episodes)
+        other = value_over(measure, runs_by_label[check.above], check.episodes, check.step)
         holds = mine > other + check.by
         margin = f" by more than {check.by:g}" if check.by else ""
         text = (f"{check.agent} {mine:.1f}{unit} above {check.above} {other:.1f}{unit}"
