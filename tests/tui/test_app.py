@@ -345,7 +345,7 @@ async def test_the_average_beside_the_live_run_is_trains_mean(
                 break
         await pilot.pause()
         assert curves.border_title.endswith("· mean of 20 runs, 95% band")
-        assert "SARSA, mean" in screen_text(app)
+        assert "▀▀ mean · ┈ 95% band" in screen_text(app)  # the legend under the plot
         averaged = {i: runs.returns.mean(axis=0) for i, runs in app.lab.averages.items()}
         await pilot.press("A")  # off
         await pilot.pause()
@@ -549,8 +549,9 @@ async def test_curves_survive_an_agent_whose_every_point_is_below_the_scale() ->
         lanes[1].history.extend(-np.linspace(13.0, 40.0, 40), np.full(40, 13))
         app.lab.redraw_curves()
         await pilot.pause()
-        text = app.query_one(LearningCurves).plt.build()
-        assert "Q-learning" in text and "SARSA" in text
+        assert app.query_one(LearningCurves).plt.build()  # (plotext draws both, clipped)
+        legend = str(app.query_one(LearningCurves).border_subtitle)
+        assert "Q-learning" in legend and "SARSA" in legend
         await pilot.press("n")  # the app is alive
         assert lanes[0].total_steps == 1
 

@@ -5,6 +5,7 @@ one colour per agent."""
 from __future__ import annotations
 
 import numpy as np
+from rich.markup import escape
 from textual_plotext import PlotextPlot
 
 from tui.lab.measures import Measure, Runs, Series, series
@@ -112,8 +113,11 @@ class LearningCurves(PlotextPlot):
             low = 0 if per_step else 5  # (a time-step curve starts at 0 and only climbs)
             lo, hi = float(np.percentile(everything, low)), float(everything.max())
             if hi > lo:
-                margin = 0.05 * (hi - lo)
-                floor, ceiling = (lo if per_step else lo - margin), hi + margin
+                # the axis spans the data (no legend inside): a small margin, and none
+                # that would take a return of -13 above 0
+                margin = 0.02 * (hi - lo)
+                floor = lo if per_step else lo - margin
+                ceiling = hi + min(margin, 0.1 * abs(hi) + 0.5)
                 plt.ylim(floor, ceiling)
                 bottom = lo
             if per_step:
@@ -132,17 +136,14 @@ class LearningCurves(PlotextPlot):
             color = colors.PLOT_COLORS[lane.index % len(colors.PLOT_COLORS)]
             if per_step:  # a line that only climbs: no scatter, no average
                 xa, ya = decimate(x, np.clip(y, floor, ceiling), MAX_POINTS)
-                plt.plot(xa.tolist(), ya.tolist(), color=color, marker="braille",
-                         label=lane.label)
+                plt.plot(xa.tolist(), ya.tolist(), color=color, marker="braille")
                 drawn = True
                 continue
-            # outliers sit on the floor of the scale: plotext drops points outside it, and
-            # a labelled series with no point left breaks its legend
+            # outliers sit on the floor of the scale (plotext drops points outside it)
             xr, yr = decimate(x, np.clip(y, floor, ceiling), MAX_POINTS)
             plt.scatter(xr.tolist(), yr.tolist(), color=color, marker="dot")
             xa, ya = decimate(x, np.clip(avg, floor, ceiling), MAX_POINTS)
-            plt.plot(xa.tolist(), ya.tolist(), color=color, marker="braille",
-                     label=lane.label)
+            plt.plot(xa.tolist(), ya.tolist(), color=color, marker="braille")
             drawn = True
         for lane in lanes:  # the average beside the live run: its band, then its mean
             if lane.index not in means:
@@ -159,8 +160,7 @@ class LearningCurves(PlotextPlot):
                     plt.plot(xb.tolist(), yb.tolist(), color=color, marker="dot")
             ok = np.isfinite(mean)
             xm, ym = decimate(mx[ok], np.clip(mean[ok], floor, ceiling), MAX_POINTS)
-            plt.plot(xm.tolist(), ym.tolist(), color=color, marker="hd",
-                     label=f"{lane.label}, mean")
+            plt.plot(xm.tolist(), ym.tolist(), color=color, marker="hd")
             drawn = True
         for lane in lanes if not per_step else ():  # where an agent's settings changed
             color = colors.PLOT_COLORS[lane.index % len(colors.PLOT_COLORS)]
@@ -172,7 +172,22 @@ class LearningCurves(PlotextPlot):
                     plt.text(what, x=float(episode), y=bottom, color=color, alignment="left")
         if not drawn:
             plt.title("no episode finished yet")
+        legend = self.legend(lanes, bool(means))
+        if self.border_subtitle != legend:
+            self.border_subtitle = legend
         self.refresh()
+
+    @staticmethod
+    def legend(lanes: list[Lane], averaged: bool) -> str:
+        """Which colour is which agent, under the plot (a legend inside it covered points
+        and stretched the axis); ▀ marks an average's mean."""
+        items = []
+        for lane in lanes:
+            r, g, b = colors.PLOT_COLORS[lane.index % len(colors.PLOT_COLORS)]
+            items.append(f"[#{r:02x}{g:02x}{b:02x}]━━[/] {escape(lane.label)}")
+        if averaged:
+            items.append("▀▀ mean · ┈ 95% band")
+        return "  ".join(items)
 
     def render(self):  # type: ignore[no-untyped-def]
         """The plot; a plotting error is shown in its place (the lab goes on) rather than
