@@ -22,7 +22,6 @@ from textual.timer import Timer
 from textual.widgets import Footer, Static
 
 import agents.batch
-from tui.lab.average import AverageJob, Cancelled, average_jobs, average_runs, check_claims
 from tui.lab.checks import Outcome
 from tui.lab.exports import write_curves
 from tui.lab.files import unstamped
@@ -32,6 +31,7 @@ from tui.lab.series import APP_MEASURES
 from tui.lab.simulation import Simulation
 from tui.ui import actions, fast
 from tui.ui import format as fmt
+from tui.ui.averaging import Averager
 from tui.ui.commands import LabCommands
 from tui.ui.downloads import Files
 from tui.ui.messages import FastFrame, FastStopped
@@ -111,13 +111,10 @@ class LabScreen(Screen[None]):
         self.about = about or About()
         """what the experiment is about (its preset's or scenario's words)"""
         self._greedy_at = {}  # lane index: its step count at its last greedy check
-        self.averages: dict[int, Runs] = {}
-        """each lane's averaged runs, by lane index, as far as they are done"""
-        self.average_note = ""
-        """what the average is doing, as the curves' title says it"""
-        self.claims: list[Outcome] = []
-        """the preset's checks on the average, once every agent's is done"""
-        self._average_generation = 0
+        self.averager = Averager(self, self._average_changed,
+                                 lambda why: self.notify(f"no average: {why}",
+                                                         severity="warning"))
+        """the background average (A) and the claim checked on it"""
         self._initial_average = self.about.average
         if self.about.metric in APP_MEASURES:
             self.set_reactive(LabScreen.measure, self.about.metric)
@@ -283,7 +280,7 @@ class LabScreen(Screen[None]):
         self._curves_drawn = time.perf_counter()
         if self._curves.is_mounted:
             self._curves.redraw(self.simulation.lanes, self.measure, self.span,
-                                self.averages, self.average_note)
+                                self.averager.results, self.averager.note)
 
     def watch_running(self) -> None:
         self._sync_timers()
@@ -484,64 +481,21 @@ class LabScreen(Screen[None]):
 
     def _average_stale(self) -> None:
         """The settings changed: what was averaged no longer holds; average again."""
-        self._average_generation += 1
-        self.averages = {}
-        self.workers.cancel_group(self, "average")
-        self.claims = []
-        if self.average:
-            sim = self.simulation
-            jobs = average_jobs(int(sim.config.seed), [lane.spec for lane in sim.lanes])
-            self.average_note = f"averaging {self.average:,} runs…"
-            # a check about a state (action-share:A:left) needs the engine to watch it
-            watch = next((c.measure for c in self.about.checks if ":" in c.measure), None)
-            self._average_worker(self._average_generation, jobs, self.average,
-                                 self.about.episodes, watch)
-        else:
-            self.average_note = ""
+        self.averager.restart(self.average, self.simulation, self.about)
+
+    def _average_changed(self) -> None:
         self._curves_dirty = True
         self.watch_measure()
 
-    @work(thread=True, exclusive=True, group="average")
-    def _average_worker(self, generation: int, jobs: list[AverageJob], runs: int,
-                        episodes: int, watch: str | None) -> None:
-        from textual.worker import get_current_worker
+    @property
+    def averages(self) -> dict[int, Runs]:
+        """Each lane's averaged runs, by lane index, as far as they are done."""
+        return self.averager.results
 
-        worker = get_current_worker()
-        results: dict[int, Runs] = {}
-        for job in jobs:
-            try:
-                result = average_runs(job, runs, episodes, lambda: worker.is_cancelled, watch)
-            except Cancelled:
-                return
-            except ValueError as exc:
-                self.app.call_from_thread(self._average_failed, generation, str(exc))
-                return
-            results[job.index] = result
-            claims = check_claims(self.about.checks, [j.spec for j in jobs], results) \
-                if len(results) == len(jobs) else []
-            self.app.call_from_thread(self._average_done, generation, job.index, result,
-                                      claims)
-
-    def _average_done(self, generation: int, index: int, result: Runs,
-                      claims: list[Outcome]) -> None:
-        if generation != self._average_generation:
-            return  # (an average of settings since changed)
-        self.averages[index] = result
-        done = len(self.averages) == len(self.simulation.lanes)
-        self.claims = claims
-        self.average_note = f"mean of {self.average:,} runs, 95% band" if done else \
-            f"averaging {self.average:,} runs… {len(self.averages)}/{len(self.simulation.lanes)}"
-        if claims:
-            held = sum(c.holds for c in claims)
-            mark = "✓" if held == len(claims) else "✗"
-            self.average_note += f" · {mark} the claim ({held}/{len(claims)}: i)"
-        self._curves_dirty = True
-        self.watch_measure()
-
-    def _average_failed(self, generation: int, why: str) -> None:
-        if generation == self._average_generation:
-            self.average_note = ""
-            self.notify(f"no average: {why}", severity="warning")
+    @property
+    def claims(self) -> list[Outcome]:
+        """The experiment's checks on the average, once every agent's is done."""
+        return self.averager.claims
 
     def action_next_span(self) -> None:
         self.span = SPANS[(SPANS.index(self.span) + 1) % len(SPANS)]

@@ -1,0 +1,92 @@
+"""The lab screen's background average (``A``): R runs of each agent's current settings on
+the compiled engine in a worker thread (:mod:`tui.lab.average`), handed to the curves as
+they finish, and the experiment's claim checked once all are in."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+from textual.worker import get_current_worker
+
+from tui.lab.average import AverageJob, Cancelled, average_jobs, average_runs, check_claims
+from tui.lab.checks import Outcome
+from tui.lab.measures import Runs
+from tui.lab.scenario import About
+from tui.lab.simulation import Simulation
+
+
+class Averager:
+    """What is averaged, for whom, and how far it has got."""
+
+    def __init__(self, screen: Any, changed: Callable[[], None],
+                 failed: Callable[[str], None]) -> None:
+        self._screen = screen
+        self._changed = changed
+        self._failed = failed
+        self._generation = 0
+        self._lanes = 0
+        self._runs = 0
+        self.results: dict[int, Runs] = {}
+        """each lane's averaged runs, by lane index, as far as they are done"""
+        self.claims: list[Outcome] = []
+        """the experiment's checks on the average, once every agent's is done"""
+        self.note = ""
+        """what the average is doing, as the curves' title says it"""
+
+    def restart(self, runs: int, simulation: Simulation, about: About) -> None:
+        """Drop what was averaged (its settings no longer hold) and, with ``runs``, average
+        again: every lane of ``simulation``, over ``about``'s episodes, its checks."""
+        self._generation += 1
+        self.results, self.claims, self.note = {}, [], ""
+        self._screen.workers.cancel_group(self._screen, "average")
+        self._runs, self._lanes = runs, len(simulation.lanes)
+        if runs:
+            jobs = average_jobs(int(simulation.config.seed),
+                                [lane.spec for lane in simulation.lanes])
+            self.note = f"averaging {runs:,} runs…"
+            # a check about a state (action-share:A:left) needs the engine to watch it
+            watch = next((c.measure for c in about.checks if ":" in c.measure), None)
+            generation = self._generation
+            self._screen.run_worker(
+                lambda: self._work(generation, jobs, runs, about, watch), thread=True,
+                exclusive=True, group="average")
+        self._changed()
+
+    def _work(self, generation: int, jobs: list[AverageJob], runs: int, about: About,
+              watch: str | None) -> None:
+        worker = get_current_worker()
+        results: dict[int, Runs] = {}
+        app = self._screen.app
+        for job in jobs:
+            try:
+                result = average_runs(job, runs, about.episodes, lambda: worker.is_cancelled,
+                                      watch)
+            except Cancelled:
+                return
+            except ValueError as exc:
+                app.call_from_thread(self._failure, generation, str(exc))
+                return
+            results[job.index] = result
+            claims = check_claims(about.checks, [j.spec for j in jobs], results) \
+                if len(results) == len(jobs) else []
+            app.call_from_thread(self._done, generation, job.index, result, claims)
+
+    def _done(self, generation: int, index: int, result: Runs, claims: list[Outcome]) -> None:
+        if generation != self._generation:
+            return  # (an average of settings since changed)
+        self.results[index] = result
+        self.claims = claims
+        runs, done = self._runs, len(self.results)
+        self.note = f"mean of {runs:,} runs, 95% band" if done == self._lanes else \
+            f"averaging {runs:,} runs… {done}/{self._lanes}"
+        if claims:
+            held = sum(c.holds for c in claims)
+            mark = "✓" if held == len(claims) else "✗"
+            self.note += f" · {mark} the claim ({held}/{len(claims)}: i)"
+        self._changed()
+
+    def _failure(self, generation: int, why: str) -> None:
+        if generation == self._generation:
+            self.note = ""
+            self._failed(why)
