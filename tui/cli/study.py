@@ -16,7 +16,7 @@ import numpy as np
 
 from tui.cli.options import PROG, Study
 from tui.lab.config import ResolvedAgent
-from tui.lab.measures import Z95, Measure, resolve
+from tui.lab.measures import Z95, Measure, resolve_on
 from tui.lab.settings import AGENT_SETTINGS, FIELD_TO_KEY, format_value
 
 TRAIN = f"{PROG} train"
@@ -65,8 +65,7 @@ class World:
 
     def measure(self, text: str) -> Measure:
         """The measure ``text`` names, on this world (MeasureError if it cannot be)."""
-        return resolve(text, self.layout, self.start, self.model.n_states,
-                       self.model.n_actions, has_goal=self.goal is not None)
+        return resolve_on(text, self.layout, self.model, self.goal is not None)
 
 
 def make_world(agent: ResolvedAgent) -> World:

@@ -45,6 +45,7 @@ from tui.cli.study import (
     used_value,
     varied_keys,
 )
+from tui.lab.average import row_seed
 from tui.lab.config import ResolvedAgent
 from tui.lab.files import new_path, replacing
 from tui.lab.measures import Z95, Measure, MeasureError, Runs, series, summary
@@ -296,18 +297,18 @@ def run(study: Study, args: argparse.Namespace, world_of: Worlds | None = None) 
             world = world_of(job)
             template = job.make_agent(world.model.n_states, world.model.n_actions)
             progress.note(job.label + "".join(f" {k}={used_value(job, k)}" for k in varied))
-            row_seed = int(np.random.SeedSequence([seed, index]).generate_state(1)[0])
+            seed_of_row = row_seed(seed, index)
             measure = world.measure(metric)
             probe = None if measure.state is None else (measure.state, measure.action or 0)
             result = run_batch(
-                world.model, template, runs=runs, episodes=episodes, seed=row_seed,
+                world.model, template, runs=runs, episodes=episodes, seed=seed_of_row,
                 max_steps=max_steps, use_action_mask=not args.no_mask, goal_states=world.goal,
                 chunk_runs=max(1, runs // 20), progress=offset(progress, index * runs),
                 return_q=True, probe=probe,
             )
             assert result.q is not None
             rows.append(Row(
-                spec=job, env_id=world.env_id, seed=row_seed, returns=result.returns,
+                spec=job, env_id=world.env_id, seed=seed_of_row, returns=result.returns,
                 lengths=result.lengths, successes=result.successes,
                 has_goal=world.goal is not None, greedy=result.greedy_returns,
                 start_value=_start_value(result.q, world.model),

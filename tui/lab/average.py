@@ -14,7 +14,7 @@ import numpy as np
 import envs
 from tui.lab.checks import Check, Outcome, evaluate
 from tui.lab.config import ResolvedAgent
-from tui.lab.measures import Measure, Runs, resolve
+from tui.lab.measures import Measure, Runs, resolve_on
 from tui.lab.settings import EPISODE_CAP
 
 
@@ -44,9 +44,8 @@ def average_jobs(seed: int, specs: list[ResolvedAgent]) -> list[AverageJob]:
 def measure_on(spec: ResolvedAgent, text: str) -> Measure:
     """The measure ``text`` names, on the agent's world (MeasureError if it cannot be)."""
     env = envs.make(spec.env, **spec.env_args)
-    model = envs.transition_model(env)
-    return resolve(text, envs.layout(env), int(np.argmax(model.start)), model.n_states,
-                   model.n_actions, has_goal=envs.goal_states(env) is not None)
+    return resolve_on(text, envs.layout(env), envs.transition_model(env),
+                      envs.goal_states(env) is not None)
 
 
 def average_runs(job: AverageJob, runs: int, episodes: int,

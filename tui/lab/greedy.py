@@ -17,6 +17,7 @@ import numpy as np
 
 import envs
 from agents.training import GREEDY_LIMIT
+from tui.lab.measures import state_name
 from tui.lab.simulation import Lane
 
 
@@ -43,14 +44,6 @@ class GreedyRun:
         if self.outcome == "loop":
             return f"greedy: loops after {self.steps} steps at {self.where}"
         return f"greedy: no end in {self.steps:,} steps"
-
-
-def _name(lane: Lane, s: int) -> str:
-    position = lane.layout.position(s)
-    if position is not None:
-        return f"({position[0]},{position[1]})"
-    names = lane.layout.state_names
-    return names[s] if s < len(names) else str(s)
 
 
 def greedy_run(lane: Lane, seed: int, limit: int | None = None) -> GreedyRun:
@@ -88,6 +81,6 @@ def greedy_run(lane: Lane, seed: int, limit: int | None = None) -> GreedyRun:
             reached = goal is not None and bool(goal[s])
             return GreedyRun(tuple(path), t, reward, "goal" if reached else "terminal")
         if deterministic and s in seen:
-            return GreedyRun(tuple(path), t, reward, "loop", _name(lane, s))
+            return GreedyRun(tuple(path), t, reward, "loop", state_name(lane.layout, s))
         seen.add(s)
     return GreedyRun(tuple(path), limit, reward, "cap")

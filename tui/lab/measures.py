@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -127,12 +128,15 @@ def _action(text: str, layout: object, n_actions: int) -> int:
 
 
 def state_name(layout: object, state: int) -> str:
+    """A state as a person names it: its name (maxbias's ``A``), its (row,col) on a grid
+    (Taxi's too: where the taxi is), else its number."""
     names = getattr(layout, "state_names", ()) or ()
     if state < len(names) and names[state]:
         return str(names[state])
-    cols = getattr(layout, "cols", None)
-    if cols:
-        return f"({state // cols},{state % cols})"
+    position = getattr(layout, "position", None)
+    where = position(state) if callable(position) else None
+    if where is not None:
+        return f"({where[0]},{where[1]})"
     return str(state)
 
 
@@ -174,6 +178,13 @@ def resolve(text: str, layout: object, start: int, n_states: int, n_actions: int
               "success": "% of episodes reaching the goal",
               "episodes": "episodes completed", "cumulative-reward": "cumulative reward"}
     return Measure(name, None, None, labels[name])
+
+
+def resolve_on(text: str, layout: object, model: Any, has_goal: bool) -> Measure:
+    """:func:`resolve` on a world given by its layout and transition model (its start:
+    the most likely start state)."""
+    return resolve(text, layout, int(np.argmax(model.start)), model.n_states, model.n_actions,
+                   has_goal=has_goal)
 
 
 @dataclass(frozen=True)
