@@ -171,3 +171,25 @@ def test_a_check_says_whether_it_holds_with_its_numbers() -> None:
                           "episodes": "middle 5"}, "'first N' or 'last N'")]:
         with pytest.raises(CheckError, match=said):
             Check.of(table, "t")
+
+
+@pytest.mark.parametrize(("text", "said"), [
+    ('[[check]]\nmeasure = "return"\nagent = "SARSA"\n', "[[check]] 1: a check needs above"),
+    ('[[check]]\nmeasure = "return"\nagent = "SARSA"\nabove = "Q-learning"\nby = "x"\n',
+     "[[check]] 1: by must be a number, got 'x'"),
+    ('[[check]]\nmeasure = "episodes"\nagent = "SARSA"\nat-least = 1\nstep = -5\n',
+     "step must be an integer >= 0"),
+    ('metric = 5\n', "metric must be a non-empty string, got 5"),
+    ('average = -3\n', "average must be an integer in [0, 100000], got -3"),
+])
+def test_a_scenarios_bad_check_metric_or_average_is_one_line_and_exit_2(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str], text: str, said: str) -> None:
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    for argv in (["train", "--scenario", str(path), "--runs", "2", "--episodes", "2"],
+                 ["--scenario", str(path), "--print-scenario"]):
+        with pytest.raises(SystemExit) as exit_info:
+            main(argv)
+        assert exit_info.value.code == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and said in err[0], err

@@ -62,6 +62,8 @@ def _config(*argv: str):  # noqa: ANN202
         (("--preset", "cliff", "--scenario", "x.toml"), "--preset and --scenario: give one of them"),
         (("--scenario", "/nonexistent/x.toml"), "--scenario: /nonexistent/x.toml: no such file"),
         (("--metric", "nope"), "--metric: unknown measure 'nope'; known: return, length"),
+        (("--average", "-1"), "--average must be an integer in [0, 100000], got -1"),
+        (("--average", "many"), "--average must be an integer in [0, 100000], got 'many'"),
         (("--metric", "action-share:A:left"), "--metric: the app's curves draw return, length, "
                                               "episodes, cumulative-reward; action-share is "
                                               "train's"),
