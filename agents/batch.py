@@ -279,12 +279,12 @@ def _fresh_tables(template: TDAgent, runs: int, n_states: int, n_actions: int,
     double = isinstance(template, DoubleQLearningAgent)
     q1 = np.full((runs, n_states, n_actions), float(template.init_value))
     adaptive = template.alpha == "adaptive"
-    ucb = isinstance(template.exploration, UCBExploration) or probing  # (counts kept)
+    counted = isinstance(template.exploration, UCBExploration) or probing  # (action counts)
     agent_rng, env_rng = run_streams(seed, runs)
     return Tables(
         q1, q1.copy() if double else np.zeros((runs, 1, 1)),
         np.zeros((runs, n_states, n_actions) if adaptive else (runs, 1, 1), dtype=np.int64),
-        np.zeros((runs, n_states, n_actions) if ucb else (runs, 1, 1), dtype=np.int64),
+        np.zeros((runs, n_states, n_actions) if counted else (runs, 1, 1), dtype=np.int64),
         np.zeros(runs, dtype=np.int64), agent_rng, env_rng,
     )
 

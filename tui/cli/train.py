@@ -48,7 +48,7 @@ from tui.cli.study import (
 from tui.lab.average import row_seed
 from tui.lab.config import ResolvedAgent
 from tui.lab.files import new_path, replacing
-from tui.lab.measures import Z95, Measure, MeasureError, Runs, series, summary
+from tui.lab.measures import Measure, MeasureError, Runs, band, series, summary
 
 LAST = 100
 TRAIN_RUN_KEYS = ("episodes", "runs", "max-steps", "metric")
@@ -486,7 +486,7 @@ def write_csv(path: Path, rows: list[Row]) -> None:
         writer.writerow(["agent", *varied, "episode", *_stat_names("return"),
                          *_stat_names("length"), *extra, "label"])
         for row in rows:
-            stats = [_columns(row.returns), _columns(row.lengths.astype(float))]
+            stats = [band(row.returns), band(row.lengths.astype(float))]
             if measure is not None:
                 curve = series(measure, row.runs_data())
                 stats.append((curve.mean, curve.std, curve.low, curve.high))
@@ -494,14 +494,6 @@ def write_csv(path: Path, rows: list[Row]) -> None:
                 values = [f"{col[e]:.6g}" for block in stats for col in block]
                 writer.writerow([row.agent, *(show_value(row.varied[n]) for n in varied), e + 1,
                                  *values, row.label])
-
-
-def _columns(values: np.ndarray) -> tuple[np.ndarray, ...]:
-    runs = values.shape[0]
-    mean = values.mean(axis=0)
-    std = values.std(axis=0, ddof=1) if runs > 1 else np.full(values.shape[1], np.nan)
-    half = Z95 * std / math.sqrt(runs)
-    return mean, std, mean - half, mean + half
 
 
 def plot(rows: list[Row], stream: Any) -> None:
@@ -517,7 +509,7 @@ def plot(rows: list[Row], stream: Any) -> None:
     plt.xlabel("episode" if measure is None else measure.x_label)
     for i, row in enumerate(rows):
         if measure is None:
-            mean, _, lo, hi = _columns(row.returns)
+            mean, _, lo, hi = band(row.returns)
             x = list(range(1, mean.size + 1))
         else:
             curve = series(measure, row.runs_data())

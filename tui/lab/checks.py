@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from tui.lab.measures import Measure, Runs, per_run, per_step
+from tui.lab.measures import Measure, Runs, per_run_over, per_step
 
 KEYS = ("measure", "episodes", "step", "agent", "above", "by", "at-least", "at-most")
 
@@ -88,7 +88,8 @@ def _window(text: str, where: str = "check") -> tuple[str, int]:
 
 
 def value_over(measure: Measure, runs: Runs, episodes: str, step: int | None = None) -> float:
-    """The measure's mean over the window of episodes, per run, averaged over runs; a
+    """The measure's mean over the window of episodes, per run, averaged over runs (as
+    :func:`~tui.lab.measures.summary` averages); a
     time-step measure's mean over runs at ``step`` (a run that ended before it counts
     what it had done)."""
     if measure.per_step:
@@ -96,13 +97,9 @@ def value_over(measure: Measure, runs: Runs, episodes: str, step: int | None = N
             raise CheckError(f"{measure.name} is against time steps: the check needs step = N")
         return float(per_step(measure, runs, np.array([step]))[:, 0].mean())
     kind, n = _window(episodes)
-    values, counted = per_run(measure, runs)
     part = slice(None) if kind == "all" else slice(0, n) if kind == "first" else slice(-n, None)
-    window = values[:, part]
-    if counted is None:
-        return float(window.mean())
-    seen = counted[:, part]
-    return float(window[seen].mean()) if seen.any() else math.nan
+    per = per_run_over(measure, runs, part)  # (as train's table averages: per run, then runs)
+    return float(per.mean()) if per.size else math.nan
 
 
 @dataclass(frozen=True)

@@ -45,6 +45,12 @@ MEASURES: dict[str, tuple[str, str, bool]] = {
     "cumulative-reward": ("cumulative reward", "time step", False),
 }
 NAMES = tuple(MEASURES)
+#: what a curve of each measure without a state is called
+LABELS = {"return": "return per episode", "length": "steps per episode",
+          "success": "% of episodes reaching the goal", "episodes": "episodes completed",
+          "cumulative-reward": "cumulative reward"}
+#: the measures plotted against time steps
+PER_STEP = tuple(name for name, (_, x, _) in MEASURES.items() if x == "time step")
 #: at most this many time steps are sampled for a time-step measure's curve
 TIME_POINTS = 1000
 
@@ -174,10 +180,7 @@ def resolve(text: str, layout: object, start: int, n_states: int, n_actions: int
         raise MeasureError(f"{text}: {name} takes no state or action")
     if name == "success" and not has_goal:
         raise MeasureError("success: this world has no goal (use return, or action-share)")
-    labels = {"return": "return per episode", "length": "steps per episode",
-              "success": "% of episodes reaching the goal",
-              "episodes": "episodes completed", "cumulative-reward": "cumulative reward"}
-    return Measure(name, None, None, labels[name])
+    return Measure(name, None, None, LABELS[name])
 
 
 def resolve_on(text: str, layout: object, model: Any, has_goal: bool) -> Measure:
@@ -199,7 +202,7 @@ class Series:
     runs: int
 
 
-def _band(values: np.ndarray, counted: np.ndarray | None = None) -> tuple[np.ndarray, ...]:
+def band(values: np.ndarray, counted: np.ndarray | None = None) -> tuple[np.ndarray, ...]:
     """Mean, std, low, high over axis 0 (only where ``counted``, when given)."""
     if counted is None:
         counted = np.ones(values.shape, dtype=bool)
@@ -278,12 +281,27 @@ def series(measure: Measure, runs: Runs) -> Series:
     count = runs.returns.shape[0]
     if measure.per_step:
         grid = time_grid(runs.lengths)
-        mean, std, low, high = _band(per_step(measure, runs, grid))
+        mean, std, low, high = band(per_step(measure, runs, grid))
         return Series(grid.astype(float), mean, low, high, std, count)
     values, counted = per_run(measure, runs)
-    mean, std, low, high = _band(values, counted)
+    mean, std, low, high = band(values, counted)
     x = np.arange(1, values.shape[1] + 1, dtype=float)
     return Series(x, mean, low, high, std, count)
+
+
+def per_run_over(measure: Measure, runs: Runs, part: slice) -> np.ndarray:
+    """Each run's mean of a per-episode measure over the episodes ``part`` picks (for
+    action-share, over the episodes that visited its state; a run with none is left out)."""
+    values, counted = per_run(measure, runs)
+    window = values[:, part]
+    if counted is None:
+        return window.mean(axis=1)
+    seen = counted[:, part]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        per = np.where(seen.any(axis=1),
+                       np.where(seen, window, 0.0).sum(axis=1) / np.maximum(seen.sum(axis=1), 1),
+                       np.nan)
+    return per[np.isfinite(per)]
 
 
 def summary(measure: Measure, runs: Runs, last: int = 100) -> tuple[float, float, float, str]:
@@ -292,21 +310,12 @@ def summary(measure: Measure, runs: Runs, last: int = 100) -> tuple[float, float
     if measure.per_step:
         grid = time_grid(runs.lengths)
         final = per_step(measure, runs, grid[-1:])[:, 0]
-        mean, _std, low, high = (float(x[0]) for x in _band(final[:, None]))
+        mean, _std, low, high = (float(x[0]) for x in band(final[:, None]))
         return mean, low, high, f"by step {int(grid[-1]):,}"
-    values, counted = per_run(measure, runs)
-    window = values[:, -last:]
-    if counted is not None:
-        seen = counted[:, -last:]
-        with np.errstate(invalid="ignore", divide="ignore"):
-            per = np.where(seen.any(axis=1),
-                           np.where(seen, window, 0.0).sum(axis=1) / np.maximum(seen.sum(axis=1), 1),
-                           np.nan)
-        per = per[np.isfinite(per)]
-    else:
-        per = window.mean(axis=1)
+    values, _counted = per_run(measure, runs)
+    per = per_run_over(measure, runs, slice(-last, None))
     if per.size == 0:
         return math.nan, math.nan, math.nan, f"last {min(last, values.shape[1])}"
-    mean, _std, low, high = (float(x[0]) for x in _band(per[:, None]))
+    mean, _std, low, high = (float(x[0]) for x in band(per[:, None]))
     return mean, low, high, f"last {min(last, values.shape[1])}"
 

@@ -484,8 +484,7 @@ class LabScreen(Screen[None]):
         self.averager.restart(self.average, self.simulation, self.about)
 
     def _average_changed(self) -> None:
-        self._curves_dirty = True
-        self.watch_measure()
+        self._curves_changed()
 
     @property
     def averages(self) -> dict[int, Runs]:
@@ -501,12 +500,17 @@ class LabScreen(Screen[None]):
         self.span = SPANS[(SPANS.index(self.span) + 1) % len(SPANS)]
 
     def watch_span(self) -> None:
-        self.watch_measure()
+        self._curves_changed()
 
     def watch_measure(self) -> None:
+        self._curves_changed()
+
+    def _curves_changed(self) -> None:
+        """What the curves show changed (measure, span, average): redraw them now, or at
+        the fast-forward's next frame."""
         if self.simulation_free:
             self.redraw_curves()
-        else:  # (the fast-forward's next frame draws it)
+        else:
             self._curves_dirty = True
 
     def action_next_view(self) -> None:

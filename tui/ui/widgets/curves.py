@@ -8,7 +8,7 @@ import numpy as np
 from rich.markup import escape
 from textual_plotext import PlotextPlot
 
-from tui.lab.measures import Measure, Runs, Series, series
+from tui.lab.measures import LABELS, PER_STEP, Measure, Runs, Series, series
 from tui.lab.series import average_window, decimate, history_curve, moving_average, nice_ticks
 from tui.lab.simulation import Lane
 from tui.ui import colors
@@ -16,9 +16,6 @@ from tui.ui import colors
 MAX_POINTS = 240
 
 
-LABELS = {"return": "return per episode", "length": "steps per episode",
-          "episodes": "episodes completed", "cumulative-reward": "cumulative reward"}
-PER_STEP = ("episodes", "cumulative-reward")
 
 
 #: how many episodes the first or the last span shows (h cycles all, first, last)
