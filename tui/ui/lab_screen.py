@@ -111,7 +111,7 @@ class LabScreen(Screen[None]):
         self.about = about or About()
         """what the experiment is about (its preset's or scenario's words)"""
         self._greedy_at = {}  # lane index: its step count at its last greedy check
-        self.averager = Averager(self, self._average_changed,
+        self.averager = Averager(self, self._curves_changed,
                                  lambda why: self.notify(f"no average: {why}",
                                                          severity="warning"))
         """the background average (A) and the claim checked on it"""
@@ -482,9 +482,6 @@ class LabScreen(Screen[None]):
     def _average_stale(self) -> None:
         """The settings changed: what was averaged no longer holds; average again."""
         self.averager.restart(self.average, self.simulation, self.about)
-
-    def _average_changed(self) -> None:
-        self._curves_changed()
 
     @property
     def averages(self) -> dict[int, Runs]:
