@@ -352,6 +352,7 @@ def advance(
     use_action_mask: bool = True,
     record_last: bool = False,
     clock: int | None = None,
+    watch: Any = None,
 ) -> BatchResult:
     """Train ``agent`` itself for ``episodes`` more episodes at compiled speed.
 
@@ -362,51 +363,65 @@ def advance(
     last episode through the reference loop instead (the same rules, the same two streams
     handed over: the same numbers), leaving its UpdateRecords in ``agent.last_updates``.
     ``clock``: the env's steps so far (a map's timed changes; see :func:`run_batch`).
+    ``watch`` (an :class:`agents.training.Watch`): its goals give ``successes``, and its
+    state (if any) is probed (``result.probe``), as :func:`agents.train` watches them.
     """
     model = _model_of(env_or_model)
     env_state = sfc64_state(split_seed(seed)[0])
     start = int(getattr(model, "steps_taken", 0) if clock is None else clock)
     if record_last:
         return _advance_recording(model, agent, episodes, env_state, max_steps, use_action_mask,
-                                  start)
-    return _advance(model, agent, episodes, env_state, max_steps, use_action_mask, start)[0]
+                                  start, watch)
+    return _advance(model, agent, episodes, env_state, max_steps, use_action_mask, start,
+                    watch)[0]
 
 
 def _advance_recording(model: Any, agent: TDAgent, episodes: int, env_state: np.ndarray,
                        max_steps: int | None, use_action_mask: bool,
-                       clock: int) -> BatchResult:
+                       clock: int, watch: Any = None) -> BatchResult:
     from agents.rng import RandomStream
-    from agents.training import EnvTable, _run_table
+    from agents.training import EnvTable, Watched, _run_table
 
     parts = []
     if episodes > 1:
         first, env_state = _advance(model, agent, episodes - 1, env_state, max_steps,
-                                    use_action_mask, clock)
+                                    use_action_mask, clock, watch)
         parts.append(first)
         clock += first.updates
     env_stream = RandomStream(0)
     env_stream.resume(env_state)
     returns, lengths = np.zeros(1), np.zeros(1, dtype=np.int64)
+    last = Watched.empty(-1 if watch is None else watch.state,
+                         0 if watch is None else watch.action, 1)
     recording = agent.record_updates
     started = time.perf_counter()
     try:
         table = _cached(("table", use_action_mask), model, None,
                         lambda: EnvTable.of(model, use_action_mask))
         _run_table(table, agent, returns, lengths, max_steps, env_stream, record_last=True,
-                   clock=clock)
+                   clock=clock, watch=None if watch is None else (watch, last))
     finally:
         agent.record_updates = recording
     elapsed = time.perf_counter() - started
-    out_returns = np.concatenate([p.returns for p in parts] + [returns[None]], axis=1)
-    out_lengths = np.concatenate([p.lengths for p in parts] + [lengths[None]], axis=1)
-    successes = np.zeros(out_lengths.shape, dtype=bool)
-    return BatchResult(out_returns, out_lengths, successes, np.zeros(1), None,
-                       sum(p.elapsed for p in parts) + elapsed)
+
+    def joined(name: str, own: np.ndarray) -> np.ndarray:
+        return np.concatenate([getattr(p, name) for p in parts] + [own[None]], axis=1)
+
+    def probed(name: str, own: np.ndarray) -> np.ndarray:
+        return np.concatenate([getattr(p.probe, name) for p in parts] + [own[None]], axis=1)
+
+    probe = None
+    if watch is not None and watch.state >= 0:
+        probe = Probe(watch.state, watch.action, probed("visits", last.visits),
+                      probed("hits", last.hits), probed("values", last.values))
+    return BatchResult(joined("returns", returns), joined("lengths", lengths),
+                       joined("successes", last.successes), np.zeros(1), None,
+                       sum(p.elapsed for p in parts) + elapsed, probe=probe)
 
 
 def _advance(model: Any, agent: TDAgent, episodes: int, env_state: np.ndarray,
              max_steps: int | None, use_action_mask: bool,
-             clock: int = 0) -> tuple[BatchResult, np.ndarray]:
+             clock: int = 0, watch: Any = None) -> tuple[BatchResult, np.ndarray]:
     double = isinstance(agent, DoubleQLearningAgent)
     tables = Tables(
         (agent.Q1 if double else agent.Q)[None].copy(),  # type: ignore[attr-defined]
@@ -418,8 +433,10 @@ def _advance(model: Any, agent: TDAgent, episodes: int, env_state: np.ndarray,
         np.asarray(env_state, dtype=np.uint64)[None].copy(),
     )
     result = _run(model, agent, tables, episodes=episodes, first_episode=agent._schedule_t,
-                  max_steps=max_steps, use_action_mask=use_action_mask, goal_states=None,
-                  eval_episodes=0, write_back=True, clock=clock)
+                  max_steps=max_steps, use_action_mask=use_action_mask,
+                  goal_states=None if watch is None else watch.goal,
+                  eval_episodes=0, write_back=True, clock=clock,
+                  probe=None if watch is None or watch.state < 0 else (watch.state, watch.action))
     if double:
         agent.Q1[...] = tables.q1[0]  # type: ignore[attr-defined]
         agent.Q2[...] = tables.q2[0]  # type: ignore[attr-defined]

@@ -37,10 +37,62 @@ class TrainingResult:
     """whether the run stepped through the transition table rather than env.step"""
     greedy_return: float | None = None
     """with ``greedy_episodes``: the mean return of the greedy policy after training"""
+    watched: Watched | None = None
+    """with ``watch``: per episode, what the app's measures read (see :class:`Watched`)"""
 
     @property
     def updates(self) -> int:
         return int(self.lengths.sum())
+
+
+@dataclass(frozen=True)
+class Watched:
+    """Per episode: whether it ended in a goal, and one watched state's visits, the watched
+    action's share of them and max_a Q(state, a) at the episode's end (the batch engine's
+    ``probe``, in Python; Double Q: the mean of its tables)."""
+
+    state: int
+    action: int
+    successes: np.ndarray
+    visits: np.ndarray
+    hits: np.ndarray
+    values: np.ndarray
+
+    @classmethod
+    def empty(cls, state: int, action: int, episodes: int) -> Watched:
+        return cls(state, action, np.zeros(episodes, dtype=bool),
+                   np.zeros(episodes, dtype=np.int64), np.zeros(episodes, dtype=np.int64),
+                   np.zeros(episodes))
+
+    def head(self, n: int) -> Watched:
+        """The first ``n`` episodes' records."""
+        return Watched(self.state, self.action, self.successes[:n], self.visits[:n],
+                       self.hits[:n], self.values[:n])
+
+
+@dataclass(frozen=True)
+class Watch:
+    """What :func:`train` watches: a state and an action (``state`` -1: none) and the
+    goal states (None: no episode reaches a goal)."""
+
+    state: int = -1
+    action: int = 0
+    goal: np.ndarray | None = None
+
+    def reached(self, terminated: bool, state: int) -> bool:
+        return bool(terminated and self.goal is not None and self.goal[state])
+
+
+def watched_value(agent: TDAgent, state: int, valid: Sequence[int]) -> float:
+    """max over ``valid`` of the agent's values at ``state`` (Double Q: of its mean table),
+    as the batch engine computes its probe's value."""
+    values = agent._values(state)
+    best = max(values[a] for a in valid)
+    return 0.5 * best if _is_double(agent) else best
+
+
+def _is_double(agent: TDAgent) -> bool:
+    return hasattr(agent, "Q1")
 
 
 @dataclass(frozen=True)
@@ -207,6 +259,7 @@ def train(
     record_last: bool = False,
     stop: Callable[[], bool] | None = None,
     greedy_episodes: int = 0,
+    watch: Watch | None = None,
 ) -> TrainingResult:
     """Run ``n_episodes`` episodes, learning as it goes; returns per-episode returns and lengths.
 
@@ -221,7 +274,8 @@ def train(
     after training, that many episodes of the greedy policy (ties broken at random) from
     the start, each at most the time limit or ``max_steps`` (1,000 with neither), learning
     nothing; their mean return is ``greedy_return``. On an env with a table this is the
-    batch engine's evaluation, to the last bit (the same streams go on).
+    batch engine's evaluation, to the last bit (the same streams go on). ``watch``: a state
+    and the goals to record per episode (``result.watched``; the numbers do not change).
     """
     _check_run(n_episodes, max_steps)
     env_seed, agent_seed = split_seed(seed)
@@ -229,6 +283,7 @@ def train(
         agent.reseed(agent_seed)
     returns = np.zeros(n_episodes)
     lengths = np.zeros(n_episodes, dtype=np.int64)
+    watched = None if watch is None else Watched.empty(watch.state, watch.action, n_episodes)
     recording, agent.record_updates = agent.record_updates, False
     started = time.perf_counter()
     try:
@@ -238,14 +293,16 @@ def train(
         if table is not None:
             env_stream = RandomStream(env_seed)
             end, done = _run_table(table, agent, returns, lengths, max_steps, env_stream,
-                                   record_last, clock=clock, stop=stop)
+                                   record_last, clock=clock, stop=stop,
+                                   watch=None if watch is None else (watch, watched))
             tick_clock(env, int(lengths.sum()))
             if greedy_episodes:
                 greedy = greedy_return(table, agent, env_stream, greedy_episodes,
                                        _eval_limit(table.time_limit, max_steps), end)
         else:
             done = _run_env(env, agent, returns, lengths, max_steps, env_seed, use_action_mask,
-                            record_last, stop)
+                            record_last, stop,
+                            watch=None if watch is None else (watch, watched))
             if greedy_episodes:
                 from envs.model import time_limit_of
 
@@ -254,7 +311,8 @@ def train(
     finally:
         agent.record_updates = recording
     return TrainingResult(returns[:done], lengths[:done], time.perf_counter() - started,
-                          table is not None, greedy)
+                          table is not None, greedy,
+                          None if watched is None else watched.head(done))
 
 
 GREEDY_LIMIT = 1000
@@ -314,13 +372,15 @@ def _run_table(
     table: EnvTable, agent: TDAgent, returns: np.ndarray, lengths: np.ndarray,
     max_steps: int | None, rng: RandomStream, record_last: bool = False, clock: int = 0,
     stop: Callable[[], bool] | None = None,
+    watch: tuple[Watch, Watched | None] | None = None,
 ) -> tuple[int, int]:
     """The env sampled from its table with ``rng``: the batch engine's episode loop, in
     Python. ``record_last`` keeps the UpdateRecords of the last episode in
     ``agent.last_updates`` (the app shows the last one after a fast-forward). ``clock``:
     the env's steps so far, on which a map's timed changes come (as the engine counts
     them: a change at step n applies from the n+1-th step on). ``stop``: as :func:`train`
-    takes it. Returns the clock after, and the episodes run."""
+    takes it. ``watch``: what to watch and where to write it down, per episode. Returns
+    the clock after, and the episodes run."""
     limits = [x for x in (table.time_limit, max_steps) if x is not None]
     limit = min(limits) if limits else -1
     all_actions = agent._all_actions
@@ -340,6 +400,7 @@ def _run_table(
      start_cum) = layer(phase)
     sample = rules.sample_index
     begin, step = agent._begin, agent._step
+    seen_state, seen_action = (watch[0].state, watch[0].action) if watch else (-1, 0)
     episodes = len(returns)
     for episode in range(len(returns)):
         if stop is not None and stop():
@@ -353,8 +414,11 @@ def _run_table(
              start_cum) = layer(phase)
         s = starts[sample(start_cum, len(starts), rng)]
         a: int | None = begin(s, valid[s])
-        total, t, stopped = 0.0, 0, False
+        total, t, stopped, seen, hit, term = 0.0, 0, False, 0, 0, False
         while a is not None:
+            if s == seen_state:
+                seen += 1
+                hit += a == seen_action
             if clock == following:  # a timed change: the new grid from this step on
                 phase += 1
                 (following, cum, n_outcomes, next_states, rewards, terminals, spread, starts,
@@ -374,18 +438,34 @@ def _run_table(
             a = step(r, s, term, cut, valid[s])
         returns[episode] = total
         lengths[episode] = t
+        if watch is not None:
+            _write_down(watch, episode, agent, term, s, seen, hit, valid)
         if stopped:
             episodes = episode + 1
             break
     return clock, episodes
 
 
+def _write_down(watch: tuple[Watch, Watched | None], episode: int, agent: TDAgent,
+                terminated: bool, last_state: int, seen: int, hit: int,
+                valid: Sequence[Sequence[int]]) -> None:
+    what, out = watch
+    assert out is not None
+    out.successes[episode] = what.reached(terminated, last_state)
+    if what.state >= 0:
+        out.visits[episode], out.hits[episode] = seen, hit
+        out.values[episode] = watched_value(agent, what.state, valid[what.state])
+
+
 def _run_env(
     env: Any, agent: TDAgent, returns: np.ndarray, lengths: np.ndarray,
     max_steps: int | None, env_seed: int | None, use_action_mask: bool,
     record_last: bool = False, stop: Callable[[], bool] | None = None,
+    watch: tuple[Watch, Watched | None] | None = None,
 ) -> int:
     last: tuple[UpdateRecord, ...] = ()
+    seen_state, seen_action = (watch[0].state, watch[0].action) if watch else (-1, 0)
+    valid = [agent._all_actions] * agent.n_states
     runner = EpisodeRunner(env, agent, env_seed, max_steps, use_action_mask)
     episodes = len(returns)
     for episode in range(len(returns)):
@@ -394,16 +474,22 @@ def _run_env(
             break
         if record_last and episode == len(returns) - 1:
             agent.record_updates = True
-        stopped = False
+        stopped, seen, hit = False, 0, 0
         while True:
             if stop is not None and (runner.t & 1023) == 1023 and runner.in_episode and stop():
                 runner.cut_next = stopped = True
             record = runner.step()
             last = record.updates or last
+            if record.state == seen_state:
+                seen += 1
+                hit += record.action == seen_action
             if record.done:
                 break
         returns[episode] = record.episode_return
         lengths[episode] = record.t + 1
+        if watch is not None:
+            _write_down(watch, episode, agent, record.terminated, record.next_state, seen, hit,
+                        valid)
         if stopped:
             episodes = episode + 1
             break

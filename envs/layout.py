@@ -90,6 +90,15 @@ class Layout:
     """names of states for non-grid envs"""
     slippery: bool = False
     """whether the actual move may differ from the intended one"""
+    state_actions: tuple[tuple[str, ...], ...] = ()
+    """per state, the name of each action there where they differ by state (maxbias: left
+    and right in A, b1..bN in B); empty: every state names them by their glyphs"""
+
+    def action_label(self, state: int, action: int) -> str:
+        """``action`` as it is named in ``state`` (its glyph where states do not differ)."""
+        if state < len(self.state_actions) and action < len(self.state_actions[state]):
+            return self.state_actions[state][action]
+        return self.action_glyphs[action] if action < len(self.action_glyphs) else str(action)
 
     @property
     def is_grid(self) -> bool:
@@ -216,9 +225,11 @@ def layout(env: gym.Env) -> Layout:
                       slippery=_stochastic(u))
     if isinstance(u, MaximizationBiasEnv):
         glyphs = tuple(str(a) for a in range(n_actions))
-        names = ("left (A) / b0", "right (A) / b1") + tuple(f"b{a}" for a in range(2, n_actions))
+        names = ("left (A) / b1", "right (A) / b2") + tuple(f"b{a + 1}" for a in range(2, n_actions))
+        in_b = tuple(f"b{a + 1}" for a in range(u.n_actions_b))
         return Layout("Maximization bias", n_states, n_actions, None, None, (), glyphs,
-                      names[:n_actions], (None,) * n_actions, state_names=("A", "B", "end"))
+                      names[:n_actions], (None,) * n_actions, state_names=("A", "B", "end"),
+                      state_actions=(("left", "right"), in_b, ()))
     title = env.spec.id if env.spec else type(u).__name__
     return Layout(title, n_states, n_actions, None, None, (),
                   tuple(str(a) for a in range(n_actions)), tuple(f"a{a}" for a in range(n_actions)),

@@ -245,6 +245,47 @@ def test_advance_recording_the_last_episode_gives_the_same_numbers(name: str) ->
     assert not plain.last_updates and recorded.record_updates
 
 
+@pytest.mark.parametrize(("env_name", "name", "state"), [
+    ("frozenlake", "q-learning", 0),  # goals and holes: success is the goal alone
+    ("maxbias", "double-q", 0),  # A watched: the left share, and the mean of two tables
+    ("cliff", "sarsa", 36),  # the start, left every step it falls back there
+])
+def test_the_watch_records_the_same_episodes_in_python_compiled_and_recording(
+        env_name: str, name: str, state: int) -> None:
+    # the app's per-episode measures (success, action-share, value) come from whichever
+    # path trained the lane: stepping, agents.train, or the engine with its last episode
+    # recorded; the three must agree to the bit
+    from agents.batch import advance
+    from agents.training import Watch
+
+    env = envs.make(env_name)
+    model = envs.transition_model(env)
+    watch = Watch(state, 0, envs.goal_states(env))
+    got = []
+    for way in ("python", "compiled", "recording"):
+        agent = agents.make_agent(name, model.n_states, model.n_actions, alpha=0.1, epsilon=0.1,
+                                  seed=3)
+        if way == "python":
+            r = agents.train(env, agent, 150, seed=5, keep_agent_stream=True, watch=watch)
+            w = r.watched
+            assert w is not None
+            got.append((r.returns, w.successes, w.visits, w.hits, w.values))
+        else:
+            b = advance(model, agent, 150, seed=5, watch=watch, record_last=way == "recording")
+            assert b.probe is not None
+            got.append((b.returns[0], b.successes[0], b.probe.visits[0], b.probe.hits[0],
+                        b.probe.values[0]))
+    for other in got[1:]:
+        for ours, theirs in zip(got[0], other, strict=True):
+            np.testing.assert_array_equal(ours, theirs)
+    returns, successes, visits, hits, values = got[0]
+    assert (visits >= 1).all() and (hits <= visits).all()  # every episode starts there
+    if env_name == "frozenlake":  # the goal pays 1, nothing else pays
+        np.testing.assert_array_equal(successes, returns == 1.0)
+    if env_name == "maxbias":  # A's left leads to B, whose value is learnt; right is 0
+        assert successes.sum() == 0 and 0 < hits.sum() < visits.sum()
+
+
 NOPATH_MAP = "name = \"No path\"\ngrid = '''\nS.#..\n..#.G\n'''\n"
 
 

@@ -31,7 +31,7 @@ async def test_n_is_exactly_one_step_for_every_agent() -> None:
         lane = app.simulation.lanes[0]
         assert lane.last_update is not None
         text = str(app.query_one(Inspector).render())
-        assert "last update  Q(" in text and "δ =" in text
+        assert "last update  target = r + γ·max Q(" in text and "δ = target − Q(" in text
 
 
 async def test_space_runs_and_pause_stops_stepping() -> None:
@@ -210,12 +210,14 @@ async def test_m_cycles_the_measure_the_curves_show_and_a_preset_opens_with_its_
         assert curves.border_title.startswith("episodes completed against time steps")
         assert "time step" in screen_text(app)
         seen = []
-        for _ in range(4):
+        for _ in range(7):
             await pilot.press("m")
             await pilot.pause()
             seen.append(curves.border_title.split(" (")[0].split(" · ")[0])
-        assert seen == ["cumulative reward against time steps", "return per episode",
-                        "steps per episode", "episodes completed against time steps"]
+        assert seen == ["cumulative reward against time steps", "% of episodes reaching the goal",
+                        "max Q((3,0), ·)", "return per episode", "steps per episode",
+                        "episodes completed against time steps",
+                        "cumulative reward against time steps"]
         # the curve itself: its last point is the episodes done, at the steps taken
         from tui.lab.series import history_curve
 
@@ -595,7 +597,7 @@ async def test_r_keeps_the_screen_drawing_what_runs_after_it() -> None:
         await pilot.pause()
         assert _panel_stats(app) == [(0, 3), (0, 3)]
         inspector = str(app.query_one(Inspector).render())
-        assert "last update  Q(" in inspector
+        assert "last update  target = " in inspector
         await pilot.press("space")
         await pilot.pause(0.6)
         await pilot.press("space")
@@ -691,3 +693,67 @@ async def test_e_where_no_path_reaches_the_goal_finishes_off_the_event_loop(
         assert _panel_stats(app) == [(lane.episode, lane.t) for lane in app.simulation.lanes]
         first = app.simulation.lanes[0]
         assert first.in_episode and first.t > 1
+
+
+def test_the_td_line_reads_as_the_formula_with_the_numbers_it_used() -> None:
+    import envs
+    from agents.base import UpdateRecord
+    from tui.ui.format import format_update
+
+    cliff = envs.layout(envs.make("cliff"))
+    # hand-worked: Q((3,0),↑) = -7.5, r = -1, max Q((2,0),·) = -7, α 0.1, γ 1:
+    # target -8, δ = -8 - (-7.5) = -0.5, Q ← -7.5 + 0.1 × -0.5 = -7.55
+    def record(*values: object, **more: object) -> UpdateRecord:
+        names = ("state", "action", "reward", "discount", "kind", "next_state", "next_action",
+                 "bootstrap", "target", "old_value", "new_value", "alpha", "td_error")
+        return UpdateRecord(**dict(zip(names, values, strict=True)), **more)  # type: ignore[arg-type]
+
+    u = record(36, 0, -1.0, 1.0, "max", 24, None, -7.0, -8.0, -7.5, -7.55, 0.1, -0.5)
+    assert format_update(u, cliff) == (
+        "target = r + γ·max Q((2,0),·) = -1.00 + 1.00 × -7.00 = -8.00",
+        "δ = target − Q((3,0),↑) = -8.00 − (-7.50) = -0.50   Q((3,0),↑) ← -7.50 + 0.10 × "
+        "(-0.50) = -7.55")
+    maxbias = envs.layout(envs.make("maxbias"))
+    end = record(1, 2, -0.3, 0.0, "terminal", None, None, 0.0, -0.3, 0.0, -0.03, 0.1, -0.3)
+    assert format_update(end, maxbias) == (
+        "target = r = -0.30 (s' terminal)",
+        "δ = target − Q(B,b3) = -0.30 − 0.00 = -0.30   Q(B,b3) ← 0.00 + 0.10 × (-0.30) = -0.03")
+    nstep = record(0, 1, 0.5, 0.81, "sample", 1, 0, 2.0, 2.12, 1.0, 1.112, 0.1, 1.12,
+                         steps=2)
+    assert format_update(nstep, maxbias)[0] == \
+        "target = G₂ + γ²·Q(B,b1) = 0.50 + 0.81 × 2.00 = 2.12"
+
+
+async def test_maxbias_opens_on_its_own_measure_the_share_of_left_from_a() -> None:
+    # Figure 6.5 is "% left actions from A": the lanes watch A and the curves draw it
+    from tests.tui.helpers import preset_app
+    from tui.lab.series import episode_curve
+
+    app = preset_app("maxbias")
+    async with app.run_test(size=SIZE) as pilot:
+        lanes = app.simulation.lanes
+        left = [0, 0]  # episodes whose action in A was left, per lane, as stepped
+        for _ in range(400):
+            app.simulation.step(1)
+            for i, lane in enumerate(lanes):
+                record = lane.last
+                if record is not None and record.t == 0:
+                    left[i] += record.action == 0
+        app.lab.refresh_all()
+        await pilot.pause()
+        curves = app.screen.query_one(LearningCurves)
+        assert curves.border_title.startswith("% left from A (moving average of 10)")
+        for i, lane in enumerate(lanes):
+            _x, share, _avg = episode_curve(lane.history, "action-share", 10)
+            assert share.size == lane.episode > 100
+            # (an episode under way after its first step, left or right, is not in yet)
+            last = lane.last
+            under_way = lane.in_episode and last is not None and last.action == 0
+            assert share.sum() == pytest.approx(100.0 * (left[i] - under_way))
+        # the last of m's cycle (return, length, episodes, cumulative reward, max Q(A,·),
+        # % left from A): return comes round next
+        await pilot.press("m")
+        await pilot.pause()
+        assert curves.border_title.startswith("return per episode")
+        text = screen_text(app)
+        assert "left" in text and "right" in text and "b1" in text  # the actions named

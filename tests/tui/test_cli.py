@@ -64,9 +64,9 @@ def _config(*argv: str):  # noqa: ANN202
         (("--metric", "nope"), "--metric: unknown measure 'nope'; known: return, length"),
         (("--average", "-1"), "--average must be an integer in [0, 100000], got -1"),
         (("--average", "many"), "--average must be an integer in [0, 100000], got 'many'"),
-        (("--metric", "action-share:A:left"), "--metric: the app's curves draw return, length, "
-                                              "episodes, cumulative-reward; action-share is "
-                                              "train's"),
+        (("--metric", "action-share:A:left"), "--metric: unknown state 'A' (use start, "),
+        (("--preset", "maxbias", "--metric", "success"), "--metric: success: this world has "
+                                                        "no goal"),
     ],
 )
 def test_bad_values_exit_2_with_one_line(args: tuple[str, ...], message: str) -> None:

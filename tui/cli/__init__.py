@@ -69,11 +69,12 @@ def main(argv: Sequence[str] | None = None) -> None:
         _print_scenario(draft)
         return
     config, speed = app_config(args)
-    simulation = build_simulation(config)
+    about = app_about(args)
+    simulation = build_simulation(config, about)
     from tui.ui.app import TabrlApp
 
     name = args.preset or (Path(args.scenario).stem if args.scenario else "")
-    TabrlApp(simulation, speed=speed, paused=args.paused, name=name, about=app_about(args)).run()
+    TabrlApp(simulation, speed=speed, paused=args.paused, name=name, about=about).run()
 
 
 def _open_lab(args: argparse.Namespace) -> None:

@@ -107,7 +107,6 @@ def app_about(args: argparse.Namespace) -> About:
 
     from tui.lab.measures import MeasureError, check_name
     from tui.lab.scenario import about, preset_path
-    from tui.lab.series import APP_MEASURES
 
     found = About()
     if args.preset:
@@ -116,13 +115,10 @@ def app_about(args: argparse.Namespace) -> About:
         found = about(args.scenario, Path(args.scenario).stem)
     if args.metric is not None:
         try:
-            name = check_name(args.metric)
+            check_name(args.metric)
         except MeasureError as exc:
             fail(f"--metric: {exc}")
-        if name not in APP_MEASURES:
-            fail(f"--metric: the app's curves draw {', '.join(APP_MEASURES)}; {name} is "
-                 f"train's (tabrl-tui train --metric {args.metric} --plot)")
-        found = dataclasses.replace(found, metric=name)
+        found = dataclasses.replace(found, metric=args.metric.strip())
     if args.average is not None:
         from tui.lab.settings import RUN_BY_KEY, SettingError, coerce
 
@@ -134,7 +130,16 @@ def app_about(args: argparse.Namespace) -> About:
     return found
 
 
-def build_simulation(config: ExperimentConfig) -> Simulation:
+def build_simulation(config: ExperimentConfig, about: About | None = None) -> Simulation:
+    """The experiment's simulation; with ``about``, its measure checked on the first
+    agent's world (a state or action it does not have: one line, exit 2)."""
+    from tui.lab.measures import MeasureError
     from tui.lab.simulation import Simulation
 
-    return Simulation(config)
+    simulation = Simulation(config)
+    if about is not None and about.metric != "return":
+        try:
+            simulation.lanes[0].measure(about.metric)
+        except MeasureError as exc:
+            fail(f"--metric: {exc}")
+    return simulation

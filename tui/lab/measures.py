@@ -126,9 +126,12 @@ def _action(text: str, layout: object, n_actions: int) -> int:
         if not 0 <= a < n_actions:
             raise MeasureError(f"action {a} is not one of the world's {n_actions} actions")
         return a
-    for i, name in enumerate(names):  # the name, or its first word ("left (A) / b0")
+    for i, name in enumerate(names):  # the name, or its first word ("left (A) / b1")
         if text == name or text == name.split(" ")[0]:
             return i
+    for named in getattr(layout, "state_actions", ()) or ():  # a state's own (maxbias: b3)
+        if text in named:
+            return named.index(text)
     shown = ", ".join(n.split(" ")[0] for n in names[:8])
     raise MeasureError(f"unknown action {text!r} (the world's actions: {shown})")
 

@@ -3,6 +3,8 @@ averages, decimation, and the colour each agent is plotted in."""
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 #: one colour per agent, as (r, g, b), in the curves of the app and of ``train --plot``
@@ -50,8 +52,54 @@ def decimate(x: np.ndarray, y: np.ndarray, max_points: int) -> tuple[np.ndarray,
     return xs, ys
 
 
-#: the measures the app's curves draw from each lane's history (train --metric has more)
+#: the measures the app's curves draw from every lane's history; :func:`app_measures`
+#: adds success (on a world with a goal), value and action-share at the watched state
 APP_MEASURES = ("return", "length", "episodes", "cumulative-reward")
+
+
+def watched_spec(metric: str, checks: tuple[str, ...] = ()) -> str:
+    """The measure whose state every lane's episode records watch: the experiment's own
+    measure where it names a state (action-share:A:left), else the first check's that
+    does, else the value at the start."""
+    for text in (metric, *checks):
+        if text.split(":", 1)[0] in ("action-share", "value"):
+            return text
+    return "value:start"
+
+
+def app_measures(watching: str, has_goal: bool) -> tuple[str, ...]:
+    """What ``m`` cycles through: the four every history gives, success where the world
+    has a goal, the value at the watched state and the watched action's share there."""
+    name, _, rest = watching.partition(":")
+    state = rest.split(":", 1)[0] if rest else "start"
+    out = list(APP_MEASURES) + (["success"] if has_goal else [])
+    out.append(f"value:{state}")
+    if name == "action-share":
+        out.append(watching)
+    return tuple(out)
+
+
+def episode_curve(history: Any, name: str, window: int) -> tuple[np.ndarray, ...]:
+    """A lane's per-episode curve in measure ``name`` from its history (a
+    :class:`tui.lab.simulation.EpisodeHistory`): (x, each point's value, its trailing
+    moving average over about ``window`` episodes). An action's share is a ratio of sums
+    (a point whose episodes never visited the state has none: NaN)."""
+    x = history.x()
+    width = max(1, window // history.stride)
+    if name == "action-share":
+        visits, hits = history.column("visits"), history.column("hits")
+        with np.errstate(invalid="ignore", divide="ignore"):
+            y = np.where(visits > 0, 100.0 * hits / np.maximum(visits, 1e-300), np.nan)
+            seen = moving_average(visits, width)
+            avg = np.where(seen > 0, 100.0 * moving_average(hits, width)
+                           / np.maximum(seen, 1e-300), np.nan)
+        return x, y, avg
+    column = {"return": "returns", "length": "lengths", "success": "successes",
+              "value": "values"}.get(name)
+    if column is None:
+        raise ValueError(f"{name} is not a per-episode measure of the app's curves")
+    y = history.column(column) * (100.0 if name == "success" else 1.0)
+    return x, y, moving_average(y, width)
 
 
 def history_curve(x: np.ndarray, returns: np.ndarray, lengths: np.ndarray, stride: int,
@@ -69,4 +117,4 @@ def history_curve(x: np.ndarray, returns: np.ndarray, lengths: np.ndarray, strid
         return steps, np.arange(x.size + 1, dtype=float) * stride
     if measure == "cumulative-reward":
         return steps, np.concatenate([[0.0], np.cumsum(returns * stride)])
-    raise ValueError(f"the app's curves draw {', '.join(APP_MEASURES)}, not {measure!r}")
+    raise ValueError(f"history_curve draws {', '.join(APP_MEASURES)}, not {measure!r}")

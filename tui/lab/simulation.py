@@ -16,16 +16,22 @@ import agents
 import agents.batch
 import envs
 from agents.base import TDAgent, UpdateRecord
-from agents.training import EpisodeRunner, StepRecord, env_clock, split_seed, tick_clock
+from agents.training import EpisodeRunner, StepRecord, Watch, env_clock, split_seed, tick_clock, watched_value
 from envs.layout import Layout
 from envs.state import restore as restore_env
 from envs.state import snapshot as snapshot_env
 from tui.lab.config import AgentSpec, ExperimentConfig, ResolvedAgent, base_label
+from tui.lab.measures import Measure
 from tui.lab.settings import EPISODE_CAP, format_value
+
+#: what the history keeps of each episode (a point holds the mean of its episodes; the
+#: watched action's share of a point is hits / visits, a ratio of means)
+COLUMNS = ("returns", "lengths", "successes", "visits", "hits", "values")
 
 
 class EpisodeHistory:
-    """Return and length of every episode, in bounded memory.
+    """Return, length, success and one watched state's record of every episode, in
+    bounded memory.
 
     Fast-forward can finish hundreds of thousands of episodes a second, so past
     ``capacity`` points neighbouring points are merged (averaged) and each point stands for
@@ -37,11 +43,10 @@ class EpisodeHistory:
         self.clear()
 
     def clear(self) -> None:
-        self._returns = np.zeros(self.capacity)
-        self._lengths = np.zeros(self.capacity)
+        self._points = np.zeros((self.capacity, len(COLUMNS)))
         self._n = 0  # points stored
         self._stride = 1  # episodes per point
-        self._partial: list[tuple[float, int]] = []  # episodes not yet a whole point
+        self._partial: list[tuple[float, ...]] = []  # episodes not yet a whole point
         self.episodes = 0
         self.steps = 0
         self.last_return: float | None = None
@@ -49,7 +54,10 @@ class EpisodeHistory:
     def __len__(self) -> int:
         return self.episodes
 
-    def extend(self, returns: np.ndarray, lengths: np.ndarray) -> None:
+    def extend(self, returns: np.ndarray, lengths: np.ndarray,
+               watched: dict[str, np.ndarray] | None = None) -> None:
+        """Episodes' returns and lengths, and ``watched``'s columns (successes, visits,
+        hits, values; zeros where not given)."""
         returns = np.ravel(returns).astype(float)
         lengths = np.ravel(lengths).astype(float)
         if returns.size == 0:
@@ -57,7 +65,11 @@ class EpisodeHistory:
         self.episodes += returns.size
         self.steps += int(lengths.sum())
         self.last_return = float(returns[-1])
-        pending = self._partial + list(zip(returns.tolist(), lengths.tolist(), strict=True))
+        rows = np.zeros((returns.size, len(COLUMNS)))
+        rows[:, 0], rows[:, 1] = returns, lengths
+        for name, values in (watched or {}).items():
+            rows[:, COLUMNS.index(name)] = np.ravel(values)
+        pending = self._partial + [tuple(row) for row in rows.tolist()]
         self._partial = []
         while pending:
             if self._n == self.capacity:
@@ -68,27 +80,34 @@ class EpisodeHistory:
                 return
             room = (self.capacity - self._n) * self._stride
             take = min(take, room)
-            block = np.array(pending[:take]).reshape(-1, self._stride, 2).mean(axis=1)
+            block = np.array(pending[:take]).reshape(-1, self._stride, len(COLUMNS)).mean(axis=1)
             k = block.shape[0]
-            self._returns[self._n:self._n + k] = block[:, 0]
-            self._lengths[self._n:self._n + k] = block[:, 1]
+            self._points[self._n:self._n + k] = block
             self._n += k
             pending = pending[take:]
 
-    def append(self, episode_return: float, length: int) -> None:
-        self.extend(np.array([episode_return]), np.array([length]))
+    def append(self, episode_return: float, length: int,
+               watched: dict[str, float] | None = None) -> None:
+        self.extend(np.array([episode_return]), np.array([length]),
+                    {k: np.array([v]) for k, v in (watched or {}).items()})
 
     def _compact(self) -> None:
         half = self._n // 2
-        self._returns[:half] = self._returns[: 2 * half].reshape(half, 2).mean(axis=1)
-        self._lengths[:half] = self._lengths[: 2 * half].reshape(half, 2).mean(axis=1)
+        self._points[:half] = self._points[: 2 * half].reshape(half, 2, -1).mean(axis=1)
         self._n = half
         self._stride *= 2
 
     def series(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(episode number at each point's centre, mean return, mean length)."""
-        x = (np.arange(self._n) * self._stride + (self._stride + 1) / 2).astype(float)
-        return x, self._returns[: self._n].copy(), self._lengths[: self._n].copy()
+        return self.x(), self.column("returns"), self.column("lengths")
+
+    def x(self) -> np.ndarray:
+        """The episode number at each point's centre."""
+        return (np.arange(self._n) * self._stride + (self._stride + 1) / 2).astype(float)
+
+    def column(self, name: str) -> np.ndarray:
+        """Each point's mean of one of :data:`COLUMNS`."""
+        return self._points[: self._n, COLUMNS.index(name)].copy()
 
     @property
     def stride(self) -> int:
@@ -96,35 +115,37 @@ class EpisodeHistory:
 
     def state(self) -> tuple[dict[str, np.ndarray], dict[str, object]]:
         """Everything it holds: (arrays, JSON-ready values), for the lab file."""
-        arrays = {"returns": self._returns[: self._n].copy(),
-                  "lengths": self._lengths[: self._n].copy()}
+        arrays = {name: self.column(name) for name in COLUMNS}
         return arrays, {"capacity": self.capacity, "stride": self._stride,
                         "partial": [list(p) for p in self._partial], "episodes": self.episodes,
                         "steps": self.steps, "last_return": self.last_return}
 
     def restore(self, arrays: dict[str, np.ndarray], values: dict[str, object]) -> None:
-        """Put back what :meth:`state` gave (ValueError if it does not fit together)."""
+        """Put back what :meth:`state` gave (ValueError if it does not fit together); a
+        file from before the watched columns has them as zeros."""
         try:
             returns = np.asarray(arrays["returns"], dtype=float)
-            lengths = np.asarray(arrays["lengths"], dtype=float)
+            columns = [np.asarray(arrays[name], dtype=float) if name in arrays
+                       else np.zeros(returns.shape) for name in COLUMNS]
             capacity = int(values["capacity"])  # type: ignore[call-overload]
             stride = int(values["stride"])  # type: ignore[call-overload]
-            partial = [(float(r), int(n)) for r, n in values["partial"]]  # type: ignore[attr-defined]
+            partial = [tuple(float(x) for x in p) + (0.0,) * (len(COLUMNS) - len(p))
+                       for p in values["partial"]]  # type: ignore[attr-defined]
             episodes = int(values["episodes"])  # type: ignore[call-overload]
             steps = int(values["steps"])  # type: ignore[call-overload]
             last = values["last_return"]
         except (KeyError, TypeError, ValueError) as exc:
             raise ValueError(f"bad episode history: {exc!r}") from None
-        if returns.ndim != 1 or returns.shape != lengths.shape or returns.size > capacity \
-                or stride < 1 or len(partial) >= stride:
+        if returns.ndim != 1 or any(c.shape != returns.shape for c in columns) \
+                or returns.size > capacity or stride < 1 or len(partial) >= stride \
+                or any(len(p) != len(COLUMNS) for p in partial):
             raise ValueError("bad episode history: its arrays do not fit together")
-        if not (np.isfinite(returns).all() and np.isfinite(lengths).all()) \
-                or (lengths < 0).any() or min(episodes, steps) < 0:
+        table = np.stack(columns, axis=1) if columns else np.zeros((0, len(COLUMNS)))
+        if not np.isfinite(table).all() or (table[:, 1] < 0).any() or min(episodes, steps) < 0:
             raise ValueError("bad episode history: NaN, infinity or a negative count in it")
         self.capacity = capacity - capacity % 2
         self.clear()
-        self._returns[: returns.size] = returns
-        self._lengths[: lengths.size] = lengths
+        self._points[: returns.size] = table
         self._n, self._stride, self._partial = returns.size, stride, partial
         self.episodes, self.steps = episodes, steps
         self.last_return = None if last is None else float(last)  # type: ignore[arg-type]
@@ -172,12 +193,51 @@ class Lane:
     _reach: tuple[object, bool | None] = field(init=False, default=(None, None), repr=False)
     action_mask: np.ndarray | None = field(init=False, default=None)
     """(S, A) bool: the actions valid in each state, where the env restricts them"""
+    watching: str = "value:start"
+    """the measure whose state each episode's record watches (action-share:A:left)"""
+    watch: Watch = field(init=False, default_factory=Watch)
+    """what each episode's record holds: the goals reached and the watched state"""
+    seen: tuple[int, int] = (0, 0)
+    """the episode under way's visits to the watched state, and the watched action's"""
 
     def __post_init__(self) -> None:
         mask = None if self.transition is None else self.transition.action_mask
         self.action_mask = None if mask is None or mask.all() else mask
         if self._table_seen is None:
             self._table_seen = getattr(self.env.unwrapped, "P", None)  # type: ignore[attr-defined]
+        self.watch = self._watch()
+
+    def measure(self, text: str) -> Measure:
+        """The measure ``text`` names, on this lane's world (MeasureError if it cannot)."""
+        from tui.lab.measures import resolve
+
+        model = self.transition
+        start = int(np.argmax(model.start)) if model is not None else 0
+        n_states = int(self.env.observation_space.n)  # type: ignore[attr-defined]
+        n_actions = int(self.env.action_space.n)  # type: ignore[attr-defined]
+        return resolve(text, self.layout, start, n_states, n_actions,
+                       has_goal=envs.goal_states(self.env) is not None)  # type: ignore[arg-type]
+
+    def _watch(self) -> Watch:
+        from tui.lab.measures import MeasureError
+
+        try:
+            measure = self.measure(self.watching)
+        except MeasureError:  # (a state this world does not have: its start instead)
+            measure = self.measure("value:start")
+        assert measure.state is not None
+        return Watch(measure.state, measure.action or 0,
+                     envs.goal_states(self.env))  # type: ignore[arg-type]
+
+    def watched(self) -> dict[str, float]:
+        """The record of the episode just ended (the last step's), for the history."""
+        last = self.last
+        assert last is not None and last.done
+        valid = self.agent._all_actions if self.action_mask is None else \
+            np.flatnonzero(self.action_mask[self.watch.state]).tolist()
+        return {"successes": float(self.watch.reached(last.terminated, last.next_state)),
+                "visits": float(self.seen[0]), "hits": float(self.seen[1]),
+                "values": watched_value(self.agent, self.watch.state, valid)}
 
     @property
     def label(self) -> str:
@@ -206,6 +266,9 @@ class Lane:
         self.refresh()  # a map's timed change may have come with this step
         if record.t == 0:
             self.trail = [record.state]
+            self.seen = (0, 0)
+        if record.state == self.watch.state:
+            self.seen = (self.seen[0] + 1, self.seen[1] + (record.action == self.watch.action))
         self.trail.append(record.next_state)
         self.last = record
         if record.updates:
@@ -215,7 +278,7 @@ class Lane:
         self.episode_return = record.episode_return
         self.total_steps += 1
         if record.done:
-            self.history.append(record.episode_return, self.t)
+            self.history.append(record.episode_return, self.t, self.watched())
             self.episode += 1
         return record
 
@@ -259,6 +322,7 @@ class Lane:
             "last_update": None if self.last_update is None else dataclasses.asdict(self.last_update),
             "episode": self.episode, "t": self.t, "episode_return": self.episode_return,
             "total_steps": self.total_steps, "markers": [list(m) for m in self.markers],
+            "seen": list(self.seen),
         }
         return values, arrays
 
@@ -302,42 +366,63 @@ class Lane:
         model = self.model() if compiled else None
         if model is not None:
             clock = env_clock(self.env)
-            result: agents.TrainingResult | agents.BatchResult = agents.batch.advance(
+            batch = agents.batch.advance(
                 model, self.agent, n, seed=self._next_seed(), max_steps=FAST_EPISODE_CAP,
-                record_last=record_last, clock=clock)
-            tick_clock(self.env, result.updates)
+                record_last=record_last, clock=clock, watch=self.watch)
+            tick_clock(self.env, batch.updates)
+            probe = batch.probe
+            assert probe is not None
+            returns, lengths, watched = batch.returns, batch.lengths, {
+                "successes": batch.successes, "visits": probe.visits, "hits": probe.hits,
+                "values": probe.values}
+            updates = batch.updates
         else:
             # the agent's own stream goes on, as advance() does: on an env with a table the
             # two give the same numbers, compiled or not
             result = agents.train(self.env, self.agent, n, seed=self._next_seed(),
                                   max_steps=FAST_EPISODE_CAP, keep_agent_stream=True,
-                                  record_last=record_last, stop=stop)
+                                  record_last=record_last, stop=stop, watch=self.watch)
+            seen = result.watched
+            assert seen is not None
+            returns, lengths, updates = result.returns, result.lengths, result.updates
+            watched = {"successes": seen.successes, "visits": seen.visits, "hits": seen.hits,
+                       "values": seen.values}
         if record_last and self.agent.last_updates:  # the inspector shows the last update
             self.last_update = self.agent.last_updates[-1]
         self.refresh()  # a timed change may have come
-        self.history.extend(result.returns, result.lengths)
-        self.episode += int(result.lengths.size)  # (fewer than n where it was stopped)
-        self.total_steps += result.updates
+        self.history.extend(returns, lengths, watched)
+        self.episode += int(lengths.size)  # (fewer than n where it was stopped)
+        self.total_steps += updates
         self.runner = None  # the next step starts a fresh, freshly seeded episode
         self.trail = []
         self.position = None
         self.last = None
         self.t = 0
         self.episode_return = 0.0
-        return steps + result.updates
+        return steps + updates
 
 
 class Simulation:
     """All lanes of one experiment."""
 
-    def __init__(self, config: ExperimentConfig) -> None:
+    def __init__(self, config: ExperimentConfig, watching: str = "value:start") -> None:
         self.config = config
+        self.watching = watching
+        """the measure (with a state) each lane's episode records watch"""
         self.env_notice = ""
         self.lanes: list[Lane] = []
         self._optimal: dict[int, tuple[object, np.ndarray | None]] = {}
         self._slots: list[int] = []
         self._max_slot = -1
         self.reset()
+
+    def watch_measure(self, text: str) -> None:
+        """Each lane's episode records watch the state (and action) of measure ``text``
+        from now on (a world without that state: its start)."""
+        self.watching = text
+        for lane in self.lanes:
+            lane.watching = text
+            lane.watch = lane._watch()
 
     def _make_env(self, spec: ResolvedAgent) -> object:
         with warnings.catch_warnings(record=True) as caught:
@@ -368,7 +453,7 @@ class Simulation:
         seeds = np.random.SeedSequence(self.config.seed, spawn_key=(slot,))
         agent.reseed(seeds.spawn(1)[0])
         return Lane(index, spec, agent, env, envs.layout(env), seeds,  # type: ignore[arg-type]
-                    transition=_transition(env), slot=slot)
+                    transition=_transition(env), slot=slot, watching=self.watching)
 
     def _name_envs(self) -> None:
         ids = []
@@ -555,6 +640,8 @@ class Simulation:
         if not math.isfinite(lane.episode_return):
             raise ValueError("its return so far is not a finite number")
         lane.markers = [(int(e), str(text)) for e, text in values["markers"]]
+        seen = values.get("seen", [0, 0])
+        lane.seen = (int(seen[0]), int(seen[1]))
         lane.refresh()  # a map's restored grid and wind: its model and layout read again
         self.lanes[i] = lane
 

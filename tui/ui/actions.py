@@ -119,13 +119,19 @@ ACTIONS: tuple[Action, ...] = (
 )
 
 
+#: the footer's first keys: a narrow terminal cuts the footer's end, never these
+FOOTER_FIRST = ("help", "quit")
+
+
 def bindings() -> list[BindingType]:
-    """The App's BINDINGS (an id for each action bound to one key alone, for keymaps)."""
+    """The App's BINDINGS (an id for each action bound to one key alone, for keymaps), in
+    the footer's order: FOOTER_FIRST, then the table's."""
     names = [a.name for a in ACTIONS if a.keys]
+    ordered = sorted((a for a in ACTIONS if a.keys), key=lambda a: a.name not in FOOTER_FIRST)
     return [Binding(a.keys, a.action, a.footer, show=a.show, key_display=a.key_display,
                     priority=a.priority,
                     id=a.name.replace("_", "-") if names.count(a.name) == 1 else None)
-            for a in ACTIONS if a.keys]
+            for a in ordered]
 
 
 def offered(where: str) -> frozenset[str]:

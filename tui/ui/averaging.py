@@ -45,8 +45,8 @@ class Averager:
             jobs = average_jobs(int(simulation.config.seed),
                                 [lane.spec for lane in simulation.lanes])
             self.note = f"averaging {runs:,} runs…"
-            # a check about a state (action-share:A:left) needs the engine to watch it
-            watch = next((c.measure for c in about.checks if ":" in c.measure), None)
+            # the state the lanes watch (action-share:A:left, value:A): the engine too
+            watch = simulation.watching
             generation = self._generation
             self._screen.run_worker(
                 lambda: self._work(generation, jobs, runs, about, watch), thread=True,

@@ -10,6 +10,7 @@ from envs.layout import Layout
 from tui.lab.simulation import Lane
 
 SUBSCRIPTS = str.maketrans("0123456789", "₀₁₂₃₄₅₆₇₈₉")
+SUPERSCRIPTS = str.maketrans("0123456789", "⁰¹²³⁴⁵⁶⁷⁸⁹")
 
 
 def _num(x: float) -> str:
@@ -29,47 +30,77 @@ def glyph(layout: Layout, action: int | None) -> str:
 
 
 def state_label(layout: Layout, state: int) -> str:
-    return layout.state_names[state] if layout.state_names else str(state)
+    """A state's name (maxbias's A), its (row,col) on a grid, else its number."""
+    if layout.state_names:
+        return layout.state_names[state]
+    where = layout.position(state)
+    return f"({where[0]},{where[1]})" if where is not None else str(state)
 
 
-def format_update(u: UpdateRecord, layout: Layout) -> str:
-    """The update as the book writes it, with the numbers the agent used."""
+def act(layout: Layout, state: int, action: int | None) -> str:
+    """An action as the grid or the table names it in ``state`` (maxbias: left in A, b3
+    in B; a grid's arrow)."""
+    if action is None:
+        return "·"
+    return layout.action_label(state, action)
+
+
+def format_update(u: UpdateRecord, layout: Layout) -> tuple[str, str]:
+    """The update as the book writes it, with the numbers the agent used: (the target,
+    the TD error and the new value)."""
     table = f"Q{u.table}" if u.table else "Q"
-    head = f"{table}({state_label(layout, u.state)},{glyph(layout, u.action)})"
-    reward = _num(u.reward) if u.steps == 1 else f"G{str(u.steps).translate(SUBSCRIPTS)} {_num(u.reward)}"
+    s = state_label(layout, u.state)
+    pair = f"{table}({s},{act(layout, u.state, u.action)})"
+    n = "" if u.steps == 1 else str(u.steps).translate(SUPERSCRIPTS)
+    reward = "r" if u.steps == 1 else f"G{str(u.steps).translate(SUBSCRIPTS)}"
     if u.kind == "terminal" or u.next_state is None:
-        inner = f"{reward}"
+        target = f"target = {reward} = {_num(u.target)} (s' terminal)"
     else:
         ns = state_label(layout, u.next_state)
         if u.kind == "max":
             term = f"max Q({ns},·)"
         elif u.kind == "expected":
-            term = f"Σπ Q({ns},·)"
+            term = f"Σ π(a'|{ns}) Q({ns},a')"
         elif u.kind == "double":
             other = "Q2" if u.table == 1 else "Q1"
-            term = f"{other}({ns},argmax {table} = {glyph(layout, u.next_action)})"
+            term = f"{other}({ns},{act(layout, u.next_state, u.next_action)} = argmax {table})"
         else:
-            term = f"Q({ns},{glyph(layout, u.next_action)})"
-        inner = f"{reward} + {_num(u.discount)} × {term} = {_num(u.bootstrap)}"
-    return (f"{head} ← {_num(u.old_value)} + {_num(u.alpha)} × [{inner} − {_paren(u.old_value)}]"
-            f" = {_num(u.new_value)}   δ = {_num(u.td_error)}")
+            term = f"Q({ns},{act(layout, u.next_state, u.next_action)})"
+        target = (f"target = {reward} + γ{n}·{term} = {_num(u.reward)} + {_num(u.discount)} × "
+                  f"{_num(u.bootstrap)} = {_num(u.target)}")
+    change = (f"δ = target − {pair} = {_num(u.target)} − {_paren(u.old_value)} = "
+              f"{_num(u.td_error)}   {pair} ← {_num(u.old_value)} + {_num(u.alpha)} × "
+              f"{_paren(u.td_error)} = {_num(u.new_value)}")
+    return target, change
+
+
+#: a state with more actions than this lists its best ones only (maxbias's B: 100)
+CURSOR_ACTIONS = 6
 
 
 def format_cursor(lane: Lane, state: int, q_star: np.ndarray | None, label: str = "cursor") -> str:
-    """Q-values, visits and greedy action of ``state``."""
+    """Q-values, visits and greedy action of ``state`` (of many actions, the best few)."""
     layout, agent = lane.layout, lane.agent
     q = agent.Q[state]
     best = lane.greedy(state)
-    seen = agent.visit_counts[state].sum() > 0
-    parts = []
-    for a in range(layout.n_actions):
-        star = "*" if seen and a in best else ""
-        parts.append(f"{glyph(layout, a)} {q[a]:.1f}{star}")
+    visits = agent.visit_counts[state]
+    seen = visits.sum() > 0
+    mask = None if lane.action_mask is None else lane.action_mask[state]
+    valid = list(range(layout.n_actions)) if mask is None else np.flatnonzero(mask).tolist()
+    shown = valid
+    more = ""
+    if len(valid) > CURSOR_ACTIONS:
+        shown = sorted(valid, key=lambda a: -q[a])[:CURSOR_ACTIONS - 1]
+        more = f"  (+{len(valid) - len(shown)} more; the best shown)"
+    parts = [f"{act(layout, state, a)} {q[a]:.2f}{'*' if seen and a in best else ''}"
+             for a in shown]
     pos = layout.position(state)
     where = f"({pos[0]},{pos[1]})" if pos is not None else state_label(layout, state)
-    visits = " / ".join(str(int(v)) for v in agent.visit_counts[state])
-    greedy = "".join(glyph(layout, a) for a in best) if seen else "–"
-    text = f"{label} {where} s={state}  Q = {'  '.join(parts)}   visits {visits}   greedy {greedy}"
+    counts = " / ".join(str(int(visits[a])) for a in shown) if not more else \
+        f"{int(visits.sum())} in all"
+    greedy = " ".join(act(layout, state, a) for a in best[:4]) if seen else "–"
+    text = (f"{label} {where} s={state}  Q = {'  '.join(parts)}{more}   visits {counts}   "
+            f"greedy {greedy}")
     if q_star is not None:
         text += "   optimal " + "".join(glyph(layout, a) for a in optimal_actions(q_star, state))
     return text
@@ -106,7 +137,7 @@ def format_policy(lane: Lane, state: int, width: int = 100) -> str:
     bar_width = max(1, min(8, per - (16 if ucb else 8)))
     parts = []
     for a in valid:
-        text = f"{glyph(layout, a)} {probs[a]:.2f} {bar(probs[a], bar_width)}"
+        text = f"{act(layout, state, a)} {probs[a]:.2f} {bar(probs[a], bar_width)}"
         if ucb:
             n = agent.action_counts[state, a]
             t = max(agent.total_steps + 1, 1)
@@ -150,12 +181,23 @@ def lane_stats(lane: Lane, width: int = 80, short: bool | None = None) -> str:
     """Episode, step, return so far, last return and total steps; the short form where
     ``short`` says so (by default: where the long one is wider than ``width``)."""
     last_return = lane.history.last_return
-    last = "–" if last_return is None else f"{last_return:.0f}"
-    text = (f"episode {lane.episode} · step {lane.t} · return {lane.episode_return:.0f}"
+    last = "–" if last_return is None else amount(last_return)
+    now = amount(lane.episode_return)
+    text = (f"episode {lane.episode} · step {lane.t} · return {now}"
             f" · last {last} · steps {lane.total_steps}")
     if short if short is not None else len(text) > width:
-        text = f"ep {lane.episode} · t {lane.t} · G {lane.episode_return:.0f} · last {last}"
+        text = f"ep {lane.episode} · t {lane.t} · G {now} · last {last}"
     return text
+
+
+def amount(x: float) -> str:
+    """A return as it reads best: whole where it is (-13), else three significant digits
+    (maxbias's -0.317), never "-0"."""
+    if float(x).is_integer() or abs(x) >= 1000:
+        text = f"{x:.0f}"
+    else:
+        text = f"{x:.3g}"
+    return "0" if text in ("-0", "-0.0") else text
 
 
 def stats_short(panels: list[tuple[Lane, int]]) -> bool:

@@ -27,7 +27,7 @@ from tui.lab.exports import write_curves
 from tui.lab.files import unstamped
 from tui.lab.measures import Runs
 from tui.lab.scenario import About
-from tui.lab.series import APP_MEASURES
+from tui.lab.series import app_measures, watched_spec
 from tui.lab.simulation import Simulation
 from tui.ui import actions, fast
 from tui.ui import format as fmt
@@ -54,11 +54,12 @@ from tui.ui.widgets.table import TableView
 MIN_SIZE = (80, 24)
 #: runs averaged when A turns the average on and the experiment names no number
 DEFAULT_AVERAGE = 100
-#: lines the rest of the screen keeps beside the panels: the status line, the curves (8
-#: and a border: four rows of plot and its axis), the inspector (two lines and its
-#: border), the footer. On 40 lines four Windy panels then show all seven rows; a
-#: panel's legend line is what a shorter screen gives up first
-PANELS_BESIDE = 1 + 10 + 4 + 1
+#: the curves' lines at least: a border, the plot's frame, its x ticks and label (at 30
+#: lines and more), and 8 rows of plot; on a shorter screen 6 rows and no x label
+CURVES_MIN = 2 + 2 + 1 + 1 + 8
+CURVES_MIN_SHORT = 2 + 2 + 1 + 6
+#: a screen shorter than this has the compact inspector (two lines, no border)
+COMPACT_BELOW = 32
 SPEED_STEPS = (1, 2, 5, 10, 20, 50, 100, 200, 500, 1000)
 MAX_TICK_RATE = 12
 """frames per second at most while running: faster speeds take several steps a frame (a
@@ -97,7 +98,7 @@ class LabScreen(Screen[None]):
     focused_lane: reactive[int] = reactive(0)
     drawing: reactive[bool] = reactive(False)
     measure: reactive[str] = reactive("return")
-    """what the curves show (one of tui.lab.series.APP_MEASURES)"""
+    """what the curves show (one of :meth:`measures`)"""
     span: reactive[str] = reactive("all")
     """which episodes the curves show (one of tui.ui.widgets.curves.SPANS)"""
     average: reactive[int] = reactive(0, init=False)
@@ -116,8 +117,7 @@ class LabScreen(Screen[None]):
                                                          severity="warning"))
         """the background average (A) and the claim checked on it"""
         self._initial_average = self.about.average
-        if self.about.metric in APP_MEASURES:
-            self.set_reactive(LabScreen.measure, self.about.metric)
+        self.set_reactive(LabScreen.measure, self._adopt_measure())
         self.files = files or Files()
         """where files go (the app's: served, they are downloads)"""
         self._initial_view = view if view in VIEWS else None
@@ -178,21 +178,31 @@ class LabScreen(Screen[None]):
         self._fit_panels(h)
 
     def _fit_panels(self, height: int | None = None) -> None:
-        """Room for every row of every grid, one line a row at least (Windy's seven rows in
-        a 2 x 2 layout were cut to four): the panels take it from the curves, which keep
-        CURVES_MIN lines, and the inspector."""
+        """The panels as tall as their grids want (cells up to three lines, one at least:
+        Windy's seven rows in a 2 x 2 layout were once cut to four), within what the
+        status line, the footer, the inspector and the curves (CURVES_MIN lines) leave.
+        Where one line a row does not fit beside them, or the screen is shorter than
+        COMPACT_BELOW, the inspector turns compact (two lines, no border) and the curves
+        short (CURVES_MIN_SHORT); a grid that still gets fewer lines than rows scrolls
+        with its cursor."""
         height = self.size.height if height is None else height
-        lanes = self.simulation.lanes
-        need = 0
-        for lane in lanes:
-            layout = lane.layout
-            if layout.is_grid:
-                assert layout.rows is not None
-                lines = layout.rows + (1 if layout.wind else 0) + 1  # + the legend
-                need = max(need, lines + 2 + 2)  # + the caption, the stats, the borders
-        need *= 2 if len(lanes) > 2 else 1
-        room = height - PANELS_BESIDE if height else need
-        self._panel_box.styles.min_height = max(8, min(need, room))
+        if not height:
+            return
+        bands = 2 if len(self.simulation.lanes) > 2 else 1  # panels one above the other
+        wanted = [panel.lines_wanted() for panel in self._panels]
+        least = bands * max((extra + rows for rows, extra in wanted), default=8)
+        room = height - 2 - 5 - CURVES_MIN
+        compact = height < COMPACT_BELOW or least > room
+        if compact:
+            room = height - 2 - 2 - CURVES_MIN_SHORT
+        self._inspector.set_class(compact, "compact")
+        self._curves.set_class(compact, "short")
+        per_band = max(room // bands, 5)
+        want = 0
+        for rows, extra in wanted:
+            fit = max((per_band - extra) // max(rows, 1), 1)
+            want = max(want, extra + rows * min(fit, 3))
+        self._panel_box.styles.height = bands * min(want, per_band)
 
     # -- the simulation loop -------------------------------------------------------
     def _tick_rate(self) -> float:
@@ -280,7 +290,8 @@ class LabScreen(Screen[None]):
         self._curves_drawn = time.perf_counter()
         if self._curves.is_mounted:
             self._curves.redraw(self.simulation.lanes, self.measure, self.span,
-                                self.averager.results, self.averager.note)
+                                self.averager.results, self.averager.note,
+                                self.measure_label())
 
     def watch_running(self) -> None:
         self._sync_timers()
@@ -380,9 +391,15 @@ class LabScreen(Screen[None]):
         inspector.border_title = f"inspector · {lane.label}"
         lines = []
         move = fmt.format_move(lane)
+        compact = inspector.has_class("compact")
         if lane.last_update is not None:
-            lines.append("last update  " + fmt.format_update(lane.last_update, lane.layout)
-                         + (f"  ({move})" if move else ""))
+            target, change = fmt.format_update(lane.last_update, lane.layout)
+            head = f"{lane.label}: " if compact else "last update  "
+            if compact:  # (two lines: the update's on one, the cursor's on the other)
+                lines.append(head + change + "   " + target)
+            else:
+                lines.append(head + target + (f"  ({move})" if move else ""))
+                lines.append(" " * len(head) + change)
         else:
             lines.append("last update  (none yet: press n to step)")
         q_star = sim.optimal_q(lane) if self.show_optimal else None
@@ -468,8 +485,32 @@ class LabScreen(Screen[None]):
     _greedy_checks = 0
     _greedy_at: dict[int, int]
 
+    def measures(self) -> tuple[str, ...]:
+        """What ``m`` cycles through on this experiment's worlds."""
+        has_goal = any(lane.watch.goal is not None for lane in self.simulation.lanes)
+        return app_measures(self.simulation.watching, has_goal)
+
+    def _adopt_measure(self) -> str:
+        """The lanes watch the state the experiment's measure (or its checks) name; the
+        measure the curves open with: the experiment's, where the app can draw it here."""
+        about = self.about
+        self.simulation.watch_measure(
+            watched_spec(about.metric, tuple(c.measure for c in about.checks)))
+        return about.metric if about.metric in self.measures() else "return"
+
+    def measure_label(self) -> str:
+        """The measure as the curves name it on the first lane's world ("% left from A")."""
+        from tui.lab.measures import MeasureError
+
+        try:
+            return self.simulation.lanes[0].measure(self.measure).label
+        except (MeasureError, IndexError):
+            return ""
+
     def action_next_measure(self) -> None:
-        self.measure = APP_MEASURES[(APP_MEASURES.index(self.measure) + 1) % len(APP_MEASURES)]
+        measures = self.measures()
+        at = measures.index(self.measure) if self.measure in measures else -1
+        self.measure = measures[(at + 1) % len(measures)]
 
     # -- the book's figure: R runs of every agent, averaged in the background ----------
     def action_average(self) -> None:
@@ -777,7 +818,7 @@ class LabScreen(Screen[None]):
             return
         self.simulation = simulation
         self.about = about(preset_path(name), name)
-        self.measure = self.about.metric if self.about.metric in APP_MEASURES else "return"
+        self.measure = self._adopt_measure()
         self.lab_name = name
         await self._rebuild_panels()
         self.notify(f"preset {name}: {simulation.env_id}, {len(simulation.lanes)} agents")

@@ -10,7 +10,6 @@ from textual.widgets import Static
 
 from tui.lab.checks import Outcome
 from tui.lab.scenario import About
-from tui.lab.series import APP_MEASURES
 from tui.ui.screens.sheet import Sheet, sheet_css
 
 
@@ -67,10 +66,6 @@ class AboutScreen(Sheet):
                                  f"{about.name}", classes="hint")
             if about.metric != "return":
                 yield Static("its measure", classes="heading")
-                if about.metric in APP_MEASURES:
-                    yield Static(f"{about.metric}: the curves show it (m cycles the measures)")
-                else:
-                    how = f"--preset {about.name}" if about.name else "--scenario FILE"
-                    yield Static(f"{about.metric}, averaged over runs: tabrl-tui train {how} "
-                                 f"--plot (the app's curves draw return, length, episodes "
-                                 f"and cumulative reward; m cycles them)")
+                how = f"--preset {about.name}" if about.name else "--scenario FILE"
+                yield Static(f"{about.metric}: the curves show it (m cycles the measures); "
+                             f"averaged over runs: A here, or tabrl-tui train {how} --plot")

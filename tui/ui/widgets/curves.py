@@ -9,7 +9,7 @@ from rich.markup import escape
 from textual_plotext import PlotextPlot
 
 from tui.lab.measures import LABELS, PER_STEP, Measure, Runs, Series, series
-from tui.lab.series import average_window, decimate, history_curve, moving_average, nice_ticks
+from tui.lab.series import average_window, decimate, episode_curve, history_curve, nice_ticks
 from tui.lab.simulation import Lane
 from tui.ui import colors
 
@@ -24,12 +24,14 @@ SPANS = ("all", "first", "last")
 
 
 def curves_title(window: int, measure: str = "return", span: str = "all", first: int = 1,
-                 last: int = 0) -> str:
-    if measure in PER_STEP:
-        return f"{LABELS[measure]} against time steps"
+                 last: int = 0, label: str = "") -> str:
+    name = measure.split(":", 1)[0]
+    label = label or LABELS.get(name, measure)
+    if name in PER_STEP:
+        return f"{label} against time steps"
     where = {"all": "", "first": f" · episodes 1–{last:,}",
              "last": f" · episodes {first:,}–{last:,}"}[span]
-    return f"{LABELS[measure]} (moving average of {window:,}){where}"
+    return f"{label} (moving average of {window:,}){where}"
 
 
 class LearningCurves(PlotextPlot):
@@ -57,20 +59,24 @@ class LearningCurves(PlotextPlot):
         self.border_title = curves_title(average_window(0))
 
     def redraw(self, lanes: list[Lane], measure: str = "return", span: str = "all",
-               averages: dict[int, Runs] | None = None, note: str = "") -> None:
-        """Each lane's curve in ``measure``; ``span``: all its episodes, the first or the
-        last SPAN_EPISODES of them (per-episode measures; a time-step one shows all);
-        ``averages``: by lane index, runs averaged beside it (their mean, and a 95% band);
-        ``note``: what the average is doing, for the title."""
+               averages: dict[int, Runs] | None = None, note: str = "",
+               label: str = "") -> None:
+        """Each lane's curve in ``measure`` (``action-share:A:left``: the lanes watch
+        that state; ``label`` names it on the world); ``span``: all its episodes, the
+        first or the last SPAN_EPISODES of them (per-episode measures; a time-step one
+        shows all); ``averages``: by lane index, runs averaged beside it (their mean, and a
+        95% band); ``note``: what the average is doing, for the title."""
         averages = averages or {}
         plt = self.plt
         plt.clear_data()
         plt.clear_figure()
-        per_step = measure in PER_STEP
-        plt.xlabel("time step" if per_step else "episode")
+        name = measure.split(":", 1)[0]
+        per_step = name in PER_STEP
+        if not self.has_class("short"):  # (a short screen: the title says what x is)
+            plt.xlabel("time step" if per_step else "episode")
         drawn = False
         self.points = {lane.label: len(lane.history) for lane in lanes}
-        mean_curves = {i: self._mean(runs, measure) for i, runs in averages.items()}
+        mean_curves = {i: self._mean(runs, name) for i, runs in averages.items()}
         episodes = max([len(lane.history) for lane in lanes]
                        + [c.x.size for c in mean_curves.values() if not per_step], default=0)
         first, last = 1.0, float(max(episodes, 1))  # the episodes in view
@@ -81,18 +87,21 @@ class LearningCurves(PlotextPlot):
         # the moving average follows the episodes in view (10 up to a thousand, then 1%)
         window = average_window(int(last - first + 1))
         title = curves_title(window, measure, span if not per_step else "all", int(first),
-                             int(last))
+                             int(last), label)
         if note:
             title += f" · {note}"
         if self.border_title != title:
             self.border_title = title
         shown = []
         for lane in lanes:
-            x, returns, lengths = lane.history.series()
-            x, y = history_curve(x, returns, lengths, lane.history.stride, measure)
-            # the average over the whole curve, then cut: the first points in view average
-            # the episodes before them too
-            avg = y if per_step else moving_average(y, max(1, window // lane.history.stride))
+            if per_step:
+                x, returns, lengths = lane.history.series()
+                x, y = history_curve(x, returns, lengths, lane.history.stride, name)
+                avg = y
+            else:
+                # the average over the whole curve, then cut: the first points in view
+                # average the episodes before them too
+                x, y, avg = episode_curve(lane.history, name, window)
             keep = np.ones(x.size, dtype=bool) if per_step else (x >= first - 1) & (x <= last + 1)
             shown.append((x[keep], y[keep], avg[keep]))
         means = {}
@@ -100,7 +109,8 @@ class LearningCurves(PlotextPlot):
             keep = np.ones(curve.x.size, dtype=bool) if per_step else \
                 (curve.x >= first) & (curve.x <= last)
             means[i] = (curve.x[keep], curve.mean[keep], curve.low[keep], curve.high[keep])
-        parts = [y for _, y, _ in shown] + [m[np.isfinite(m)] for _, m, _, _ in means.values()]
+        parts = [y[np.isfinite(y)] for _, y, _ in shown] \
+            + [m[np.isfinite(m)] for _, m, _, _ in means.values()]
         everything = np.concatenate(parts) if parts else np.zeros(0)
         bottom = None
         floor, ceiling = -np.inf, np.inf
@@ -137,9 +147,11 @@ class LearningCurves(PlotextPlot):
                 drawn = True
                 continue
             # outliers sit on the floor of the scale (plotext drops points outside it)
-            xr, yr = decimate(x, np.clip(y, floor, ceiling), MAX_POINTS)
+            ok = np.isfinite(y)  # (an action's share where its state was not visited)
+            xr, yr = decimate(x[ok], np.clip(y[ok], floor, ceiling), MAX_POINTS)
             plt.scatter(xr.tolist(), yr.tolist(), color=color, marker="dot")
-            xa, ya = decimate(x, np.clip(avg, floor, ceiling), MAX_POINTS)
+            ok = np.isfinite(avg)
+            xa, ya = decimate(x[ok], np.clip(avg[ok], floor, ceiling), MAX_POINTS)
             plt.plot(xa.tolist(), ya.tolist(), color=color, marker="braille")
             drawn = True
         for lane in lanes:  # the average beside the live run: its band, then its mean

@@ -87,6 +87,11 @@ class GridView(LaneView):
     def caption(self) -> str:
         return self.lane.layout.slice_caption(*self.taxi_slice())
 
+    def lines_wanted(self) -> tuple[int, int]:
+        layout = self.lane.layout
+        assert layout.rows is not None
+        return layout.rows, (1 if layout.wind else 0) + 1  # + the legend
+
     # -- geometry ------------------------------------------------------------------
     def _fit(self, layout: Layout) -> Geometry:
         width, height = self.size.width, self.size.height

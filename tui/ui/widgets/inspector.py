@@ -7,5 +7,10 @@ from tui.ui.widgets.textbox import TextBox
 
 class Inspector(TextBox):
     DEFAULT_CSS = """
-    Inspector { height: auto; max-height: 7; border: round $secondary; padding: 0 1; }
+    Inspector { height: auto; max-height: 7; border: round $secondary; padding: 0 1;
+                text-wrap: nowrap; text-overflow: ellipsis; }
+    Inspector.compact { border: none; max-height: 2; }
     """
+
+    def _count_rows(self, text: str) -> int:
+        return len(text.split("\n"))  # (its lines are cut, not wrapped)

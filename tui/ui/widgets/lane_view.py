@@ -70,6 +70,10 @@ class LaneView(Widget):
         """A line about what the view shows (Taxi's slice), or ''."""
         return ""
 
+    def lines_wanted(self) -> tuple[int, int]:
+        """(rows of cells, each one line or more; the lines beside them)."""
+        raise NotImplementedError
+
     # -- drawing -------------------------------------------------------------------
     def build(self) -> list[Line]:
         """The lines to show, from the lane's numbers as they are now."""

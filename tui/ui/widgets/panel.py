@@ -51,6 +51,19 @@ class AgentPanel(Vertical):
         yield self._caption
         yield self._stats
 
+    def on_mount(self) -> None:
+        self._caption.display = self._has_caption()
+
+    def _has_caption(self) -> bool:
+        layout = self.lane.layout
+        return layout.taxi is not None or (layout.slippery and layout.is_grid)
+
+    def lines_wanted(self) -> tuple[int, int]:
+        """(the view's rows of cells, the lines around them: the wind and legend lines,
+        the caption, the stats line, the border)."""
+        rows, extra = self.grid.lines_wanted()
+        return rows, extra + (1 if self._has_caption() else 0) + 1 + 2
+
     def on_resize(self) -> None:
         self.post_message(self.Resized(self))
 

@@ -20,6 +20,9 @@ GREY = colors.style("#bbbbbb", None)
 class TableView(LaneView):
     """The table of one lane."""
 
+    def lines_wanted(self) -> tuple[int, int]:
+        return 0, min(self.lane.layout.n_states, 12) + 2  # + its head and the legend
+
     def cursor_state(self) -> int | None:
         row = self.cursor[0]
         return row if row < self.lane.layout.n_states else None
@@ -53,13 +56,9 @@ class TableView(LaneView):
         values = np.log1p(visits.astype(float)) if self.view == "visits" else q
         seen = (visits > 0) & valid
         lo, hi = self.scale(values, seen)
-        col_w = max(min((self.size.width - 8) // max(layout.n_actions, 1), 8), 4)
-        digits = 2 if col_w >= 6 else 1
         absorbing = self._absorbing()
-        head = [Segment("state ".rjust(7), GREY)]
-        head += [Segment(layout.action_glyphs[a].center(col_w), GREY)
-                 for a in range(layout.n_actions)]
-        lines: list[Line] = [tuple(head)]
+        what = "visits" if self.view == "visits" else "Q(s,a)"
+        lines: list[Line] = [(Segment(f"  state  {what} of each action", GREY),)]
         for s in range(n_show):
             here = lane.position == s
             cursor = self.show_cursor and self.cursor[0] == s
@@ -67,23 +66,41 @@ class TableView(LaneView):
                      + ("]" if cursor else " "))
             line = [Segment(label, colors.style(colors.AGENT_MARK if here else "#dddddd", None))]
             if absorbing[s]:
-                line.append(Segment("terminal".center(col_w), colors.style("#777777", None)))
+                line.append(Segment(" terminal", colors.style("#777777", None)))
                 lines.append(tuple(line))
                 continue
-            best = set(agent.greedy_actions(s, valid[s])) if seen[s].any() else set()
-            for a in range(layout.n_actions):
-                if not valid[s, a]:
-                    line.append(Segment("—".center(col_w), colors.style("#555555", None)))
-                    continue
-                bg = colors.heat(p.fraction(float(values[s, a]), lo, hi)) if seen[s, a] \
-                    else colors.UNSEEN
-                text = (p.compact(float(visits[s, a])) if self.view == "visits"
-                        else f"{float(q[s, a]):.{digits}f}")
-                line.append(Segment(text[:col_w].center(col_w),
-                                    colors.style(colors.contrast(bg), bg, a in best)))
+            line += self._cells(s, np.flatnonzero(valid[s]).tolist(), values, seen, lo, hi,
+                                self.size.width - len(label))
             lines.append(tuple(line))
-        label = "visits" if self.view == "visits" else "Q(s,a)"
         if self.view == "visits":
             lo, hi = float(np.expm1(lo)), float(np.expm1(hi))
-        lines.append(tuple(p.legend(label, lo, hi)))
+        lines.append(tuple(p.legend("visits" if self.view == "visits" else "Q(s,a)", lo, hi)))
         return lines
+
+    def _cells(self, s: int, actions: list[int], values: np.ndarray, seen: np.ndarray,
+               lo: float, hi: float, width: int) -> list[Segment]:
+        """State ``s``'s actions as "name value" cells, as many as fit in ``width``; the
+        rest counted ("+94 more": the inspector lists the best of them)."""
+        lane = self.lane
+        layout, agent = lane.layout, lane.agent
+        labels = [layout.action_label(s, a) for a in actions]
+        texts = [p.compact(float(agent.visit_counts[s, a])) if self.view == "visits"
+                 else f"{float(agent.Q[s, a]):.2f}".replace("-0.00", "0.00") for a in actions]
+        name_w = max((len(x) for x in labels), default=1)
+        value_w = max((len(x) for x in texts), default=4)
+        cell_w = 1 + name_w + 1 + value_w
+        fit = max(width // cell_w, 0)
+        hidden = 0
+        if fit < len(actions):
+            fit = max((width - 10) // cell_w, 0)  # room for the count
+            hidden = len(actions) - fit
+        best = set(lane.greedy(s)) if seen[s].any() else set()
+        out = []
+        for a, label, text in list(zip(actions, labels, texts, strict=True))[:fit]:
+            bg = colors.heat(p.fraction(float(values[s, a]), lo, hi)) if seen[s, a] \
+                else colors.UNSEEN
+            out.append(Segment(" " + label.rjust(name_w) + " ", GREY))
+            out.append(Segment(text.rjust(value_w), colors.style(colors.contrast(bg), bg, a in best)))
+        if hidden:
+            out.append(Segment(f" +{hidden} more", GREY))
+        return out
