@@ -757,3 +757,55 @@ async def test_maxbias_opens_on_its_own_measure_the_share_of_left_from_a() -> No
         assert curves.border_title.startswith("return per episode")
         text = screen_text(app)
         assert "left" in text and "right" in text and "b1" in text  # the actions named
+
+
+BIG_MAP = "name = \"Big\"\ngrid = '''\n" + "\n".join(
+    "S" + "." * 69 if r == 0 else "." * 69 + "G" if r == 23 else "." * 70 for r in range(24)
+) + "\n'''\n"
+
+
+async def test_a_grid_too_big_for_its_panel_scrolls_with_the_cursor_and_says_what_is_in_view(
+        tmp_path: Path) -> None:
+    path = tmp_path / "big.toml"
+    path.write_text(BIG_MAP, encoding="utf-8")
+    app = make_app(env=f"map:{path}")
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.pause()
+        grid = app.screen.query(GridView).first()
+        g = grid.geometry
+        assert g is not None and g.cell_w == 2 and (g.row0, g.col0) == (0, 0)
+        assert g.rows < 24 and g.cols < 70
+        text = screen_text(app)
+        assert f"rows 1–{g.rows}/24 cols 1–{g.cols}/70" in text
+        for _ in range(30):  # the cursor down past the last row in view: the rows follow
+            await pilot.press("down")
+        for _ in range(50):
+            await pilot.press("right")
+        await pilot.pause()
+        g = grid.geometry
+        assert g is not None and grid.cursor == (23, 50)
+        assert g.row0 + g.rows == 24 and g.col0 <= 50 < g.col0 + g.cols
+        assert f"rows {g.row0 + 1}–24/24 cols {g.col0 + 1}–{g.col0 + g.cols}/70" in \
+            screen_text(app)
+
+
+async def test_z_zooms_the_focused_panel_to_the_screen_and_back() -> None:
+    from tests.tui.helpers import preset_app
+
+    app = preset_app("windy-moves")  # four panels, 2 x 2
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.pause()
+        grids = list(app.screen.query(GridView))
+        assert all(g.geometry is not None and g.geometry.cell_h == 1 for g in grids)
+        await pilot.press("tab", "z")
+        await pilot.pause()
+        shown = [g for g in grids if g.parent is not None and g.parent.display]
+        assert [g.index for g in shown] == [1]
+        assert not app.screen.query_one(LearningCurves).display
+        g = shown[0].geometry
+        assert g is not None and g.cell_h == 3 and g.rows == 7 and g.cols == 10
+        assert "king's moves" in screen_text(app) and "four moves ·" not in screen_text(app)
+        await pilot.press("z")
+        await pilot.pause()
+        assert all(g.parent is not None and g.parent.display for g in grids)
+        assert app.screen.query_one(LearningCurves).display

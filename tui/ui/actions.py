@@ -111,6 +111,8 @@ ACTIONS: tuple[Action, ...] = (
     Action("w", "wind(1)", "wind up", where=DRAW),
     Action("W", "wind(-1)", "wind down", where=DRAW),
     Action("escape", "draw_done", "Done", where=DRAW),
+    Action("z", "zoom", "Zoom", "Zoom the focused panel",
+           "zoom: the focused panel fills the screen (tab picks another), z again shows all"),
     Action("i", "about", "About", "About this experiment",
            "about this experiment: what it shows, what to watch for, its claim"),
     Action("question_mark", "help", "Help", "Help: keys and colours", "open / close this help",

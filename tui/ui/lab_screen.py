@@ -101,6 +101,8 @@ class LabScreen(Screen[None]):
     """what the curves show (one of :meth:`measures`)"""
     span: reactive[str] = reactive("all")
     """which episodes the curves show (one of tui.ui.widgets.curves.SPANS)"""
+    zoomed: reactive[bool] = reactive(False, init=False)
+    """the focused panel fills the screen (z)"""
     average: reactive[int] = reactive(0, init=False)
     """how many runs of each agent the curves average beside the live run (0: none)"""
 
@@ -188,6 +190,11 @@ class LabScreen(Screen[None]):
         height = self.size.height if height is None else height
         if not height:
             return
+        if self.zoomed:  # (the focused panel, the inspector: nothing else)
+            compact = height < COMPACT_BELOW
+            self._inspector.set_class(compact, "compact")
+            self._panel_box.styles.height = "1fr"
+            return
         bands = 2 if len(self.simulation.lanes) > 2 else 1  # panels one above the other
         wanted = [panel.lines_wanted() for panel in self._panels]
         least = bands * max((extra + rows for rows, extra in wanted), default=8)
@@ -197,7 +204,8 @@ class LabScreen(Screen[None]):
             room = height - 2 - 2 - CURVES_MIN_SHORT
         self._inspector.set_class(compact, "compact")
         self._curves.set_class(compact, "short")
-        per_band = max(room // bands, 5)
+        # a band keeps one row of its grid and the line saying which rows are in view
+        per_band = max(room // bands, max((extra + 1 for _, extra in wanted), default=5))
         want = 0
         for rows, extra in wanted:
             fit = max((per_band - extra) // max(rows, 1), 1)
@@ -572,8 +580,26 @@ class LabScreen(Screen[None]):
         self.focused_lane = (self.focused_lane + 1) % len(self.simulation.lanes)
 
     def watch_focused_lane(self) -> None:
+        if self.zoomed:
+            self._show_zoomed()
         if self.is_mounted:
             self.refresh_all(curves=False)
+
+    def action_zoom(self) -> None:
+        self.zoomed = not self.zoomed
+
+    def watch_zoomed(self) -> None:
+        self._show_zoomed()
+        self.refresh_all()
+
+    def _show_zoomed(self) -> None:
+        """Zoomed: the focused panel alone, as tall as the screen lets it be; else all."""
+        zoomed = self.zoomed
+        for panel in self._panels:
+            panel.display = not zoomed or panel.index == self.focused_lane
+        self._curves.display = not zoomed
+        self._panel_box.set_class(not zoomed and len(self.simulation.lanes) > 2, "many")
+        self._fit_panels()
 
     def action_cursor(self, d_row: int, d_col: int) -> None:
         if not self._panels_match():
@@ -662,6 +688,8 @@ class LabScreen(Screen[None]):
         self._panels = self._new_panels()
         box.set_class(len(lanes) > 2, "many")
         await box.mount_all(self._panels)
+        if self.zoomed:
+            self._show_zoomed()
         self._fit_panels()
         self.focused_lane = min(self.focused_lane if focus is None else focus, len(lanes) - 1)
         for grid in (panel.grid for panel in self._panels):

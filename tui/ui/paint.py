@@ -238,7 +238,7 @@ def agent_marks(here: bool, on_trail: bool, carrying: bool, slot: int, h: int) -
 
 def cursor_marks(w: int, h: int) -> tuple[Mark, ...]:
     """Brackets at the cell's edges."""
-    if w < 3:
-        return ()
+    if w < 3:  # (a narrow cell: its left edge only)
+        return (put(h // 2, 0, "[", colors.CURSOR, bold=True),)
     return (put(h // 2, 0, "[", colors.CURSOR, bold=True),
             put(h // 2, w - 1, "]", colors.CURSOR, bold=True))

@@ -35,6 +35,40 @@ class Geometry:
     top: int
     """rows above the grid (the wind row)"""
     left: int
+    row0: int = 0
+    """the first row in view (a grid taller than its panel scrolls)"""
+    col0: int = 0
+    rows: int = 0
+    """how many rows are in view"""
+    cols: int = 0
+
+    def scrolled(self, layout: Layout) -> bool:
+        return (self.rows, self.cols) != (layout.rows, layout.cols)
+
+    def in_view(self, layout: Layout) -> str:
+        """Which rows and columns are in view, where not all are ("rows 4–9 of 20")."""
+        parts = []
+        if self.rows != layout.rows:
+            parts.append(f"rows {self.row0 + 1}–{self.row0 + self.rows}/{layout.rows}")
+        if self.cols != layout.cols:
+            parts.append(f"cols {self.col0 + 1}–{self.col0 + self.cols}/{layout.cols}")
+        return " ".join(parts)
+
+
+#: the narrowest cell: an arrow and the agent's mark
+MIN_CELL_W = 2
+
+
+def _window(start: int, size: int, total: int, focus: int | None) -> int:
+    """The first of ``size`` items in view out of ``total``, moved as little as keeps
+    ``focus`` in view."""
+    start = min(max(start, 0), max(total - size, 0))
+    if focus is not None:
+        if focus < start:
+            start = focus
+        elif focus >= start + size:
+            start = focus - size + 1
+    return start
 
 
 def _places(layout: Layout) -> tuple[tuple[int, int] | None, ...]:
@@ -52,6 +86,7 @@ class GridView(LaneView):
     def __init__(self, index: int, lane: Lane, **kwargs: object) -> None:
         super().__init__(index, lane, **kwargs)
         self._geometry: Geometry | None = None
+        self._origin = (0, 0)  # the first row and column in view, kept between frames
         self._last_slice = (4, 0)  # Taxi: passenger in the taxi, bound for R
         self._greedy_path: frozenset[int] = frozenset()
 
@@ -94,16 +129,26 @@ class GridView(LaneView):
 
     # -- geometry ------------------------------------------------------------------
     def _fit(self, layout: Layout) -> Geometry:
+        """Cells as large as fit (3 to 9 columns, 1 to 3 lines), narrower where the grid
+        is wide (down to MIN_CELL_W); where even that does not fit, the rows and columns
+        in view follow the cursor (or the agent)."""
         width, height = self.size.width, self.size.height
         top = 1 if layout.wind else 0
         assert layout.rows is not None and layout.cols is not None
         avail = max(height - top - 1, 1)  # one line for the legend
-        cell_w = min(max(width // layout.cols, 3), 9)
+        cell_w = min(max(width // layout.cols, MIN_CELL_W), 9)
         cell_h = min(max(avail // layout.rows, 1), 3)
         if self.view == "q" and cell_h < 3 and avail >= layout.rows * 3:
             cell_h = 3
-        left = max((width - cell_w * layout.cols) // 2, 0)
-        return Geometry(cell_w, cell_h, top, left)
+        rows = min(layout.rows, max(avail // cell_h, 1))
+        cols = min(layout.cols, max(width // cell_w, 1))
+        focus = self.cursor if self.show_cursor else \
+            (None if self.lane.position is None else layout.position(self.lane.position))
+        row0 = _window(self._origin[0], rows, layout.rows, None if focus is None else focus[0])
+        col0 = _window(self._origin[1], cols, layout.cols, None if focus is None else focus[1])
+        self._origin = (row0, col0)
+        left = max((width - cell_w * cols) // 2, 0)
+        return Geometry(cell_w, cell_h, top, left, row0, col0, rows, cols)
 
     def on_click(self, event: events.Click) -> None:
         layout = self.lane.layout
@@ -112,7 +157,8 @@ class GridView(LaneView):
             row = (event.y - g.top) // g.cell_h
             col = (event.x - g.left) // g.cell_w
             assert layout.rows is not None and layout.cols is not None
-            if 0 <= row < layout.rows and 0 <= col < layout.cols:
+            if 0 <= row < g.rows and 0 <= col < g.cols:
+                row, col = row + g.row0, col + g.col0
                 self.cursor = (row, col)
                 self.post_message(self.CellClicked(self.index, row, col))
         self.update_frame()
@@ -154,22 +200,26 @@ class GridView(LaneView):
         self._greedy_path = frozenset(self.greedy.path) if self.greedy is not None else frozenset()
         lines: list[Line] = []
         pad: tuple[Segment, ...] = (Segment(" " * g.left),) if g.left else ()
+        in_rows = range(g.row0, g.row0 + g.rows)
+        in_cols = range(g.col0, g.col0 + g.cols)
         if layout.wind:
             wind = list(pad)
-            for c in range(layout.cols):
+            for c in in_cols:
                 glyph = WIND_GLYPHS.get(layout.wind[c], str(layout.wind[c]))
                 if layout.stochastic_wind and layout.wind[c]:
                     glyph += "~"
                 wind.append(Segment(glyph.center(g.cell_w), colors.style("#8ecae6", None)))
             lines.append(tuple(wind))
         places = _places(layout) if self.view == "q" else ()
-        for r in range(layout.rows):
+        for r in in_rows:
             cells = [p.paint(self._spec(layout, g, states[r][c], r, c, q, visits, lo, hi,
                                         trail, q_star, passenger, dest, places))
-                     for c in range(layout.cols)]
+                     for c in in_cols]
             for row in range(g.cell_h):
                 lines.append(pad + tuple(seg for cell in cells for seg in cell[row]))
-        lines.append(pad + tuple(legend))
+        view = g.in_view(layout)  # nothing cut silently: which part is in view
+        hint = (Segment(f"{view}  ", colors.style("#ffd166", None)),) if view else ()
+        lines.append(pad + hint + tuple(legend))
         return lines
 
     def _background(self, kind: str, s: int, q: np.ndarray, visits: np.ndarray,
