@@ -809,3 +809,48 @@ async def test_z_zooms_the_focused_panel_to_the_screen_and_back() -> None:
         await pilot.pause()
         assert all(g.parent is not None and g.parent.display for g in grids)
         assert app.screen.query_one(LearningCurves).display
+
+
+async def test_the_settings_form_shows_the_settings_the_agent_uses_and_the_run_waits() -> None:
+    from textual.widgets import Select
+
+    app = make_app(agents=("q-learning",))
+    async with app.run_test(size=SIZE) as pilot:
+        app.lab.running = True
+        await pilot.press("s")
+        await pilot.pause()
+        form = app.screen
+
+        def shown() -> set[str]:
+            return {row.id.removeprefix("row-") for row in form.query(".row")
+                    if row.display and row.id}
+
+        # epsilon-greedy, constant schedule, Q-learning: no temperature, c, decay, n
+        assert shown() == {"algorithm", "label", "alpha", "gamma", "epsilon", "exploration",
+                           "schedule", "init-value"}
+        assert not app.lab.running  # held while the form is open
+        form.query_one("#field-exploration", Select).value = "ucb"
+        form.query_one("#field-algorithm", Select).value = "n-step-sarsa"
+        await pilot.pause()
+        assert {"c", "n"} <= shown() and not {"epsilon", "schedule", "epsilon-min"} & shown()
+        form.query_one("#field-exploration", Select).value = "boltzmann"
+        form.query_one("#field-schedule", Select).value = "exponential"
+        await pilot.pause()
+        assert {"temperature", "epsilon-min", "decay"} <= shown()
+        assert not {"epsilon", "c", "rate", "k"} & shown()
+        await pilot.press("escape")
+        await pilot.pause()
+        assert app.lab.running  # and it goes on when the form closes
+
+
+async def test_the_footer_lists_the_keys_before_the_app_first_has_focus() -> None:
+    # a served page starts unfocused: Textual's own footer stayed empty until a click
+    from textual.app import App
+
+    app = make_app()
+    app.set_reactive(App.app_focus, False)
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.pause()
+        assert not app.app_focus
+        footer = screen_text(app).splitlines()[-1]
+        assert "? Help" in footer and "q Quit" in footer and "space Run/Pause" in footer

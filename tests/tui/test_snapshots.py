@@ -141,3 +141,37 @@ def test_blocking_maze_after_its_change(snap_compare: Callable) -> None:
     # 60 episodes take well over 1000 steps: the gap has moved to the left
     assert snap_compare(make_app("blocking-maze", gamma=0.95, init_value=1.0, alpha=1.0),
                         terminal_size=SIZE, run_before=_before(60, 2))
+
+
+@pytest.mark.parametrize(("preset", "episodes", "keys"), [
+    ("maxbias", 300, ()),  # Figure 6.5's measure: % left from A
+    ("double-q", 200, ()),  # max Q(A, ·) as it learns
+    ("frozenlake", 300, ()),  # % of episodes reaching the goal
+    ("cliff", 200, ("m",)),  # steps per episode
+    ("cliff", 200, ("m", "m", "m")),  # cumulative reward against time steps
+], ids=["action-share", "value", "success", "length", "cumulative-reward"])
+def test_each_measure(snap_compare: Callable, preset: str, episodes: int,
+                      keys: tuple[str, ...]) -> None:
+    assert snap_compare(preset_app(preset), terminal_size=SIZE,
+                        run_before=_before(episodes, 2, keys))
+
+
+def test_medium_100x30(snap_compare: Callable) -> None:
+    assert snap_compare(make_app(), terminal_size=(100, 30), run_before=_before(100, 3))
+
+
+def test_a_scrolled_grid(snap_compare: Callable, tmp_path: object) -> None:
+    from pathlib import Path
+
+    from tests.tui.test_app import BIG_MAP
+
+    path = Path(str(tmp_path)) / "big.toml"
+    path.write_text(BIG_MAP, encoding="utf-8")
+    keys = ("down",) * 30 + ("right",) * 50
+    assert snap_compare(make_app(f"map:{path}"), terminal_size=SIZE,
+                        run_before=_before(0, 40, keys))
+
+
+def test_z_zooms_the_focused_panel(snap_compare: Callable) -> None:
+    assert snap_compare(preset_app("windy-moves"), terminal_size=SIZE,
+                        run_before=_before(100, 3, ("tab", "z")))

@@ -237,3 +237,24 @@ def format_value(value: Any) -> str:
     if isinstance(value, float):
         return f"{value:g}"
     return str(value)
+
+
+def relevant(key: str, algorithm: str, exploration: str, schedule: str) -> bool:
+    """Whether setting ``key`` does anything for an agent of that algorithm, exploration
+    strategy and schedule (the settings form shows only those; the others keep their
+    values, unused)."""
+    if key == "epsilon":
+        return exploration == "epsilon"
+    if key == "temperature":
+        return exploration == "boltzmann"
+    if key == "c":
+        return exploration == "ucb"
+    if key == "schedule":
+        return exploration != "ucb"
+    if key in ("epsilon-min", "decay", "rate", "k"):
+        wanted = {"epsilon-min": ("linear", "exponential", "step"), "decay": ("exponential",),
+                  "rate": ("linear",), "k": ("step",)}[key]
+        return exploration != "ucb" and schedule in wanted
+    if key == "n":
+        return algorithm == "n-step-sarsa"
+    return True

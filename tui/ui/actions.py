@@ -111,6 +111,8 @@ ACTIONS: tuple[Action, ...] = (
     Action("w", "wind(1)", "wind up", where=DRAW),
     Action("W", "wind(-1)", "wind down", where=DRAW),
     Action("escape", "draw_done", "Done", where=DRAW),
+    Action("k", "colors", "Colours", "Colour scale: shared / per panel",
+           "colour scale: one for the panels on a world (the default), or each its own"),
     Action("z", "zoom", "Zoom", "Zoom the focused panel",
            "zoom: the focused panel fills the screen (tab picks another), z again shows all"),
     Action("i", "about", "About", "About this experiment",

@@ -74,13 +74,21 @@ def format_update(u: UpdateRecord, layout: Layout) -> tuple[str, str]:
     return target, change
 
 
+def terminal(layout: Layout, state: int) -> bool:
+    """Whether the layout names no action in ``state`` (maxbias's end)."""
+    return bool(layout.state_actions) and state < len(layout.state_actions) \
+        and not layout.state_actions[state]
+
+
 #: a state with more actions than this lists its best ones only (maxbias's B: 100)
-CURSOR_ACTIONS = 6
+CURSOR_ACTIONS = 9
 
 
 def format_cursor(lane: Lane, state: int, q_star: np.ndarray | None, label: str = "cursor") -> str:
     """Q-values, visits and greedy action of ``state`` (of many actions, the best few)."""
     layout, agent = lane.layout, lane.agent
+    if terminal(layout, state):
+        return f"{label} {state_label(layout, state)} s={state}: terminal (nothing is learnt here)"
     q = agent.Q[state]
     best = lane.greedy(state)
     visits = agent.visit_counts[state]
@@ -124,6 +132,8 @@ def format_policy(lane: Lane, state: int, width: int = 100) -> str:
     from agents.exploration import UCBExploration
 
     layout, agent = lane.layout, lane.agent
+    if terminal(layout, state):
+        return ""
     mask = None if lane.action_mask is None else lane.action_mask[state]
     probs = agent.policy(state, mask)
     strategy = agent.exploration

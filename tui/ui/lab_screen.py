@@ -19,7 +19,7 @@ from textual.containers import Horizontal, Vertical
 from textual.reactive import reactive
 from textual.screen import Screen
 from textual.timer import Timer
-from textual.widgets import Footer, Static
+from textual.widgets import Static
 
 import agents.batch
 from tui.lab.checks import Outcome
@@ -44,6 +44,7 @@ from tui.ui.screens.agent_settings import (
 )
 from tui.ui.screens.help import HelpScreen
 from tui.ui.widgets.curves import SPANS, LearningCurves
+from tui.ui.widgets.footer import LabFooter
 from tui.ui.widgets.grid import GridView
 from tui.ui.widgets.inspector import Inspector
 from tui.ui.widgets.lane_view import VIEW_LABELS, VIEWS, LaneView
@@ -101,6 +102,8 @@ class LabScreen(Screen[None]):
     """what the curves show (one of :meth:`measures`)"""
     span: reactive[str] = reactive("all")
     """which episodes the curves show (one of tui.ui.widgets.curves.SPANS)"""
+    shared_colors: reactive[bool] = reactive(True, init=False)
+    """panels on the same world colour on one scale (k: each its own)"""
     zoomed: reactive[bool] = reactive(False, init=False)
     """the focused panel fills the screen (z)"""
     average: reactive[int] = reactive(0, init=False)
@@ -157,7 +160,7 @@ class LabScreen(Screen[None]):
             yield self._inspector
         yield Static(f"make the terminal larger: tabrl needs {MIN_SIZE[0]}x{MIN_SIZE[1]}",
                      id="too-small")
-        yield Footer()
+        yield LabFooter()
 
     def on_mount(self) -> None:
         if self._initial_view is not None:
@@ -343,6 +346,7 @@ class LabScreen(Screen[None]):
             return
         if not self._panels_match():
             return  # the panels are being rebuilt: they draw when mounted
+        self._share_scales()
         for panel in self._panels:
             panel.set_class(panel.index == self.focused_lane, "focused")
             self._draw_panel(panel)
@@ -415,7 +419,9 @@ class LabScreen(Screen[None]):
         if state is not None:
             label = "cursor" if grid.show_cursor else "agent at"
             lines.append(fmt.format_cursor(lane, state, q_star, label))
-            lines.append(fmt.format_policy(lane, state, (inspector.content_size.width or 100)))
+            policy = fmt.format_policy(lane, state, (inspector.content_size.width or 100))
+            if policy:
+                lines.append(policy)
         if self.show_optimal:
             error = sim.q_error(lane)
             lines.append("optimal policy: not available for this env" if error is None
@@ -584,6 +590,35 @@ class LabScreen(Screen[None]):
             self._show_zoomed()
         if self.is_mounted:
             self.refresh_all(curves=False)
+
+    def _share_scales(self) -> None:
+        """One colour scale for the panels on the same world (the same env and size), so
+        that a colour means one value across them: the widest of their own scales."""
+        groups: dict[tuple[object, ...], list[LaneView]] = {}
+        for panel in self._panels:
+            grid = panel.grid
+            grid.shared_scale = None
+            lane = panel.lane
+            key = (lane.spec.env, repr(sorted(lane.spec.env_args.items())),
+                   lane.layout.n_states, lane.layout.n_actions)
+            groups.setdefault(key, []).append(grid)
+        if not self.shared_colors:
+            return
+        for grids in groups.values():
+            if len(grids) < 2:
+                continue
+            scales = [grid.own_scale() for grid in grids]
+            shared = (min(lo for lo, _ in scales), max(hi for _, hi in scales))
+            for grid in grids:
+                grid.shared_scale = shared
+
+    def action_colors(self) -> None:
+        self.shared_colors = not self.shared_colors
+        self.notify("one colour scale for the panels on a world" if self.shared_colors
+                    else "each panel its own colour scale")
+
+    def watch_shared_colors(self) -> None:
+        self.refresh_all(curves=False)
 
     def action_zoom(self) -> None:
         self.zoomed = not self.zoomed

@@ -131,11 +131,19 @@ def fraction(x: float, lo: float, hi: float) -> float:
     return 0.5 if hi <= lo else (x - lo) / (hi - lo)
 
 
-def legend(label: str, lo: float, hi: float) -> list[Segment]:
-    """The heatmap's scale: ``label  lo ████ hi``."""
+def legend(label: str, lo: float, hi: float, below: bool = False, above: bool = False,
+           shared: bool = False, width: int = 1000) -> list[Segment]:
+    """The heatmap's scale: ``label  lo ████ hi``; ``≤ lo`` where lower values are clipped
+    to its colour (``≥ hi`` above); ``shared``: the scale of every panel on the world,
+    said where ``width`` leaves room."""
     ramp = [Segment("█", colors.style(colors.heat(i / 11), None)) for i in range(12)]
-    text = [Segment(f"{label}  {compact(lo)} ", colors.style("#bbbbbb", None))]
-    return text + ramp + [Segment(f" {compact(hi)}", colors.style("#bbbbbb", None))]
+    low = ("≤ " if below else "") + compact(lo)
+    high = ("≥ " if above else "") + compact(hi)
+    text = [Segment(f"{label}  {low} ", colors.style("#bbbbbb", None))]
+    tail = f" {high}"
+    if shared and len(label) + len(low) + len(high) + 30 <= width:
+        tail += " (all panels)"
+    return text + ramp + [Segment(tail, colors.style("#bbbbbb", None))]
 
 
 # -- marks for what a cell shows -------------------------------------------------------------

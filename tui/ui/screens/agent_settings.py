@@ -1,4 +1,4 @@
-"""The settings of one agent, edited while it learns (``s``), or of a new one (``a``).
+"""The settings of one agent (``s``; the run pauses meanwhile), or of a new one (``a``).
 
 Every setting of the settings table, with its current value: choices as selects, numbers
 as inputs checked by the same :func:`tui.lab.settings.coerce` the command line uses. A bad
@@ -22,7 +22,15 @@ from textual.widgets import Button, Input, Label, Select, Static
 
 import agents
 from tui.lab.config import AgentSettings, ResolvedAgent, base_label
-from tui.lab.settings import AGENT_SETTINGS, SPEC_ONLY, Setting, SettingError, coerce, format_value
+from tui.lab.settings import (
+    AGENT_SETTINGS,
+    SPEC_ONLY,
+    Setting,
+    SettingError,
+    coerce,
+    format_value,
+    relevant,
+)
 
 LABEL = next(s for s in SPEC_ONLY if s.key == "label")
 
@@ -120,12 +128,24 @@ class AgentSettingsScreen(ModalScreen[SettingsResult | None]):
 
     def _row(self, key: str, widget: Input | Select[str], note: str) -> Horizontal:
         return Horizontal(Label(key, classes="key"), widget,
-                          Static(note, classes="note", id=f"note-{key}"), classes="row")
+                          Static(note, classes="note", id=f"note-{key}"), classes="row",
+                          id=f"row-{key}")
 
     def on_mount(self) -> None:
         # on the first number, so that enter applies (on the algorithm's select it would
         # open the list); tab and the mouse reach the rest
         self.query_one("#field-alpha").focus()
+        self._show_relevant()
+
+    @on(Select.Changed)
+    def _show_relevant(self) -> None:
+        """Only the settings the chosen algorithm, strategy and schedule use (UCB has no
+        epsilon, a constant schedule no decay); the others keep their values."""
+        chosen = {key: str(self.query_one(f"#field-{key}", Select).value)
+                  for key in ("algorithm", "exploration", "schedule")}
+        for setting in AGENT_SETTINGS:
+            self.query_one(f"#row-{setting.key}").display = relevant(
+                setting.key, chosen["algorithm"], chosen["exploration"], chosen["schedule"])
 
     @on(Input.Changed)
     def _changed(self, event: Input.Changed) -> None:

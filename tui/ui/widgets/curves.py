@@ -8,7 +8,7 @@ import numpy as np
 from rich.markup import escape
 from textual_plotext import PlotextPlot
 
-from tui.lab.measures import LABELS, PER_STEP, Measure, Runs, Series, series
+from tui.lab.measures import LABELS, MEASURES, PER_STEP, Measure, Runs, Series, series
 from tui.lab.series import average_window, decimate, episode_curve, history_curve, nice_ticks
 from tui.lab.simulation import Lane
 from tui.ui import colors
@@ -125,6 +125,8 @@ class LearningCurves(PlotextPlot):
                 margin = 0.02 * (hi - lo)
                 floor = lo if per_step else lo - margin
                 ceiling = hi + min(margin, 0.1 * abs(hi) + 0.5)
+                if MEASURES.get(name, ("", "", False))[2]:  # a share: 0 to 100 %
+                    floor, ceiling = 0.0, 100.0
                 plt.ylim(floor, ceiling)
                 bottom = lo
             if per_step:

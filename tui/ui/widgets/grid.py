@@ -173,29 +173,18 @@ class GridView(LaneView):
         g = self._geometry = self._fit(layout)
         q = agent.Q
         visits = agent.visit_counts.sum(axis=1)
-        seen_state = visits > 0
         passenger, dest = self.taxi_slice()
         q_star = self.q_star()
         states = [[layout.states_at(r, c, passenger, dest) for c in range(layout.cols)]
                   for r in range(layout.rows)]
-        flat = np.array(states).ravel()
-        if self.view == "visits":
-            values = np.log1p(visits.astype(float))
-            lo, hi = self.scale(values[flat], np.ones(flat.size, dtype=bool))
-            legend = p.legend("visits", float(np.expm1(lo)), float(np.expm1(hi)))
-        elif self.view == "q":
-            valid = np.isfinite(q) & seen_state[:, None]
-            if lane.action_mask is not None:
-                valid &= lane.action_mask
-            lo, hi = self.scale(q[flat], valid[flat])
-            picked = q[flat][valid[flat]]
-            if picked.size > 10:  # a few disastrous moves (the cliff) would flatten the rest
-                lo = float(np.percentile(picked, 10))
-            legend = p.legend("Q(s,a)", lo, hi)
-        else:
-            values = q.max(axis=1)
-            lo, hi = self.scale(values[flat], seen_state[flat])
-            legend = p.legend("value", lo, hi)
+        lo, hi, below, above = self.scale(*self.heat())
+        label = {"visits": "visits", "q": "Q(s,a)"}.get(self.view, "value")
+        counts = self.view == "visits"  # (coloured by log visits, labelled in visits)
+        view = g.in_view(layout)  # nothing cut silently: which part is in view
+        legend = p.legend(label, float(np.expm1(lo)) if counts else lo,
+                          float(np.expm1(hi)) if counts else hi, below, above,
+                          self.shared_scale is not None,
+                          self.size.width - g.left - (len(view) + 2 if view else 0))
         trail = set(lane.trail)
         self._greedy_path = frozenset(self.greedy.path) if self.greedy is not None else frozenset()
         lines: list[Line] = []
@@ -217,10 +206,37 @@ class GridView(LaneView):
                      for c in in_cols]
             for row in range(g.cell_h):
                 lines.append(pad + tuple(seg for cell in cells for seg in cell[row]))
-        view = g.in_view(layout)  # nothing cut silently: which part is in view
         hint = (Segment(f"{view}  ", colors.style("#ffd166", None)),) if view else ()
         lines.append(pad + hint + tuple(legend))
         return lines
+
+    def _shown_states(self) -> np.ndarray:
+        layout = self.lane.layout
+        assert layout.rows is not None and layout.cols is not None
+        passenger, dest = self.taxi_slice()
+        return np.array([layout.states_at(r, c, passenger, dest) for r in range(layout.rows)
+                         for c in range(layout.cols)])
+
+    def heat(self) -> tuple[np.ndarray, np.ndarray]:
+        lane = self.lane
+        q = lane.agent.Q
+        visits = lane.agent.visit_counts.sum(axis=1)
+        flat = self._shown_states()
+        if self.view == "visits":
+            return np.log1p(visits.astype(float))[flat], np.ones(flat.size, dtype=bool)
+        if self.view == "q":
+            valid = np.isfinite(q) & (visits > 0)[:, None]
+            if lane.action_mask is not None:
+                valid &= lane.action_mask
+            return q[flat], valid[flat]
+        return q.max(axis=1)[flat], (visits > 0)[flat]
+
+    def range_of(self, values: np.ndarray, seen: np.ndarray) -> tuple[float, float]:
+        lo, hi = self.extent(values, seen)
+        picked = values[seen & np.isfinite(values)]
+        if self.view == "q" and picked.size > 10:  # a few disastrous moves (the cliff)
+            lo = float(np.percentile(picked, 10))  # would flatten the rest
+        return lo, hi
 
     def _background(self, kind: str, s: int, q: np.ndarray, visits: np.ndarray,
                     lo: float, hi: float) -> str:

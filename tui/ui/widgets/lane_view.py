@@ -66,6 +66,9 @@ class LaneView(Widget):
     def move_cursor(self, d_row: int, d_col: int) -> None:
         raise NotImplementedError
 
+    shared_scale: tuple[float, float] | None = None
+    """the colour scale of every panel on this world (None: this view's own)"""
+
     def caption(self) -> str:
         """A line about what the view shows (Taxi's slice), or ''."""
         return ""
@@ -125,9 +128,29 @@ class LaneView(Widget):
         self.refresh()
 
     @staticmethod
-    def scale(values: np.ndarray, seen: np.ndarray) -> tuple[float, float]:
+    def extent(values: np.ndarray, seen: np.ndarray) -> tuple[float, float]:
         """The lowest and highest of the seen, finite values (0, 0 where there are none)."""
         finite = values[seen & np.isfinite(values)]
         if finite.size == 0:
             return 0.0, 0.0
         return float(finite.min()), float(finite.max())
+
+    def heat(self) -> tuple[np.ndarray, np.ndarray]:
+        """The values the heatmap colours in the view now, and which of them are seen."""
+        raise NotImplementedError
+
+    def own_scale(self) -> tuple[float, float]:
+        """The colour scale this view's own values would get."""
+        return self.range_of(*self.heat())
+
+    def range_of(self, values: np.ndarray, seen: np.ndarray) -> tuple[float, float]:
+        """The colour scale of ``values``: from the lowest seen to the highest."""
+        return self.extent(values, seen)
+
+    def scale(self, values: np.ndarray, seen: np.ndarray) -> tuple[float, float, bool, bool]:
+        """(low, high, whether values below low and above high are clipped to it): the
+        scale shared with the other panels on this world where the screen gives one,
+        else this view's own."""
+        lo, hi = self.shared_scale or self.range_of(values, seen)
+        least, most = self.extent(values, seen)
+        return lo, hi, least < lo, most > hi

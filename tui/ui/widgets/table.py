@@ -49,13 +49,11 @@ class TableView(LaneView):
         lane = self.lane
         layout, agent = lane.layout, lane.agent
         q = agent.Q
-        visits = agent.visit_counts
         names = layout.state_names or tuple(str(s) for s in range(layout.n_states))
         n_show = min(layout.n_states, max(self.size.height - 2, 1))
+        values, seen = self.heat()
         valid = np.ones_like(q, dtype=bool) if lane.action_mask is None else lane.action_mask
-        values = np.log1p(visits.astype(float)) if self.view == "visits" else q
-        seen = (visits > 0) & valid
-        lo, hi = self.scale(values, seen)
+        lo, hi, below, above = self.scale(values, seen)
         absorbing = self._absorbing()
         what = "visits" if self.view == "visits" else "Q(s,a)"
         lines: list[Line] = [(Segment(f"  state  {what} of each action", GREY),)]
@@ -74,8 +72,18 @@ class TableView(LaneView):
             lines.append(tuple(line))
         if self.view == "visits":
             lo, hi = float(np.expm1(lo)), float(np.expm1(hi))
-        lines.append(tuple(p.legend("visits" if self.view == "visits" else "Q(s,a)", lo, hi)))
+        lines.append(tuple(p.legend("visits" if self.view == "visits" else "Q(s,a)", lo, hi,
+                                    below, above, self.shared_scale is not None,
+                                    self.size.width)))
         return lines
+
+    def heat(self) -> tuple[np.ndarray, np.ndarray]:
+        lane = self.lane
+        visits = lane.agent.visit_counts
+        valid = np.ones(visits.shape, dtype=bool) if lane.action_mask is None \
+            else lane.action_mask
+        values = np.log1p(visits.astype(float)) if self.view == "visits" else lane.agent.Q
+        return values, (visits > 0) & valid
 
     def _cells(self, s: int, actions: list[int], values: np.ndarray, seen: np.ndarray,
                lo: float, hi: float, width: int) -> list[Segment]:
