@@ -1,11 +1,13 @@
 """Tabular TD control agents on numpy alone: Q-learning, SARSA, Expected SARSA,
-Double Q-learning and n-step SARSA, with epsilon-greedy, Boltzmann and UCB exploration."""
+Double Q-learning, n-step SARSA, and the planners Dyna-Q and Dyna-Q+, with
+epsilon-greedy, Boltzmann and UCB exploration."""
 
 from __future__ import annotations
 
 from agents.base import StepOutcome, TDAgent, UpdateRecord
 from agents.batch import BatchResult, run_batch, run_seed
 from agents.double_q import DoubleQLearningAgent
+from agents.dyna import DynaQAgent, DynaQPlusAgent
 from agents.expected_sarsa import ExpectedSARSAAgent
 from agents.exploration import (
     BoltzmannExploration,
@@ -35,7 +37,8 @@ from agents.training import StepRecord, TrainingResult, split_seed, stream, trai
 
 __all__ = [
     "AGENTS", "SCHEDULES", "BatchResult", "BoltzmannExploration", "ConstantSchedule", "DoubleQLearningAgent",
-    "EpsilonGreedy", "ExpectedSARSAAgent", "ExplorationStrategy", "ExponentialSchedule",
+    "DynaQAgent", "DynaQPlusAgent", "EpsilonGreedy", "ExpectedSARSAAgent", "ExplorationStrategy",
+    "ExponentialSchedule",
     "LinearSchedule", "NStepSARSAAgent", "QLearningAgent", "QTable", "RandomStream",
     "SARSAAgent", "Schedule", "StepOutcome", "StepRecord", "StepSchedule", "TDAgent",
     "TrainingResult", "UCBExploration", "UpdateRecord", "agent_names", "greedy_actions",

@@ -112,6 +112,8 @@ td_target = _r["td_target"]
 double_q_pick = _r["double_q_pick"]
 double_q_bootstrap = _r["double_q_bootstrap"]
 n_step_return = _r["n_step_return"]
+model_learn = _r["model_learn"]
+model_recall = _r["model_recall"]
 
 
 @njit(inline="always")
@@ -187,7 +189,9 @@ STEP = steps.q_learning
 #: each episode, for the schedule's epsilon or temperature)
 Run = namedtuple("Run", ["q1", "q2", "updates", "counts", "valid", "n_valid", "regs",
                          "scratch", "both", "rng", "ring_s", "ring_a", "ring_r", "ring_pos",
-                         "alpha", "adaptive", "counting", "track", "gamma", "c", "param"])
+                         "alpha", "adaptive", "counting", "track", "gamma", "c", "param",
+                         "m_next", "m_reward", "m_end", "m_tried", "m_order", "m_regs",
+                         "planning", "kappa", "every_action"])
 
 
 # -- the steps' primitives (agents.steps says what each must do), on a Run -------------
@@ -262,6 +266,28 @@ def ring(ctx: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     return ctx.ring_s, ctx.ring_a, ctx.ring_r, ctx.ring_pos
 
 
+def planning(ctx: Any) -> int:
+    return ctx.planning
+
+
+def valid_in(ctx: Any, s: int) -> np.ndarray:
+    return ctx.valid[s]
+
+
+def n_valid_in(ctx: Any, s: int) -> int:
+    return ctx.n_valid[s]
+
+
+def learn(ctx: Any, s: int, a: int, r: float, s2: int, term: bool) -> None:
+    model_learn(ctx.m_next, ctx.m_reward, ctx.m_end, ctx.m_tried, ctx.m_order, ctx.m_regs,
+                s, a, r, s2, term, ctx.valid[s], ctx.n_valid[s], ctx.every_action)
+
+
+def recall(ctx: Any) -> tuple[int, int, float, int, bool]:
+    return model_recall(ctx.m_next, ctx.m_reward, ctx.m_end, ctx.m_tried, ctx.m_order,
+                        ctx.m_regs, ctx.kappa, ctx.rng)
+
+
 def _run_one(run: int, model: Any, settings: Any, tables: Any, work: Any, out: Any,
              stop: np.ndarray) -> None:
     """One run, every episode: the episode protocol around the algorithm's ``STEP``. A
@@ -307,6 +333,13 @@ def _run_one(run: int, model: Any, settings: Any, tables: Any, work: Any, out: A
     hits = unowned(out.hits[run])
     probe_values = unowned(out.values[run])
     counts = unowned(tables.counts[run])
+    # Dyna's model, kept from episode to episode
+    m_next = unowned(tables.m_next[run])
+    m_reward = unowned(tables.m_reward[run])
+    m_end = unowned(tables.m_end[run])
+    m_tried = unowned(tables.m_tried[run])
+    m_order = unowned(tables.m_order[run])
+    m_regs = unowned(tables.m_regs[run])
     stopped = False  # (no early return: numba inlines this body into a parallel loop)
     for episode in range(params.shape[0]):
         if stop[0]:
@@ -317,7 +350,8 @@ def _run_one(run: int, model: Any, settings: Any, tables: Any, work: Any, out: A
                   unowned(work.ring_s[run]), unowned(work.ring_a[run]),
                   unowned(work.ring_r[run]), ring_pos, settings.alpha, settings.adaptive,
                   settings.counting, KIND == UCB or settings.track_counts, settings.gamma,
-                  settings.c, params[episode])
+                  settings.c, params[episode], m_next, m_reward, m_end, m_tried, m_order,
+                  m_regs, settings.planning, settings.kappa, settings.every_action)
         if clock == following:  # a timed change, due as the episode starts
             phase += 1
             following = change_at[phase]

@@ -28,6 +28,7 @@ import numpy as np
 from agents import codes
 from agents.base import TDAgent
 from agents.double_q import DoubleQLearningAgent
+from agents.dyna import MODEL, DynaQAgent, DynaQPlusAgent
 from agents.expected_sarsa import ExpectedSARSAAgent
 from agents.exploration import BoltzmannExploration, EpsilonGreedy, UCBExploration
 from agents.factory import make_agent
@@ -41,7 +42,7 @@ from agents.validation import check_int
 _ALGORITHMS: dict[type, int] = {
     QLearningAgent: codes.Q_LEARNING, SARSAAgent: codes.SARSA,
     ExpectedSARSAAgent: codes.EXPECTED_SARSA, DoubleQLearningAgent: codes.DOUBLE_Q,
-    NStepSARSAAgent: codes.N_STEP_SARSA,
+    NStepSARSAAgent: codes.N_STEP_SARSA, DynaQAgent: codes.DYNA_Q, DynaQPlusAgent: codes.DYNA_Q,
 }
 _EXPLORATION: dict[type, int] = {EpsilonGreedy: codes.EPSILON_GREEDY,
                                  BoltzmannExploration: codes.BOLTZMANN, UCBExploration: codes.UCB}
@@ -189,6 +190,9 @@ class Settings(NamedTuple):
     clock: int  # the env's steps so far, on which a map's timed changes come
     probe_state: int  # the state watched each episode (-1: none)
     probe_action: int
+    planning: int  # Dyna's planning updates per real step
+    kappa: float  # Dyna-Q+'s bonus weight (0: none)
+    every_action: bool  # Dyna-Q+: a visited state's untried actions join the model
 
 
 class Tables(NamedTuple):
@@ -201,9 +205,23 @@ class Tables(NamedTuple):
     totals: np.ndarray  # (R,) int64 actions chosen so far (UCB's t)
     agent_rng: np.ndarray  # (R, 4) uint64 SFC64 states of the agents' streams
     env_rng: np.ndarray  # (R, 4) uint64 SFC64 states of the envs' streams
+    # Dyna's model (agents.dyna.MODEL): (R, S, A) for a planner, else (R, 1, 1)
+    m_next: np.ndarray  # int64 s' + 1 (0: not in the model)
+    m_reward: np.ndarray
+    m_end: np.ndarray  # int64 1 where the pair ended the episode
+    m_tried: np.ndarray  # int64 the real step it was last tried at
+    m_order: np.ndarray  # int64 the pairs known, in order, read flat
+    m_regs: np.ndarray  # (R, 2) int64 [pairs known, real steps]
 
     def chunk(self, lo: int, hi: int) -> Tables:
         return Tables(*(x[lo:hi] for x in self))
+
+
+def _empty_models(runs: int, n_states: int, n_actions: int, planner: bool) -> tuple[np.ndarray, ...]:
+    shape = (runs, n_states, n_actions) if planner else (runs, 1, 1)
+    return (np.zeros(shape, dtype=np.int64), np.zeros(shape), np.zeros(shape, dtype=np.int64),
+            np.zeros(shape, dtype=np.int64), np.zeros(shape, dtype=np.int64),
+            np.zeros((runs, 2), dtype=np.int64))
 
 
 class Work(NamedTuple):
@@ -286,6 +304,7 @@ def _fresh_tables(template: TDAgent, runs: int, n_states: int, n_actions: int,
         np.zeros((runs, n_states, n_actions) if adaptive else (runs, 1, 1), dtype=np.int64),
         np.zeros((runs, n_states, n_actions) if counted else (runs, 1, 1), dtype=np.int64),
         np.zeros(runs, dtype=np.int64), agent_rng, env_rng,
+        *_empty_models(runs, n_states, n_actions, isinstance(template, DynaQAgent)),
     )
 
 
@@ -423,6 +442,9 @@ def _advance(model: Any, agent: TDAgent, episodes: int, env_state: np.ndarray,
              max_steps: int | None, use_action_mask: bool,
              clock: int = 0, watch: Any = None) -> tuple[BatchResult, np.ndarray]:
     double = isinstance(agent, DoubleQLearningAgent)
+    planner = isinstance(agent, DynaQAgent)
+    models = tuple(getattr(agent, name)[None].copy() for name in MODEL) + (
+        agent.model_regs[None].copy(),) if planner else _empty_models(1, 1, 1, False)  # type: ignore[attr-defined]
     tables = Tables(
         (agent.Q1 if double else agent.Q)[None].copy(),  # type: ignore[attr-defined]
         agent.Q2[None].copy() if double else np.zeros((1, 1, 1)),  # type: ignore[attr-defined]
@@ -431,6 +453,7 @@ def _advance(model: Any, agent: TDAgent, episodes: int, env_state: np.ndarray,
         np.array([agent.total_steps], dtype=np.int64),
         agent._stream.position()[None].copy(),
         np.asarray(env_state, dtype=np.uint64)[None].copy(),
+        *models,
     )
     result = _run(model, agent, tables, episodes=episodes, first_episode=agent._schedule_t,
                   max_steps=max_steps, use_action_mask=use_action_mask,
@@ -444,6 +467,13 @@ def _advance(model: Any, agent: TDAgent, episodes: int, env_state: np.ndarray,
         agent.Q[...] = tables.q1[0]
     agent.visit_counts[...] = tables.updates[0]
     agent.action_counts[...] = tables.counts[0]
+    if planner:
+        assert isinstance(agent, DynaQAgent)
+        for name, array in zip(MODEL, (tables.m_next, tables.m_reward, tables.m_end,
+                                       tables.m_tried, tables.m_order), strict=True):
+            getattr(agent, name)[...] = array[0]
+        agent.model_regs[...] = tables.m_regs[0]
+        agent.learn_valid(model, use_action_mask)
     agent.total_steps = int(tables.totals[0])
     agent._stream.resume(tables.agent_rng[0])
     agent.episodes_done += episodes
@@ -560,6 +590,9 @@ def _run(
         clock=int(getattr(model, "steps_taken", 0) if clock is None else clock),
         probe_state=-1 if probe is None else int(probe[0]),
         probe_action=0 if probe is None else int(probe[1]),
+        planning=int(getattr(template, "planning_steps", 0)),
+        kappa=float(getattr(template, "kappa", 0.0)),
+        every_action=bool(getattr(template, "every_action", False)),
     )
     runs = tables.q1.shape[0]
     out = Outputs.of(runs, episodes, probe is not None)

@@ -6,5 +6,5 @@ numba: ``_kernels.py`` compiles one loop per (algorithm, strategy) pair of these
 
 from __future__ import annotations
 
-Q_LEARNING, SARSA, EXPECTED_SARSA, DOUBLE_Q, N_STEP_SARSA = 0, 1, 2, 3, 4
+Q_LEARNING, SARSA, EXPECTED_SARSA, DOUBLE_Q, N_STEP_SARSA, DYNA_Q = 0, 1, 2, 3, 4, 5
 EPSILON_GREEDY, BOLTZMANN, UCB = 0, 1, 2

@@ -6,6 +6,7 @@ from typing import Any
 
 from agents.base import TDAgent
 from agents.double_q import DoubleQLearningAgent
+from agents.dyna import DynaQAgent, DynaQPlusAgent
 from agents.expected_sarsa import ExpectedSARSAAgent
 from agents.exploration import ExplorationStrategy, make_exploration
 from agents.nstep_sarsa import NStepSARSAAgent
@@ -14,7 +15,8 @@ from agents.sarsa import SARSAAgent
 
 AGENTS: dict[str, type[TDAgent]] = {
     cls.name: cls
-    for cls in (QLearningAgent, SARSAAgent, ExpectedSARSAAgent, DoubleQLearningAgent, NStepSARSAAgent)
+    for cls in (QLearningAgent, SARSAAgent, ExpectedSARSAAgent, DoubleQLearningAgent, NStepSARSAAgent,
+                DynaQAgent, DynaQPlusAgent)
 }
 
 _ALIASES = {
@@ -22,6 +24,8 @@ _ALIASES = {
     "expected": "expected-sarsa", "expectedsarsa": "expected-sarsa",
     "double": "double-q", "doubleq": "double-q", "double-q-learning": "double-q",
     "nstep": "n-step-sarsa", "n-step": "n-step-sarsa", "nstep-sarsa": "n-step-sarsa",
+    "dyna": "dyna-q", "dynaq": "dyna-q", "dyna-q+": "dyna-q-plus", "dynaq+": "dyna-q-plus",
+    "dynaqplus": "dyna-q-plus",
 }
 
 
@@ -43,7 +47,8 @@ def make_agent(name: str, n_states: int, n_actions: int, **params: Any) -> TDAge
     """Build an agent by name.
 
     ``params`` are the agent's own (alpha, gamma, epsilon, epsilon_decay, epsilon_min,
-    schedule, init_value, seed; n for n-step SARSA) plus ``exploration`` as a strategy
+    schedule, init_value, seed; n for n-step SARSA; planning_steps for Dyna-Q and Dyna-Q+,
+    kappa for Dyna-Q+) plus ``exploration`` as a strategy
     object or a name (``epsilon``, ``boltzmann``, ``ucb``) with ``temperature`` / ``c``.
     """
     cls = AGENTS[resolve_agent_name(name)]
@@ -59,6 +64,12 @@ def make_agent(name: str, n_states: int, n_actions: int, **params: Any) -> TDAge
     n = params.pop("n", None)
     if cls is NStepSARSAAgent:
         params["n"] = 3 if n is None else n
+    planning_steps, kappa = params.pop("planning_steps", None), params.pop("kappa", None)
+    if issubclass(cls, DynaQAgent):
+        if planning_steps is not None:
+            params["planning_steps"] = planning_steps
+        if kappa is not None and cls is DynaQPlusAgent:
+            params["kappa"] = kappa
     try:
         return cls(n_states, n_actions, exploration=exploration, **params)
     except TypeError as exc:

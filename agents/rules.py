@@ -316,3 +316,47 @@ def n_step_return(rewards: Any, head: int, count: int, gamma: float) -> tuple[fl
         g += discount * rewards[(head + i) % size]
         discount *= gamma
     return g, discount
+
+
+def model_learn(nexts: Any, rewards: Any, ends: Any, tried: Any, order: Any, regs: Any,
+                s: int, a: int, r: float, s2: int, term: bool, valid: Any, n_valid: int,
+                every_action: bool) -> None:
+    """Dyna's model learns that (s, a) led to (r, s2, term) (the latest outcome: the
+    book's mazes are deterministic). A pair new to it joins ``order``, the list planning
+    draws from; with ``every_action`` (Dyna-Q+) a state new to it brings every valid action
+    along, the untried ones as a stay with reward 0. ``regs``: [pairs listed, real steps];
+    ``tried``: the real step each pair was last tried at."""
+    n_actions = nexts.shape[1]
+    if nexts[s, a] == 0:  # (s' + 1 is kept: 0 means not in the model)
+        if every_action:
+            for i in range(n_valid):
+                b = valid[i]
+                k = regs[0]
+                order[k // n_actions, k % n_actions] = s * n_actions + b
+                regs[0] = k + 1
+                nexts[s, b] = s + 1
+        else:
+            k = regs[0]
+            order[k // n_actions, k % n_actions] = s * n_actions + a
+            regs[0] = k + 1
+    nexts[s, a] = s2 + 1
+    rewards[s, a] = r
+    ends[s, a] = 1 if term else 0
+    regs[1] += 1
+    tried[s, a] = regs[1]
+
+
+def model_recall(nexts: Any, rewards: Any, ends: Any, tried: Any, order: Any, regs: Any,
+                 kappa: float, rng: Any) -> tuple[int, int, float, int, bool]:
+    """A pair for planning, uniformly from those the model lists, with its remembered
+    outcome: (s, a, r, s2, term); Dyna-Q+'s ``kappa`` adds kappa sqrt(tau) to r, tau the
+    real steps since the pair was last tried (all of them, for one never tried)."""
+    n_actions = nexts.shape[1]
+    k = below(rng, regs[0])
+    pair = order[k // n_actions, k % n_actions]
+    s = pair // n_actions
+    a = pair % n_actions
+    r = rewards[s, a]
+    if kappa > 0.0:
+        r += kappa * math.sqrt(float(regs[1] - tried[s, a]))
+    return int(s), int(a), float(r), int(nexts[s, a] - 1), bool(ends[s, a] == 1)

@@ -26,11 +26,19 @@ from __future__ import annotations
 
 from typing import Any
 
-from agents.rules import argmax_ties, double_q_bootstrap, double_q_pick, n_step_return
+from agents.rules import (
+    argmax_ties,
+    double_q_bootstrap,
+    double_q_pick,
+    model_learn,
+    model_recall,
+    n_step_return,
+)
 
-# how a target's bootstrap was formed (UpdateRecord.kind names them)
-TERMINAL, MAX, SAMPLE, EXPECTED, DOUBLE = 0, 1, 2, 3, 4
-KINDS = ("terminal", "max", "sample", "expected", "double")
+# how a target's bootstrap was formed (UpdateRecord.kind names them); PLANNED: Dyna's
+# update on a pair its model recalled (max Q(s',·), or none where it ended the episode)
+TERMINAL, MAX, SAMPLE, EXPECTED, DOUBLE, PLANNED = 0, 1, 2, 3, 4, 5
+KINDS = ("terminal", "max", "sample", "expected", "double", "planned")
 
 # which table an update writes or a read reads: the one table, or Double Q's Q1 and Q2
 ONLY, FIRST, SECOND = 0, 1, 2
@@ -102,6 +110,36 @@ def ring(ctx: Any) -> tuple[Any, Any, Any, Any]:
     """n-step SARSA's pending steps: states, actions and rewards in rings of n slots, and
     [head, count] (where the oldest sits, how many are pending), all writable."""
     return ctx._ring_s, ctx._ring_a, ctx._ring_r, ctx._ring_pos
+
+
+def planning(ctx: Any) -> int:
+    """Dyna's planning updates per real step."""
+    return int(ctx.planning_steps)
+
+
+def valid_in(ctx: Any, s: int) -> Any:
+    """The valid actions of any state met so far (planning bootstraps on them); the first
+    :func:`n_valid_in` entries count."""
+    return ctx._valid_in(s)
+
+
+def n_valid_in(ctx: Any, s: int) -> int:
+    return len(ctx._valid_in(s))
+
+
+def learn(ctx: Any, s: int, a: int, r: float, s2: int, term: bool) -> None:
+    """Dyna's model learns the transition (:func:`agents.rules.model_learn`)."""
+    here = ctx._valid_in(s)
+    model_learn(ctx.model_next, ctx.model_reward, ctx.model_end, ctx.model_tried,
+                ctx.model_order, ctx.model_regs, s, a, r, s2, term, here, len(here),
+                ctx.every_action)
+
+
+def recall(ctx: Any) -> tuple[int, int, float, int, bool]:
+    """A pair the model knows, drawn with the agent's stream, and its outcome
+    (:func:`agents.rules.model_recall`)."""
+    return model_recall(ctx.model_next, ctx.model_reward, ctx.model_end, ctx.model_tried,
+                        ctx.model_order, ctx.model_regs, ctx.kappa, ctx._stream)
 
 
 # -- the algorithms -------------------------------------------------------------------
@@ -220,9 +258,33 @@ def n_step_sarsa(ctx: Any, s: int, a: int, r: float, s2: int, term: bool, trunc:
     return -1 if term or trunc else a2
 
 
+def dyna_q(ctx: Any, s: int, a: int, r: float, s2: int, term: bool, trunc: bool) -> int:
+    """Dyna-Q (and Dyna-Q+): Q-learning's update on the real transition, the model learns
+    it, then ``planning`` Q-learning updates on pairs the model recalls; then act. With no
+    planning it is :func:`q_learning`, number for number."""
+    best, ties, choice = q_learning_update(ctx, s, a, r, s2, term)
+    n = planning(ctx)
+    if n > 0:
+        learn(ctx, s, a, r, s2, term)
+        for _ in range(n):
+            ps, pa, pr, ps2, pend = recall(ctx)
+            if pend:
+                update(ctx, ONLY, ps, pa, pr, 0.0, 0.0, PLANNED, -1, -1, 1)
+            else:
+                pbest, _ties, _choice = argmax_ties(row(ctx, ONLY, ps2), valid_in(ctx, ps2),
+                                                    n_valid_in(ctx, ps2))
+                update(ctx, ONLY, ps, pa, pr, gamma(ctx), pbest, PLANNED, ps2, -1, 1)
+    if term or trunc:
+        return -1
+    if n == 0:
+        return act_known(ctx, s2, s2 != s, best, ties, choice)
+    return act(ctx, s2)
+
+
 #: the primitives a step may call: the engine defines each of these names too
 PRIMITIVES = ("act", "act_known", "row", "value", "valid", "n_valid", "gamma", "stream",
-              "expected", "update", "ring")
+              "expected", "update", "ring", "planning", "valid_in", "n_valid_in", "learn",
+              "recall")
 
 #: each algorithm's step by its engine code (agents.codes)
-STEPS = (q_learning, sarsa, expected_sarsa, double_q, n_step_sarsa)
+STEPS = (q_learning, sarsa, expected_sarsa, double_q, n_step_sarsa, dyna_q)

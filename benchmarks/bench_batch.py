@@ -195,6 +195,16 @@ def main() -> None:
         for seed in range(args.repeats)) for name in agents.agent_names()}
     for name, rate in rates.items():
         print(f"  {name:15s}  {rate:14,.0f} updates/s {rate / rates['q-learning']:8.2f}x")
+    print("  (Dyna-Q and Dyna-Q+ at their default 5 planning steps: real steps per second, "
+          "each with 6 updates)")
+    for name in ("dyna-q", "dyna-q-plus"):  # the floor: a quarter of Q-learning's
+        rate = statistics.median(
+            run_batch(envs.transition_model(envs.make("cliff")), name, runs=1000,
+                      episodes=args.episodes, seed=seed, alpha=ALPHA, gamma=1.0,
+                      epsilon=EPSILON, planning_steps=0).updates_per_second
+            for seed in range(args.repeats))
+        label = f"{name}, 0 planning"
+        print(f"  {label:24s} {rate:14,.0f} updates/s {rate / rates['q-learning']:8.2f}x")
     floor_loop(10, 10, 99)  # compile
     pairs = [floor_loop(1000, args.episodes, seed) for seed in range(max(args.repeats, 5))]
     floor = statistics.median(p[0] for p in pairs)

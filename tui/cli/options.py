@@ -214,6 +214,11 @@ def parse_agent(text: str, prog: str = PROG) -> AgentSpec:
         # (scenario files and lab files may name n for any agent: a lab file writes every
         # setting of every agent, and n waits there for a change of algorithm)
         fail(f"{where}: n is n-step SARSA's; {spec.algorithm} has no n", prog)
+    if "planning-steps" in overrides and spec.algorithm not in ("dyna-q", "dyna-q-plus"):
+        fail(f"{where}: planning-steps is Dyna-Q's and Dyna-Q+'s; {spec.algorithm} does not "
+             f"plan", prog)
+    if "kappa" in overrides and spec.algorithm != "dyna-q-plus":
+        fail(f"{where}: kappa is Dyna-Q+'s; {spec.algorithm} has no bonus", prog)
     return spec
 
 

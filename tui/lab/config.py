@@ -61,6 +61,10 @@ class AgentSettings:
     """step schedule's k in start / (1 + t / k)"""
     n: int = default("n")
     """n for n-step SARSA"""
+    planning_steps: int = default("planning_steps")
+    """Dyna's planning updates per real step"""
+    kappa: float = default("kappa")
+    """Dyna-Q+'s exploration bonus weight"""
     init_value: float = default("init_value")
     """initial Q values (optimistic when above the returns)"""
 
@@ -97,6 +101,10 @@ class AgentSettings:
             p[shape] = getattr(self, shape)
         if algorithm == "n-step-sarsa":
             p["n"] = self.n
+        if algorithm in ("dyna-q", "dyna-q-plus"):
+            p["planning_steps"] = self.planning_steps
+        if algorithm == "dyna-q-plus":
+            p["kappa"] = self.kappa
         if self.init_value:
             p["init_value"] = self.init_value
         return p
@@ -119,6 +127,7 @@ class AgentSettings:
             algorithm, n_states, n_actions, alpha=self.alpha, gamma=self.gamma,
             epsilon=self.epsilon, exploration=self.exploration, temperature=self.temperature,
             c=self.c, schedule=self.schedule_for(), n=self.n, init_value=self.init_value,
+            planning_steps=self.planning_steps, kappa=self.kappa,
         )
 
 
@@ -180,6 +189,8 @@ def base_label(algorithm: str, settings: AgentSettings) -> str:
     """The algorithm's own name; n-step SARSA names its n (3-step SARSA)."""
     if algorithm == "n-step-sarsa":
         return f"{settings.n}-step SARSA"
+    if algorithm in ("dyna-q", "dyna-q-plus"):
+        return f"{agents.AGENTS[algorithm].label} ({settings.planning_steps} planning)"
     return agents.AGENTS[algorithm].label
 
 
@@ -230,7 +241,8 @@ class ExperimentConfig:
         mine = settings.by_key()
         differs = [f"{key}={format_value(mine[key])}" for key in spec.overrides
                    if key in shared and mine[key] != shared[key]
-                   and not (key == "n" and spec.algorithm == "n-step-sarsa")]
+                   and not (key == "n" and spec.algorithm == "n-step-sarsa")
+                   and not (key == "planning-steps" and spec.algorithm.startswith("dyna"))]
         if env != self.env or spec.env_args:
             differs.append(f"env={env}")
         name = base_label(spec.algorithm, settings)

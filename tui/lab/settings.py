@@ -133,6 +133,11 @@ AGENT_SETTINGS: tuple[Setting, ...] = (
     Setting("k", "k", "real", 100.0, "step schedule: start / (1 + t / k), k > 0",
             _real(0.0, None, low_open=True)),
     Setting("n", "n", "int", 3, "n for n-step SARSA, at most 100,000", Range(1.0, 100_000.0)),
+    Setting("planning-steps", "planning_steps", "int", 5,
+            "Dyna's planning updates per real step, at most 10,000", Range(0.0, 10_000.0)),
+    Setting("kappa", "kappa", "real", 1e-3,
+            "Dyna-Q+'s bonus weight: kappa sqrt(tau) on a recalled reward, >= 0",
+            _real(0.0, 1e6)),
     Setting("init-value", "init_value", "real", 0.0,
             "initial Q values (optimistic if high), |value| <= 1e12", _real(-1e12, 1e12)),
 )
@@ -257,4 +262,8 @@ def relevant(key: str, algorithm: str, exploration: str, schedule: str) -> bool:
         return exploration != "ucb" and schedule in wanted
     if key == "n":
         return algorithm == "n-step-sarsa"
+    if key == "planning-steps":
+        return algorithm in ("dyna-q", "dyna-q-plus")
+    if key == "kappa":
+        return algorithm == "dyna-q-plus"
     return True

@@ -178,6 +178,9 @@ class Lane:
     """the env's transition model, looked up once (None where the env has no P)"""
     last: StepRecord | None = None
     last_update: UpdateRecord | None = None
+    """the last real update (a planner's planning updates are counted in ``planned``)"""
+    planned: tuple[int, UpdateRecord | None] = (0, None)
+    """a planner's last step: how many planning updates it made, and the last of them"""
     episode: int = 0
     t: int = 0
     episode_return: float = 0.0
@@ -272,7 +275,7 @@ class Lane:
         self.trail.append(record.next_state)
         self.last = record
         if record.updates:
-            self.last_update = record.updates[-1]
+            self._note_updates(record.updates)
         self.position = record.next_state
         self.t = record.t + 1
         self.episode_return = record.episode_return
@@ -281,6 +284,14 @@ class Lane:
             self.history.append(record.episode_return, self.t, self.watched())
             self.episode += 1
         return record
+
+    def _note_updates(self, updates: tuple[UpdateRecord, ...] | list[UpdateRecord]) -> None:
+        """The last real update, and the planning updates after it (Dyna's)."""
+        real = [u for u in updates if u.kind != "planned"]
+        plans = [u for u in updates[len(updates) - 1::-1] if u.kind == "planned"]
+        if real:
+            self.last_update = real[-1]
+        self.planned = (len(plans), plans[0] if plans else None)
 
     def refresh(self) -> bool:
         """Read the env's model and layout again if its table changed (a map drawn on, or a
@@ -388,7 +399,7 @@ class Lane:
             watched = {"successes": seen.successes, "visits": seen.visits, "hits": seen.hits,
                        "values": seen.values}
         if record_last and self.agent.last_updates:  # the inspector shows the last update
-            self.last_update = self.agent.last_updates[-1]
+            self._note_updates(self.agent.last_updates)
         self.refresh()  # a timed change may have come
         self.history.extend(returns, lengths, watched)
         self.episode += int(lengths.size)  # (fewer than n where it was stopped)
@@ -722,7 +733,11 @@ def carry_over(old: TDAgent, new: TDAgent) -> None:
     mine = new.tables()
     q = tables["Q"] if "Q" in tables else (tables["Q1"] + tables["Q2"]) / 2.0
     for name, array in mine.items():
-        array[...] = tables[name] if name in tables else q
+        if name in tables:
+            array[...] = tables[name]
+        elif name in ("Q", "Q1", "Q2"):
+            array[...] = q
+        # (else: a model the old agent had none of starts empty)
     progress = old.progress()
     n = getattr(new, "n", None)
     if n is not None:  # n-step SARSA: its ring of pending (S, A, R), oldest first

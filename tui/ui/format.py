@@ -57,7 +57,7 @@ def format_update(u: UpdateRecord, layout: Layout) -> tuple[str, str]:
         target = f"target = {reward} = {_num(u.target)} (s' terminal)"
     else:
         ns = state_label(layout, u.next_state)
-        if u.kind == "max":
+        if u.kind in ("max", "planned"):
             term = f"max Q({ns},·)"
         elif u.kind == "expected":
             term = f"Σ π(a'|{ns}) Q({ns},a')"

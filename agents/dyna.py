@@ -1,0 +1,140 @@
+"""Dyna-Q and Dyna-Q+ (Sutton & Barto sections 8.2 and 8.3): planning with a learned model.
+
+Each real step makes Q-learning's update, teaches the model the transition (the latest
+outcome of each pair: the book's mazes are deterministic), then makes ``planning_steps``
+more Q-learning updates on pairs the model recalls, drawn uniformly from those it knows.
+Dyna-Q+ adds kappa sqrt(tau) to a recalled reward, tau the real steps since the pair was
+last tried, and lets planning try what was never tried: a state first visited brings every
+one of its actions into the model, the untried ones as a stay with reward 0.
+
+The step is :func:`agents.steps.dyna_q`, run here and compiled into the batch engine; the
+model is five (states x actions) arrays (:meth:`DynaQAgent.tables`) and two counters.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from agents import steps
+from agents.base import Alpha, TDAgent
+from agents.exploration import ExplorationStrategy
+from agents.rng import SeedLike
+from agents.schedules import Schedule
+from agents.validation import check_int, check_number
+
+#: the model's arrays, by the names tables() and the lab file give them
+MODEL = ("model_next", "model_reward", "model_end", "model_tried", "model_order")
+
+
+class DynaQAgent(TDAgent):
+    """Q-learning plus ``planning_steps`` updates from a learned model per real step;
+    with 0 it is Q-learning, to the last bit."""
+
+    name = "dyna-q"
+    label = "Dyna-Q"
+    rule = staticmethod(steps.dyna_q)
+    every_action = False
+    """Dyna-Q+: a visited state's untried actions join the model (as a stay, reward 0)"""
+
+    def __init__(
+        self,
+        n_states: int,
+        n_actions: int,
+        alpha: Alpha = 0.1,
+        gamma: float = 0.95,
+        epsilon: float = 0.1,
+        epsilon_decay: float = 1.0,
+        epsilon_min: float = 0.01,
+        *,
+        planning_steps: int = 5,
+        kappa: float = 0.0,
+        exploration: ExplorationStrategy | None = None,
+        schedule: Schedule | None = None,
+        init_value: float = 0.0,
+        seed: SeedLike = None,
+    ) -> None:
+        self.planning_steps = check_int("planning_steps", planning_steps, 0)
+        self.kappa = check_number("kappa", kappa, 0.0)
+        #: the valid actions of each state met (planning bootstraps on states met before)
+        self._valid_of: dict[int, Sequence[int]] = {}
+        super().__init__(
+            n_states, n_actions, alpha, gamma, epsilon, epsilon_decay, epsilon_min,
+            exploration=exploration, schedule=schedule, init_value=init_value, seed=seed,
+        )
+
+    def reset(self) -> None:
+        super().reset()
+        shape = (self.n_states, self.n_actions)
+        #: s' + 1 of each pair the model knows (0: not in it)
+        self.model_next = np.zeros(shape, dtype=np.int64)
+        self.model_reward = np.zeros(shape)
+        #: 1 where the pair's outcome ended the episode
+        self.model_end = np.zeros(shape, dtype=np.int64)
+        #: the real step at which each pair was last tried (0: never)
+        self.model_tried = np.zeros(shape, dtype=np.int64)
+        #: the pairs the model knows (s * A + a), in the order they joined, read flat
+        self.model_order = np.zeros(shape, dtype=np.int64)
+        #: [pairs known, real steps so far]
+        self.model_regs = np.zeros(2, dtype=np.int64)
+
+    # -- the primitives the step asks for (agents.steps) ---------------------------------
+    def _begin(self, state: int, valid: Sequence[int]) -> int:
+        self._valid_of[state] = valid
+        return super()._begin(state, valid)
+
+    def _step(self, reward: float, next_state: int, terminated: bool, truncated: bool,
+              valid: Sequence[int]) -> int | None:
+        self._valid_of[next_state] = valid
+        return super()._step(reward, next_state, terminated, truncated, valid)
+
+    def _valid_in(self, state: int) -> Sequence[int]:
+        return self._valid_of.get(state, self._all_actions)
+
+    def learn_valid(self, model: object, use_action_mask: bool = True) -> None:
+        """Every state's valid actions from an env's model (the batch engine trained this
+        agent on it: the states it met there are known here too)."""
+        mask = getattr(model, "action_mask", None)
+        if use_action_mask and mask is not None and not mask.all():
+            for s in range(self.n_states):
+                if mask[s].any():
+                    self._valid_of[s] = np.flatnonzero(mask[s]).tolist()
+
+    # -- the lab file ------------------------------------------------------------------
+    def _table_arrays(self) -> dict[str, np.ndarray]:
+        out = super()._table_arrays()
+        out.update({name: getattr(self, name) for name in MODEL})
+        return out
+
+    def progress(self) -> dict[str, object]:
+        out = super().progress()
+        out["model"] = [int(x) for x in self.model_regs]
+        out["valid"] = {str(s): list(v) for s, v in self._valid_of.items()
+                        if list(v) != self._all_actions}
+        return out
+
+    def restore(self, tables: dict[str, np.ndarray], progress: dict[str, object]) -> None:
+        super().restore(tables, progress)
+        try:
+            regs = [int(x) for x in progress.get("model", (0, 0))]  # type: ignore[attr-defined]
+            valid = {int(s): [int(a) for a in v]
+                     for s, v in dict(progress.get("valid", {})).items()}  # type: ignore[call-overload]
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ValueError(f"bad Dyna model: {exc!r}") from None
+        if len(regs) != 2 or not 0 <= regs[0] <= self.n_states * self.n_actions or regs[1] < 0:
+            raise ValueError("bad Dyna model: its counters do not fit the tables")
+        self.model_regs[:] = regs
+        self._valid_of = dict(valid)
+
+
+class DynaQPlusAgent(DynaQAgent):
+    """Dyna-Q with the exploration bonus kappa sqrt(tau) in planning (section 8.3)."""
+
+    name = "dyna-q-plus"
+    label = "Dyna-Q+"
+    every_action = True
+
+    def __init__(self, n_states: int, n_actions: int, *args: object, kappa: float = 1e-3,
+                 **kwargs: object) -> None:
+        super().__init__(n_states, n_actions, *args, kappa=kappa, **kwargs)  # type: ignore[arg-type]
