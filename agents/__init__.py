@@ -1,5 +1,6 @@
 """Tabular TD control agents on numpy alone: Q-learning, SARSA, Expected SARSA,
-Double Q-learning, n-step SARSA, and the planners Dyna-Q and Dyna-Q+, with
+Double Q-learning, n-step SARSA, SARSA(lambda), Watkins's Q(lambda), true online
+SARSA(lambda), and the planners Dyna-Q and Dyna-Q+, with
 epsilon-greedy, Boltzmann and UCB exploration."""
 
 from __future__ import annotations
@@ -33,15 +34,17 @@ from agents.schedules import (
     StepSchedule,
     make_schedule,
 )
+from agents.traces import QLambdaAgent, SarsaLambdaAgent, TrueOnlineSarsaAgent
 from agents.training import StepRecord, TrainingResult, split_seed, stream, train
 
 __all__ = [
     "AGENTS", "SCHEDULES", "BatchResult", "BoltzmannExploration", "ConstantSchedule", "DoubleQLearningAgent",
     "DynaQAgent", "DynaQPlusAgent", "EpsilonGreedy", "ExpectedSARSAAgent", "ExplorationStrategy",
     "ExponentialSchedule",
-    "LinearSchedule", "NStepSARSAAgent", "QLearningAgent", "QTable", "RandomStream",
-    "SARSAAgent", "Schedule", "StepOutcome", "StepRecord", "StepSchedule", "TDAgent",
-    "TrainingResult", "UCBExploration", "UpdateRecord", "agent_names", "greedy_actions",
+    "LinearSchedule", "NStepSARSAAgent", "QLambdaAgent", "QLearningAgent", "QTable", "RandomStream",
+    "SARSAAgent", "SarsaLambdaAgent", "Schedule", "StepOutcome", "StepRecord", "StepSchedule", "TDAgent",
+    "TrainingResult", "TrueOnlineSarsaAgent", "UCBExploration", "UpdateRecord", "agent_names",
+    "greedy_actions",
     "greedy_path", "make_agent", "make_exploration", "make_schedule", "resolve_agent_name",
     "run_batch", "run_seed", "split_seed", "stream", "train", "value_iteration",
 ]

@@ -191,7 +191,7 @@ Run = namedtuple("Run", ["q1", "q2", "updates", "counts", "valid", "n_valid", "r
                          "scratch", "both", "rng", "ring_s", "ring_a", "ring_r", "ring_pos",
                          "alpha", "adaptive", "counting", "track", "gamma", "c", "param",
                          "m_next", "m_reward", "m_end", "m_tried", "m_order", "m_regs",
-                         "planning", "kappa", "every_action"])
+                         "planning", "kappa", "every_action", "e", "lam", "replacing"])
 
 
 # -- the steps' primitives (agents.steps says what each must do), on a Run -------------
@@ -288,6 +288,52 @@ def recall(ctx: Any) -> tuple[int, int, float, int, bool]:
                         ctx.m_regs, ctx.kappa, ctx.rng)
 
 
+def alpha(ctx: Any) -> float:
+    return ctx.alpha
+
+
+def lam(ctx: Any) -> float:
+    return ctx.lam
+
+
+def replacing(ctx: Any) -> bool:
+    return ctx.replacing
+
+
+def trace(ctx: Any, s: int, a: int) -> float:
+    return ctx.e[s, a]
+
+
+def set_trace(ctx: Any, s: int, a: int, e: float) -> None:
+    ctx.e[s, a] = e
+
+
+def decay(ctx: Any, factor: float) -> None:
+    e = ctx.e
+    for x in range(e.shape[0]):
+        for y in range(e.shape[1]):
+            e[x, y] = 0.0 if factor == 0.0 else e[x, y] * factor
+
+
+def sweep(ctx: Any, s: int, a: int, reward: float, discount: float, bootstrap: float,
+          how: int, s2: int, a2: int, step: float) -> None:
+    q = ctx.q1
+    e = ctx.e
+    for x in range(e.shape[0]):
+        for y in range(e.shape[1]):
+            q[x, y] = q[x, y] + step * e[x, y]
+    if ctx.counting:
+        ctx.updates[s, a] += 1
+
+
+def shift(ctx: Any, s: int, a: int, amount: float) -> None:
+    ctx.q1[s, a] += amount
+
+
+def memo(ctx: Any) -> np.ndarray:
+    return ctx.ring_r
+
+
 def _run_one(run: int, model: Any, settings: Any, tables: Any, work: Any, out: Any,
              stop: np.ndarray) -> None:
     """One run, every episode: the episode protocol around the algorithm's ``STEP``. A
@@ -340,18 +386,23 @@ def _run_one(run: int, model: Any, settings: Any, tables: Any, work: Any, out: A
     m_tried = unowned(tables.m_tried[run])
     m_order = unowned(tables.m_order[run])
     m_regs = unowned(tables.m_regs[run])
+    traces = unowned(tables.e[run])  # eligibility traces (cleared by the step as an episode ends)
     stopped = False  # (no early return: numba inlines this body into a parallel loop)
     for episode in range(params.shape[0]):
         if stop[0]:
             stopped = True
             break
+        # (no control flow inside this call: with over 30 arguments Python builds a
+        # tuple for it, and numba cannot follow a branch into that)
+        track = KIND == UCB or settings.track_counts
         ctx = Run(q1, q2, unowned(tables.updates[run]), unowned(tables.counts[run]), valid,
                   n_valid, regs, unowned(work.scratch[run]), both, agent,
                   unowned(work.ring_s[run]), unowned(work.ring_a[run]),
                   unowned(work.ring_r[run]), ring_pos, settings.alpha, settings.adaptive,
-                  settings.counting, KIND == UCB or settings.track_counts, settings.gamma,
+                  settings.counting, track, settings.gamma,
                   settings.c, params[episode], m_next, m_reward, m_end, m_tried, m_order,
-                  m_regs, settings.planning, settings.kappa, settings.every_action)
+                  m_regs, settings.planning, settings.kappa, settings.every_action, traces,
+                  settings.lam, settings.replacing)
         if clock == following:  # a timed change, due as the episode starts
             phase += 1
             following = change_at[phase]

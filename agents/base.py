@@ -64,6 +64,10 @@ class UpdateRecord:
     """Double Q-learning: the table updated (1 or 2); 0 otherwise"""
     steps: int = 1
     """how many rewards the target sums (n-step SARSA)"""
+    moved: int = 0
+    """trace agents: how many pairs the update moved (those with a trace)"""
+    largest: float = 0.0
+    """trace agents: the largest change it made to any pair"""
 
 
 @dataclass(frozen=True, slots=True)

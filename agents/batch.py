@@ -36,6 +36,7 @@ from agents.nstep_sarsa import NStepSARSAAgent
 from agents.qlearning import QLearningAgent
 from agents.rng import sfc64_state
 from agents.sarsa import SARSAAgent
+from agents.traces import QLambdaAgent, SarsaLambdaAgent, TrueOnlineSarsaAgent
 from agents.training import GREEDY_LIMIT, cumulative, split_seed
 from agents.validation import check_int
 
@@ -43,6 +44,8 @@ _ALGORITHMS: dict[type, int] = {
     QLearningAgent: codes.Q_LEARNING, SARSAAgent: codes.SARSA,
     ExpectedSARSAAgent: codes.EXPECTED_SARSA, DoubleQLearningAgent: codes.DOUBLE_Q,
     NStepSARSAAgent: codes.N_STEP_SARSA, DynaQAgent: codes.DYNA_Q, DynaQPlusAgent: codes.DYNA_Q,
+    SarsaLambdaAgent: codes.SARSA_LAMBDA, QLambdaAgent: codes.Q_LAMBDA,
+    TrueOnlineSarsaAgent: codes.TRUE_ONLINE_SARSA,
 }
 _EXPLORATION: dict[type, int] = {EpsilonGreedy: codes.EPSILON_GREEDY,
                                  BoltzmannExploration: codes.BOLTZMANN, UCBExploration: codes.UCB}
@@ -193,6 +196,8 @@ class Settings(NamedTuple):
     planning: int  # Dyna's planning updates per real step
     kappa: float  # Dyna-Q+'s bonus weight (0: none)
     every_action: bool  # Dyna-Q+: a visited state's untried actions join the model
+    lam: float  # the traces' lambda
+    replacing: bool  # replacing traces (else accumulating)
 
 
 class Tables(NamedTuple):
@@ -212,6 +217,7 @@ class Tables(NamedTuple):
     m_tried: np.ndarray  # int64 the real step it was last tried at
     m_order: np.ndarray  # int64 the pairs known, in order, read flat
     m_regs: np.ndarray  # (R, 2) int64 [pairs known, real steps]
+    e: np.ndarray  # (R, S, A) eligibility traces for a trace agent, else (R, 1, 1)
 
     def chunk(self, lo: int, hi: int) -> Tables:
         return Tables(*(x[lo:hi] for x in self))
@@ -304,7 +310,9 @@ def _fresh_tables(template: TDAgent, runs: int, n_states: int, n_actions: int,
         np.zeros((runs, n_states, n_actions) if adaptive else (runs, 1, 1), dtype=np.int64),
         np.zeros((runs, n_states, n_actions) if counted else (runs, 1, 1), dtype=np.int64),
         np.zeros(runs, dtype=np.int64), agent_rng, env_rng,
-        *_empty_models(runs, n_states, n_actions, isinstance(template, DynaQAgent)),
+        *(_empty_models(runs, n_states, n_actions, isinstance(template, DynaQAgent))
+          + (np.zeros((runs, n_states, n_actions) if isinstance(template, SarsaLambdaAgent)
+                      else (runs, 1, 1)),)),
     )
 
 
@@ -453,7 +461,8 @@ def _advance(model: Any, agent: TDAgent, episodes: int, env_state: np.ndarray,
         np.array([agent.total_steps], dtype=np.int64),
         agent._stream.position()[None].copy(),
         np.asarray(env_state, dtype=np.uint64)[None].copy(),
-        *models,
+        *(models + (np.zeros((1, agent.n_states, agent.n_actions)  # (0 between episodes)
+                             if isinstance(agent, SarsaLambdaAgent) else (1, 1, 1)),)),
     )
     result = _run(model, agent, tables, episodes=episodes, first_episode=agent._schedule_t,
                   max_steps=max_steps, use_action_mask=use_action_mask,
@@ -593,6 +602,8 @@ def _run(
         planning=int(getattr(template, "planning_steps", 0)),
         kappa=float(getattr(template, "kappa", 0.0)),
         every_action=bool(getattr(template, "every_action", False)),
+        lam=float(getattr(template, "lam", 0.0)),
+        replacing=bool(getattr(template, "replacing", False)),
     )
     runs = tables.q1.shape[0]
     out = Outputs.of(runs, episodes, probe is not None)

@@ -12,11 +12,12 @@ from agents.exploration import ExplorationStrategy, make_exploration
 from agents.nstep_sarsa import NStepSARSAAgent
 from agents.qlearning import QLearningAgent
 from agents.sarsa import SARSAAgent
+from agents.traces import QLambdaAgent, SarsaLambdaAgent, TrueOnlineSarsaAgent
 
 AGENTS: dict[str, type[TDAgent]] = {
     cls.name: cls
     for cls in (QLearningAgent, SARSAAgent, ExpectedSARSAAgent, DoubleQLearningAgent, NStepSARSAAgent,
-                DynaQAgent, DynaQPlusAgent)
+                DynaQAgent, DynaQPlusAgent, SarsaLambdaAgent, QLambdaAgent, TrueOnlineSarsaAgent)
 }
 
 _ALIASES = {
@@ -25,7 +26,9 @@ _ALIASES = {
     "double": "double-q", "doubleq": "double-q", "double-q-learning": "double-q",
     "nstep": "n-step-sarsa", "n-step": "n-step-sarsa", "nstep-sarsa": "n-step-sarsa",
     "dyna": "dyna-q", "dynaq": "dyna-q", "dyna-q+": "dyna-q-plus", "dynaq+": "dyna-q-plus",
-    "dynaqplus": "dyna-q-plus",
+    "dynaqplus": "dyna-q-plus", "sarsa(lambda)": "sarsa-lambda", "sarsalambda": "sarsa-lambda",
+    "qlambda": "q-lambda", "q(lambda)": "q-lambda", "watkins": "q-lambda",
+    "true-online": "true-online-sarsa", "trueonlinesarsa": "true-online-sarsa",
 }
 
 
@@ -70,6 +73,12 @@ def make_agent(name: str, n_states: int, n_actions: int, **params: Any) -> TDAge
             params["planning_steps"] = planning_steps
         if kappa is not None and cls is DynaQPlusAgent:
             params["kappa"] = kappa
+    lam, trace = params.pop("lam", None), params.pop("trace", None)
+    if issubclass(cls, SarsaLambdaAgent):
+        if lam is not None:
+            params["lam"] = lam
+        if trace is not None and cls is not TrueOnlineSarsaAgent:
+            params["trace"] = trace
     try:
         return cls(n_states, n_actions, exploration=exploration, **params)
     except TypeError as exc:

@@ -26,6 +26,8 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
+
 from agents.rules import (
     argmax_ties,
     double_q_bootstrap,
@@ -140,6 +142,78 @@ def recall(ctx: Any) -> tuple[int, int, float, int, bool]:
     (:func:`agents.rules.model_recall`)."""
     return model_recall(ctx.model_next, ctx.model_reward, ctx.model_end, ctx.model_tried,
                         ctx.model_order, ctx.model_regs, ctx.kappa, ctx._stream)
+
+
+def alpha(ctx: Any) -> float:
+    """The (fixed) step size of the trace agents."""
+    return float(ctx._alpha)
+
+
+def lam(ctx: Any) -> float:
+    """The trace decay lambda."""
+    return float(ctx.lam)
+
+
+def replacing(ctx: Any) -> bool:
+    """Whether the pair just taken has its trace set to 1 (else 1 is added)."""
+    return bool(ctx.replacing)
+
+
+def trace(ctx: Any, s: int, a: int) -> float:
+    """e(s, a)."""
+    return ctx.E.item(s, a)
+
+
+def set_trace(ctx: Any, s: int, a: int, e: float) -> None:
+    """e(s, a) <- ``e``."""
+    ctx.E[s, a] = e
+
+
+def decay(ctx: Any, factor: float) -> None:
+    """Every trace times ``factor`` (0 clears them)."""
+    if factor == 0.0:
+        ctx.E[...] = 0.0
+    else:
+        ctx.E *= factor
+
+
+def sweep(ctx: Any, s: int, a: int, reward: float, discount: float, bootstrap: float,
+          how: int, s2: int, a2: int, step: float) -> None:
+    """Q(x) <- Q(x) + ``step`` e(x) for every pair x (counting one update of (s, a), whose
+    target ``reward + discount * bootstrap`` the record keeps with how many pairs moved)."""
+    q, e = ctx.Q, ctx.E
+    old = q.item(s, a)
+    moved = e != 0.0
+    change = step * e
+    q += change
+    ctx.visit_counts[s, a] += 1
+    target = reward + discount * bootstrap
+    ctx._last_error = target - old
+    if ctx.record_updates:
+        from agents.base import UpdateRecord
+
+        ctx.last_updates.append(UpdateRecord(
+            state=s, action=a, reward=reward, discount=discount, kind=KINDS[how],
+            next_state=None if s2 < 0 else s2, next_action=None if a2 < 0 else a2,
+            bootstrap=bootstrap, target=target, old_value=old, new_value=q.item(s, a),
+            alpha=ctx._alpha, td_error=target - old, moved=int(moved.sum()),
+            largest=float(np.abs(change).max()) if moved.any() else 0.0))
+
+
+def shift(ctx: Any, s: int, a: int, amount: float) -> None:
+    """Q(s, a) <- Q(s, a) + ``amount`` (true online SARSA's correction; the step's record
+    then holds the value after it)."""
+    ctx.Q[s, a] += amount
+    if ctx.record_updates and ctx.last_updates:
+        import dataclasses
+
+        ctx.last_updates[-1] = dataclasses.replace(ctx.last_updates[-1],
+                                                   new_value=ctx.Q.item(s, a))
+
+
+def memo(ctx: Any) -> Any:
+    """One writable number kept from step to step (true online SARSA's Q_old)."""
+    return ctx._ring_r
 
 
 # -- the algorithms -------------------------------------------------------------------
@@ -281,10 +355,84 @@ def dyna_q(ctx: Any, s: int, a: int, r: float, s2: int, term: bool, trunc: bool)
     return act(ctx, s2)
 
 
+def sarsa_lambda(ctx: Any, s: int, a: int, r: float, s2: int, term: bool, trunc: bool) -> int:
+    """SARSA(lambda): choose A', delta = R + gamma Q(S',A') - Q(S,A), bump e(S,A) (add 1,
+    or set it to 1), move every pair by alpha delta e, decay the traces by gamma lambda."""
+    a2 = -1 if term else act(ctx, s2)
+    discount = 0.0 if term else gamma(ctx)
+    bootstrap = 0.0 if term else value(ctx, ONLY, s2, a2)
+    delta = r + discount * bootstrap - value(ctx, ONLY, s, a)
+    bumped = 1.0 if replacing(ctx) else trace(ctx, s, a) + 1.0
+    set_trace(ctx, s, a, bumped)
+    how = TERMINAL if term else SAMPLE  # (numba: no conditionals inside a call)
+    to = -1 if term else s2
+    sweep(ctx, s, a, r, discount, bootstrap, how, to, a2, alpha(ctx) * delta)
+    if term or trunc:
+        decay(ctx, 0.0)  # (the next episode starts without traces)
+        return -1
+    decay(ctx, gamma(ctx) * lam(ctx))
+    return a2
+
+
+def q_lambda(ctx: Any, s: int, a: int, r: float, s2: int, term: bool, trunc: bool) -> int:
+    """Watkins's Q(lambda): choose A', delta on max Q(S',.), bump e(S,A), move every pair;
+    then decay the traces if A' is greedy (it ties for the max), else cut them all."""
+    best = 0.0
+    a2 = -1
+    if not term:
+        a2 = act(ctx, s2)
+        best, _ties, _choice = argmax_ties(row(ctx, ONLY, s2), valid(ctx, s2), n_valid(ctx, s2))
+    discount = 0.0 if term else gamma(ctx)
+    delta = r + discount * best - value(ctx, ONLY, s, a)
+    bumped = 1.0 if replacing(ctx) else trace(ctx, s, a) + 1.0
+    set_trace(ctx, s, a, bumped)
+    how = TERMINAL if term else MAX
+    to = -1 if term else s2
+    sweep(ctx, s, a, r, discount, best, how, to, -1, alpha(ctx) * delta)
+    if term or trunc:
+        decay(ctx, 0.0)
+        return -1
+    factor = gamma(ctx) * lam(ctx) if value(ctx, ONLY, s2, a2) == best else 0.0
+    decay(ctx, factor)
+    return a2
+
+
+def true_online_sarsa(ctx: Any, s: int, a: int, r: float, s2: int, term: bool,
+                      trunc: bool) -> int:
+    """True online SARSA(lambda), tabular (section 12.8): with Q = Q(S,A), Q' = Q(S',A'),
+    delta = R + gamma Q' - Q; dutch traces e <- gamma lambda e + (1 - alpha gamma lambda
+    e(S,A)) at (S,A); every pair moves by alpha (delta + Q - Q_old) e, and (S,A) back by
+    alpha (Q - Q_old); Q_old <- Q'."""
+    a2 = -1 if term else act(ctx, s2)
+    q_here = value(ctx, ONLY, s, a)
+    q_next = 0.0 if term else value(ctx, ONLY, s2, a2)
+    discount = 0.0 if term else gamma(ctx)
+    delta = r + discount * q_next - q_here
+    step = alpha(ctx)
+    decay_by = gamma(ctx) * lam(ctx)
+    before = trace(ctx, s, a)
+    decay(ctx, decay_by)
+    set_trace(ctx, s, a, trace(ctx, s, a) + 1.0 - step * decay_by * before)
+    kept = memo(ctx)
+    q_old = kept[0]
+    how = TERMINAL if term else SAMPLE
+    to = -1 if term else s2
+    sweep(ctx, s, a, r, discount, q_next, how, to, a2, step * (delta + q_here - q_old))
+    shift(ctx, s, a, -step * (q_here - q_old))
+    kept[0] = q_next
+    if term or trunc:
+        decay(ctx, 0.0)
+        kept[0] = 0.0
+        return -1
+    return a2
+
+
 #: the primitives a step may call: the engine defines each of these names too
 PRIMITIVES = ("act", "act_known", "row", "value", "valid", "n_valid", "gamma", "stream",
               "expected", "update", "ring", "planning", "valid_in", "n_valid_in", "learn",
-              "recall")
+              "recall", "alpha", "lam", "replacing", "trace", "set_trace", "decay", "sweep",
+              "shift", "memo")
 
 #: each algorithm's step by its engine code (agents.codes)
-STEPS = (q_learning, sarsa, expected_sarsa, double_q, n_step_sarsa, dyna_q)
+STEPS = (q_learning, sarsa, expected_sarsa, double_q, n_step_sarsa, dyna_q, sarsa_lambda,
+         q_lambda, true_online_sarsa)

@@ -139,3 +139,13 @@ def test_exploration(capsys: pytest.CaptureFixture[str]) -> None:
     eps = rows["epsilon-greedy 0.1"]["mean_return_last_100"]
     for label in ("Boltzmann 0.5", "UCB 2"):
         assert rows[label]["mean_return_last_100"] > eps + 20, label
+
+
+def test_traces(capsys: pytest.CaptureFixture[str]) -> None:
+    rows = _train(capsys, "traces")
+    first = {label: _mean(row, "lengths_mean", slice(0, 20)) for label, row in rows.items()}
+    one = first["SARSA"]
+    for label in ("SARSA(λ 0.9, accumulating)", "SARSA(λ 0.9, replacing)"):
+        assert first[label] < one / 2, (label, first)
+    assert first["SARSA(λ 0.9, replacing)"] < first["3-step SARSA"] < one
+    assert rows["SARSA"]["metric"]["name"] == "length"

@@ -854,3 +854,49 @@ async def test_the_footer_lists_the_keys_before_the_app_first_has_focus() -> Non
         assert not app.app_focus
         footer = screen_text(app).splitlines()[-1]
         assert "? Help" in footer and "q Quit" in footer and "space Run/Pause" in footer
+
+
+async def test_v_reaches_the_traces_view_where_an_agent_keeps_traces() -> None:
+    app = make_app(agents=("sarsa-lambda", "sarsa"))
+    async with app.run_test(size=SIZE) as pilot:
+        advance(app, 0, 30)
+        for _ in range(3):
+            await pilot.press("v")
+        await pilot.pause()
+        assert app.lab.view == "traces"
+        text = screen_text(app)
+        assert "eligibility traces" in text and "trace e" in text
+        assert "no traces: this agent learns without them" in text  # SARSA's panel
+        lane = app.simulation.lanes[0]
+        grid = app.screen.query(GridView).first()
+        values, seen = grid.heat()
+        assert lane.agent.E.any() and seen.sum() == (lane.agent.E.max(axis=1) > 0).sum()
+        await pilot.press("v")
+        assert app.lab.view == "policy"
+    plain = make_app()
+    async with plain.run_test(size=SIZE) as pilot:
+        for _ in range(3):
+            await pilot.press("v")
+        assert plain.lab.view == "policy"  # no agent with traces: three views
+
+
+async def test_v_reaches_the_model_view_of_a_planner_with_its_last_planning_marked() -> None:
+    app = make_app("dyna-maze", agents=("dyna-q", "q-learning"), gamma=0.95)
+    async with app.run_test(size=SIZE) as pilot:
+        advance(app, 0, 40)
+        while app.lab.view != "model":
+            await pilot.press("v")
+        await pilot.pause()
+        text = screen_text(app)
+        assert "the planner's model" in text and "actions known" in text
+        assert "◇ planned  actions known  0" in text
+        assert "no model: this agent learns without one" in text
+        lane = app.simulation.lanes[0]
+        count, last = lane.planned
+        assert count == 5 and last is not None and last.kind == "planned"
+        assert lane.planned_states and "◇" in text
+        grid = app.screen.query(GridView).first()
+        values, seen = grid.heat()
+        known = (lane.agent.model_next > 0).sum(axis=1)  # type: ignore[attr-defined]
+        assert values.sum() == known.sum() == lane.agent.model_regs[0]  # type: ignore[attr-defined]
+        assert "planning     5 updates from the model" in text

@@ -21,6 +21,7 @@ from tui.lab.settings import (
     AGENT_SETTINGS,
     RUN_BY_KEY,
     SPEC_KEYS,
+    TRACE_AGENTS,
     SettingError,
     coerce,
     did_you_mean,
@@ -219,6 +220,12 @@ def parse_agent(text: str, prog: str = PROG) -> AgentSpec:
              f"plan", prog)
     if "kappa" in overrides and spec.algorithm != "dyna-q-plus":
         fail(f"{where}: kappa is Dyna-Q+'s; {spec.algorithm} has no bonus", prog)
+    if "lambda" in overrides and spec.algorithm not in TRACE_AGENTS:
+        fail(f"{where}: lambda is for the trace agents ({', '.join(TRACE_AGENTS)}); "
+             f"{spec.algorithm} has no traces", prog)
+    if "trace" in overrides and spec.algorithm not in ("sarsa-lambda", "q-lambda"):
+        fail(f"{where}: trace is SARSA(lambda)'s and Q(lambda)'s; {spec.algorithm} has no "
+             f"choice of trace", prog)
     return spec
 
 

@@ -20,6 +20,7 @@ from tui.lab.settings import (
     BY_KEY,
     RUN_BY_KEY,
     SPEC_KEYS,
+    TRACE_AGENTS,
     SettingError,
     coerce,
     default,
@@ -65,6 +66,10 @@ class AgentSettings:
     """Dyna's planning updates per real step"""
     kappa: float = default("kappa")
     """Dyna-Q+'s exploration bonus weight"""
+    lam: float = default("lam")
+    """the traces' lambda"""
+    trace: str = default("trace")
+    """accumulating or replacing traces"""
     init_value: float = default("init_value")
     """initial Q values (optimistic when above the returns)"""
 
@@ -105,6 +110,10 @@ class AgentSettings:
             p["planning_steps"] = self.planning_steps
         if algorithm == "dyna-q-plus":
             p["kappa"] = self.kappa
+        if algorithm in TRACE_AGENTS:
+            p["lam"] = self.lam
+        if algorithm in ("sarsa-lambda", "q-lambda"):
+            p["trace"] = self.trace
         if self.init_value:
             p["init_value"] = self.init_value
         return p
@@ -127,7 +136,7 @@ class AgentSettings:
             algorithm, n_states, n_actions, alpha=self.alpha, gamma=self.gamma,
             epsilon=self.epsilon, exploration=self.exploration, temperature=self.temperature,
             c=self.c, schedule=self.schedule_for(), n=self.n, init_value=self.init_value,
-            planning_steps=self.planning_steps, kappa=self.kappa,
+            planning_steps=self.planning_steps, kappa=self.kappa, lam=self.lam, trace=self.trace,
         )
 
 
@@ -191,6 +200,9 @@ def base_label(algorithm: str, settings: AgentSettings) -> str:
         return f"{settings.n}-step SARSA"
     if algorithm in ("dyna-q", "dyna-q-plus"):
         return f"{agents.AGENTS[algorithm].label} ({settings.planning_steps} planning)"
+    if algorithm in TRACE_AGENTS:
+        kind = f", {settings.trace}" if algorithm != "true-online-sarsa" else ""
+        return f"{agents.AGENTS[algorithm].label.replace('λ', f'λ {settings.lam:g}{kind}')}"
     return agents.AGENTS[algorithm].label
 
 
@@ -242,7 +254,8 @@ class ExperimentConfig:
         differs = [f"{key}={format_value(mine[key])}" for key in spec.overrides
                    if key in shared and mine[key] != shared[key]
                    and not (key == "n" and spec.algorithm == "n-step-sarsa")
-                   and not (key == "planning-steps" and spec.algorithm.startswith("dyna"))]
+                   and not (key == "planning-steps" and spec.algorithm.startswith("dyna"))
+                   and not (key in ("lambda", "trace") and spec.algorithm in TRACE_AGENTS)]
         if env != self.env or spec.env_args:
             differs.append(f"env={env}")
         name = base_label(spec.algorithm, settings)

@@ -135,6 +135,11 @@ AGENT_SETTINGS: tuple[Setting, ...] = (
     Setting("n", "n", "int", 3, "n for n-step SARSA, at most 100,000", Range(1.0, 100_000.0)),
     Setting("planning-steps", "planning_steps", "int", 5,
             "Dyna's planning updates per real step, at most 10,000", Range(0.0, 10_000.0)),
+    Setting("lambda", "lam", "real", 0.9, "the traces' decay lambda in [0, 1] (0: one-step)",
+            _real(0.0, 1.0)),
+    Setting("trace", "trace", "choice", "accumulating",
+            "SARSA(lambda), Q(lambda): add 1 to the pair's trace, or set it to 1",
+            choices=("accumulating", "replacing")),
     Setting("kappa", "kappa", "real", 1e-3,
             "Dyna-Q+'s bonus weight: kappa sqrt(tau) on a recalled reward, >= 0",
             _real(0.0, 1e6)),
@@ -266,4 +271,12 @@ def relevant(key: str, algorithm: str, exploration: str, schedule: str) -> bool:
         return algorithm in ("dyna-q", "dyna-q-plus")
     if key == "kappa":
         return algorithm == "dyna-q-plus"
+    if key == "lambda":
+        return algorithm in TRACE_AGENTS
+    if key == "trace":
+        return algorithm in ("sarsa-lambda", "q-lambda")
     return True
+
+
+#: the agents with eligibility traces (lambda)
+TRACE_AGENTS = ("sarsa-lambda", "q-lambda", "true-online-sarsa")

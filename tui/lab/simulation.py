@@ -181,6 +181,8 @@ class Lane:
     """the last real update (a planner's planning updates are counted in ``planned``)"""
     planned: tuple[int, UpdateRecord | None] = (0, None)
     """a planner's last step: how many planning updates it made, and the last of them"""
+    planned_states: frozenset[int] = frozenset()
+    """the states those planning updates were about (the model view marks them)"""
     episode: int = 0
     t: int = 0
     episode_return: float = 0.0
@@ -292,6 +294,7 @@ class Lane:
         if real:
             self.last_update = real[-1]
         self.planned = (len(plans), plans[0] if plans else None)
+        self.planned_states = frozenset(u.state for u in plans)
 
     def refresh(self) -> bool:
         """Read the env's model and layout again if its table changed (a map drawn on, or a

@@ -57,7 +57,8 @@ ACTIONS: tuple[Action, ...] = (
            "speed, 1 to 1000 steps per second", help_keys="+ / -", key_display="+/-"),
     Action("minus", "slower", "Slower", "Slower"),
     Action("v", "next_view", "View", "Next view",
-           "next view: policy over value, Q-values per action, visit counts", show=True),
+           "next view: policy over value, Q-values per action, visit counts (and an agent's "
+           "traces, a planner's model)", show=True),
     Action("m", "next_measure", "Measure", "Next measure (the curves)",
            "next measure for the curves: return, steps per episode, episodes completed "
            "and cumulative reward against time steps"),

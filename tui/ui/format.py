@@ -71,6 +71,9 @@ def format_update(u: UpdateRecord, layout: Layout) -> tuple[str, str]:
     change = (f"δ = target − {pair} = {_num(u.target)} − {_paren(u.old_value)} = "
               f"{_num(u.td_error)}   {pair} ← {_num(u.old_value)} + {_num(u.alpha)} × "
               f"{_paren(u.td_error)} = {_num(u.new_value)}")
+    if u.moved:  # a trace agent: every pair with a trace moved, by alpha delta e
+        change = change.replace(f" × {_paren(u.td_error)} =", f" × e × {_paren(u.td_error)} =", 1)
+        change += f"   traces moved {u.moved} pairs (the most by {_num(u.largest)})"
     return target, change
 
 

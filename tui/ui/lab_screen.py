@@ -47,7 +47,7 @@ from tui.ui.widgets.curves import SPANS, LearningCurves
 from tui.ui.widgets.footer import LabFooter
 from tui.ui.widgets.grid import GridView
 from tui.ui.widgets.inspector import Inspector
-from tui.ui.widgets.lane_view import VIEW_LABELS, VIEWS, LaneView
+from tui.ui.widgets.lane_view import VIEW_LABELS, VIEWS, LaneView, model_of, traces_of
 from tui.ui.widgets.panel import AgentPanel
 from tui.ui.widgets.status import StatusBar
 from tui.ui.widgets.table import TableView
@@ -571,12 +571,23 @@ class LabScreen(Screen[None]):
             self._curves_dirty = True
 
     def action_next_view(self) -> None:
-        self.view = VIEWS[(VIEWS.index(self.view) + 1) % len(VIEWS)]
+        views = self.views()
+        self.view = views[(views.index(self.view) + 1) % len(views)] if self.view in views \
+            else views[0]
+
+    def views(self) -> tuple[str, ...]:
+        """What ``v`` cycles through: the traces view where some agent keeps traces, the
+        model view where some agent plans."""
+        lanes = self.simulation.lanes
+        traced = any(traces_of(lane) is not None for lane in lanes)
+        planning = any(model_of(lane) is not None for lane in lanes)
+        return tuple(v for v in VIEWS if (v != "traces" or traced) and (v != "model" or planning))
 
     def watch_view(self) -> None:
         for grid in (panel.grid for panel in self._panels):
             grid.view = self.view
-        self.refresh_status()
+        if self.is_mounted:
+            self.refresh_all(curves=False)  # (the shared colour scale is the new view's)
 
     def action_optimal(self) -> None:
         self.show_optimal = not self.show_optimal

@@ -21,7 +21,7 @@ from tui.lab.simulation import Lane
 from tui.ui import colors
 from tui.ui import paint as p
 from tui.ui.paint import compact, fit_count  # noqa: F401  (part of this module's interface)
-from tui.ui.widgets.lane_view import VIEW_LABELS, VIEWS, LaneView, Line
+from tui.ui.widgets.lane_view import VIEW_LABELS, VIEWS, LaneView, Line, model_of, traces_of
 
 __all__ = ["VIEWS", "VIEW_LABELS", "GridView", "Geometry", "compact", "fit_count"]
 
@@ -178,13 +178,24 @@ class GridView(LaneView):
         states = [[layout.states_at(r, c, passenger, dest) for c in range(layout.cols)]
                   for r in range(layout.rows)]
         lo, hi, below, above = self.scale(*self.heat())
-        label = {"visits": "visits", "q": "Q(s,a)"}.get(self.view, "value")
+        label = {"visits": "visits", "q": "Q(s,a)", "traces": "trace e",
+                 "model": "actions known"}.get(self.view, "value")
+        if self.view == "traces" and traces_of(lane) is None:
+            label = "no traces:"
+        if self.view == "model" and model_of(lane) is None:
+            label = "no model:"
         counts = self.view == "visits"  # (coloured by log visits, labelled in visits)
         view = g.in_view(layout)  # nothing cut silently: which part is in view
         legend = p.legend(label, float(np.expm1(lo)) if counts else lo,
                           float(np.expm1(hi)) if counts else hi, below, above,
                           self.shared_scale is not None,
                           self.size.width - g.left - (len(view) + 2 if view else 0))
+        if label in ("no traces:", "no model:"):  # (the agents without them)
+            legend = [Segment(f"{label} this agent learns without one" if label == "no model:"
+                              else f"{label} this agent learns without them",
+                              colors.style("#bbbbbb", None))]
+        elif self.view == "model":
+            legend.insert(0, Segment("◇ planned  ", colors.style("#bbbbbb", None)))
         trail = set(lane.trail)
         self._greedy_path = frozenset(self.greedy.path) if self.greedy is not None else frozenset()
         lines: list[Line] = []
@@ -224,6 +235,15 @@ class GridView(LaneView):
         flat = self._shown_states()
         if self.view == "visits":
             return np.log1p(visits.astype(float))[flat], np.ones(flat.size, dtype=bool)
+        if self.view == "model":  # how many of each state's actions the model knows
+            known = model_of(lane)
+            counts = np.zeros(lane.agent.n_states) if known is None else \
+                known.sum(axis=1).astype(float)
+            return counts[flat], (counts > 0)[flat]
+        if self.view == "traces":  # the largest trace of each state's actions
+            traces = traces_of(lane)
+            e = np.zeros(lane.agent.n_states) if traces is None else traces.max(axis=1)
+            return e[flat], (e > 0)[flat]
         if self.view == "q":
             valid = np.isfinite(q) & (visits > 0)[:, None]
             if lane.action_mask is not None:
@@ -242,6 +262,15 @@ class GridView(LaneView):
                     lo: float, hi: float) -> str:
         if kind in colors.KIND_BG:
             return colors.KIND_BG[kind]
+        if self.view == "traces":
+            traces = traces_of(self.lane)
+            e = 0.0 if traces is None else float(traces[s].max())
+            return colors.heat(p.fraction(e, lo, hi)) if e > 0 else colors.UNSEEN
+        if self.view == "model":
+            known = model_of(self.lane)
+            n = 0.0 if known is None else float(known[s].sum())
+            return colors.heat(p.fraction(n, 0.0, float(self.lane.agent.n_actions))) if n > 0 \
+                else colors.UNSEEN
         if visits[s] <= 0 or self.view == "q":
             return colors.UNSEEN
         if self.view == "visits":
@@ -275,7 +304,7 @@ class GridView(LaneView):
             arrows, after = self._arrows(layout, s, bool(seen), q_star, w, h)
             marks += arrows
             slot = min(after, w - 1)
-        if kind == "start" and self.view == "policy":
+        if kind == "start" and self.view in ("policy", "traces", "model"):
             marks.append(p.put(h // 2, 0, "S", bold=True))
         elif kind == "start" and self.view == "q":
             marks.append(p.put(h // 2, w // 2, "S", bold=True))  # the centre, between ← and →
@@ -290,6 +319,8 @@ class GridView(LaneView):
         here = self.lane.position == s
         if s in self._greedy_path and not here and not fixed:  # the greedy check's path
             marks.append(p.put(h // 2, slot, "◆", colors.GREEDY_PATH, bold=True))
+        elif self.view == "model" and s in self.lane.planned_states and not here:
+            marks.append(p.put(h // 2, slot, "◇", colors.GREEDY_PATH, bold=True))
         else:
             marks += p.agent_marks(here, s in trail and not fixed, carrying, slot, h)
         if self.show_cursor and self.cursor == (r, c):

@@ -19,8 +19,22 @@ from textual.widget import Widget
 from tui.lab.greedy import GreedyRun
 from tui.lab.simulation import Lane
 
-VIEWS = ("policy", "q", "visits")
-VIEW_LABELS = {"policy": "policy over value", "q": "Q-values per action", "visits": "visit counts"}
+VIEWS = ("policy", "q", "visits", "traces", "model")
+"""the views ``v`` cycles through (traces and model only where an agent has them)"""
+VIEW_LABELS = {"policy": "policy over value", "q": "Q-values per action", "visits": "visit counts",
+               "traces": "eligibility traces", "model": "the planner's model"}
+
+
+def model_of(lane: Lane) -> np.ndarray | None:
+    """Which pairs a planner's model knows ((S, A) bool), where the agent plans."""
+    known = getattr(lane.agent, "model_next", None)
+    return known > 0 if isinstance(known, np.ndarray) else None
+
+
+def traces_of(lane: Lane) -> np.ndarray | None:
+    """The lane's eligibility traces e(s, a), where its agent keeps them."""
+    traces = getattr(lane.agent, "E", None)
+    return traces if isinstance(traces, np.ndarray) else None
 
 Line = tuple[Segment, ...]
 

@@ -12,7 +12,7 @@ from textual import events
 
 from tui.ui import colors
 from tui.ui import paint as p
-from tui.ui.widgets.lane_view import LaneView, Line
+from tui.ui.widgets.lane_view import LaneView, Line, model_of, traces_of
 
 GREY = colors.style("#bbbbbb", None)
 
@@ -55,7 +55,7 @@ class TableView(LaneView):
         valid = np.ones_like(q, dtype=bool) if lane.action_mask is None else lane.action_mask
         lo, hi, below, above = self.scale(values, seen)
         absorbing = self._absorbing()
-        what = "visits" if self.view == "visits" else "Q(s,a)"
+        what = {"visits": "visits", "traces": "trace e", "model": "known"}.get(self.view, "Q(s,a)")
         lines: list[Line] = [(Segment(f"  state  {what} of each action", GREY),)]
         for s in range(n_show):
             here = lane.position == s
@@ -72,7 +72,7 @@ class TableView(LaneView):
             lines.append(tuple(line))
         if self.view == "visits":
             lo, hi = float(np.expm1(lo)), float(np.expm1(hi))
-        lines.append(tuple(p.legend("visits" if self.view == "visits" else "Q(s,a)", lo, hi,
+        lines.append(tuple(p.legend(what, lo, hi,
                                     below, above, self.shared_scale is not None,
                                     self.size.width)))
         return lines
@@ -82,6 +82,14 @@ class TableView(LaneView):
         visits = lane.agent.visit_counts
         valid = np.ones(visits.shape, dtype=bool) if lane.action_mask is None \
             else lane.action_mask
+        if self.view == "traces":
+            traces = traces_of(lane)
+            e = np.zeros(visits.shape) if traces is None else traces
+            return e, (e > 0) & valid
+        if self.view == "model":
+            known = model_of(lane)
+            k = np.zeros(visits.shape) if known is None else known.astype(float)
+            return k, (k > 0) & valid
         values = np.log1p(visits.astype(float)) if self.view == "visits" else lane.agent.Q
         return values, (visits > 0) & valid
 
@@ -92,8 +100,9 @@ class TableView(LaneView):
         lane = self.lane
         layout, agent = lane.layout, lane.agent
         labels = [layout.action_label(s, a) for a in actions]
+        shown = values if self.view == "traces" else agent.Q
         texts = [p.compact(float(agent.visit_counts[s, a])) if self.view == "visits"
-                 else f"{float(agent.Q[s, a]):.2f}".replace("-0.00", "0.00") for a in actions]
+                 else f"{float(shown[s, a]):.2f}".replace("-0.00", "0.00") for a in actions]
         name_w = max((len(x) for x in labels), default=1)
         value_w = max((len(x) for x in texts), default=4)
         cell_w = 1 + name_w + 1 + value_w
