@@ -6,7 +6,9 @@ with a trace by alpha delta e(s, a); the traces then decay by gamma lambda. SARS
 bumps the pair just taken by 1 (``accumulating``) or sets it to 1 (``replacing``);
 Watkins's Q(lambda) bootstraps on the max and cuts every trace to 0 after a non-greedy
 action, and only then; true online SARSA(lambda) keeps dutch traces and the Q - Q_old
-correction of section 12.8. The traces start at 0 in every episode.
+correction of section 12.8. The traces start at 0 in every episode. Replacing traces are
+the default: accumulating ones at the app's alpha 0.5 and gamma 1 diverge on the cliff's
+loops (a pair revisited gathers a trace near 1 / (1 - gamma lambda)).
 
 The steps are :func:`agents.steps.sarsa_lambda`, :func:`agents.steps.q_lambda` and
 :func:`agents.steps.true_online_sarsa`, run here and compiled into the batch engine; with
@@ -47,7 +49,7 @@ class SarsaLambdaAgent(TDAgent):
         epsilon_min: float = 0.01,
         *,
         lam: float = 0.9,
-        trace: str = "accumulating",
+        trace: str = "replacing",
         exploration: ExplorationStrategy | None = None,
         schedule: Schedule | None = None,
         init_value: float = 0.0,

@@ -47,6 +47,13 @@ def test_every_algorithm_and_strategy_gives_the_reference_numbers(name: str,
     # Boltzmann: numba's exp and Python's math.exp are the same libm call here, so even
     # its numbers agree exactly (tested exactly, not to 1e-12)
     params = {"alpha": 0.5, "gamma": 1.0, **STRATEGIES[strategy]}
+    if name in ("sarsa-lambda", "q-lambda", "true-online-sarsa"):
+        # traces at alpha 0.5 and gamma 1 on the cliff's loops move a pair by up to
+        # alpha / (1 - gamma lambda) = 5 times its error: they diverge (as the theory says
+        # they may); a step size they are stable at
+        params.update(alpha=0.1, lam=0.5)
+        _exact("cliff", {}, name, params, 25, max_steps=5000)
+        return
     _exact("cliff", {}, name, params, 25)
 
 

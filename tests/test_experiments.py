@@ -250,6 +250,8 @@ def test_agent_settings_are_the_settings_table() -> None:
     fields = dataclasses.fields(AgentSettings)
     assert [f.name for f in fields] == [s.field for s in AGENT_SETTINGS]
     assert [f.default for f in fields] == [s.default for s in AGENT_SETTINGS]
-    assert all(s.field == s.key.replace("-", "_") for s in AGENT_SETTINGS)
+    # (lambda is the one exception: a Python keyword, its field is lam)
+    assert all(s.field == s.key.replace("-", "_") or (s.key, s.field) == ("lambda", "lam")
+               for s in AGENT_SETTINGS)
     schedule = AgentSettings(schedule="linear", epsilon=0.5, epsilon_min=0.2).schedule_for()
     assert schedule.value(10_000) == 0.2  # the floor reaches the schedule under its one name

@@ -19,6 +19,9 @@ def test_every_name_makes_its_class() -> None:
     expected = {
         "q-learning": QLearningAgent, "sarsa": SARSAAgent, "expected-sarsa": ExpectedSARSAAgent,
         "double-q": DoubleQLearningAgent, "n-step-sarsa": NStepSARSAAgent,
+        "dyna-q": agents.DynaQAgent, "dyna-q-plus": agents.DynaQPlusAgent,
+        "sarsa-lambda": agents.SarsaLambdaAgent, "q-lambda": agents.QLambdaAgent,
+        "true-online-sarsa": agents.TrueOnlineSarsaAgent,
     }
     assert agents.agent_names() == list(expected)
     for name, cls in expected.items():

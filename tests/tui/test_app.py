@@ -358,7 +358,8 @@ async def test_the_average_beside_the_live_run_is_trains_mean(
         assert averaged[i].tolist() == row["returns_mean"], row["label"]
 
 
-@pytest.mark.parametrize("preset", ["cliff", "windy", "maxbias", "double-q", "exploration"])
+@pytest.mark.parametrize("preset", ["cliff", "windy", "maxbias", "double-q", "exploration",
+                                    "dyna-maze", "blocking-maze", "shortcut-maze", "traces"])
 async def test_a_presets_claim_is_checked_on_its_averaged_curves(preset: str) -> None:
     from tests.tui.helpers import preset_app
 
@@ -893,10 +894,10 @@ async def test_v_reaches_the_model_view_of_a_planner_with_its_last_planning_mark
         assert "no model: this agent learns without one" in text
         lane = app.simulation.lanes[0]
         count, last = lane.planned
-        assert count == 5 and last is not None and last.kind == "planned"
+        assert count == 5 and len(last) == 3 and all(u.kind == "planned" for u in last)
         assert lane.planned_states and "◇" in text
         grid = app.screen.query(GridView).first()
         values, seen = grid.heat()
         known = (lane.agent.model_next > 0).sum(axis=1)  # type: ignore[attr-defined]
         assert values.sum() == known.sum() == lane.agent.model_regs[0]  # type: ignore[attr-defined]
-        assert "planning     5 updates from the model" in text
+        assert "planning     5 updates from the model, the last 3: Q(" in text

@@ -175,3 +175,14 @@ def test_a_scrolled_grid(snap_compare: Callable, tmp_path: object) -> None:
 def test_z_zooms_the_focused_panel(snap_compare: Callable) -> None:
     assert snap_compare(preset_app("windy-moves"), terminal_size=SIZE,
                         run_before=_before(100, 3, ("tab", "z")))
+
+
+def test_traces_view(snap_compare: Callable) -> None:
+    # SARSA(lambda) mid-episode: the trail of the episode so far, fading as it decays
+    assert snap_compare(preset_app("traces"), terminal_size=SIZE,
+                        run_before=_before(5, 40, ("v", "v", "v")))
+
+
+def test_model_view_of_the_planners(snap_compare: Callable) -> None:
+    assert snap_compare(preset_app("dyna-maze"), terminal_size=SIZE,
+                        run_before=_before(2, 30, ("v", "v", "v")))

@@ -64,12 +64,12 @@ class AgentSettings:
     """n for n-step SARSA"""
     planning_steps: int = default("planning_steps")
     """Dyna's planning updates per real step"""
+    lam: float = default("lam")
+    """the traces' lambda (the key ``lambda``: a Python keyword cannot be a field)"""
+    trace: str = default("trace")
+    """replacing or accumulating traces"""
     kappa: float = default("kappa")
     """Dyna-Q+'s exploration bonus weight"""
-    lam: float = default("lam")
-    """the traces' lambda"""
-    trace: str = default("trace")
-    """accumulating or replacing traces"""
     init_value: float = default("init_value")
     """initial Q values (optimistic when above the returns)"""
 

@@ -179,8 +179,8 @@ class Lane:
     last: StepRecord | None = None
     last_update: UpdateRecord | None = None
     """the last real update (a planner's planning updates are counted in ``planned``)"""
-    planned: tuple[int, UpdateRecord | None] = (0, None)
-    """a planner's last step: how many planning updates it made, and the last of them"""
+    planned: tuple[int, tuple[UpdateRecord, ...]] = (0, ())
+    """a planner's last step: how many planning updates it made, and the last few"""
     planned_states: frozenset[int] = frozenset()
     """the states those planning updates were about (the model view marks them)"""
     episode: int = 0
@@ -290,10 +290,10 @@ class Lane:
     def _note_updates(self, updates: tuple[UpdateRecord, ...] | list[UpdateRecord]) -> None:
         """The last real update, and the planning updates after it (Dyna's)."""
         real = [u for u in updates if u.kind != "planned"]
-        plans = [u for u in updates[len(updates) - 1::-1] if u.kind == "planned"]
+        plans = [u for u in updates if u.kind == "planned"]
         if real:
             self.last_update = real[-1]
-        self.planned = (len(plans), plans[0] if plans else None)
+        self.planned = (len(plans), tuple(plans[-3:]))
         self.planned_states = frozenset(u.state for u in plans)
 
     def refresh(self) -> bool:

@@ -87,6 +87,14 @@ def terminal(layout: Layout, state: int) -> bool:
 CURSOR_ACTIONS = 9
 
 
+def format_planned(plans: tuple[UpdateRecord, ...], layout: Layout) -> str:
+    """A planner's last few planning updates, each as the pair and its new value, with the
+    target it was moved to (``Q((0,2),→) 0.31 → 0.35 (target 0.47)``)."""
+    return ";  ".join(
+        f"Q({state_label(layout, u.state)},{act(layout, u.state, u.action)}) "
+        f"{_num(u.old_value)} → {_num(u.new_value)} (target {_num(u.target)})" for u in plans)
+
+
 def format_cursor(lane: Lane, state: int, q_star: np.ndarray | None, label: str = "cursor") -> str:
     """Q-values, visits and greedy action of ``state`` (of many actions, the best few)."""
     layout, agent = lane.layout, lane.agent

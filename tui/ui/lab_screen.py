@@ -414,11 +414,10 @@ class LabScreen(Screen[None]):
                 lines.append(" " * len(head) + change)
         else:
             lines.append("last update  (none yet: press n to step)")
-        count, plan = lane.planned
-        if plan is not None and not compact:  # Dyna: the model's replays after the real one
-            target, change = fmt.format_update(plan, lane.layout)
-            lines.append(f"planning     {count} updates from the model, the last: "
-                         f"{change.split('   ')[-1]}  ({target})")
+        count, plans = lane.planned
+        if plans and not compact:  # Dyna: the model's replays after the real one
+            lines.append(f"planning     {count} updates from the model, the last "
+                         f"{len(plans)}: " + fmt.format_planned(plans, lane.layout))
         q_star = sim.optimal_q(lane) if self.show_optimal else None
         state = grid.cursor_state() if grid.show_cursor else lane.position
         if state is not None:
