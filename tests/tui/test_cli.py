@@ -67,6 +67,19 @@ def _config(*argv: str):  # noqa: ANN202
         (("--metric", "action-share:A:left"), "--metric: unknown state 'A' (use start, "),
         (("--preset", "maxbias", "--metric", "success"), "--metric: success: this world has "
                                                         "no goal"),
+        (("--planning-steps", "-1"), "--planning-steps must be an integer in [0, 10000], got -1"),
+        (("--kappa", "-1"), "--kappa must be in [0, 1e+06], got -1.0"),
+        (("--lambda", "2"), "--lambda must be in [0, 1], got 2.0"),
+        (("--trace", "dutch"), "--trace must be one of replacing, accumulating, got 'dutch'"),
+        (("--agent", "sarsa:lambda=0.5"), "lambda is for the trace agents (sarsa-lambda, "
+                                          "q-lambda, true-online-sarsa); sarsa has no traces"),
+        (("--agent", "q-learning:planning-steps=3"), "planning-steps is Dyna-Q's and Dyna-Q+'s; "
+                                                     "q-learning does not plan"),
+        (("--agent", "dyna-q:kappa=0.1"), "kappa is Dyna-Q+'s; dyna-q has no bonus"),
+        (("--agent", "true-online-sarsa:trace=replacing"), "true-online-sarsa has no choice of "
+                                                           "trace"),
+        (("--agent", "sarsa-lambda", "--alpha", "adaptive"), "sarsa-lambda takes a fixed alpha "
+                                                             "in (0, 1], not 'adaptive'"),
     ],
 )
 def test_bad_values_exit_2_with_one_line(args: tuple[str, ...], message: str) -> None:

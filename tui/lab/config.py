@@ -181,6 +181,12 @@ class ResolvedAgent:
     env_args: Mapping[str, Any]
     settings: AgentSettings
 
+    def __post_init__(self) -> None:
+        if self.algorithm in TRACE_AGENTS and self.settings.alpha == "adaptive":
+            raise SettingError("alpha", f"{self.algorithm} takes a fixed alpha in (0, 1], not "
+                               f"'adaptive' (a trace update moves every pair at once)",
+                               sep=": ")
+
     def make_agent(self, n_states: int, n_actions: int) -> TDAgent:
         return self.settings.make_agent(self.algorithm, n_states, n_actions)
 
@@ -231,6 +237,7 @@ class ExperimentConfig:
                                f"got {len(specs)}", sep=": ")
         object.__setattr__(self, "seed", coerce(RUN_BY_KEY["seed"], self.seed))
         object.__setattr__(self, "env", coerce(RUN_BY_KEY["env"], self.env))
+        self.resolved()  # (what no agent can run is refused here: traces with adaptive alpha)
 
     @property
     def algorithms(self) -> tuple[str, ...]:
