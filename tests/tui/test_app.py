@@ -901,3 +901,24 @@ async def test_v_reaches_the_model_view_of_a_planner_with_its_last_planning_mark
         known = (lane.agent.model_next > 0).sum(axis=1)  # type: ignore[attr-defined]
         assert values.sum() == known.sum() == lane.agent.model_regs[0]  # type: ignore[attr-defined]
         assert "planning     5 updates from the model, the last 3: Q(" in text
+
+
+async def test_h_shows_the_first_or_last_ten_thousand_steps_of_a_time_step_measure() -> None:
+    from tui.ui.widgets.curves import SPAN_STEPS
+
+    app = make_app(agents=("q-learning",))
+    async with app.run_test(size=SIZE) as pilot:
+        advance(app, 1500)  # tens of thousands of steps
+        app.lab.measure = "cumulative-reward"
+        await pilot.pause()
+        curves = app.screen.query_one(LearningCurves)
+        end = app.simulation.lanes[0].history.steps
+        assert end > 2 * SPAN_STEPS
+        assert curves.border_title.startswith("cumulative reward against time steps")
+        await pilot.press("h")
+        await pilot.pause()
+        assert "· steps 0–10,000" in curves.border_title
+        assert "10,000" in screen_text(app)  # the x axis ends there
+        await pilot.press("h")
+        await pilot.pause()
+        assert f"· steps {end - SPAN_STEPS:,}–{end:,}" in curves.border_title

@@ -20,6 +20,9 @@ MAX_POINTS = 240
 
 #: how many episodes the first or the last span shows (h cycles all, first, last)
 SPAN_EPISODES = 500
+#: ... and how many time steps, for a measure against time steps (Figures 8.4 and 8.5 live
+#: in the first 3,000 and 6,000)
+SPAN_STEPS = 10_000
 SPANS = ("all", "first", "last")
 
 
@@ -28,7 +31,9 @@ def curves_title(window: int, measure: str = "return", span: str = "all", first:
     name = measure.split(":", 1)[0]
     label = label or LABELS.get(name, measure)
     if name in PER_STEP:
-        return f"{label} against time steps"
+        where = {"all": "", "first": f" · steps 0–{last:,}",
+                 "last": f" · steps {first:,}–{last:,}"}[span]
+        return f"{label} against time steps{where}"
     where = {"all": "", "first": f" · episodes 1–{last:,}",
              "last": f" · episodes {first:,}–{last:,}"}[span]
     return f"{label} (moving average of {window:,}){where}"
@@ -86,8 +91,14 @@ class LearningCurves(PlotextPlot):
             first = float(max(episodes - SPAN_EPISODES + 1, 1))
         # the moving average follows the episodes in view (10 up to a thousand, then 1%)
         window = average_window(int(last - first + 1))
-        title = curves_title(window, measure, span if not per_step else "all", int(first),
-                             int(last), label)
+        steps_in_view = (0.0, np.inf)  # a time-step measure's window (h: first, last)
+        if per_step and span != "all":
+            end = max([float(lane.history.steps) for lane in lanes]
+                      + [float(c.x[-1]) for c in mean_curves.values() if c.x.size], default=0.0)
+            steps_in_view = (0.0, min(end, SPAN_STEPS)) if span == "first" else \
+                (max(end - SPAN_STEPS, 0.0), end)
+            first, last = steps_in_view
+        title = curves_title(window, measure, span, int(first), int(last), label)
         if note:
             title += f" · {note}"
         if self.border_title != title:
@@ -102,12 +113,13 @@ class LearningCurves(PlotextPlot):
                 # the average over the whole curve, then cut: the first points in view
                 # average the episodes before them too
                 x, y, avg = episode_curve(lane.history, name, window)
-            keep = np.ones(x.size, dtype=bool) if per_step else (x >= first - 1) & (x <= last + 1)
+            keep = (x >= steps_in_view[0]) & (x <= steps_in_view[1]) if per_step else \
+                (x >= first - 1) & (x <= last + 1)
             shown.append((x[keep], y[keep], avg[keep]))
         means = {}
         for i, curve in mean_curves.items():
-            keep = np.ones(curve.x.size, dtype=bool) if per_step else \
-                (curve.x >= first) & (curve.x <= last)
+            keep = (curve.x >= steps_in_view[0]) & (curve.x <= steps_in_view[1]) if per_step \
+                else (curve.x >= first) & (curve.x <= last)
             means[i] = (curve.x[keep], curve.mean[keep], curve.low[keep], curve.high[keep])
         parts = [y[np.isfinite(y)] for _, y, _ in shown] \
             + [m[np.isfinite(m)] for _, m, _, _ in means.values()]
@@ -134,6 +146,10 @@ class LearningCurves(PlotextPlot):
                           + [float(m[0][-1]) for m in means.values() if m[0].size], default=1.0)
                 ticks = nice_ticks(int(end))
                 ticks[0] = 0  # time steps count from 0
+                if span == "last":  # (the window's own start, then round steps in it)
+                    start = int(steps_in_view[0])
+                    ticks = [start] + [start + t for t in nice_ticks(int(end) - start)[1:]]
+                    plt.xlim(float(start), max(float(end), start + 1.0))
             else:
                 ticks = [int(first)] + [t for t in nice_ticks(int(last))[1:] if t > first]
                 if span != "all":
