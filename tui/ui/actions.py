@@ -61,10 +61,12 @@ ACTIONS: tuple[Action, ...] = (
            "traces, a planner's model)", show=True),
     Action("m", "next_measure", "Measure", "Next measure (the curves)",
            "next measure for the curves: return, steps per episode, episodes completed "
-           "and cumulative reward against time steps"),
+           "and cumulative reward against time steps, % reaching the goal, max Q at the "
+           "watched state, the watched action's share there (maxbias: % left from A)"),
     Action("h", "next_span", "Span", "Curves: all, the first or the last 500 episodes",
            "the curves' span: every episode, the first 500, the last 500 (the early "
-           "episodes, where maxbias and n-step make their point, after a fast-forward)"),
+           "episodes, where maxbias and n-step make their point, after a fast-forward); "
+           "against time steps, the first or the last 10,000 steps"),
     Action("A", "average", "Average", "Average: the book's figure beside the live run",
            "average: R runs of each agent's settings on the compiled engine (the preset's "
            "R, or 100), their mean and 95% band beside the live curves; again when a "
@@ -84,8 +86,9 @@ ACTIONS: tuple[Action, ...] = (
     Action("r", "reset", "Reset", "Reset: fresh tables, the same seed",
            "reset: fresh Q tables, the same seed"),
     Action("s", "settings", "Settings", "Settings of the focused agent",
-           "settings of the focused agent: enter applies them from its next step (keeping "
-           "what it learned), Restart starts it afresh, escape cancels", show=True),
+           "settings of the focused agent (the run pauses meanwhile): enter applies them "
+           "from its next step (keeping what it learned), Restart starts it afresh, escape "
+           "cancels", show=True),
     Action("a", "add_agent", "Add", "Add an agent",
            "add an agent (four at most) / remove the focused one (asks first)",
            help_keys="a  x", show=True),
