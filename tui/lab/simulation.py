@@ -214,14 +214,13 @@ class Lane:
 
     def measure(self, text: str) -> Measure:
         """The measure ``text`` names, on this lane's world (MeasureError if it cannot)."""
-        from tui.lab.measures import resolve
+        from tui.lab.measures import resolve, resolve_on
 
-        model = self.transition
-        start = int(np.argmax(model.start)) if model is not None else 0
-        n_states = int(self.env.observation_space.n)  # type: ignore[attr-defined]
-        n_actions = int(self.env.action_space.n)  # type: ignore[attr-defined]
-        return resolve(text, self.layout, start, n_states, n_actions,
-                       has_goal=envs.goal_states(self.env) is not None)  # type: ignore[arg-type]
+        has_goal = envs.goal_states(self.env) is not None  # type: ignore[arg-type]
+        if self.transition is not None:  # (as the background average resolves it)
+            return resolve_on(text, self.layout, self.transition, has_goal)
+        return resolve(text, self.layout, 0, int(self.env.observation_space.n),  # type: ignore[attr-defined]
+                       int(self.env.action_space.n), has_goal=has_goal)  # type: ignore[attr-defined]
 
     def _watch(self) -> Watch:
         from tui.lab.measures import MeasureError
