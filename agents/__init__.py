@@ -1,6 +1,6 @@
 """Tabular TD control agents on numpy alone: Q-learning, SARSA, Expected SARSA,
 Double Q-learning, n-step SARSA, SARSA(lambda), Watkins's Q(lambda), true online
-SARSA(lambda), and the planners Dyna-Q and Dyna-Q+, with
+SARSA(lambda), and the planners Dyna-Q, Dyna-Q+ and prioritized sweeping, with
 epsilon-greedy, Boltzmann and UCB exploration."""
 
 from __future__ import annotations
@@ -8,7 +8,7 @@ from __future__ import annotations
 from agents.base import StepOutcome, TDAgent, UpdateRecord
 from agents.batch import BatchResult, run_batch, run_seed
 from agents.double_q import DoubleQLearningAgent
-from agents.dyna import DynaQAgent, DynaQPlusAgent
+from agents.dyna import DynaQAgent, DynaQPlusAgent, PrioritizedSweepingAgent
 from agents.expected_sarsa import ExpectedSARSAAgent
 from agents.exploration import (
     BoltzmannExploration,
@@ -41,7 +41,8 @@ __all__ = [
     "AGENTS", "SCHEDULES", "BatchResult", "BoltzmannExploration", "ConstantSchedule", "DoubleQLearningAgent",
     "DynaQAgent", "DynaQPlusAgent", "EpsilonGreedy", "ExpectedSARSAAgent", "ExplorationStrategy",
     "ExponentialSchedule",
-    "LinearSchedule", "NStepSARSAAgent", "QLambdaAgent", "QLearningAgent", "QTable", "RandomStream",
+    "LinearSchedule", "NStepSARSAAgent", "PrioritizedSweepingAgent", "QLambdaAgent",
+    "QLearningAgent", "QTable", "RandomStream",
     "SARSAAgent", "SarsaLambdaAgent", "Schedule", "StepOutcome", "StepRecord", "StepSchedule", "TDAgent",
     "TrainingResult", "TrueOnlineSarsaAgent", "UCBExploration", "UpdateRecord", "agent_names",
     "greedy_actions",

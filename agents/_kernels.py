@@ -114,6 +114,9 @@ double_q_bootstrap = _r["double_q_bootstrap"]
 n_step_return = _r["n_step_return"]
 model_learn = _r["model_learn"]
 model_recall = _r["model_recall"]
+model_before = _r["model_before"]
+queue_push = _r["queue_push"]
+queue_pop = _r["queue_pop"]
 
 
 @njit(inline="always")
@@ -191,7 +194,8 @@ Run = namedtuple("Run", ["q1", "q2", "updates", "counts", "valid", "n_valid", "r
                          "scratch", "both", "rng", "ring_s", "ring_a", "ring_r", "ring_pos",
                          "alpha", "adaptive", "counting", "track", "gamma", "c", "param",
                          "m_next", "m_reward", "m_end", "m_tried", "m_order", "m_regs",
-                         "planning", "kappa", "every_action", "e", "lam", "replacing"])
+                         "planning", "kappa", "every_action", "e", "lam", "replacing",
+                         "e_pairs", "pq", "theta"])
 
 
 # -- the steps' primitives (agents.steps says what each must do), on a Run -------------
@@ -305,23 +309,45 @@ def trace(ctx: Any, s: int, a: int) -> float:
 
 
 def set_trace(ctx: Any, s: int, a: int, e: float) -> None:
-    ctx.e[s, a] = e
+    # the pairs with a trace are listed (e_pairs: [how many, then s * A + a each]), so
+    # that sweep and decay visit those alone (a step sets only positive traces)
+    traces = ctx.e
+    if traces[s, a] == 0.0 and e != 0.0:
+        pairs = ctx.e_pairs
+        k = pairs[0] + 1
+        pairs[k] = s * traces.shape[1] + a
+        pairs[0] = k
+    traces[s, a] = e
 
 
 def decay(ctx: Any, factor: float) -> None:
-    e = ctx.e
-    for x in range(e.shape[0]):
-        for y in range(e.shape[1]):
-            e[x, y] = 0.0 if factor == 0.0 else e[x, y] * factor
+    traces = ctx.e
+    pairs = ctx.e_pairs
+    n_actions = traces.shape[1]
+    kept = 0
+    for i in range(1, pairs[0] + 1):
+        p = pairs[i]
+        x = p // n_actions
+        y = p - x * n_actions
+        v = 0.0 if factor == 0.0 else traces[x, y] * factor
+        traces[x, y] = v
+        if v != 0.0:  # (a trace decayed to nothing leaves the list)
+            kept += 1
+            pairs[kept] = p
+    pairs[0] = kept
 
 
 def sweep(ctx: Any, s: int, a: int, reward: float, discount: float, bootstrap: float,
           how: int, s2: int, a2: int, step: float) -> None:
     q = ctx.q1
-    e = ctx.e
-    for x in range(e.shape[0]):
-        for y in range(e.shape[1]):
-            q[x, y] = q[x, y] + step * e[x, y]
+    traces = ctx.e
+    pairs = ctx.e_pairs
+    n_actions = traces.shape[1]
+    for i in range(1, pairs[0] + 1):
+        p = pairs[i]
+        x = p // n_actions
+        y = p - x * n_actions
+        q[x, y] = q[x, y] + step * traces[x, y]
     if ctx.counting:
         ctx.updates[s, a] += 1
 
@@ -332,6 +358,22 @@ def shift(ctx: Any, s: int, a: int, amount: float) -> None:
 
 def memo(ctx: Any) -> np.ndarray:
     return ctx.ring_r
+
+
+def queue(ctx: Any, s: int, a: int, priority: float) -> bool:
+    return queue_push(ctx.pq, s, a, priority, ctx.theta)
+
+
+def dequeue(ctx: Any) -> tuple[int, int]:
+    return queue_pop(ctx.pq)
+
+
+def predicted(ctx: Any, s: int, a: int) -> tuple[float, int, bool]:
+    return ctx.m_reward[s, a], ctx.m_next[s, a] - 1, ctx.m_end[s, a] == 1
+
+
+def before(ctx: Any, s: int, after_s: int, after_a: int) -> tuple[int, int]:
+    return model_before(ctx.m_next, s, after_s, after_a)
 
 
 def _run_one(run: int, model: Any, settings: Any, tables: Any, work: Any, out: Any,
@@ -387,6 +429,9 @@ def _run_one(run: int, model: Any, settings: Any, tables: Any, work: Any, out: A
     m_order = unowned(tables.m_order[run])
     m_regs = unowned(tables.m_regs[run])
     traces = unowned(tables.e[run])  # eligibility traces (cleared by the step as an episode ends)
+    e_pairs = unowned(work.e_pairs[run])  # ... the pairs with one (none between episodes)
+    e_pairs[0] = 0
+    pq = unowned(tables.pq[run])  # prioritized sweeping's queue, kept from episode to episode
     stopped = False  # (no early return: numba inlines this body into a parallel loop)
     for episode in range(params.shape[0]):
         if stop[0]:
@@ -402,7 +447,7 @@ def _run_one(run: int, model: Any, settings: Any, tables: Any, work: Any, out: A
                   settings.counting, track, settings.gamma,
                   settings.c, params[episode], m_next, m_reward, m_end, m_tried, m_order,
                   m_regs, settings.planning, settings.kappa, settings.every_action, traces,
-                  settings.lam, settings.replacing)
+                  settings.lam, settings.replacing, e_pairs, pq, settings.theta)
         if clock == following:  # a timed change, due as the episode starts
             phase += 1
             following = change_at[phase]

@@ -28,7 +28,7 @@ import numpy as np
 from agents import codes
 from agents.base import TDAgent
 from agents.double_q import DoubleQLearningAgent
-from agents.dyna import MODEL, DynaQAgent, DynaQPlusAgent
+from agents.dyna import MODEL, DynaQAgent, DynaQPlusAgent, PrioritizedSweepingAgent
 from agents.expected_sarsa import ExpectedSARSAAgent
 from agents.exploration import BoltzmannExploration, EpsilonGreedy, UCBExploration
 from agents.factory import make_agent
@@ -46,6 +46,7 @@ _ALGORITHMS: dict[type, int] = {
     NStepSARSAAgent: codes.N_STEP_SARSA, DynaQAgent: codes.DYNA_Q, DynaQPlusAgent: codes.DYNA_Q,
     SarsaLambdaAgent: codes.SARSA_LAMBDA, QLambdaAgent: codes.Q_LAMBDA,
     TrueOnlineSarsaAgent: codes.TRUE_ONLINE_SARSA,
+    PrioritizedSweepingAgent: codes.PRIORITIZED_SWEEPING,
 }
 _EXPLORATION: dict[type, int] = {EpsilonGreedy: codes.EPSILON_GREEDY,
                                  BoltzmannExploration: codes.BOLTZMANN, UCBExploration: codes.UCB}
@@ -198,6 +199,7 @@ class Settings(NamedTuple):
     every_action: bool  # Dyna-Q+: a visited state's untried actions join the model
     lam: float  # the traces' lambda
     replacing: bool  # replacing traces (else accumulating)
+    theta: float  # prioritized sweeping's threshold
 
 
 class Tables(NamedTuple):
@@ -218,6 +220,7 @@ class Tables(NamedTuple):
     m_order: np.ndarray  # int64 the pairs known, in order, read flat
     m_regs: np.ndarray  # (R, 2) int64 [pairs known, real steps]
     e: np.ndarray  # (R, S, A) eligibility traces for a trace agent, else (R, 1, 1)
+    pq: np.ndarray  # (R, S, A) prioritized sweeping's queue (priorities), else (R, 1, 1)
 
     def chunk(self, lo: int, hi: int) -> Tables:
         return Tables(*(x[lo:hi] for x in self))
@@ -240,14 +243,16 @@ class Work(NamedTuple):
     ring_r: np.ndarray  # (R, n) ... rewards
     ring_pos: np.ndarray  # (R, 2) int64 ... where the oldest sits, how many are pending
     regs: np.ndarray  # (R, 1) int64 the actions chosen so far, as the run goes
+    e_pairs: np.ndarray  # (R, S A + 1) int64 the pairs with a trace (how many first)
 
     @classmethod
-    def of(cls, runs: int, n_actions: int, n: int) -> Work:
+    def of(cls, runs: int, n_actions: int, n: int, traced_pairs: int = 0) -> Work:
         ring = max(n, 1)
         return cls(np.zeros((runs, n_actions)), np.zeros((runs, n_actions)),
                    np.zeros((runs, ring), dtype=np.int64), np.zeros((runs, ring), dtype=np.int64),
                    np.zeros((runs, ring)), np.zeros((runs, 2), dtype=np.int64),
-                   np.zeros((runs, 1), dtype=np.int64))
+                   np.zeros((runs, 1), dtype=np.int64),
+                   np.zeros((runs, traced_pairs + 1), dtype=np.int64))
 
     def chunk(self, lo: int, hi: int) -> Work:
         return Work(*(x[lo:hi] for x in self))
@@ -299,10 +304,11 @@ def run_streams(seed: int | Sequence[int], runs: int,
 
 
 def _fresh_tables(template: TDAgent, runs: int, n_states: int, n_actions: int,
-                  seed: int | Sequence[int], probing: bool = False) -> Tables:
+                  seed: int | Sequence[int], probing: bool = False,
+                  counting: bool = False) -> Tables:
     double = isinstance(template, DoubleQLearningAgent)
     q1 = np.full((runs, n_states, n_actions), float(template.init_value))
-    adaptive = template.alpha == "adaptive"
+    adaptive = template.alpha == "adaptive" or counting
     counted = isinstance(template.exploration, UCBExploration) or probing  # (action counts)
     agent_rng, env_rng = run_streams(seed, runs)
     return Tables(
@@ -312,7 +318,9 @@ def _fresh_tables(template: TDAgent, runs: int, n_states: int, n_actions: int,
         np.zeros(runs, dtype=np.int64), agent_rng, env_rng,
         *(_empty_models(runs, n_states, n_actions, isinstance(template, DynaQAgent))
           + (np.zeros((runs, n_states, n_actions) if isinstance(template, SarsaLambdaAgent)
-                      else (runs, 1, 1)),)),
+                      else (runs, 1, 1)),
+             np.zeros((runs, n_states, n_actions)
+                      if isinstance(template, PrioritizedSweepingAgent) else (runs, 1, 1)))),
     )
 
 
@@ -367,6 +375,77 @@ def run_batch(
         named = {"Q1": tables.q1, "Q2": tables.q2} if double else {"Q": tables.q1}
         result = dataclasses.replace(result, q=q, tables=named)
     return result
+
+
+@dataclass(frozen=True)
+class UntilResult:
+    """Per run, how long it took to pass a test (:func:`run_until`)."""
+
+    updates: np.ndarray
+    """(R,) int64 the Q updates made until the test passed (every one, real and planned)"""
+    steps: np.ndarray
+    """(R,) int64 real steps taken until then"""
+    episodes: np.ndarray
+    """(R,) int64 episodes run until then"""
+    reached: np.ndarray
+    """(R,) bool: it passed within the episodes allowed (else the counts are at the end)"""
+    elapsed: float
+
+
+def run_until(
+    env_or_model: Any,
+    agent: TDAgent,
+    test: Callable[[np.ndarray], bool],
+    *,
+    runs: int,
+    max_episodes: int,
+    seed: int | Sequence[int] = 0,
+    max_steps: int | None = None,
+    use_action_mask: bool = True,
+    progress: Callable[[int], None] | None = None,
+) -> UntilResult:
+    """Run ``runs`` copies of ``agent`` (a template) episode by episode until ``test`` of a
+    run's Q table (after an episode) is true, or ``max_episodes`` have run, counting the
+    updates each made: Example 8.4's "updates until the greedy path is near the shortest".
+    Run r learns as ``agents.train(..., seed=run_seed(seed, r))`` would, episode for episode
+    (the engine is called one episode at a time; its streams carry on). ``progress`` is
+    called with the number of runs finished. A world with timed changes is refused (its
+    clock would differ from run to run)."""
+    runs = check_int("runs", runs, 1)
+    max_episodes = check_int("max_episodes", max_episodes, 1)
+    model = _model_of(env_or_model)
+    if getattr(model, "changes", ()):
+        raise ValueError("run_until needs a world without timed changes")
+    template = _template(agent, model.n_states, model.n_actions, {})
+    tables = _fresh_tables(template, runs, model.n_states, model.n_actions, seed,
+                           counting=True)
+    double = isinstance(template, DoubleQLearningAgent)
+    steps = np.zeros(runs, dtype=np.int64)
+    episodes = np.zeros(runs, dtype=np.int64)
+    reached = np.zeros(runs, dtype=bool)
+    active = np.arange(runs)
+    elapsed = 0.0
+    for episode in range(max_episodes):
+        part = Tables(*(np.ascontiguousarray(x[active]) for x in tables))
+        result = _run(model, template, part, episodes=1, first_episode=episode,
+                      max_steps=max_steps, use_action_mask=use_action_mask, goal_states=None,
+                      eval_episodes=0, write_back=False, count_updates=True)
+        elapsed += result.elapsed
+        for full, new in zip(tables, part, strict=True):
+            full[active] = new
+        steps[active] += result.lengths[:, 0]
+        episodes[active] += 1
+        for i, r in enumerate(active):
+            q = (part.q1[i] + part.q2[i]) / 2.0 if double else part.q1[i]
+            reached[r] = bool(test(q))
+        before = active.size
+        active = active[~reached[active]]
+        if progress is not None and active.size < before:
+            progress(runs - active.size)
+        if not active.size:
+            break
+    updates = tables.updates.reshape(runs, -1).sum(axis=1)
+    return UntilResult(updates, steps, episodes, reached, elapsed)
 
 
 def advance(
@@ -462,7 +541,9 @@ def _advance(model: Any, agent: TDAgent, episodes: int, env_state: np.ndarray,
         agent._stream.position()[None].copy(),
         np.asarray(env_state, dtype=np.uint64)[None].copy(),
         *(models + (np.zeros((1, agent.n_states, agent.n_actions)  # (0 between episodes)
-                             if isinstance(agent, SarsaLambdaAgent) else (1, 1, 1)),)),
+                             if isinstance(agent, SarsaLambdaAgent) else (1, 1, 1)),
+                    agent.queue[None].copy() if isinstance(agent, PrioritizedSweepingAgent)
+                    else np.zeros((1, 1, 1)))),
     )
     result = _run(model, agent, tables, episodes=episodes, first_episode=agent._schedule_t,
                   max_steps=max_steps, use_action_mask=use_action_mask,
@@ -483,6 +564,8 @@ def _advance(model: Any, agent: TDAgent, episodes: int, env_state: np.ndarray,
             getattr(agent, name)[...] = array[0]
         agent.model_regs[...] = tables.m_regs[0]
         agent.learn_valid(model, use_action_mask)
+        if isinstance(agent, PrioritizedSweepingAgent):
+            agent.queue[...] = tables.pq[0]
     agent.total_steps = int(tables.totals[0])
     agent._stream.resume(tables.agent_rng[0])
     agent.episodes_done += episodes
@@ -562,7 +645,7 @@ def _run(
     max_steps: int | None, use_action_mask: bool, goal_states: np.ndarray | None,
     eval_episodes: int | None, write_back: bool, chunk_runs: int | None = None,
     progress: Callable[[int], None] | None = None, clock: int | None = None,
-    probe: tuple[int, int] | None = None,
+    probe: tuple[int, int] | None = None, count_updates: bool = False,
 ) -> BatchResult:
     episodes = check_int("episodes", episodes, 1)
     if max_steps is not None:
@@ -593,7 +676,7 @@ def _run(
         n=int(getattr(template, "n", 1)), c=float(getattr(template.exploration, "c", 0.0)),
         limit=int(limit),
         params=np.array([schedule.value(first_episode + t) for t in range(episodes)], dtype=float),
-        counting=template.alpha == "adaptive" or write_back,
+        counting=template.alpha == "adaptive" or write_back or count_updates,
         track_counts=write_back or probe is not None,
         eval_episodes=int(eval_episodes), eval_limit=int(limit if limit > 0 else GREEDY_LIMIT),
         clock=int(getattr(model, "steps_taken", 0) if clock is None else clock),
@@ -604,10 +687,12 @@ def _run(
         every_action=bool(getattr(template, "every_action", False)),
         lam=float(getattr(template, "lam", 0.0)),
         replacing=bool(getattr(template, "replacing", False)),
+        theta=float(getattr(template, "theta", 0.0)),
     )
     runs = tables.q1.shape[0]
     out = Outputs.of(runs, episodes, probe is not None)
-    work = Work.of(runs, n_actions, settings.n)
+    work = Work.of(runs, n_actions, settings.n,
+                   n_states * n_actions if isinstance(template, SarsaLambdaAgent) else 0)
     for group in (arrays, tables, work, out):
         for x in group:
             if isinstance(x, np.ndarray) and not x.flags.c_contiguous:

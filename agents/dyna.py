@@ -138,3 +138,55 @@ class DynaQPlusAgent(DynaQAgent):
     def __init__(self, n_states: int, n_actions: int, *args: object, kappa: float = 1e-3,
                  **kwargs: object) -> None:
         super().__init__(n_states, n_actions, *args, kappa=kappa, **kwargs)  # type: ignore[arg-type]
+
+
+class PrioritizedSweepingAgent(DynaQAgent):
+    """Prioritized sweeping (section 8.4, deterministic model): planning updates go to
+    the pairs whose values would change most, predecessors of a changed state first.
+
+    A real step only teaches the model and queues its pair at |delta| (if above
+    ``theta``); up to ``planning_steps`` pairs are then taken off the queue, highest
+    priority first, each updated from the model, and every pair the model says leads to
+    its state queued at its own |delta|. Nothing is learnt until a reward is met."""
+
+    name = "prioritized-sweeping"
+    label = "prioritized sweeping"
+    rule = staticmethod(steps.prioritized_sweeping)
+
+    def __init__(self, n_states: int, n_actions: int, *args: object, theta: float = 1e-4,
+                 **kwargs: object) -> None:
+        self.theta = check_number("theta", theta, 0.0)
+        kwargs.pop("kappa", None)
+        super().__init__(n_states, n_actions, *args, **kwargs)  # type: ignore[arg-type]
+        if self.planning_steps < 1:
+            raise ValueError("prioritized-sweeping takes planning_steps of at least 1 (its "
+                             "real steps update nothing: every update is a planning one)")
+
+    def reset(self) -> None:
+        super().reset()
+        #: each pair's priority in the queue (0: not queued)
+        self.queue = np.zeros((self.n_states, self.n_actions))
+        #: the offers to the queue in the last step: (s, a, priority, taken), the real
+        #: transition's first
+        self.queued: list[tuple[int, int, float, bool]] = []
+
+    def _step(self, reward: float, next_state: int, terminated: bool, truncated: bool,
+              valid: Sequence[int]) -> int | None:
+        self.queued = []
+        return super()._step(reward, next_state, terminated, truncated, valid)
+
+    def head(self) -> tuple[int, int, float] | None:
+        """The queue's next pair and its priority (None when it is empty)."""
+        s, a = divmod(int(np.argmax(self.queue)), self.n_actions)  # (the order queue_pop takes)
+        top = float(self.queue[s, a])
+        return None if top <= 0.0 else (s, a, top)
+
+    def _table_arrays(self) -> dict[str, np.ndarray]:
+        out = super()._table_arrays()
+        out["queue"] = self.queue
+        return out
+
+    def restore(self, tables: dict[str, np.ndarray], progress: dict[str, object]) -> None:
+        if "queue" not in tables:
+            tables = {**tables, "queue": np.zeros((self.n_states, self.n_actions))}
+        super().restore(tables, progress)

@@ -6,7 +6,7 @@ from typing import Any
 
 from agents.base import TDAgent
 from agents.double_q import DoubleQLearningAgent
-from agents.dyna import DynaQAgent, DynaQPlusAgent
+from agents.dyna import DynaQAgent, DynaQPlusAgent, PrioritizedSweepingAgent
 from agents.expected_sarsa import ExpectedSARSAAgent
 from agents.exploration import ExplorationStrategy, make_exploration
 from agents.nstep_sarsa import NStepSARSAAgent
@@ -17,7 +17,8 @@ from agents.traces import QLambdaAgent, SarsaLambdaAgent, TrueOnlineSarsaAgent
 AGENTS: dict[str, type[TDAgent]] = {
     cls.name: cls
     for cls in (QLearningAgent, SARSAAgent, ExpectedSARSAAgent, DoubleQLearningAgent, NStepSARSAAgent,
-                DynaQAgent, DynaQPlusAgent, SarsaLambdaAgent, QLambdaAgent, TrueOnlineSarsaAgent)
+                DynaQAgent, DynaQPlusAgent, PrioritizedSweepingAgent, SarsaLambdaAgent, QLambdaAgent,
+                TrueOnlineSarsaAgent)
 }
 
 _ALIASES = {
@@ -29,6 +30,8 @@ _ALIASES = {
     "dynaqplus": "dyna-q-plus", "sarsa(lambda)": "sarsa-lambda", "sarsalambda": "sarsa-lambda",
     "qlambda": "q-lambda", "q(lambda)": "q-lambda", "watkins": "q-lambda",
     "true-online": "true-online-sarsa", "trueonlinesarsa": "true-online-sarsa",
+    "prioritized": "prioritized-sweeping", "sweeping": "prioritized-sweeping",
+    "prioritised-sweeping": "prioritized-sweeping", "ps": "prioritized-sweeping",
 }
 
 
@@ -51,7 +54,7 @@ def make_agent(name: str, n_states: int, n_actions: int, **params: Any) -> TDAge
 
     ``params`` are the agent's own (alpha, gamma, epsilon, epsilon_decay, epsilon_min,
     schedule, init_value, seed; n for n-step SARSA; planning_steps for Dyna-Q and Dyna-Q+,
-    kappa for Dyna-Q+) plus ``exploration`` as a strategy
+    kappa for Dyna-Q+; theta for prioritized sweeping) plus ``exploration`` as a strategy
     object or a name (``epsilon``, ``boltzmann``, ``ucb``) with ``temperature`` / ``c``.
     """
     cls = AGENTS[resolve_agent_name(name)]
@@ -68,11 +71,14 @@ def make_agent(name: str, n_states: int, n_actions: int, **params: Any) -> TDAge
     if cls is NStepSARSAAgent:
         params["n"] = 3 if n is None else n
     planning_steps, kappa = params.pop("planning_steps", None), params.pop("kappa", None)
+    theta = params.pop("theta", None)
     if issubclass(cls, DynaQAgent):
         if planning_steps is not None:
             params["planning_steps"] = planning_steps
         if kappa is not None and cls is DynaQPlusAgent:
             params["kappa"] = kappa
+        if theta is not None and cls is PrioritizedSweepingAgent:
+            params["theta"] = theta
     lam, trace = params.pop("lam", None), params.pop("trace", None)
     if issubclass(cls, SarsaLambdaAgent):
         if lam is not None:

@@ -77,3 +77,64 @@ def optimal_actions(q_star: np.ndarray, state: int, tol: float = 1e-9) -> list[i
     """The actions within ``tol`` of the best in ``state``."""
     row = q_star[state]
     return [int(a) for a in np.flatnonzero(row >= row.max() - tol)]
+
+
+def shortest_steps(model: Any, start: int, goal: np.ndarray) -> int | None:
+    """The fewest steps from ``start`` to a goal state (``goal``: bool per state) on any
+    outcome the model allows (breadth first); None if no goal can be reached."""
+    nexts = model.next_states
+    possible = model.probs > 0
+    mask = np.asarray(model.action_mask, dtype=bool)
+    seen = {start}
+    frontier = [start]
+    depth = 0
+    while frontier:
+        depth += 1
+        following = []
+        for s in frontier:
+            for a in np.flatnonzero(mask[s]) if mask[s].any() else range(nexts.shape[1]):
+                for k in np.flatnonzero(possible[s, a]):
+                    s2 = int(nexts[s, a, k])
+                    if goal[s2] and model.terminals[s, a, k]:
+                        return depth
+                    if s2 not in seen and not model.terminals[s, a, k]:
+                        seen.add(s2)
+                        following.append(s2)
+        frontier = following
+    return None
+
+
+def greedy_within(q: np.ndarray, model: Any, start: int, goal: np.ndarray, limit: int) -> bool:
+    """Whether the greedy policy of ``q`` (the first of tied actions) walks from ``start``
+    to a goal in at most ``limit`` steps, each move its most likely outcome."""
+    state = start
+    for _ in range(limit):
+        row = q[state]
+        action = int(np.argmax(row))
+        k = int(np.argmax(model.probs[state, action]))
+        nxt = int(model.next_states[state, action, k])
+        if model.terminals[state, action, k]:
+            return bool(goal[nxt])
+        state = nxt
+    return False
+
+
+def reachable_states(model: Any, start: int) -> int:
+    """How many states can be reached from ``start`` (itself included; a maze's walls are
+    states of the env that no move enters)."""
+    nexts = model.next_states
+    possible = model.probs > 0
+    seen = {start}
+    frontier = [start]
+    while frontier:
+        following = []
+        for s in frontier:
+            for a in range(nexts.shape[1]):
+                for k in np.flatnonzero(possible[s, a]):
+                    s2 = int(nexts[s, a, k])
+                    if s2 not in seen:
+                        seen.add(s2)
+                        if not model.terminals[s, a, k]:
+                            following.append(s2)
+        frontier = following
+    return len(seen)

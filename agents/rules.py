@@ -360,3 +360,47 @@ def model_recall(nexts: Any, rewards: Any, ends: Any, tried: Any, order: Any, re
     if kappa > 0.0:
         r += kappa * math.sqrt(float(regs[1] - tried[s, a]))
     return int(s), int(a), float(r), int(nexts[s, a] - 1), bool(ends[s, a] == 1)
+
+
+
+def queue_push(queue: Any, s: int, a: int, priority: float, theta: float) -> bool:
+    """Prioritized sweeping's queue takes (s, a) at ``priority`` if it is above ``theta``
+    (a pair already queued keeps the larger of its two priorities); returns whether it
+    did. ``queue`` holds each pair's priority, 0 where it is not queued."""
+    if not priority > theta:
+        return False
+    if priority > queue[s, a]:
+        queue[s, a] = priority
+    return True
+
+
+def queue_pop(queue: Any) -> tuple[int, int]:
+    """The queued pair of the highest priority (the first in state, then action order
+    among equals), taken off the queue; (-1, -1) when it is empty."""
+    best_s = -1
+    best_a = -1
+    top = 0.0
+    for x in range(queue.shape[0]):
+        for y in range(queue.shape[1]):
+            if queue[x, y] > top:
+                top = queue[x, y]
+                best_s = x
+                best_a = y
+    if best_s >= 0:
+        queue[best_s, best_a] = 0.0
+    return best_s, best_a
+
+
+def model_before(nexts: Any, s: int, after_s: int, after_a: int) -> tuple[int, int]:
+    """The next pair after (after_s, after_a), in state then action order, that the model
+    says leads to ``s`` ((-1, -1) when there is none; start from (0, -1))."""
+    x = after_s
+    y = after_a + 1
+    while x < nexts.shape[0]:
+        while y < nexts.shape[1]:
+            if nexts[x, y] == s + 1:
+                return x, y
+            y += 1
+        y = 0
+        x += 1
+    return -1, -1

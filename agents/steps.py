@@ -32,9 +32,12 @@ from agents.rules import (
     argmax_ties,
     double_q_bootstrap,
     double_q_pick,
+    model_before,
     model_learn,
     model_recall,
     n_step_return,
+    queue_pop,
+    queue_push,
 )
 
 # how a target's bootstrap was formed (UpdateRecord.kind names them); PLANNED: Dyna's
@@ -179,13 +182,13 @@ def decay(ctx: Any, factor: float) -> None:
 
 def sweep(ctx: Any, s: int, a: int, reward: float, discount: float, bootstrap: float,
           how: int, s2: int, a2: int, step: float) -> None:
-    """Q(x) <- Q(x) + ``step`` e(x) for every pair x (counting one update of (s, a), whose
+    """Q(x) <- Q(x) + ``step`` e(x) for every pair x with a trace (counting one update of (s, a), whose
     target ``reward + discount * bootstrap`` the record keeps with how many pairs moved)."""
     q, e = ctx.Q, ctx.E
     old = q.item(s, a)
     moved = e != 0.0
     change = step * e
-    q += change
+    q[moved] += change[moved]
     ctx.visit_counts[s, a] += 1
     target = reward + discount * bootstrap
     ctx._last_error = target - old
@@ -214,6 +217,32 @@ def shift(ctx: Any, s: int, a: int, amount: float) -> None:
 def memo(ctx: Any) -> Any:
     """One writable number kept from step to step (true online SARSA's Q_old)."""
     return ctx._ring_r
+
+
+def queue(ctx: Any, s: int, a: int, priority: float) -> bool:
+    """The queue takes (s, a) at ``priority`` if above the agent's theta
+    (:func:`agents.rules.queue_push`; the agent lists each offer for the inspector)."""
+    taken = queue_push(ctx.queue, s, a, priority, ctx.theta)
+    if ctx.record_updates:
+        ctx.queued.append((s, a, priority, taken))
+    return taken
+
+
+def dequeue(ctx: Any) -> tuple[int, int]:
+    """The pair of the highest priority, off the queue ((-1, -1): it is empty)."""
+    return queue_pop(ctx.queue)
+
+
+def predicted(ctx: Any, s: int, a: int) -> tuple[float, int, bool]:
+    """What the model says (s, a) leads to: (reward, s', whether it ended the episode)."""
+    return (ctx.model_reward.item(s, a), int(ctx.model_next.item(s, a)) - 1,
+            bool(ctx.model_end.item(s, a) == 1))
+
+
+def before(ctx: Any, s: int, after_s: int, after_a: int) -> tuple[int, int]:
+    """The next pair after (after_s, after_a) the model says leads to ``s``
+    (:func:`agents.rules.model_before`)."""
+    return model_before(ctx.model_next, s, after_s, after_a)
 
 
 # -- the algorithms -------------------------------------------------------------------
@@ -427,12 +456,48 @@ def true_online_sarsa(ctx: Any, s: int, a: int, r: float, s2: int, term: bool,
     return a2
 
 
+def prioritized_sweeping(ctx: Any, s: int, a: int, r: float, s2: int, term: bool,
+                         trunc: bool) -> int:
+    """Prioritized sweeping (section 8.4): the model learns the transition, which is queued
+    at |delta| if above theta; then up to ``planning`` times, the pair of highest priority
+    is updated from the model, and every pair the model says leads to its state is queued
+    at its own |delta|; then act. The real step updates nothing itself."""
+    learn(ctx, s, a, r, s2, term)
+    best = 0.0
+    if not term:
+        best, _ties, _choice = argmax_ties(row(ctx, ONLY, s2), valid(ctx, s2), n_valid(ctx, s2))
+    discount = 0.0 if term else gamma(ctx)
+    queue(ctx, s, a, abs(r + discount * best - value(ctx, ONLY, s, a)))
+    for _ in range(planning(ctx)):
+        ps, pa = dequeue(ctx)
+        if ps < 0:
+            break
+        pr, ps2, pend = predicted(ctx, ps, pa)
+        if pend:
+            update(ctx, ONLY, ps, pa, pr, 0.0, 0.0, PLANNED, -1, -1, 1)
+        else:
+            pbest, _ties, _choice = argmax_ties(row(ctx, ONLY, ps2), valid_in(ctx, ps2),
+                                                n_valid_in(ctx, ps2))
+            update(ctx, ONLY, ps, pa, pr, gamma(ctx), pbest, PLANNED, ps2, -1, 1)
+        here, _ties, _choice = argmax_ties(row(ctx, ONLY, ps), valid_in(ctx, ps),
+                                           n_valid_in(ctx, ps))
+        bs, ba = before(ctx, ps, 0, -1)
+        while bs >= 0:
+            br, _to, bend = predicted(ctx, bs, ba)
+            target = br if bend else br + gamma(ctx) * here
+            queue(ctx, bs, ba, abs(target - value(ctx, ONLY, bs, ba)))
+            bs, ba = before(ctx, ps, bs, ba)
+    if term or trunc:
+        return -1
+    return act(ctx, s2)
+
+
 #: the primitives a step may call: the engine defines each of these names too
 PRIMITIVES = ("act", "act_known", "row", "value", "valid", "n_valid", "gamma", "stream",
               "expected", "update", "ring", "planning", "valid_in", "n_valid_in", "learn",
               "recall", "alpha", "lam", "replacing", "trace", "set_trace", "decay", "sweep",
-              "shift", "memo")
+              "shift", "memo", "queue", "dequeue", "predicted", "before")
 
 #: each algorithm's step by its engine code (agents.codes)
 STEPS = (q_learning, sarsa, expected_sarsa, double_q, n_step_sarsa, dyna_q, sarsa_lambda,
-         q_lambda, true_online_sarsa)
+         q_lambda, true_online_sarsa, prioritized_sweeping)

@@ -267,9 +267,9 @@ def train(
     ``use_action_mask`` honours ``info["action_mask"]`` where the env gives one.
     ``keep_agent_stream`` leaves the agent's random stream where it is (``seed`` then
     seeds the env alone), as :func:`agents.batch.advance` does. ``record_last`` leaves the
-    UpdateRecords of the last episode in ``agent.last_updates``. ``stop`` is asked between
-    episodes and every 1,024 steps within one: once it says True the episode under way
-    ends at that step, truncated as a time limit would end it, and no other begins (the
+    UpdateRecords of the last episode's last step in ``agent.last_updates``. ``stop`` is
+    asked between episodes and every 1,024 steps within one: once it says True the episode
+    under way ends at that step, truncated as a time limit would end it, and no other begins (the
     result then holds the episodes run, fewer than ``n_episodes``). ``greedy_episodes``:
     after training, that many episodes of the greedy policy (ties broken at random) from
     the start, each at most the time limit or ``max_steps`` (1,000 with neither), learning
@@ -375,7 +375,7 @@ def _run_table(
     watch: tuple[Watch, Watched | None] | None = None,
 ) -> tuple[int, int]:
     """The env sampled from its table with ``rng``: the batch engine's episode loop, in
-    Python. ``record_last`` keeps the UpdateRecords of the last episode in
+    Python. ``record_last`` keeps the UpdateRecords of the last episode's last step in
     ``agent.last_updates`` (the app shows the last one after a fast-forward). ``clock``:
     the env's steps so far, on which a map's timed changes come (as the engine counts
     them: a change at step n applies from the n+1-th step on). ``stop``: as :func:`train`
@@ -406,7 +406,8 @@ def _run_table(
         if stop is not None and stop():
             episodes = episode
             break
-        if record_last and episode == len(returns) - 1:
+        recording = record_last and episode == len(returns) - 1
+        if recording:
             agent.record_updates, agent.last_updates = True, []
         if clock == following:  # a timed change, due as the episode starts
             phase += 1
@@ -435,6 +436,8 @@ def _run_table(
             cut = t == limit
             if stop is not None and (t & 1023) == 0 and not term and stop():
                 cut = stopped = True  # the episode ends here, as a time limit ends it
+            if recording:  # (the last step's updates are kept, as _run_env keeps them)
+                agent.last_updates = []
             a = step(r, s, term, cut, valid[s])
         returns[episode] = total
         lengths[episode] = t

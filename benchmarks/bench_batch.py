@@ -205,6 +205,21 @@ def main() -> None:
             for seed in range(args.repeats))
         label = f"{name}, 0 planning"
         print(f"  {label:24s} {rate:14,.0f} updates/s {rate / rates['q-learning']:8.2f}x")
+    # the trace agents at lambda 0 (the floor) and 0.9 (the traces list only the
+    # pairs with one: a sweep visits those, not every pair); prioritized sweeping with a
+    # budget of 1 (0 is refused: its real steps update nothing)
+    extra = [(f"{name}, lambda {lam:g}", name, {"lam": lam})
+             for name in ("sarsa-lambda", "q-lambda", "true-online-sarsa") for lam in (0.0, 0.9)]
+    extra.append(("prioritized-sweeping, 1 planning", "prioritized-sweeping",
+                  {"planning_steps": 1}))
+    print("  (per real step:)")
+    for label, name, params in extra:
+        rate = statistics.median(
+            run_batch(envs.transition_model(envs.make("cliff")), name, runs=1000,
+                      episodes=args.episodes, seed=seed, alpha=ALPHA, gamma=1.0,
+                      epsilon=EPSILON, **params).updates_per_second
+            for seed in range(args.repeats))
+        print(f"  {label:32s} {rate:14,.0f} updates/s {rate / rates['q-learning']:8.2f}x")
     floor_loop(10, 10, 99)  # compile
     pairs = [floor_loop(1000, args.episodes, seed) for seed in range(max(args.repeats, 5))]
     floor = statistics.median(p[0] for p in pairs)

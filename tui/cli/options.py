@@ -19,6 +19,7 @@ from tui.lab.config import DEFAULT_AGENTS, AgentSettings, AgentSpec, ExperimentC
 from tui.lab.scenario import STUDY_KEYS, Draft, ScenarioError, load, preset_path
 from tui.lab.settings import (
     AGENT_SETTINGS,
+    PLANNERS,
     RUN_BY_KEY,
     SPEC_KEYS,
     TRACE_AGENTS,
@@ -215,9 +216,11 @@ def parse_agent(text: str, prog: str = PROG) -> AgentSpec:
         # (scenario files and lab files may name n for any agent: a lab file writes every
         # setting of every agent, and n waits there for a change of algorithm)
         fail(f"{where}: n is n-step SARSA's; {spec.algorithm} has no n", prog)
-    if "planning-steps" in overrides and spec.algorithm not in ("dyna-q", "dyna-q-plus"):
-        fail(f"{where}: planning-steps is Dyna-Q's and Dyna-Q+'s; {spec.algorithm} does not "
-             f"plan", prog)
+    if "planning-steps" in overrides and spec.algorithm not in PLANNERS:
+        fail(f"{where}: planning-steps is for the planners ({', '.join(PLANNERS)}); "
+             f"{spec.algorithm} does not plan", prog)
+    if "theta" in overrides and spec.algorithm != "prioritized-sweeping":
+        fail(f"{where}: theta is prioritized sweeping's; {spec.algorithm} keeps no queue", prog)
     if "kappa" in overrides and spec.algorithm != "dyna-q-plus":
         fail(f"{where}: kappa is Dyna-Q+'s; {spec.algorithm} has no bonus", prog)
     if "lambda" in overrides and spec.algorithm not in TRACE_AGENTS:

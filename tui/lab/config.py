@@ -18,6 +18,7 @@ from agents.schedules import Schedule, make_schedule
 from tui.lab.settings import (
     AGENT_SETTINGS,
     BY_KEY,
+    PLANNERS,
     RUN_BY_KEY,
     SPEC_KEYS,
     TRACE_AGENTS,
@@ -70,6 +71,8 @@ class AgentSettings:
     """replacing or accumulating traces"""
     kappa: float = default("kappa")
     """Dyna-Q+'s exploration bonus weight"""
+    theta: float = default("theta")
+    """prioritized sweeping's queue threshold"""
     init_value: float = default("init_value")
     """initial Q values (optimistic when above the returns)"""
 
@@ -106,8 +109,10 @@ class AgentSettings:
             p[shape] = getattr(self, shape)
         if algorithm == "n-step-sarsa":
             p["n"] = self.n
-        if algorithm in ("dyna-q", "dyna-q-plus"):
+        if algorithm in PLANNERS:
             p["planning_steps"] = self.planning_steps
+        if algorithm == "prioritized-sweeping":
+            p["theta"] = self.theta
         if algorithm == "dyna-q-plus":
             p["kappa"] = self.kappa
         if algorithm in TRACE_AGENTS:
@@ -137,6 +142,7 @@ class AgentSettings:
             epsilon=self.epsilon, exploration=self.exploration, temperature=self.temperature,
             c=self.c, schedule=self.schedule_for(), n=self.n, init_value=self.init_value,
             planning_steps=self.planning_steps, kappa=self.kappa, lam=self.lam, trace=self.trace,
+            theta=self.theta,
         )
 
 
@@ -186,6 +192,10 @@ class ResolvedAgent:
             raise SettingError("alpha", f"{self.algorithm} takes a fixed alpha in (0, 1], not "
                                f"'adaptive' (a trace update moves every pair at once)",
                                sep=": ")
+        if self.algorithm == "prioritized-sweeping" and self.settings.planning_steps < 1:
+            raise SettingError("planning-steps", "prioritized-sweeping takes planning_steps of "
+                               "at least 1 (its real steps update nothing: every update is a "
+                               "planning one)", sep=": ")
 
     def make_agent(self, n_states: int, n_actions: int) -> TDAgent:
         return self.settings.make_agent(self.algorithm, n_states, n_actions)
@@ -204,7 +214,7 @@ def base_label(algorithm: str, settings: AgentSettings) -> str:
     """The algorithm's own name; n-step SARSA names its n (3-step SARSA)."""
     if algorithm == "n-step-sarsa":
         return f"{settings.n}-step SARSA"
-    if algorithm in ("dyna-q", "dyna-q-plus"):
+    if algorithm in PLANNERS:
         return f"{agents.AGENTS[algorithm].label} ({settings.planning_steps} planning)"
     if algorithm in TRACE_AGENTS:
         kind = f", {settings.trace}" if algorithm != "true-online-sarsa" else ""
@@ -261,7 +271,7 @@ class ExperimentConfig:
         differs = [f"{key}={format_value(mine[key])}" for key in spec.overrides
                    if key in shared and mine[key] != shared[key]
                    and not (key == "n" and spec.algorithm == "n-step-sarsa")
-                   and not (key == "planning-steps" and spec.algorithm.startswith("dyna"))
+                   and not (key == "planning-steps" and spec.algorithm in PLANNERS)
                    and not (key in ("lambda", "trace") and spec.algorithm in TRACE_AGENTS)]
         if env != self.env or spec.env_args:
             differs.append(f"env={env}")

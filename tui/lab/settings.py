@@ -134,7 +134,11 @@ AGENT_SETTINGS: tuple[Setting, ...] = (
             _real(0.0, None, low_open=True)),
     Setting("n", "n", "int", 3, "n for n-step SARSA, at most 100,000", Range(1.0, 100_000.0)),
     Setting("planning-steps", "planning_steps", "int", 5,
-            "Dyna's planning updates per real step, at most 10,000", Range(0.0, 10_000.0)),
+            "Dyna's planning updates per real step (prioritized sweeping's budget: at "
+            "least 1), at most 10,000", Range(0.0, 10_000.0)),
+    Setting("theta", "theta", "real", 1e-4,
+            "prioritized sweeping queues a pair whose |delta| is above theta, >= 0",
+            _real(0.0, 1e6)),
     Setting("lambda", "lam", "real", 0.9, "the traces' decay lambda in [0, 1] (0: one-step)",
             _real(0.0, 1.0)),
     Setting("trace", "trace", "choice", "replacing",
@@ -268,7 +272,9 @@ def relevant(key: str, algorithm: str, exploration: str, schedule: str) -> bool:
     if key == "n":
         return algorithm == "n-step-sarsa"
     if key == "planning-steps":
-        return algorithm in ("dyna-q", "dyna-q-plus")
+        return algorithm in PLANNERS
+    if key == "theta":
+        return algorithm == "prioritized-sweeping"
     if key == "kappa":
         return algorithm == "dyna-q-plus"
     if key == "lambda":
@@ -278,5 +284,7 @@ def relevant(key: str, algorithm: str, exploration: str, schedule: str) -> bool:
     return True
 
 
+#: the agents that plan with a learned model (planning-steps)
+PLANNERS = ("dyna-q", "dyna-q-plus", "prioritized-sweeping")
 #: the agents with eligibility traces (lambda)
 TRACE_AGENTS = ("sarsa-lambda", "q-lambda", "true-online-sarsa")
