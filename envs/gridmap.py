@@ -264,6 +264,32 @@ def parse(text: str, name: str = "map") -> GridMap:
     )
 
 
+MAX_SCALE = 10
+
+
+def scaled(world: GridMap, k: int) -> GridMap:
+    """The map with each cell ``k`` x ``k`` cells (Example 8.4's mazes, 1x to 5x): a wall,
+    goal, cliff or hole becomes a block of them, a start one start (its block's top-left
+    cell) and open cells; the wind is repeated per column; timed changes alike."""
+    if isinstance(k, bool) or not isinstance(k, int) or not 1 <= k <= MAX_SCALE:
+        raise MapError(f"scale must be a whole number from 1 to {MAX_SCALE}, got {k!r}")
+    if k == 1:
+        return world
+
+    def grow(grid: tuple[str, ...]) -> tuple[str, ...]:
+        out = []
+        for row in grid:
+            for i in range(k):
+                out.append("".join(("S" if i == 0 else ".") + "." * (k - 1) if c == "S"
+                                   else c * k for c in row))
+        return tuple(out)
+
+    name = f"{world.name} ({k}x)"
+    return replace(world, grid=grow(world.grid), name=name,
+                   wind=tuple(w for w in world.wind for _ in range(k)),
+                   changes=tuple((at, grow(g)) for at, g in world.changes))
+
+
 def map_path(name: str) -> Path:
     """The file of a built-in map (``dyna-maze``) or of ``name`` itself."""
     if name in BUILTIN_MAPS:
@@ -354,10 +380,10 @@ class GridMapEnv(gym.Env[int, int]):
     metadata = {"render_modes": ["ansi"], "render_fps": 4}
 
     def __init__(self, map_text: str | None = None, render_mode: str | None = None,
-                 source: str = "map") -> None:
+                 source: str = "map", scale: int = 1) -> None:
         if map_text is None:
             map_text = map_path("dyna-maze").read_text(encoding="utf-8")
-        self.world = parse(map_text, source)
+        self.world = scaled(parse(map_text, source), scale)
         self.source = source
         self.render_mode = render_mode
         self.moves = action_moves(self.world.king_moves, self.world.stay)

@@ -77,25 +77,53 @@ def available() -> dict[str, str]:
 
 
 def _valid_names() -> str:
-    return ", ".join([*ENVS, *MAPS]) + ", map:PATH (a map file), or any registered " \
-        "gymnasium id with Discrete spaces"
+    return ", ".join([*ENVS, *MAPS]) + " (a map scaled K times: dyna-maze-3x), map:PATH " \
+        "(a map file), or any registered gymnasium id with Discrete spaces"
 
 
 def _make_map(name: str, **kwargs: Any) -> gym.Env:
     """A map env from a built-in map's name or ``map:PATH`` (MapError, a ValueError
     naming the file, line and column, for a bad map)."""
-    from envs.gridmap import map_path, read
+    from envs.gridmap import MapError, map_path, read, scaled
 
-    target = name if name.lower() in MAPS else name[len("map:"):]
+    builtin, k = _scaled_name(name)
+    target = builtin if builtin is not None else name[len("map:"):]
     if not target:
         raise UnknownEnvError("map: needs a path, as in map:maze.toml")
-    world, text = read(target.lower() if name.lower() in MAPS else target)
-    unknown = set(kwargs) - {"render_mode"}
+    world, text = read(target)
+    unknown = set(kwargs) - {"render_mode", "scale"}
     if unknown:
         raise UnknownEnvError(f"bad arguments for {name!r}: a map takes its settings from its "
-                              f"file, not {', '.join(sorted(unknown))}")
-    return gym.make(GRIDMAP_ID, map_text=text, source=str(map_path(target)),
+                              f"file (and scale=K), not {', '.join(sorted(unknown))}")
+    if "scale" in kwargs:
+        if k != 1:
+            raise UnknownEnvError(f"bad arguments for {name!r}: its name sets the scale; "
+                                  f"drop scale={kwargs['scale']}")
+        text_k = str(kwargs.pop("scale")).strip()
+        if not text_k.isdigit():
+            raise UnknownEnvError(f"bad arguments for {name!r}: scale is a whole number from 1 "
+                                  f"to 10, got {text_k!r}")
+        k = int(text_k)
+    try:
+        world = scaled(world, k)
+    except MapError as exc:
+        raise UnknownEnvError(f"bad arguments for {name!r}: {exc}") from None
+    return gym.make(GRIDMAP_ID, map_text=text, source=str(map_path(target)), scale=k,
                     max_episode_steps=world.time_limit, **kwargs)
+
+
+def _scaled_name(name: str) -> tuple[str | None, int]:
+    """A built-in map's name, and the scale its name asks for (``dyna-maze-3x``: 3);
+    (None, 1) for ``map:PATH``."""
+    import re
+
+    low = name.lower()
+    if low in MAPS:
+        return low, 1
+    match = re.fullmatch(r"(.+)-(\d+)x", low)
+    if match and match.group(1) in MAPS:
+        return match.group(1), int(match.group(2))
+    return None, 1
 
 
 _TRUE = ("true", "yes", "on", "1")
@@ -138,7 +166,7 @@ def make(name: str, **kwargs: Any) -> gym.Env:
     """Make an env by short name or gymnasium id, wrapped as ``gymnasium.make`` wraps."""
     if not isinstance(name, str) or not name:
         raise UnknownEnvError(f"env name must be a non-empty string; valid: {_valid_names()}")
-    if name.lower() in MAPS or name.startswith("map:"):
+    if _scaled_name(name)[0] is not None or name.startswith("map:"):
         return _make_map(name, **kwargs)
     spec = ENVS.get(name.lower())
     if spec is not None:
