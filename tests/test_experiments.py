@@ -81,6 +81,12 @@ alpha = 0.2
         ("[[measure]]\nname = 'x'\nruns = 2\nepisodes = 5\n"
          "[[measure]]\nname = 'x'\nruns = 2\nepisodes = 5\n",
          "[[measure]] 2: a second measure named 'x'"),
+        ("[[measure]]\nname = 'x'\nruns = 2\nepisodes = 5\nuntil = 'optimal'\n",
+         "[[measure]] 1: until takes near-optimal, got 'optimal'"),
+        ("[[measure]]\nname = 'x'\nruns = 2\nepisodes = 5\nwithin = 0.1\n",
+         "[[measure]] 1: within belongs to a measure with until"),
+        ("[[measure]]\nname = 'x'\nruns = 2\nepisodes = 5\nuntil = 'near-optimal'\n"
+         "within = -1\n", "[[measure]] 1: within must be a number from 0 to 10"),
     ],
 )
 def test_bad_scenarios_give_one_line_naming_the_file(tmp_path: Path, text: str, message: str) -> None:

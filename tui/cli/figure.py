@@ -46,7 +46,8 @@ class Point:
     measure: Measure
     varied: dict[str, Any]
     mean: float
-    """mean return over every episode of every run"""
+    """mean return over every episode of every run (an ``until`` measure: mean updates
+    over the runs that got there)"""
     ci: tuple[float, float]
     """95% interval of that mean over runs"""
     seed: int
@@ -55,6 +56,10 @@ class Point:
     updates_per_second: float
     cut: int
     """episodes that ran into --max-steps"""
+    states: int = 0
+    """the states reachable from the world's start"""
+    reached: int | None = None
+    """an ``until`` measure: how many runs got there within its episodes"""
 
 
 def run_measures(study: Study, max_steps: int, no_mask: bool,
@@ -80,6 +85,13 @@ def run_measures(study: Study, max_steps: int, no_mask: bool,
                 settings = "".join(f" {k}={used_value(job, k)}" for k in varied)
                 progress.note(f"{measure.name}: {job.label}{settings}")
                 row_seed = int(np.random.SeedSequence([seed, m_index, index]).generate_state(1)[0])
+                if measure.until:
+                    points.append(_until_point(job, measure, world, template, row_seed,
+                                               max_steps, no_mask, varied,
+                                               _report(progress, done, measure.episodes)))
+                    done += measure.runs * measure.episodes
+                    progress.update(done)
+                    continue
                 report = _report(progress, done, measure.episodes)
                 result = run_batch(
                     world.model, template, runs=measure.runs, episodes=measure.episodes,
@@ -97,6 +109,56 @@ def run_measures(study: Study, max_steps: int, no_mask: bool,
                 done += measure.runs * measure.episodes
                 progress.update(done)
     return points
+
+
+def check_until(study: Study, worlds: Worlds) -> None:
+    """ValueError naming the env where an ``until`` measure cannot run: a world without a
+    goal, one whose goal the start cannot reach, or one with timed changes."""
+    from agents.planning import shortest_steps
+
+    if not any(m.until for m in study.draft.measures):
+        return
+    for job in study_jobs(study):
+        world = worlds(job)
+        if world.goal is None:
+            raise ValueError(f"{job.env}: until = \"near-optimal\" needs a world with a goal")
+        if getattr(world.model, "changes", ()):
+            raise ValueError(f"{job.env}: until = \"near-optimal\" needs a world without "
+                             f"timed changes (each run's clock would differ)")
+        if shortest_steps(world.model, world.start, world.goal) is None:
+            raise ValueError(f"{job.env}: no goal can be reached from the start")
+
+
+def _until_point(job: ResolvedAgent, measure: Measure, world: Any, template: Any, seed: int,
+                 max_steps: int, no_mask: bool, varied: list[str],
+                 report: Callable[[int], None]) -> Point:
+    """One point of an ``until = "near-optimal"`` measure: each run trains episode by
+    episode until its greedy path from the start is within ``within`` of the shortest;
+    the mean of the updates it made (over the runs that got there)."""
+    from agents.batch import run_until
+    from agents.planning import greedy_within, reachable_states, shortest_steps
+
+    model = world.model
+    if world.goal is None:
+        raise ValueError(f"{job.env}: until near-optimal needs a world with a goal")
+    start = world.start
+    shortest = shortest_steps(model, start, world.goal)
+    if shortest is None:
+        raise ValueError(f"{job.env}: no goal can be reached from the start")
+    limit = int(math.floor(shortest * (1.0 + measure.within) + 1e-9))
+    result = run_until(model, template,
+                       lambda q: greedy_within(q, model, start, world.goal, limit),
+                       runs=measure.runs, max_episodes=measure.episodes, seed=seed,
+                       max_steps=max_steps, use_action_mask=not no_mask, progress=report)
+    got = result.updates[result.reached].astype(float)
+    mean = float(got.mean()) if got.size else math.nan
+    return Point(spec=job, measure=measure, varied={k: used_value(job, k) for k in varied},
+                 mean=mean, ci=ci95(got) if got.size else (math.nan, math.nan), seed=seed,
+                 updates=int(result.updates.sum()),
+                 updates_per_second=float(result.updates.sum()) / result.elapsed
+                 if result.elapsed > 0 else 0.0,
+                 cut=0, states=reachable_states(model, start),
+                 reached=int(result.reached.sum()))
 
 
 def _report(progress: Progress, done: int, episodes: int) -> Callable[[int], None]:
@@ -133,16 +195,19 @@ def print_points(points: list[Point], seed: int) -> None:
     from rich.table import Table
 
     measures = list(dict.fromkeys(p.measure for p in points))
-    table = Table(title=f"{points[0].spec.env} · " + " · ".join(
-        f"{m.name}: mean return over {m.runs:,} runs × {m.episodes:,} episodes"
-        for m in measures) + f" · seed {seed}")
-    table.add_column("agent")
     keys = list(points[0].varied)
+    where = "" if "env" in keys else f"{points[0].spec.env} · "
+    table = Table(title=where + " · ".join(m.describe() for m in measures) + f" · seed {seed}")
+    table.add_column("agent")
     for key in keys:
         table.add_column(key, justify="right")
+    if "env" in keys:
+        table.add_column("states", justify="right")
     for m in measures:
         table.add_column(m.name, justify="right")
         table.add_column("95% CI", justify="right")
+        if m.until:
+            table.add_column("runs there", justify="right")
     by_job: dict[str, dict[str, Point]] = {}
     for p in points:
         by_job.setdefault(repr((p.spec.label, p.varied)), {})[p.measure.name] = p
@@ -150,17 +215,29 @@ def print_points(points: list[Point], seed: int) -> None:
         first = next(iter(row.values()))
         cells = [_base_label(first.spec.label, keys[0]) if len(keys) == 1 else first.spec.label]
         cells += [show_value(first.varied[k]) for k in keys]
+        if "env" in keys:
+            cells.append(f"{first.states:,}")
         for m in measures:
             point = row.get(m.name)
-            cells += ["—", "—"] if point is None else [f"{point.mean:.2f}", _interval(point.ci)]
+            if point is None:
+                cells += ["—", "—"] + (["—"] if m.until else [])
+            elif m.until:
+                cells += [_count(point.mean), _interval(point.ci, 0),
+                          f"{point.reached}/{m.runs}"]
+            else:
+                cells += [f"{point.mean:.2f}", _interval(point.ci)]
         table.add_row(*cells)
     width = None if sys.stdout.isatty() else 120
     Console(width=width).print(table)
 
 
-def _interval(ci: tuple[float, float]) -> str:
+def _interval(ci: tuple[float, float], digits: int = 2) -> str:
     lo, hi = ci
-    return "—" if math.isnan(lo) else f"{lo:.2f} .. {hi:.2f}"
+    return "—" if math.isnan(lo) else f"{lo:,.{digits}f} .. {hi:,.{digits}f}"
+
+
+def _count(x: float) -> str:
+    return "—" if math.isnan(x) else f"{x:,.0f}"
 
 
 def plot_points(points: list[Point], stream: Any) -> None:
@@ -169,6 +246,9 @@ def plot_points(points: list[Point], stream: Any) -> None:
     from tui.lab.series import PLOT_COLORS
 
     x_key = _x_key(points)
+    if x_key is None and "env" in points[0].varied and points[0].measure.until:
+        _plot_sizes(points, stream)  # Example 8.4: updates against the world's size
+        return
     if x_key is None:
         stream.write(f"{TRAIN}: no figure: the measures are drawn against one numeric "
                      "studied setting (e.g. alpha = [0.1, 0.2, ...])\n")
@@ -176,7 +256,8 @@ def plot_points(points: list[Point], stream: Any) -> None:
     plt.clear_figure()
     plt.theme("clear")
     names = sorted({p.measure.name for p in points})
-    plt.title(f"{' and '.join(names)} performance (mean return) against {x_key}")
+    unit = "mean return" if not points[0].measure.until else "mean updates"
+    plt.title(f"{' and '.join(names)} performance ({unit}) against {x_key}")
     plt.xlabel(x_key)
     floor = _floor([p.mean for p in points])
     below = [p for p in points if p.mean < floor]
@@ -200,6 +281,44 @@ def plot_points(points: list[Point], stream: Any) -> None:
         stream.write(f"below the figure (drawn at its floor, {floor:.1f}): {below_text}\n")
 
 
+def _plot_sizes(points: list[Point], stream: Any) -> None:
+    """Updates until near-optimal against the number of states, both on log scales (the
+    book's Example 8.4 figure), one line per agent."""
+    import plotext as plt
+
+    from tui.lab.series import PLOT_COLORS
+
+    plt.clear_figure()
+    plt.theme("clear")
+    measure = points[0].measure
+    plt.title(f"updates until the greedy path is within {measure.within:.0%} of the shortest "
+              f"(log) against states (log)")
+    plt.xlabel("states")
+    lines: dict[str, list[Point]] = {}
+    for p in points:
+        if p.measure == measure and not math.isnan(p.mean):
+            lines.setdefault(p.spec.label.split(" · ")[0], []).append(p)
+    for i, (label, line) in enumerate(lines.items()):
+        line.sort(key=lambda p: p.states)
+        xs = [math.log10(p.states) for p in line]
+        ys = [math.log10(max(p.mean, 1.0)) for p in line]
+        color = PLOT_COLORS[i % len(PLOT_COLORS)]
+        plt.plot(xs, ys, color=color, marker="braille", label=label)
+        plt.scatter(xs, ys, color=color, marker="●")
+    sizes = sorted({p.states for p in points})
+    plt.xticks([math.log10(s) for s in sizes], [f"{s:,}" for s in sizes])
+    means = [p.mean for p in points if not math.isnan(p.mean)]
+    if means:
+        lo, hi = math.floor(math.log10(max(min(means), 1.0))), math.ceil(math.log10(max(means)))
+        ticks = list(range(lo, max(hi, lo + 1) + 1))
+        plt.yticks(ticks, [f"1e{t}" for t in ticks])
+    plt.plotsize(min(plt.terminal_width() or 100, 120), 24)
+    text = plt.build()
+    if not getattr(stream, "isatty", lambda: False)():
+        text = plt.uncolorize(text)
+    stream.write(text + "\n")
+
+
 def _floor(values: list[float]) -> float:
     """The figure's lowest value: the lowest that is not far out (3 interquartile ranges
     below the lower quartile), so one diverging point does not flatten every other line."""
@@ -213,24 +332,30 @@ def write_points_csv(path: Path, points: list[Point]) -> None:
     keys = list(points[0].varied) if points else []
     with replacing(path, "w", newline="", encoding="utf-8") as f:
         writer = csv.writer(f)
-        writer.writerow(["measure", "agent", *keys, "runs", "episodes", "mean_return",
-                         "ci95_low", "ci95_high", "seed", "label"])
+        until = any(p.measure.until for p in points)
+        writer.writerow(["measure", "agent", *keys, "runs", "episodes",
+                         "mean" if until else "mean_return", "ci95_low", "ci95_high", "seed",
+                         "label"]
+                        + (["unit", "runs_there", "states"] if until else []))
         for p in points:
             writer.writerow([p.measure.name, p.spec.algorithm,
                              *(show_value(p.varied[k]) for k in keys), p.measure.runs,
                              p.measure.episodes, f"{p.mean:.6g}", f"{p.ci[0]:.6g}",
-                             f"{p.ci[1]:.6g}", p.seed, p.spec.label])
+                             f"{p.ci[1]:.6g}", p.seed, p.spec.label]
+                            + ([p.measure.unit, p.reached, p.states] if until else []))
 
 
 def points_json(points: list[Point], seed: int) -> str:
     return strict_json({
         "seed": seed,
-        "measures": [{"name": m.name, "runs": m.runs, "episodes": m.episodes}
+        "measures": [{"name": m.name, "runs": m.runs, "episodes": m.episodes,
+                      **({"until": m.until, "within": m.within} if m.until else {})}
                      for m in dict.fromkeys(p.measure for p in points)],
         "points": [{
             "measure": p.measure.name, "agent": p.spec.algorithm, "label": p.spec.label,
             "env": p.spec.env, "varied": {k: p.varied[k] for k in p.varied},
-            "mean_return": p.mean,
+            **({"mean_updates": p.mean, "runs_there": p.reached, "states": p.states,
+                "within": p.measure.within} if p.measure.until else {"mean_return": p.mean}),
             "ci95": None if math.isnan(p.ci[0]) else list(p.ci), "seed": p.seed,
             "updates": p.updates, "updates_per_second": p.updates_per_second,
             "episodes_cut": p.cut,

@@ -581,7 +581,14 @@ def train_main(argv: Sequence[str]) -> None:
 
 def _measures_main(study: Study, args: argparse.Namespace, worlds: Worlds) -> None:
     """A study with [[measure]] tables: points, not curves (tui/figure.py)."""
-    from tui.cli.figure import plot_points, points_json, print_points, run_measures, write_points_csv
+    from tui.cli.figure import (
+        check_until,
+        plot_points,
+        points_json,
+        print_points,
+        run_measures,
+        write_points_csv,
+    )
 
     draft = study.draft
     if args.save_q is not None:
@@ -597,6 +604,10 @@ def _measures_main(study: Study, args: argparse.Namespace, worlds: Worlds) -> No
     named = args.csv if args.csv is not None else \
         str(new_path(Path("."), draft.name or "measures", ".csv"))
     csv_path = _check_csv(named, inputs=(args.scenario,))
+    try:
+        check_until(study, worlds)
+    except ValueError as exc:
+        _fail(f"{draft.where('env')}: {exc}")
     seed = draft.get("seed")
     try:
         points = run_measures(study, draft.get("max-steps"), args.no_mask, worlds)

@@ -45,13 +45,17 @@ PRESET_DIR = Path(__file__).with_name("presets")
 #: the presets, in the order `tabrl-tui presets` lists them
 PRESETS = ("cliff", "frozenlake", "windy", "windy-moves", "maxbias", "epsilon-schedules",
            "double-q", "n-step", "adaptive-alpha", "exploration", "dyna-maze", "blocking-maze",
-           "shortcut-maze", "traces", "figure-6.3")
+           "shortcut-maze", "sweeping", "traces", "figure-6.3")
 #: presets for `tabrl-tui train` alone (parameter studies over many runs)
-TRAIN_ONLY = ("figure-6.3",)
+TRAIN_ONLY = ("sweeping", "figure-6.3")
 #: keys that may hold a list of values (a study, in train)
 STUDY_KEYS = ("env", *(s.key for s in AGENT_SETTINGS))
 TOP_KEYS = ("description", "env-args", "agent", "measure", "check", *RUN_BY_KEY, *BY_KEY)
-MEASURE_KEYS = ("name", "runs", "episodes")
+MEASURE_KEYS = ("name", "runs", "episodes", "until", "within")
+#: the keys a [[measure]] must have (until and within are optional)
+MEASURE_REQUIRED = ("name", "runs", "episodes")
+#: what a measure may run until (instead of a fixed number of episodes)
+UNTIL = ("near-optimal",)
 #: a measure's runs x episodes may not exceed this (the engine keeps every return in memory)
 MAX_MEASURE_EPISODES = 10_000_000
 AGENT_KEYS = ("algorithm", "env-args", *SPEC_KEYS)
@@ -64,11 +68,28 @@ class ScenarioError(ValueError):
 @dataclass(frozen=True)
 class Measure:
     """A performance measure of a parameter study: the mean return over all ``episodes``
-    of ``runs`` independent runs (Figure 6.3's interim: 50,000 runs of 100 episodes)."""
+    of ``runs`` independent runs (Figure 6.3's interim: 50,000 runs of 100 episodes); or,
+    with ``until = "near-optimal"``, the mean number of updates each run made until its
+    greedy path from the start was within ``within`` of the shortest (Example 8.4), at
+    most ``episodes`` episodes a run."""
 
     name: str
     runs: int
     episodes: int
+    until: str = ""
+    within: float = 0.2
+
+    @property
+    def unit(self) -> str:
+        return "updates" if self.until else "return"
+
+    def describe(self) -> str:
+        """What the measure is, in a table's title."""
+        if self.until:
+            return (f"{self.name}: updates until the greedy path is within "
+                    f"{self.within:.0%} of the shortest, over {self.runs:,} runs "
+                    f"(at most {self.episodes:,} episodes)")
+        return f"{self.name}: mean return over {self.runs:,} runs × {self.episodes:,} episodes"
 
 
 @dataclass
@@ -284,7 +305,7 @@ def _measures(value: Any, name: str) -> list[Measure]:
             if key not in MEASURE_KEYS:
                 raise ScenarioError(f"{where}: unknown key {key!r}"
                                     + did_you_mean(key, MEASURE_KEYS))
-        for key in MEASURE_KEYS:
+        for key in MEASURE_REQUIRED:
             if key not in table:
                 raise ScenarioError(f"{where}: {key} is missing")
         label = table["name"]
@@ -301,7 +322,17 @@ def _measures(value: Any, name: str) -> list[Measure]:
                                 f"{MAX_MEASURE_EPISODES:,}, got {sizes[0] * sizes[1]:,}")
         if any(m.name == label for m in out):
             raise ScenarioError(f"{where}: a second measure named {label!r}")
-        out.append(Measure(label.strip(), sizes[0], sizes[1]))
+        until = table.get("until", "")
+        if until and until not in UNTIL:
+            raise ScenarioError(f"{where}: until takes {', '.join(UNTIL)}, got {until!r}")
+        within = table.get("within", 0.2)
+        if "within" in table and not until:
+            raise ScenarioError(f"{where}: within belongs to a measure with until")
+        if isinstance(within, bool) or not isinstance(within, int | float) \
+                or not 0 <= within <= 10:
+            raise ScenarioError(f"{where}: within must be a number from 0 to 10 (0.2: 20% "
+                                f"above the shortest path), got {within!r}")
+        out.append(Measure(label.strip(), sizes[0], sizes[1], str(until), float(within)))
     return out
 
 
@@ -387,6 +418,8 @@ def dump(draft: Draft) -> str:
     for measure in draft.measures:
         lines += ["", "[[measure]]", f"name = {toml_value(measure.name)}",
                   f"runs = {measure.runs}", f"episodes = {measure.episodes}"]
+        if measure.until:
+            lines += [f"until = {toml_value(measure.until)}", f"within = {measure.within!r}"]
     return "\n".join(lines) + "\n"
 
 
