@@ -186,3 +186,10 @@ def test_traces_view(snap_compare: Callable) -> None:
 def test_model_view_of_the_planners(snap_compare: Callable) -> None:
     assert snap_compare(preset_app("dyna-maze"), terminal_size=SIZE,
                         run_before=_before(2, 30, ("v", "v", "v")))
+
+
+def test_model_view_of_prioritized_sweeping(snap_compare: Callable) -> None:
+    # the queue's head starred, the last planning updates' states marked, and the
+    # inspector: where the real step's pair went, the queue's length and head
+    app = make_app("dyna-maze", ("prioritized-sweeping", "dyna-q"), alpha=0.5, gamma=0.95)
+    assert snap_compare(app, terminal_size=SIZE, run_before=_before(4, 12, ("v", "v", "v")))

@@ -183,6 +183,9 @@ class Lane:
     """a planner's last step: how many planning updates it made, and the last few"""
     planned_states: frozenset[int] = frozenset()
     """the states those planning updates were about (the model view marks them)"""
+    queued: tuple[tuple[int, int, float, bool], ...] | None = None
+    """prioritized sweeping's last step: its offers to the queue, (s, a, priority, taken),
+    the real transition's first (None for the other agents)"""
     episode: int = 0
     t: int = 0
     episode_return: float = 0.0
@@ -277,6 +280,7 @@ class Lane:
         self.last = record
         if record.updates:
             self._note_updates(record.updates)
+        self._note_queue(bool(record.updates))
         self.position = record.next_state
         self.t = record.t + 1
         self.episode_return = record.episode_return
@@ -285,6 +289,15 @@ class Lane:
             self.history.append(record.episode_return, self.t, self.watched())
             self.episode += 1
         return record
+
+    def _note_queue(self, updated: bool = True) -> None:
+        """Prioritized sweeping's offers to its queue in the last step (a step of it may
+        update nothing: its real steps never do, and its queue may be empty)."""
+        offers = getattr(self.agent, "queued", None)
+        if offers is not None:
+            self.queued = tuple(offers)
+            if not updated:
+                self.planned, self.planned_states = (0, ()), frozenset()
 
     def _note_updates(self, updates: tuple[UpdateRecord, ...] | list[UpdateRecord]) -> None:
         """The last real update, and the planning updates after it (Dyna's)."""
@@ -402,6 +415,8 @@ class Lane:
                        "values": seen.values}
         if record_last and self.agent.last_updates:  # the inspector shows the last update
             self._note_updates(self.agent.last_updates)
+        if record_last:
+            self._note_queue()
         self.refresh()  # a timed change may have come
         self.history.extend(returns, lengths, watched)
         self.episode += int(lengths.size)  # (fewer than n where it was stopped)

@@ -95,6 +95,34 @@ def format_planned(plans: tuple[UpdateRecord, ...], layout: Layout) -> str:
         f"{_num(u.old_value)} → {_num(u.new_value)} (target {_num(u.target)})" for u in plans)
 
 
+def format_queued(lane: Lane) -> list[str]:
+    """Prioritized sweeping's last real step and its queue, as two lines: where the real
+    transition went (queued at |delta|, or not, against theta), how many predecessors
+    joined, and the queue's length and head."""
+    layout, agent = lane.layout, lane.agent
+    offers = lane.queued or ()
+    theta = float(getattr(agent, "theta", 0.0))
+    lines = []
+    if offers:
+        s, a, priority, taken = offers[0]
+        pair = f"{state_label(layout, s)} {act(layout, s, a)}"
+        lines.append(f"real step    {pair} queued at |δ| {priority:.4g} (θ {theta:g})" if taken
+                     else f"real step    {pair} not queued: |δ| {priority:.4g} is not above θ "
+                          f"{theta:g} (the real step updates nothing itself)")
+    queue = getattr(agent, "queue", None)
+    if isinstance(queue, np.ndarray):
+        joined = sum(1 for o in offers[1:] if o[3])
+        head = agent.head()  # type: ignore[attr-defined]
+        text = f"queue        {int((queue > 0).sum())} pairs"
+        if head is not None:
+            text += (f"; next {state_label(layout, head[0])} {act(layout, head[0], head[1])} "
+                     f"at {head[2]:.4g} (★ on the model view)")
+        if offers:
+            text += f"; {joined} predecessors queued this step"
+        lines.append(text)
+    return lines
+
+
 def format_cursor(lane: Lane, state: int, q_star: np.ndarray | None, label: str = "cursor") -> str:
     """Q-values, visits and greedy action of ``state`` (of many actions, the best few)."""
     layout, agent = lane.layout, lane.agent

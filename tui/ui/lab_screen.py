@@ -404,7 +404,9 @@ class LabScreen(Screen[None]):
         lines = []
         move = fmt.format_move(lane)
         compact = inspector.has_class("compact")
-        if lane.last_update is not None:
+        if lane.queued is not None and not compact:  # prioritized sweeping: no real update
+            lines += fmt.format_queued(lane)
+        elif lane.last_update is not None:
             target, change = fmt.format_update(lane.last_update, lane.layout)
             head = f"{lane.label}: " if compact else "last update  "
             if compact:  # (two lines: the update's on one, the cursor's on the other)
@@ -416,7 +418,8 @@ class LabScreen(Screen[None]):
             lines.append("last update  (none yet: press n to step)")
         count, plans = lane.planned
         if plans and not compact:  # Dyna: the model's replays after the real one
-            lines.append(f"planning     {count} updates from the model, the last "
+            source = "the queue" if lane.queued is not None else "the model"
+            lines.append(f"planning     {count} updates from {source}, the last "
                          f"{len(plans)}: " + fmt.format_planned(plans, lane.layout))
         q_star = sim.optimal_q(lane) if self.show_optimal else None
         state = grid.cursor_state() if grid.show_cursor else lane.position

@@ -28,6 +28,9 @@ COLOURS = (
                                                "its trail this episode"),
     ("[#ff4fd8]magenta arrow[/]", "with o: the greedy action is not optimal (the optimal one "
                                   "beside it where there is room)"),
+    ("model view", "each state by how many of its actions the planner's model knows; "
+                   "◇ the states the last planning updates were about; ★ prioritized "
+                   "sweeping's next pair (the head of its queue)"),
     ("Taxi", "depots [#e74c3c]R[/] [#2ecc71]G[/] [#f1c40f]Y[/] [#3498db]B[/], ◎ destination, "
              "☺ waiting passenger, ┃ wall"),
     ("Windy", "the row above the grid: · no wind, ↑ one, ⇈ two, ~ stochastic"),

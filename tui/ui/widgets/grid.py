@@ -21,7 +21,15 @@ from tui.lab.simulation import Lane
 from tui.ui import colors
 from tui.ui import paint as p
 from tui.ui.paint import compact, fit_count  # noqa: F401  (part of this module's interface)
-from tui.ui.widgets.lane_view import VIEW_LABELS, VIEWS, LaneView, Line, model_of, traces_of
+from tui.ui.widgets.lane_view import (
+    VIEW_LABELS,
+    VIEWS,
+    LaneView,
+    Line,
+    model_of,
+    queue_head,
+    traces_of,
+)
 
 __all__ = ["VIEWS", "VIEW_LABELS", "GridView", "Geometry", "compact", "fit_count"]
 
@@ -89,6 +97,7 @@ class GridView(LaneView):
         self._origin = (0, 0)  # the first row and column in view, kept between frames
         self._last_slice = (4, 0)  # Taxi: passenger in the taxi, bound for R
         self._greedy_path: frozenset[int] = frozenset()
+        self._queue_head = -1  # prioritized sweeping: the state its queue takes next
 
     @property
     def geometry(self) -> Geometry | None:
@@ -196,6 +205,10 @@ class GridView(LaneView):
                               colors.style("#bbbbbb", None))]
         elif self.view == "model":
             legend.insert(0, Segment("◇ planned  ", colors.style("#bbbbbb", None)))
+        head = queue_head(lane) if self.view == "model" else None
+        self._queue_head = -1 if head is None else head[0]
+        if head is not None:  # prioritized sweeping: where its next planning update goes
+            legend.insert(0, Segment("★ next  ", colors.style("#bbbbbb", None)))
         trail = set(lane.trail)
         self._greedy_path = frozenset(self.greedy.path) if self.greedy is not None else frozenset()
         lines: list[Line] = []
@@ -319,6 +332,8 @@ class GridView(LaneView):
         here = self.lane.position == s
         if s in self._greedy_path and not here and not fixed:  # the greedy check's path
             marks.append(p.put(h // 2, slot, "◆", colors.GREEDY_PATH, bold=True))
+        elif self.view == "model" and s == self._queue_head and not here:
+            marks.append(p.put(h // 2, slot, "★", colors.GREEDY_PATH, bold=True))
         elif self.view == "model" and s in self.lane.planned_states and not here:
             marks.append(p.put(h // 2, slot, "◇", colors.GREEDY_PATH, bold=True))
         else:

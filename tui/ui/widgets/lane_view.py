@@ -31,6 +31,12 @@ def model_of(lane: Lane) -> np.ndarray | None:
     return known > 0 if isinstance(known, np.ndarray) else None
 
 
+def queue_head(lane: Lane) -> tuple[int, int, float] | None:
+    """Prioritized sweeping's next pair and its priority (None: no queue, or empty)."""
+    head = getattr(lane.agent, "head", None)
+    return head() if callable(head) else None
+
+
 def traces_of(lane: Lane) -> np.ndarray | None:
     """The lane's eligibility traces e(s, a), where its agent keeps them."""
     traces = getattr(lane.agent, "E", None)
