@@ -2,8 +2,8 @@
 
 Every value is checked before the terminal is touched: a bad one prints a single line
 naming the option (or the agent spec, or the scenario file and place) and its valid range,
-and exits with status 2. ``tabrl-tui train`` and ``tabrl-tui presets`` are dispatched from
-here; the options both commands share live in :mod:`tui.cli.options`.
+and exits with status 2. ``tabrl-tui train``, ``presets``, ``check``, ``new-agent`` and
+``serve`` are dispatched from here; the options both commands share live in :mod:`tui.cli.options`.
 """
 
 from __future__ import annotations
@@ -51,6 +51,16 @@ def main(argv: Sequence[str] | None = None) -> None:
         return
     if argv[:1] == ["presets"]:
         presets_main(argv[1:])
+        return
+    if argv[:1] == ["check"]:
+        from tui.cli.check import check_main
+
+        check_main(argv[1:])
+        return
+    if argv[:1] == ["new-agent"]:
+        from tui.cli.check import new_agent_main
+
+        new_agent_main(argv[1:])
         return
     if argv[:1] == ["serve"]:
         from tui.cli.serve import serve_main

@@ -1,0 +1,343 @@
+"""``tabrl-tui check``: a learner's agent class against ours, step by step.
+
+The checker owns every random choice. One stream of episodes is driven by the reference
+agent's behaviour policy; after each transition the reference makes its update (its own
+step) and the learner's ``update`` is handed the same transition (SARSA style: the same
+next action); both tables start from the same random values (not zeros: an update that
+bootstraps where an episode ended then shows), and are compared after every update, and the first difference
+is reported with the transition, the value before, both results and the reference's update
+written out with its numbers. Where the learner's result agrees the reference takes it
+over (a result within ``atol`` does not drift apart over later steps).
+
+Double Q-learning flips a coin for the table it updates, and the learner flips its own:
+the learner's update is accepted when it is the update of either table (bootstrapping on
+any action tied for the max), and the reference's tables follow it. n-step SARSA's pending
+updates come due at the same steps in both (n steps later, and all of them at the end).
+
+``select_action`` is checked apart: at a state whose values are known and distinct, and at
+one with two tied best actions, many calls (``np.random`` seeded) against epsilon-greedy's
+probabilities, within four standard errors. Ties broken toward the first action (the
+chapter's ``np.argmax``) are a warning, a failure only when strict.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from tui.lab.learner import Learner, LearnerClass, LearnerError, seed_globals
+
+#: the chapter's algorithms a learner's class is checked against
+AGAINST = ("q-learning", "sarsa", "expected-sarsa", "double-q", "n-step-sarsa")
+#: the style of update() each of them is written with in the chapter
+STYLE = {"q-learning": "q", "sarsa": "sarsa", "expected-sarsa": "q", "double-q": "q",
+         "n-step-sarsa": "sarsa"}
+#: calls of select_action per state checked
+POLICY_CALLS = 4000
+#: an episode longer than this is cut (and the check goes on from a new episode)
+EPISODE_CAP = 100_000
+#: the default tolerance: the same sums in another order may differ in their last bits
+ROUNDING = 1e-12
+
+TIES_WARNING = (
+    "select_action breaks ties toward the first action (np.argmax): while a state's values "
+    "tie (at first, all zeros) it always exploits with the lowest action, and on FrozenLake, "
+    "where nothing but the goal pays, whole runs can keep walking the same way and never get "
+    "there; break ties at random, e.g. np.random.choice(np.flatnonzero(q == q.max()))")
+
+
+@dataclass
+class Difference:
+    """The first update where the two tables part."""
+
+    step: int
+    episode: int
+    t: int
+    transition: str
+    table: str
+    pair: str
+    before: float
+    ours: float
+    theirs: float
+    ours_update: list[str]
+
+    def lines(self) -> list[str]:
+        out = [f"differs at step {self.step:,} (episode {self.episode + 1}, t {self.t}): "
+               f"{self.transition}",
+               f"  {self.table}{self.pair} before {self.before:.6g}: ours {self.ours:.6g}, "
+               f"yours {self.theirs:.6g} (off by {self.theirs - self.ours:.3g})"]
+        out += [f"  ours: {line}" for line in self.ours_update]
+        return out
+
+    def json(self) -> dict[str, Any]:
+        return {"step": self.step, "episode": self.episode + 1, "t": self.t,
+                "transition": self.transition, "table": self.table, "pair": self.pair,
+                "before": self.before, "ours": self.ours, "yours": self.theirs,
+                "our_update": self.ours_update}
+
+
+@dataclass
+class PolicyState:
+    state: str
+    expected: list[float]
+    observed: list[float]
+    verdict: str
+    """ok, ties-first (the chapter's argmax), or wrong"""
+
+
+@dataclass
+class Report:
+    file: str
+    against: str
+    env: str
+    steps: int
+    """updates compared"""
+    episodes: int = 0
+    """episodes ended (by termination) within them"""
+    difference: Difference | None = None
+    policy: list[PolicyState] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
+    failures: list[str] = field(default_factory=list)
+
+    @property
+    def ok(self) -> bool:
+        return self.difference is None and not self.failures
+
+
+def _settings(alpha: float, gamma: float, epsilon: float, n: int) -> dict[str, Any]:
+    return {"alpha": alpha, "gamma": gamma, "epsilon": epsilon, "epsilon_decay": 1.0,
+            "epsilon_min": min(0.01, epsilon), "n": n}
+
+
+def run_check(loaded: LearnerClass, against: str, env_name: str = "cliff",
+              env_args: dict[str, Any] | None = None, steps: int = 2000, seed: int = 0,
+              alpha: float = 0.5, gamma: float = 0.9, epsilon: float = 0.1, n: int = 3,
+              atol: float = ROUNDING, strict: bool = False) -> Report:
+    """Check ``loaded`` against the algorithm ``against``; LearnerError where the learner's
+    code cannot be used (an exception in it, a bad answer, a bad table)."""
+    import agents
+    import envs
+
+    env = envs.make(env_name, **(env_args or {}))
+    base = env.unwrapped  # (no time limit: an episode ends where the world ends it)
+    n_states, n_actions = int(env.observation_space.n), int(env.action_space.n)  # type: ignore[attr-defined]
+    layout = envs.layout(env)
+    settings = _settings(alpha, gamma, epsilon, n)
+    report = Report(loaded.where, against, env_name, 0)
+    if loaded.style != STYLE[against]:
+        want = "(state, action, reward, next_state, next_action, done)" \
+            if STYLE[against] == "sarsa" else "(state, action, reward, next_state, done)"
+        raise LearnerError(f"{loaded.where}: {against}'s update takes {want}; this class's "
+                           f"takes the other form")
+    seeds = np.random.SeedSequence(seed).spawn(3)
+    seed_globals([seed, 1])
+    learner = Learner(loaded, n_states, n_actions, settings)
+    ref = agents.make_agent(against, n_states, n_actions, alpha=alpha, gamma=gamma,
+                            epsilon=epsilon, n=n, seed=seeds[0])
+    double = against == "double-q"
+    if double and not learner.double:
+        raise LearnerError(f"{loaded.where}: Double Q keeps two tables: self.Q1 and self.Q2")
+    # both start from the same values, not zeros: a terminal state's values then count, so
+    # an update that bootstraps where the episode ended shows
+    start = np.random.default_rng(seeds[2]).uniform(-1.0, 0.0, (2, n_states, n_actions))
+    for i, table in enumerate(learner.tables().values()):
+        table[...] = start[i]
+    _sync(ref, learner, double)
+    report.steps, report.difference, report.episodes = _updates(
+        ref, learner, base, layout, steps, seeds[1], atol, double)
+    report.policy = _policy(learner, n_states, n_actions, epsilon, seeds[2], double)
+    for p in report.policy:
+        if p.verdict == "ties-first":
+            (report.failures if strict else report.warnings).append(
+                TIES_WARNING if not strict else f"{p.state}: {TIES_WARNING}")
+        elif p.verdict != "ok":
+            report.failures.append(f"select_action at {p.state}: {p.verdict}")
+    report.warnings = list(dict.fromkeys(report.warnings))
+    return report
+
+
+def _sync(ref: Any, learner: Learner, double: bool) -> None:
+    """The reference's tables set to the learner's (they start equal; after an update that
+    agrees, the reference takes the learner's result)."""
+    if double:
+        ref.Q1[...] = learner.agent.Q1
+        ref.Q2[...] = learner.agent.Q2
+    else:
+        ref.Q[...] = learner.agent.Q
+
+
+def _updates(ref: Any, learner: Learner, env: Any, layout: Any, steps: int,
+             seed: np.random.SeedSequence, atol: float,
+             double: bool) -> tuple[int, Difference | None, int]:
+    from tui.ui.format import act, format_update, state_label
+
+    state, info = env.reset(seed=int(seed.generate_state(1)[0]))
+    mask = info.get("action_mask") if isinstance(info, dict) else None
+    action = ref.begin_episode(int(state), mask)
+    episode = t = 0
+    for k in range(1, steps + 1):
+        s, a = int(state), int(action)
+        before = {name: np.array(table, dtype=float) for name, table in learner.tables().items()}
+        nxt, reward, term, _trunc, info = env.step(a)
+        nxt, reward, term = int(nxt), float(reward), bool(term)
+        cut = t + 1 >= EPISODE_CAP and not term
+        mask = info.get("action_mask") if isinstance(info, dict) else None
+        out = ref.step(reward, nxt, term, cut, mask)
+        next_action = out.action
+        if next_action is None and not term and out.updates:  # cut: the action bootstrapped on
+            next_action = out.updates[-1].next_action
+        learner.update(s, a, reward, nxt, None if term else next_action, term)
+        learner.check_tables(f"after update at step {k:,}")
+        transition = (f"s={state_label(layout, s)} a={act(layout, s, a)} r={reward:g} "
+                      f"s'={state_label(layout, nxt)}"
+                      + ("" if learner.style == "q" else
+                         f" a'={act(layout, nxt, None if term else next_action)}")
+                      + f" done={term}")
+        if double:
+            miss = _double_q(ref, learner, before, s, a, reward, nxt, term, atol)
+            if miss is not None:
+                table, pair, old, ours, theirs, lines = miss
+                return k - 1, Difference(k, episode, t, transition, table,
+                                         _pair(layout, *pair), old, ours, theirs,
+                                         lines), episode
+        else:
+            theirs = np.asarray(learner.agent.Q, dtype=float)
+            ours = ref.Q
+            off = np.abs(theirs - ours) > atol
+            if off.any():
+                x, y = (int(v) for v in np.argwhere(off)[0])
+                if out.updates:
+                    lines = [part for u in out.updates
+                             for part in format_update(u, layout)]
+                else:
+                    lines = ["(no update at this step: n-step SARSA's pending steps wait for "
+                             "n rewards)"]
+                return k - 1, Difference(k, episode, t, transition, "Q", _pair(layout, x, y),
+                                         float(before["Q"][x, y]), float(ours[x, y]),
+                                         float(theirs[x, y]), lines), episode
+        _sync(ref, learner, double)
+        t += 1
+        if out.action is None:  # the episode is over
+            learner.end_episode()
+            episode += 1
+            t = 0
+            state, info = env.reset()
+            mask = info.get("action_mask") if isinstance(info, dict) else None
+            action = ref.begin_episode(int(state), mask)
+        else:
+            state, action = nxt, out.action
+    return steps, None, episode
+
+
+def _pair(layout: Any, s: int, a: int) -> str:
+    from tui.ui.format import act, state_label
+
+    return f"({state_label(layout, s)},{act(layout, s, a)})"
+
+
+def _double_q(ref: Any, learner: Learner, before: dict[str, np.ndarray], s: int, a: int,
+              r: float, s2: int, term: bool, atol: float) -> Any:
+    """None if the learner's tables are Double Q's update of one of its two tables (on any
+    action tied for the max), else what to report."""
+    from agents.rules import td_target, td_update
+
+    theirs = {name: np.asarray(t, dtype=float) for name, t in learner.tables().items()}
+    gamma, alpha = float(ref.gamma), float(ref.alpha)
+    candidates = []
+    for upd, other in (("Q1", "Q2"), ("Q2", "Q1")):
+        old = float(before[upd][s, a])
+        choices: list[tuple[int | None, float]]
+        if term:
+            choices = [(None, td_update(old, td_target(r, 0.0, 0.0), alpha))]
+        else:
+            row = before[upd][s2]
+            tied = np.flatnonzero(row == row.max())
+            choices = [(int(b), td_update(old, td_target(r, gamma, float(before[other][s2, b])),
+                                          alpha)) for b in tied]
+        for b, value in choices:
+            expect = {upd: before[upd].copy(), other: before[other]}
+            expect[upd][s, a] = value
+            if all(np.abs(theirs[k] - expect[k]).max() <= atol for k in ("Q1", "Q2")):
+                return None
+            candidates.append((upd, other, b, old, value))
+    changed = [k for k in ("Q1", "Q2") if (np.abs(theirs[k] - before[k]) > atol).any()]
+    table = changed[0] if changed else "Q1"
+    off = np.argwhere(np.abs(theirs[table] - before[table]) > atol)
+    x, y = (int(v) for v in off[0]) if off.size else (s, a)
+    upd, other, b, old, value = next((c for c in candidates if c[0] == table), candidates[0])
+    lines = [f"{c[0]}(s,a) ← {c[3]:.6g} + {alpha:g} × ({r:g}"
+             + ("" if term else f" + {gamma:g} × {c[1]}(s',{c[2]}) = "
+                f"{float(before[c[1]][s2, c[2]]):.6g}") + f" − {c[3]:.6g}) = {c[4]:.6g}"
+             + ("  (terminal: no bootstrap)" if term else
+                "  (the other table values argmax of the one updated)")
+             for c in candidates if c[0] == table][:2]
+    ours = value if (x, y) == (s, a) else float(before[table][x, y])
+    return table, (x, y), float(before[table][x, y]), ours, float(theirs[table][x, y]), lines
+
+
+def _policy(learner: Learner, n_states: int, n_actions: int, epsilon: float,
+            seed: np.random.SeedSequence, double: bool) -> list[PolicyState]:
+    """select_action's choice frequencies at two states of known values."""
+    if n_actions < 2:
+        return []
+    rng = np.random.default_rng(seed)
+    distinct = rng.permutation(n_actions).astype(float)  # one best action, not the first
+    if int(np.argmax(distinct)) == 0:
+        distinct[[0, 1]] = distinct[[1, 0]]
+    tied = np.zeros(n_actions)
+    tied[[n_actions - 2, n_actions - 1]] = 1.0  # two best, the last two
+    states = [(0, distinct), (1 % n_states, tied)]
+    saved = {name: np.array(t) for name, t in learner.tables().items()}
+    out = []
+    seed_globals([int(seed.generate_state(1)[0]), 2])
+    try:
+        for state, values in states:
+            for table in learner.tables().values():
+                table[state] = values  # (Double Q: both tables, the same row)
+            counts = np.zeros(n_actions)
+            for _ in range(POLICY_CALLS):
+                counts[learner.select_action(state)] += 1
+            observed = counts / POLICY_CALLS
+            best = np.flatnonzero(values == values.max())
+            ours = np.full(n_actions, epsilon / n_actions)
+            ours[best] += (1.0 - epsilon) / best.size
+            first = np.full(n_actions, epsilon / n_actions)
+            first[best[0]] += 1.0 - epsilon
+            verdict = "ok"
+            if not _close(observed, ours):
+                if best.size > 1 and _close(observed, first):
+                    verdict = "ties-first"
+                else:
+                    verdict = (f"chose {_fmt(observed)} over {POLICY_CALLS:,} calls; "
+                               f"epsilon-greedy with epsilon {epsilon:g} chooses "
+                               f"{_fmt(ours)}" + (" (it never explores)" if
+                                                  observed.max() == 1.0 else ""))
+            out.append(PolicyState(f"state {state} (values {_fmt(values)})", ours.tolist(),
+                                   observed.tolist(), verdict))
+    finally:
+        for name, table in learner.tables().items():
+            table[...] = saved[name]
+    return out
+
+
+def _close(observed: np.ndarray, expected: np.ndarray) -> bool:
+    """Every action's share within four standard errors of its probability."""
+    se = np.sqrt(expected * (1.0 - expected) / POLICY_CALLS)
+    return bool((np.abs(observed - expected) <= 4.0 * se + 1.0 / POLICY_CALLS).all())
+
+
+def _fmt(x: np.ndarray) -> str:
+    return "[" + ", ".join(f"{v:.3g}" for v in x) + "]"
+
+
+def report_json(report: Report, code: int) -> dict[str, Any]:
+    return {"file": report.file, "against": report.against, "env": report.env,
+            "updates_checked": report.steps, "episodes": report.episodes, "ok": report.ok,
+            "exit": code,
+            "difference": None if report.difference is None else report.difference.json(),
+            "select_action": [{"state": p.state, "expected": p.expected,
+                               "observed": p.observed, "verdict": p.verdict}
+                              for p in report.policy],
+            "warnings": report.warnings, "failures": report.failures}

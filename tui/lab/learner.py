@@ -1,0 +1,242 @@
+"""A learner's own agent: a Python file with a class written as the chapter writes its agents.
+
+The class has ``__init__(self, n_states, n_actions, alpha=..., gamma=..., epsilon=...,
+...)``, a ``Q`` array of ``n_states x n_actions`` (Double Q: ``Q1`` and ``Q2``),
+``select_action(self, state) -> int`` and ``update(self, state, action, reward, next_state,
+done)`` (Q-learning style) or ``update(self, state, action, reward, next_state,
+next_action, done)`` (SARSA style, told apart by the signature), and optionally
+``decay_epsilon()``, called after every episode.
+
+The file is code that runs: it is loaded only when the person at the machine names it
+(``--agent file:PATH``, ``tabrl-tui check PATH``), never from anything a browser sends.
+Everything that can go wrong with it is a :class:`LearnerError`, one message naming the
+file (for an exception inside the learner's code: that code's own traceback lines, and
+none of ours). The chapter's listings draw from ``np.random`` directly: :func:`seed_globals`
+seeds it (and ``random``) from the lab's seed, so a run repeats.
+"""
+
+from __future__ import annotations
+
+import inspect
+import itertools
+import random
+import sys
+import traceback
+import types
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+#: the settings a learner's constructor may take, by their parameter names
+PARAMS = ("alpha", "gamma", "epsilon", "epsilon_decay", "epsilon_min", "n")
+
+_COUNTER = itertools.count()
+
+
+class LearnerError(ValueError):
+    """A learner's file or class that cannot be used; the message is what to show."""
+
+
+@dataclass(frozen=True)
+class LearnerClass:
+    """A loaded class and what its signature says about it."""
+
+    cls: type
+    path: Path
+    style: str
+    """"q" (update without next_action) or "sarsa" (with it)"""
+
+    @property
+    def name(self) -> str:
+        return self.cls.__name__
+
+    @property
+    def where(self) -> str:
+        return f"{self.path}:{self.name}"
+
+
+def split_target(text: str) -> tuple[Path, str | None]:
+    """``PATH`` or ``PATH:Class`` as (path, class name or None)."""
+    head, colon, tail = text.rpartition(":")
+    if colon and tail.isidentifier() and head:
+        return Path(head), tail
+    return Path(text), None
+
+
+def _learner_frames(exc: BaseException, path: Path) -> str:
+    """The traceback lines of ``exc`` that are in the learner's file (and its message)."""
+    frames = [f for f in traceback.extract_tb(exc.__traceback__)
+              if Path(f.filename).resolve() == path.resolve()]
+    lines = [f'  File "{f.filename}", line {f.lineno}, in {f.name}\n    {f.line}'
+             for f in frames]
+    lines.append(f"{type(exc).__name__}: {exc}")
+    return "\n".join(lines)
+
+
+def load(text: str) -> LearnerClass:
+    """The agent class of ``PATH[:Class]`` (LearnerError for anything unusable)."""
+    path, wanted = split_target(text)
+    if not path.exists():
+        raise LearnerError(f"{path}: no such file")
+    if not path.is_file():
+        raise LearnerError(f"{path}: not a regular file")
+    try:
+        source = path.read_text(encoding="utf-8-sig")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise LearnerError(f"{path}: cannot read it: {exc}") from None
+    try:
+        code = compile(source, str(path), "exec")
+    except SyntaxError as exc:
+        raise LearnerError(f"{path}:{exc.lineno}:{exc.offset}: syntax error: {exc.msg}") from None
+    name = f"tabrl_learner_{next(_COUNTER)}"
+    module = types.ModuleType(name)
+    module.__file__ = str(path)
+    sys.modules[name] = module  # (dataclasses and pickling look a class's module up)
+    try:
+        exec(code, module.__dict__)
+    except Exception as exc:
+        del sys.modules[name]
+        raise LearnerError(f"{path}: running the file raised an error:\n"
+                           + _learner_frames(exc, path)) from None
+    classes = {k: v for k, v in vars(module).items()
+               if isinstance(v, type) and v.__module__ == name}
+    if wanted is not None:
+        if wanted not in classes:
+            known = ", ".join(classes) or "none"
+            raise LearnerError(f"{path}: no class {wanted} in it (classes: {known})")
+        cls = classes[wanted]
+        missing = [m for m in ("select_action", "update") if not callable(getattr(cls, m, None))]
+        if missing:
+            raise LearnerError(f"{path}:{wanted}: the class has no {' and no '.join(missing)}")
+    else:
+        agents = [c for c in classes.values()
+                  if callable(getattr(c, "select_action", None))
+                  and callable(getattr(c, "update", None))]
+        if not agents:
+            if classes:
+                raise LearnerError(f"{path}: no class with select_action and update (classes: "
+                                   f"{', '.join(classes)})")
+            raise LearnerError(f"{path}: no class in it; write one with select_action and "
+                               f"update")
+        if len(agents) > 1:
+            names = ", ".join(c.__name__ for c in agents)
+            raise LearnerError(f"{path}: {len(agents)} agent classes ({names}); name one: "
+                               f"{path}:{agents[0].__name__}")
+        cls = agents[0]
+    return LearnerClass(cls, path, _style(cls, path))
+
+
+def _style(cls: type, path: Path) -> str:
+    try:
+        params = list(inspect.signature(cls.update).parameters)  # type: ignore[attr-defined]
+    except (TypeError, ValueError):
+        raise LearnerError(f"{path}:{cls.__name__}: cannot read update's signature") from None
+    params = [p for p in params if p != "self"]
+    if "next_action" in params or len(params) == 6:
+        return "sarsa"
+    if len(params) == 5:
+        return "q"
+    raise LearnerError(f"{path}:{cls.__name__}: update takes (state, action, reward, "
+                       f"next_state, done) or (state, action, reward, next_state, next_action, "
+                       f"done), not ({', '.join(params)})")
+
+
+def seed_globals(seed: int | list[int]) -> None:
+    """Seed ``np.random`` and ``random`` (the chapter's listings draw from them)."""
+    state = np.random.SeedSequence(seed).generate_state(2)
+    np.random.seed(int(state[0]))
+    random.seed(int(state[1]))
+
+
+class Learner:
+    """One instance of a learner's class, every call into it guarded: an exception, an
+    answer that is not an action, a table of the wrong shape or with NaN in it is a
+    :class:`LearnerError` saying so, in the learner's terms."""
+
+    def __init__(self, loaded: LearnerClass, n_states: int, n_actions: int,
+                 settings: dict[str, Any]) -> None:
+        self.loaded = loaded
+        self.n_states, self.n_actions = n_states, n_actions
+        cls = loaded.cls
+        try:
+            sig = inspect.signature(cls)
+        except (TypeError, ValueError):
+            raise LearnerError(f"{loaded.where}: cannot read its constructor") from None
+        open_kwargs = any(p.kind is p.VAR_KEYWORD for p in sig.parameters.values())
+        kwargs = {k: v for k, v in settings.items() if open_kwargs or k in sig.parameters}
+        for p in list(sig.parameters.values())[2:]:
+            if p.default is p.empty and p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY) \
+                    and p.name not in kwargs:
+                raise LearnerError(f"{loaded.where}: its constructor needs {p.name}, which "
+                                   f"the lab cannot give (it gives n_states, n_actions, "
+                                   f"{', '.join(PARAMS)})")
+        self.agent = self._guard("__init__", lambda: cls(n_states, n_actions, **kwargs))
+        self.double = hasattr(self.agent, "Q1") and hasattr(self.agent, "Q2")
+        self.check_tables("after __init__")
+
+    @property
+    def style(self) -> str:
+        return self.loaded.style
+
+    def _guard(self, method: str, call: Any) -> Any:
+        try:
+            return call()
+        except LearnerError:
+            raise
+        except Exception as exc:
+            raise LearnerError(f"{self.loaded.where}: {method} raised an error:\n"
+                               + _learner_frames(exc, self.loaded.path)) from None
+
+    def tables(self) -> dict[str, np.ndarray]:
+        """The learner's tables by name (Q, or Q1 and Q2), as they are."""
+        names = ("Q1", "Q2") if self.double else ("Q",)
+        return {n: getattr(self.agent, n) for n in names}
+
+    def check_tables(self, when: str) -> None:
+        shape = (self.n_states, self.n_actions)
+        for name, table in self.tables().items():
+            if not isinstance(table, np.ndarray):
+                raise LearnerError(f"{self.loaded.where}: self.{name} is a "
+                                   f"{type(table).__name__}, not a numpy array ({when})")
+            if table.shape != shape:
+                raise LearnerError(f"{self.loaded.where}: self.{name} has shape {table.shape}; "
+                                   f"the env needs {shape} (n_states x n_actions) ({when})")
+            if not np.issubdtype(table.dtype, np.number):
+                raise LearnerError(f"{self.loaded.where}: self.{name} is not numeric ({when})")
+            if not np.isfinite(table).all():
+                bad = np.argwhere(~np.isfinite(table))[0]
+                raise LearnerError(f"{self.loaded.where}: self.{name} holds "
+                                   f"{table[tuple(bad)]} at {tuple(int(x) for x in bad)} "
+                                   f"({when})")
+
+    @property
+    def q(self) -> np.ndarray:
+        """The values it acts on: Q, or (Q1 + Q2) / 2."""
+        if self.double:
+            return (self.agent.Q1 + self.agent.Q2) / 2.0
+        return np.asarray(self.agent.Q)
+
+    def select_action(self, state: int) -> int:
+        action = self._guard("select_action", lambda: self.agent.select_action(state))
+        if isinstance(action, (bool, np.bool_)) or not isinstance(action, (int, np.integer)) \
+                or not 0 <= int(action) < self.n_actions:
+            raise LearnerError(f"{self.loaded.where}: select_action({state}) returned "
+                               f"{action!r}, not an action (an int from 0 to "
+                               f"{self.n_actions - 1})")
+        return int(action)
+
+    def update(self, state: int, action: int, reward: float, next_state: int,
+               next_action: int | None, done: bool) -> None:
+        if self.style == "sarsa":
+            self._guard("update", lambda: self.agent.update(state, action, reward, next_state,
+                                                            next_action, done))
+        else:
+            self._guard("update", lambda: self.agent.update(state, action, reward, next_state,
+                                                            done))
+
+    def end_episode(self) -> None:
+        decay = getattr(self.agent, "decay_epsilon", None)
+        if callable(decay):
+            self._guard("decay_epsilon", decay)
