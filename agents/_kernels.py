@@ -556,7 +556,13 @@ def _make_kernel(algorithm: int, kind: int) -> Any:
             namespace[name] = njit(inline="always")(
                 types.FunctionType(value.__code__, namespace, name))
     namespace["STEP"] = namespace[steps.STEPS[algorithm].__name__]
-    one = types.FunctionType(_run_one.__code__, namespace, "_run_one")
+    # each kernel's loop under its own name: numba names a compiled function by its
+    # qualified name and a counter of the process that compiled it, so two kernels cached
+    # by two processes could both hold a "_run_one$N", and the second one loaded would run
+    # the first one's loop (seen here: prioritized sweeping with epsilon-greedy ran with
+    # UCB's loop after it, and crashed)
+    one = types.FunctionType(_run_one.__code__, namespace, f"run_one_{algorithm}_{kind}")
+    one.__qualname__ = one.__name__
     namespace["_run_one"] = njit(error_model="numpy")(one)
     # numba's disk cache names a function's entries by its qualified name: one per pair
     name = f"run_batch_{algorithm}_{kind}"

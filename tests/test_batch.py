@@ -344,7 +344,8 @@ def test_each_algorithm_is_one_step_function_run_by_the_agent_and_the_kernel() -
               agents.NStepSARSAAgent: codes.N_STEP_SARSA, agents.DynaQAgent: codes.DYNA_Q,
               agents.DynaQPlusAgent: codes.DYNA_Q, agents.SarsaLambdaAgent: codes.SARSA_LAMBDA,
               agents.QLambdaAgent: codes.Q_LAMBDA,
-              agents.TrueOnlineSarsaAgent: codes.TRUE_ONLINE_SARSA}
+              agents.TrueOnlineSarsaAgent: codes.TRUE_ONLINE_SARSA,
+              agents.PrioritizedSweepingAgent: codes.PRIORITIZED_SWEEPING}
     assert set(engine) == set(_ALGORITHMS) == set(agents.AGENTS.values())
     for cls, code in engine.items():
         assert cls.rule is steps.STEPS[code] and _ALGORITHMS[cls] == code
@@ -355,3 +356,15 @@ def test_each_algorithm_is_one_step_function_run_by_the_agent_and_the_kernel() -
     loop = inspect.getsource(_kernels._run_one)
     for name in ("Q_LEARNING", "SARSA", "EXPECTED", "N_STEP", "td_update", "n_step_return"):
         assert name not in loop, name
+
+
+def test_each_kernel_compiles_its_loop_under_its_own_name() -> None:
+    # numba names a compiled function by its qualified name and a counter of the process:
+    # two kernels cached by two processes under one name ran each other's loop (found when
+    # prioritized sweeping's were compiled in two processes); each loop has its own name
+    from agents import _kernels
+
+    loops = [_kernels._make_kernel(algorithm, kind).py_func.__globals__["_run_one"]
+             for algorithm, kind in ((0, 0), (9, 0), (9, 2))]
+    names = [loop.py_func.__qualname__ for loop in loops]
+    assert names == ["run_one_0_0", "run_one_9_0", "run_one_9_2"]

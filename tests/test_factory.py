@@ -20,6 +20,7 @@ def test_every_name_makes_its_class() -> None:
         "q-learning": QLearningAgent, "sarsa": SARSAAgent, "expected-sarsa": ExpectedSARSAAgent,
         "double-q": DoubleQLearningAgent, "n-step-sarsa": NStepSARSAAgent,
         "dyna-q": agents.DynaQAgent, "dyna-q-plus": agents.DynaQPlusAgent,
+        "prioritized-sweeping": agents.PrioritizedSweepingAgent,
         "sarsa-lambda": agents.SarsaLambdaAgent, "q-lambda": agents.QLambdaAgent,
         "true-online-sarsa": agents.TrueOnlineSarsaAgent,
     }

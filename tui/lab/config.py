@@ -65,14 +65,14 @@ class AgentSettings:
     """n for n-step SARSA"""
     planning_steps: int = default("planning_steps")
     """Dyna's planning updates per real step"""
+    theta: float = default("theta")
+    """prioritized sweeping's queue threshold"""
     lam: float = default("lam")
     """the traces' lambda (the key ``lambda``: a Python keyword cannot be a field)"""
     trace: str = default("trace")
     """replacing or accumulating traces"""
     kappa: float = default("kappa")
     """Dyna-Q+'s exploration bonus weight"""
-    theta: float = default("theta")
-    """prioritized sweeping's queue threshold"""
     init_value: float = default("init_value")
     """initial Q values (optimistic when above the returns)"""
 
@@ -155,10 +155,21 @@ class AgentSpec:
     """learning settings by key (``epsilon-min``), plus ``label`` and ``env``"""
     env_args: Mapping[str, Any] | None = None
     """constructor arguments for this agent's own env (scenario files only)"""
+    file: str | None = None
+    """a learner's own agent: ``PATH[:Class]`` of its Python file (the algorithm is then
+    ``file``); loaded, and checked, when the spec is made"""
 
     def __post_init__(self) -> None:
+        if self.file is not None:
+            from tui.lab.learner import LearnerError, load_cached
+
+            object.__setattr__(self, "algorithm", FILE)
+            try:
+                load_cached(self.file)
+            except LearnerError as exc:
+                raise SettingError("file", str(exc), sep=": ") from None
         try:
-            name = agents.resolve_agent_name(self.algorithm)
+            name = FILE if self.file is not None else agents.resolve_agent_name(self.algorithm)
         except ValueError:
             raise SettingError("algorithm", f"{self.algorithm!r} is not an algorithm; valid: "
                                f"{', '.join(agents.agent_names())}"
@@ -186,8 +197,16 @@ class ResolvedAgent:
     env: str
     env_args: Mapping[str, Any]
     settings: AgentSettings
+    file: str | None = None
+    """a learner's own agent's ``PATH[:Class]`` (algorithm ``file``)"""
+    compare: str | None = None
+    """the algorithm a learner's agent is compared with, step by step (the first agent
+    beside it of the chapter's algorithms whose update has its form)"""
 
     def __post_init__(self) -> None:
+        if self.algorithm == FILE and self.settings.alpha == "adaptive":
+            raise SettingError("alpha", "your own agent takes a fixed alpha in (0, 1], not "
+                               "'adaptive' (it is handed alpha as a number)", sep=": ")
         if self.algorithm in TRACE_AGENTS and self.settings.alpha == "adaptive":
             raise SettingError("alpha", f"{self.algorithm} takes a fixed alpha in (0, 1], not "
                                f"'adaptive' (a trace update moves every pair at once)",
@@ -198,16 +217,37 @@ class ResolvedAgent:
                                "planning one)", sep=": ")
 
     def make_agent(self, n_states: int, n_actions: int) -> TDAgent:
+        if self.file is not None:
+            from tui.lab.learner import learner_agent
+
+            s = self.settings
+            reference = None if self.compare is None else \
+                s.make_agent(self.compare, n_states, n_actions)
+            return learner_agent(self.file, n_states, n_actions, float(s.alpha), s.gamma,
+                                 s.epsilon, n=s.n, compare_with=reference)
         return self.settings.make_agent(self.algorithm, n_states, n_actions)
 
     def spec(self) -> dict[str, Any]:
         """Every setting by key, algorithm, label and env included: one [[agent]] table
         (or one JSON row) that reruns this agent on its own."""
         out: dict[str, Any] = {"algorithm": self.algorithm, "label": self.label, "env": self.env}
+        if self.file is not None:
+            out = {"file": self.file, "label": self.label, "env": self.env}
         if self.env_args:
             out["env-args"] = dict(self.env_args)
         out.update(self.settings.by_key())
         return out
+
+
+#: the algorithm of a learner's own agent (``--agent file:PATH``)
+FILE = "file"
+
+
+def file_label(target: str) -> str:
+    """A learner's agent's label: its class's name, and whose it is."""
+    from tui.lab.learner import load_cached
+
+    return f"{load_cached(target).name} (yours)"
 
 
 def base_label(algorithm: str, settings: AgentSettings) -> str:
@@ -261,8 +301,21 @@ class ExperimentConfig:
             env = spec.overrides.get("env", self.env)
             env_args = dict(spec.env_args or {}) if "env" in spec.overrides else dict(self.env_kwargs)
             label = spec.overrides.get("label") or self._default_label(spec, settings, env)
-            out.append(ResolvedAgent(spec.algorithm, label, env, env_args, settings))
+            out.append(ResolvedAgent(spec.algorithm, label, env, env_args, settings,
+                                     spec.file, self._compare(spec)))
         return tuple(_unique_labels(out))
+
+    def _compare(self, spec: AgentSpec) -> str | None:
+        """For a learner's agent: the first agent beside it of the chapter's algorithms
+        whose update() has its form (its steps are then checked against that one's)."""
+        if spec.file is None:
+            return None
+        from tui.lab.check import AGAINST, STYLE
+        from tui.lab.learner import load_cached
+
+        style = load_cached(spec.file).style
+        return next((a.algorithm for a in self.agents
+                     if a.algorithm in AGAINST and STYLE[a.algorithm] == style), None)
 
     def _default_label(self, spec: AgentSpec, settings: AgentSettings, env: str) -> str:
         """The algorithm's name plus what differs from the shared options."""
@@ -275,7 +328,8 @@ class ExperimentConfig:
                    and not (key in ("lambda", "trace") and spec.algorithm in TRACE_AGENTS)]
         if env != self.env or spec.env_args:
             differs.append(f"env={env}")
-        name = base_label(spec.algorithm, settings)
+        name = file_label(spec.file) if spec.file is not None else base_label(spec.algorithm,
+                                                                                settings)
         return name + (" · " + ", ".join(differs) if differs else "")
 
 
