@@ -126,6 +126,12 @@ def _load() -> Any:
     return _kernels
 
 
+def supports(template: TDAgent) -> bool:
+    """Whether the batch engine runs this agent (the built-in agents; not, say, a
+    learner's own class behind the agent protocol)."""
+    return type(template) in _ALGORITHMS and type(template.exploration) in _EXPLORATION
+
+
 def _pair(template: TDAgent) -> tuple[int, int]:
     algorithm = _ALGORITHMS.get(type(template))
     kind = _EXPLORATION.get(type(template.exploration))
@@ -758,7 +764,7 @@ def _interruptible(kernel: Any, *args: Any) -> None:
 def ready(template: TDAgent | None = None) -> bool:
     """Whether the compiled kernel for ``template`` (its algorithm and exploration; by
     default Q-learning with epsilon-greedy) is loaded in this process."""
-    if _kernels is None:
+    if _kernels is None or (template is not None and not supports(template)):
         return False
     algorithm, kind = (codes.Q_LEARNING, codes.EPSILON_GREEDY) if template is None \
         else _pair(template)
@@ -783,6 +789,8 @@ def warm_up(*templates: TDAgent) -> None:
         templates = (QLearningAgent(1, 1, schedule=ConstantSchedule(0.1)),)
     done = set()
     for template in templates:
+        if not supports(template):
+            continue  # (it runs in Python)
         pair = _pair(template)
         if pair in done or ready(template):
             continue

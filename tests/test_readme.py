@@ -96,3 +96,17 @@ def test_readme_map_example_is_a_world_with_a_way_to_its_goal() -> None:
     q, _ = agents.value_iteration(model, 1.0)
     path = agents.greedy_path(q, model)
     assert path[0] == 0 and path[-1] == 2 * 8 + 7  # from S to G, round the walls
+
+
+def test_readme_own_agent_example_passes_check(tmp_path: Path) -> None:
+    import subprocess
+    import sys
+
+    text = README.read_text()
+    start = text.index("## Write your own agent")
+    code = re.findall(r"```python\n(.*?)```", text[start:], re.S)[0]
+    (tmp_path / "my_agent.py").write_text(code)
+    out = subprocess.run([sys.executable, "-m", "tui", "check", "my_agent.py", "--against",
+                          "sarsa"], capture_output=True, text=True, cwd=tmp_path, timeout=300)
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert "everything agrees" in out.stdout and "warning" not in out.stdout

@@ -133,10 +133,14 @@ def app_about(args: argparse.Namespace) -> About:
 def build_simulation(config: ExperimentConfig, about: About | None = None) -> Simulation:
     """The experiment's simulation; with ``about``, its measure checked on the first
     agent's world (a state or action it does not have: one line, exit 2)."""
+    from tui.lab.learner import LearnerError
     from tui.lab.measures import MeasureError
     from tui.lab.simulation import Simulation
 
-    simulation = Simulation(config)
+    try:
+        simulation = Simulation(config)
+    except LearnerError as exc:  # a learner's class that cannot be made or used
+        fail(f"--agent: {exc}")
     if about is not None and about.metric != "return":
         try:
             simulation.lanes[0].measure(about.metric)

@@ -16,7 +16,8 @@ from collections.abc import Sequence
 from typing import NoReturn
 
 from tui.cli.options import PROG
-from tui.lab.check import AGAINST, ROUNDING, Report, report_json, run_check
+from tui.lab.check import AGAINST, Report, report_json, run_check
+from tui.lab.compare import ROUNDING
 from tui.lab.learner import LearnerError, load
 
 CHECK = f"{PROG} check"

@@ -189,6 +189,8 @@ def parse_agent(text: str, prog: str = PROG) -> AgentSpec:
     """``NAME[:KEY=VALUE[,KEY=VALUE...]]`` as an AgentSpec; a bad one ends the program with
     a line naming the spec, the key and what it takes."""
     where = f"--agent {text!r}"
+    if text.startswith("file:"):  # a learner's own agent: file:PATH[:Class][,KEY=VALUE...]
+        return _file_agent(text, where, prog)
     name, colon, rest = text.partition(":")
     if colon and not rest.strip():
         fail(f"{where}: nothing after ':'; write NAME:KEY=VALUE", prog)
@@ -230,6 +232,27 @@ def parse_agent(text: str, prog: str = PROG) -> AgentSpec:
         fail(f"{where}: trace is SARSA(lambda)'s and Q(lambda)'s; {spec.algorithm} has no "
              f"choice of trace", prog)
     return spec
+
+
+def _file_agent(text: str, where: str, prog: str) -> AgentSpec:
+    target, _, rest = text[len("file:"):].partition(",")
+    if not target.strip():
+        fail(f"{where}: file: needs a path, as in file:my_agent.py[:Class]", prog)
+    overrides: dict[str, Any] = {}
+    for item in (p.strip() for p in rest.split(",") if p.strip()):
+        key, sep, value = item.partition("=")
+        key = normal_key(key)
+        if not sep or key not in SPEC_KEYS:
+            fail(f"{where}: {item!r} is not KEY=VALUE of a setting; valid keys: "
+                 f"{', '.join(SPEC_KEYS)}", prog)
+        try:
+            overrides[key] = coerce(SPEC_KEYS[key], value, from_text=True)
+        except SettingError as exc:
+            fail(f"{where}: {exc}", prog)
+    try:
+        return AgentSpec("file", overrides, file=target.strip())
+    except SettingError as exc:
+        fail(f"{where}: {exc.detail}", prog)
 
 
 # -- from a draft to experiments --------------------------------------------------------------

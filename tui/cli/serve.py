@@ -110,8 +110,24 @@ def app_argv(args: argparse.Namespace, raw: Sequence[str]) -> list[str]:
     else:
         from tui.cli.app_options import app_config
 
-        app_config(parsed)
-    return out
+        app_config(parsed)  # (a learner's file named here must load, before anyone connects)
+    return [_absolute_file(a) for a in out]
+
+
+def _absolute_file(item: str) -> str:
+    """``file:PATH...`` (or ``--agent=file:PATH...``) with PATH made absolute: a learner's
+    own agent, named by the person who started the server, and only by them (nothing a
+    browser sends names a file: the app's forms offer no way to)."""
+    prefix = "--agent=" if item.startswith("--agent=") else ""
+    spec = item[len(prefix):]
+    if not spec.startswith("file:"):
+        return item
+    from tui.lab.learner import split_target
+
+    target, comma, rest = spec[len("file:"):].partition(",")
+    path, cls = split_target(target)
+    named = str(path.resolve()) + ("" if cls is None else f":{cls}")
+    return f"{prefix}file:{named}{comma}{rest}"
 
 
 def serve_main(argv: Sequence[str]) -> None:

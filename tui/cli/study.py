@@ -224,3 +224,61 @@ PROGRESS_EVERY = 10.0
 def show_value(value: Any) -> str:
     return "—" if value is None else format_value(value)
 
+
+
+def python_runs(world: World, job: ResolvedAgent, runs: int, episodes: int, seed: int,
+                max_steps: int, use_action_mask: bool, probe: tuple[int, int] | None,
+                progress: Callable[[int], None] | None = None) -> Any:
+    """``runs`` runs of an agent the engine cannot run (a learner's own class), each
+    ``agents.train(..., seed=run_seed(seed, r))`` in Python, as a BatchResult: the same
+    rows, tables and measures as the engine's (its greedy episode: one, ties at random)."""
+    import envs
+    from agents.batch import BatchResult, Greedy, Probe, run_seed
+    from agents.planning import greedy_path
+    from agents.training import Watch, train
+
+    returns = np.zeros((runs, episodes))
+    lengths = np.zeros((runs, episodes), dtype=np.int64)
+    successes = np.zeros((runs, episodes), dtype=bool)
+    visits, hits, values = (np.zeros((runs, episodes), dtype=np.int64),
+                            np.zeros((runs, episodes), dtype=np.int64), np.zeros((runs, episodes)))
+    greedy = np.zeros(runs)
+    reached, reached_steps, loops = (np.zeros(runs, dtype=np.int64) for _ in range(3))
+    q = np.zeros((runs, world.model.n_states, world.model.n_actions))
+    elapsed = 0.0
+    watch = Watch(-1 if probe is None else probe[0], 0 if probe is None else probe[1],
+                  world.goal)
+    for r in range(runs):
+        env = envs.make(job.env, **job.env_args)
+        agent = job.make_agent(world.model.n_states, world.model.n_actions)
+        started = time.perf_counter()
+        result = train(env, agent, episodes, seed=run_seed(seed, r), max_steps=max_steps,
+                       use_action_mask=use_action_mask, greedy_episodes=1, watch=watch)
+        elapsed += time.perf_counter() - started
+        done = len(result.returns)
+        returns[r, :done], lengths[r, :done] = result.returns, result.lengths
+        seen = result.watched
+        assert seen is not None
+        successes[r, :done] = seen.successes
+        if probe is not None:
+            visits[r, :done], hits[r, :done], values[r, :done] = seen.visits, seen.hits, \
+                seen.values
+        greedy[r] = result.greedy_return or 0.0
+        q[r] = agent.Q
+        if world.goal is not None:  # the greedy path (first of tied actions, likeliest moves)
+            path = greedy_path(q[r], world.model, world.start, GREEDY_STEPS)
+            if world.goal[path[-1]]:
+                reached[r], reached_steps[r] = 1, len(path) - 1
+            else:
+                loops[r] = 1
+        if progress is not None:
+            progress(r + 1)
+    return BatchResult(returns, lengths, successes, greedy, q, elapsed, tables={"Q": q},
+                       probe=None if probe is None else Probe(probe[0], probe[1], visits, hits,
+                                                             values),
+                       greedy=None if world.goal is None else Greedy(1, reached, reached_steps,
+                                                                     loops))
+
+
+GREEDY_STEPS = 1000
+"""a greedy path longer than this counts as one that loops"""

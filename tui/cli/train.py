@@ -39,6 +39,7 @@ from tui.cli.study import (
     count_cut,
     make_template,
     offset,
+    python_runs,
     show_value,
     strict_json,
     study_jobs,
@@ -290,6 +291,10 @@ def run(study: Study, args: argparse.Namespace, world_of: Worlds | None = None) 
     varied = varied_keys(jobs)
     metric = draft.get("metric")
     rows: list[Row] = []
+    for job in jobs:
+        if job.file is not None:
+            sys.stderr.write(f"{TRAIN}: {job.label} runs in Python, uncompiled (its speed is "
+                             f"your code's)\n")
     with Progress(len(jobs) * runs) as progress:
         progress.note("compiling the batch engine (once per algorithm; cached afterwards)")
         warm_up(*(make_template(job, world_of) for job in jobs))
@@ -300,12 +305,17 @@ def run(study: Study, args: argparse.Namespace, world_of: Worlds | None = None) 
             seed_of_row = row_seed(seed, index)
             measure = world.measure(metric)
             probe = None if measure.state is None else (measure.state, measure.action or 0)
-            result = run_batch(
-                world.model, template, runs=runs, episodes=episodes, seed=seed_of_row,
-                max_steps=max_steps, use_action_mask=not args.no_mask, goal_states=world.goal,
-                chunk_runs=max(1, runs // 20), progress=offset(progress, index * runs),
-                return_q=True, probe=probe,
-            )
+            if job.file is not None:  # a learner's own class: its Python, uncompiled
+                progress.note(f"{job.label}: your class runs in Python, uncompiled")
+                result = python_runs(world, job, runs, episodes, seed_of_row, max_steps,
+                                     not args.no_mask, probe, offset(progress, index * runs))
+            else:
+                result = run_batch(
+                    world.model, template, runs=runs, episodes=episodes, seed=seed_of_row,
+                    max_steps=max_steps, use_action_mask=not args.no_mask,
+                    goal_states=world.goal, chunk_runs=max(1, runs // 20),
+                    progress=offset(progress, index * runs), return_q=True, probe=probe,
+                )
             assert result.q is not None
             rows.append(Row(
                 spec=job, env_id=world.env_id, seed=seed_of_row, returns=result.returns,
@@ -558,8 +568,13 @@ def train_main(argv: Sequence[str]) -> None:
         q_path = _check_csv(args.save_q if args.save_q.endswith(".npz") else args.save_q + ".npz",
                             "--save-q", inputs)
     episodes, runs, seed = draft.get("episodes"), draft.get("runs"), draft.get("seed")
+    from tui.lab.learner import LearnerError
+
     try:
-        rows = run(study, args, worlds)
+        try:
+            rows = run(study, args, worlds)
+        except LearnerError as exc:  # the learner's own code: its message, nothing written
+            _fail(str(exc))
         if args.json:
             env = ",".join(map(str, draft.get("env")))
             print(to_json(rows, env, runs, episodes, seed))
@@ -593,6 +608,10 @@ def _measures_main(study: Study, args: argparse.Namespace, worlds: Worlds) -> No
     draft = study.draft
     if args.save_q is not None:
         _fail("--save-q: a study with [[measure]] tables keeps no tables; drop --save-q")
+    mine = [job.label for job in study_jobs(study) if job.file is not None]
+    if mine:
+        _fail(f"{', '.join(mine)}: a study with [[measure]] tables runs on the compiled engine; "
+              f"your own agent runs in train without them")
     if draft.get("metric") != "return":
         _fail(f"{draft.where('metric')}: a study with [[measure]] tables reports its own "
               f"measures; drop the metric")

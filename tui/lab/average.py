@@ -57,6 +57,9 @@ def average_runs(job: AverageJob, runs: int, episodes: int,
     from agents.batch import run_batch
 
     spec = job.spec
+    if spec.file is not None:
+        raise ValueError("your own agent runs in Python: it is not averaged in the background "
+                         "(tabrl-tui train averages it)")
     env = envs.make(spec.env, **spec.env_args)
     model = envs.transition_model(env)
     if not model.exact:

@@ -27,6 +27,7 @@ from typing import Any
 
 import numpy as np
 
+from tui.lab.compare import ROUNDING, double_q_miss, sync
 from tui.lab.learner import Learner, LearnerClass, LearnerError, seed_globals
 
 #: the chapter's algorithms a learner's class is checked against
@@ -38,8 +39,6 @@ STYLE = {"q-learning": "q", "sarsa": "sarsa", "expected-sarsa": "q", "double-q":
 POLICY_CALLS = 4000
 #: an episode longer than this is cut (and the check goes on from a new episode)
 EPISODE_CAP = 100_000
-#: the default tolerance: the same sums in another order may differ in their last bits
-ROUNDING = 1e-12
 
 TIES_WARNING = (
     "select_action breaks ties toward the first action (np.argmax): while a state's values "
@@ -144,7 +143,7 @@ def run_check(loaded: LearnerClass, against: str, env_name: str = "cliff",
     start = np.random.default_rng(seeds[2]).uniform(-1.0, 0.0, (2, n_states, n_actions))
     for i, table in enumerate(learner.tables().values()):
         table[...] = start[i]
-    _sync(ref, learner, double)
+    sync(ref, learner, double)
     report.steps, report.difference, report.episodes = _updates(
         ref, learner, base, layout, steps, seeds[1], atol, double)
     report.policy = _policy(learner, n_states, n_actions, epsilon, seeds[2], double)
@@ -158,20 +157,10 @@ def run_check(loaded: LearnerClass, against: str, env_name: str = "cliff",
     return report
 
 
-def _sync(ref: Any, learner: Learner, double: bool) -> None:
-    """The reference's tables set to the learner's (they start equal; after an update that
-    agrees, the reference takes the learner's result)."""
-    if double:
-        ref.Q1[...] = learner.agent.Q1
-        ref.Q2[...] = learner.agent.Q2
-    else:
-        ref.Q[...] = learner.agent.Q
-
-
 def _updates(ref: Any, learner: Learner, env: Any, layout: Any, steps: int,
              seed: np.random.SeedSequence, atol: float,
              double: bool) -> tuple[int, Difference | None, int]:
-    from tui.ui.format import act, format_update, state_label
+    from tui.lab.words import act, format_update, state_label
 
     state, info = env.reset(seed=int(seed.generate_state(1)[0]))
     mask = info.get("action_mask") if isinstance(info, dict) else None
@@ -196,7 +185,7 @@ def _updates(ref: Any, learner: Learner, env: Any, layout: Any, steps: int,
                          f" a'={act(layout, nxt, None if term else next_action)}")
                       + f" done={term}")
         if double:
-            miss = _double_q(ref, learner, before, s, a, reward, nxt, term, atol)
+            miss = double_q_miss(ref, learner, before, s, a, reward, nxt, term, atol)
             if miss is not None:
                 table, pair, old, ours, theirs, lines = miss
                 return k - 1, Difference(k, episode, t, transition, table,
@@ -217,7 +206,7 @@ def _updates(ref: Any, learner: Learner, env: Any, layout: Any, steps: int,
                 return k - 1, Difference(k, episode, t, transition, "Q", _pair(layout, x, y),
                                          float(before["Q"][x, y]), float(ours[x, y]),
                                          float(theirs[x, y]), lines), episode
-        _sync(ref, learner, double)
+        sync(ref, learner, double)
         t += 1
         if out.action is None:  # the episode is over
             learner.end_episode()
@@ -232,49 +221,9 @@ def _updates(ref: Any, learner: Learner, env: Any, layout: Any, steps: int,
 
 
 def _pair(layout: Any, s: int, a: int) -> str:
-    from tui.ui.format import act, state_label
+    from tui.lab.words import act, state_label
 
     return f"({state_label(layout, s)},{act(layout, s, a)})"
-
-
-def _double_q(ref: Any, learner: Learner, before: dict[str, np.ndarray], s: int, a: int,
-              r: float, s2: int, term: bool, atol: float) -> Any:
-    """None if the learner's tables are Double Q's update of one of its two tables (on any
-    action tied for the max), else what to report."""
-    from agents.rules import td_target, td_update
-
-    theirs = {name: np.asarray(t, dtype=float) for name, t in learner.tables().items()}
-    gamma, alpha = float(ref.gamma), float(ref.alpha)
-    candidates = []
-    for upd, other in (("Q1", "Q2"), ("Q2", "Q1")):
-        old = float(before[upd][s, a])
-        choices: list[tuple[int | None, float]]
-        if term:
-            choices = [(None, td_update(old, td_target(r, 0.0, 0.0), alpha))]
-        else:
-            row = before[upd][s2]
-            tied = np.flatnonzero(row == row.max())
-            choices = [(int(b), td_update(old, td_target(r, gamma, float(before[other][s2, b])),
-                                          alpha)) for b in tied]
-        for b, value in choices:
-            expect = {upd: before[upd].copy(), other: before[other]}
-            expect[upd][s, a] = value
-            if all(np.abs(theirs[k] - expect[k]).max() <= atol for k in ("Q1", "Q2")):
-                return None
-            candidates.append((upd, other, b, old, value))
-    changed = [k for k in ("Q1", "Q2") if (np.abs(theirs[k] - before[k]) > atol).any()]
-    table = changed[0] if changed else "Q1"
-    off = np.argwhere(np.abs(theirs[table] - before[table]) > atol)
-    x, y = (int(v) for v in off[0]) if off.size else (s, a)
-    upd, other, b, old, value = next((c for c in candidates if c[0] == table), candidates[0])
-    lines = [f"{c[0]}(s,a) ← {c[3]:.6g} + {alpha:g} × ({r:g}"
-             + ("" if term else f" + {gamma:g} × {c[1]}(s',{c[2]}) = "
-                f"{float(before[c[1]][s2, c[2]]):.6g}") + f" − {c[3]:.6g}) = {c[4]:.6g}"
-             + ("  (terminal: no bootstrap)" if term else
-                "  (the other table values argmax of the one updated)")
-             for c in candidates if c[0] == table][:2]
-    ours = value if (x, y) == (s, a) else float(before[table][x, y])
-    return table, (x, y), float(before[table][x, y]), ours, float(theirs[table][x, y]), lines
 
 
 def _policy(learner: Learner, n_states: int, n_actions: int, epsilon: float,

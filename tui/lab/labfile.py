@@ -79,7 +79,14 @@ def _text(value: str) -> np.ndarray:
 
 
 def save(simulation: Simulation, path: str | Path, app: Mapping[str, Any] | None = None) -> Path:
-    """The whole lab to ``path`` (``.npz`` added if missing); returns the path written."""
+    """The whole lab to ``path`` (``.npz`` added if missing); returns the path written.
+    ValueError for a lab with a learner's own agent: its object is the learner's code's
+    (a lab file holds arrays and JSON, never a pickle), so it could not resume exactly."""
+    mine = [lane.label for lane in simulation.lanes if lane.spec.file is not None]
+    if mine:
+        raise ValueError(f"a lab with your own agent ({', '.join(mine)}) is not saved: its "
+                         f"object is your code's, and a lab file keeps no pickle (its curves: "
+                         f"c exports them)")
     path = Path(path)
     if path.suffix != ".npz":
         path = path.with_name(path.name + ".npz")

@@ -240,3 +240,163 @@ class Learner:
         decay = getattr(self.agent, "decay_epsilon", None)
         if callable(decay):
             self._guard("decay_epsilon", decay)
+
+
+# -- a learner's agent in the lab ----------------------------------------------------------
+_LOADED: dict[tuple[str, float], LearnerClass] = {}
+
+
+def load_cached(target: str) -> LearnerClass:
+    """:func:`load`, once per file and modification time in a process (a lab resolves its
+    agents' labels many times; the file is run once)."""
+    path, _ = split_target(target)
+    try:
+        stamp = path.stat().st_mtime
+    except OSError:
+        stamp = -1.0
+    key = (target, stamp)
+    if key not in _LOADED:
+        _LOADED[key] = load(target)
+    return _LOADED[key]
+
+
+def _seed_of(seed: Any) -> list[int]:
+    if isinstance(seed, np.random.SeedSequence):
+        return [int(x) for x in seed.generate_state(2)]
+    if seed is None:
+        return [0]
+    if isinstance(seed, (int, np.integer)):
+        return [int(seed)]
+    return [int(x) for x in seed]
+
+
+def learner_agent(target: str, n_states: int, n_actions: int, alpha: float, gamma: float,
+                  epsilon: float, epsilon_decay: float = 1.0, epsilon_min: float = 0.01,
+                  n: int = 3, seed: Any = None, compare_with: Any = None) -> Any:
+    """A :class:`agents.base.TDAgent` that runs the learner's class (``PATH[:Class]``) under
+    the lab's episode protocol: its Q is the class's, its updates what the class's Q did.
+    ``compare_with``: our agent of the same algorithm, fed the same transitions, to say at
+    which step the two tables part."""
+    from agents.base import TDAgent, UpdateRecord
+
+    loaded = load_cached(target)
+    settings = {"alpha": alpha, "gamma": gamma, "epsilon": epsilon,
+                "epsilon_decay": epsilon_decay, "epsilon_min": epsilon_min, "n": n}
+
+    class LearnerAgent(TDAgent):
+        """The learner's class behind the lab's agent protocol."""
+
+        name = "file"
+        label = f"{loaded.name} (yours)"
+
+        def __init__(self) -> None:
+            self.loaded = loaded
+            self.learner: Learner | None = None
+            super().__init__(n_states, n_actions, alpha, gamma, epsilon, epsilon_decay,
+                             epsilon_min, seed=seed)
+            self.reseed(seed)
+            #: our agent beside it on the same transitions, and where the two parted:
+            #: (step, our updates, the learner's) or None
+            self.reference = compare_with
+            self.differs: tuple[int, tuple[Any, ...], tuple[Any, ...]] | None = None
+            self._steps_seen = 0
+
+        def reset(self) -> None:
+            super().reset()
+            if getattr(self, "loaded", None) is not None:
+                self.learner = Learner(self.loaded, n_states, n_actions, settings)
+                self.Q[...] = self.learner.q
+
+        def reseed(self, seed: Any) -> None:
+            super().reseed(seed)
+            seed_globals(_seed_of(seed))
+            if getattr(self, "loaded", None) is not None:
+                self.reset()  # (a fresh object of the class, drawing from the fresh seed)
+
+        def _begin(self, state: int, valid: Any) -> int:
+            assert self.learner is not None
+            self._t = 0
+            self._state = state
+            self._action = self.learner.select_action(state)
+            self.total_steps += 1
+            self.action_counts[state, self._action] += 1
+            if self.reference is not None:
+                self.reference._state, self.reference._action = state, self._action
+            return self._action
+
+        def _step(self, reward: float, next_state: int, terminated: bool, truncated: bool,
+                  valid: Any) -> int | None:
+            learner = self.learner
+            assert learner is not None
+            s, a = self._state, self._action
+            before = {k: np.array(v, dtype=float) for k, v in learner.tables().items()}
+            over = terminated or truncated
+            if learner.style == "sarsa":
+                nxt = None if terminated else learner.select_action(next_state)
+                learner.update(s, a, reward, next_state, nxt, terminated)
+            else:
+                learner.update(s, a, reward, next_state, None, terminated)
+                nxt = None if over else learner.select_action(next_state)
+            self._steps_seen += 1
+            learner.check_tables(f"after update at step {self._steps_seen:,}")
+            records = []
+            for name, table in learner.tables().items():
+                after = np.asarray(table, dtype=float)
+                for x, y in np.argwhere(after != before[name]):
+                    x, y = int(x), int(y)
+                    self.visit_counts[x, y] += 1
+                    if self.record_updates or self.differs is None:  # (also what parts)
+                        old, new = float(before[name][x, y]), float(after[x, y])
+                        records.append(UpdateRecord(
+                            state=x, action=y, reward=reward, discount=0.0, kind="yours",
+                            next_state=next_state, next_action=nxt, bootstrap=0.0,
+                            target=new, old_value=old, new_value=new, alpha=0.0,
+                            td_error=new - old, table=0 if name == "Q" else int(name[1])))
+            if self.record_updates:
+                self.last_updates.extend(records)
+            self.Q[...] = learner.q
+            if self.reference is not None and self.differs is None:
+                self._compare(s, a, reward, next_state, terminated, nxt, tuple(records), before)
+            self._t += 1
+            if over:
+                learner.end_episode()
+                self.episodes_done += 1
+                return None
+            assert nxt is not None
+            self._state, self._action = next_state, nxt
+            self.total_steps += 1
+            self.action_counts[next_state, nxt] += 1
+            return nxt
+
+        def _compare(self, s: int, a: int, r: float, s2: int, term: bool, a2: int | None,
+                     theirs: tuple[Any, ...], before: dict[str, np.ndarray]) -> None:
+            """Our update of the same transition, and whether the learner's table is it
+            (Double Q: the update of either table, as ``check`` takes it)."""
+            from tui.lab.compare import ROUNDING, double_q_matches, sync
+
+            ref = self.reference
+            learner = self.learner
+            assert learner is not None
+            ref.record_updates = True
+            ref.last_updates = []
+            if learner.double:
+                ok = double_q_matches(ref, learner, before, s, a, r, s2, term, ROUNDING)
+                ours: tuple[Any, ...] = ()
+            else:
+                if learner.style == "sarsa":
+                    ref.update(s, a, r, s2, a2, term)
+                else:
+                    ref.update(s, a, r, s2, term)
+                ours = tuple(ref.last_updates)
+                ok = bool(np.abs(ref.Q - learner.q).max() <= ROUNDING)
+            if not ok:
+                self.differs = (self._steps_seen, ours, theirs)
+            sync(ref, learner, learner.double)  # (each step compared from the same tables)
+
+        def restore(self, tables: dict[str, np.ndarray], progress: dict[str, object]) -> None:
+            super().restore(tables, progress)
+            if self.learner is not None:  # (settings changed: what was learned, into its Q)
+                for table in self.learner.tables().values():
+                    table[...] = self.Q
+
+    return LearnerAgent()

@@ -58,7 +58,7 @@ MEASURE_REQUIRED = ("name", "runs", "episodes")
 UNTIL = ("near-optimal",)
 #: a measure's runs x episodes may not exceed this (the engine keeps every return in memory)
 MAX_MEASURE_EPISODES = 10_000_000
-AGENT_KEYS = ("algorithm", "env-args", *SPEC_KEYS)
+AGENT_KEYS = ("algorithm", "file", "env-args", *SPEC_KEYS)
 
 
 class ScenarioError(ValueError):
@@ -348,6 +348,15 @@ def _agents(value: Any, name: str) -> tuple[list[AgentSpec], list[str]]:
         for key in table:
             if key not in AGENT_KEYS:
                 raise ScenarioError(f"{where}: unknown key {key!r}" + did_you_mean(key, AGENT_KEYS))
+        file = table.pop("file", None)
+        if file is not None:  # a learner's own agent (the scenario's reader named the file)
+            if "algorithm" in table:
+                raise ScenarioError(f"{where}: give algorithm or file, not both")
+            if not isinstance(file, str) or not file.strip():
+                raise ScenarioError(f"{where}: file must be a path, as in \"my_agent.py\" or "
+                                    f"\"my_agent.py:MyAgent\"")
+            file = _relative_to(file.strip(), name)
+            table["algorithm"] = "file"
         if "algorithm" not in table:
             raise ScenarioError(f"{where}: algorithm is missing (q-learning, sarsa, ...)")
         algorithm = table.pop("algorithm")
@@ -357,11 +366,22 @@ def _agents(value: Any, name: str) -> tuple[list[AgentSpec], list[str]]:
                 raise ScenarioError(f"{where}: {key} must be one value; a list runs a study "
                                     f"in the shared settings")
         try:
-            specs.append(AgentSpec(str(algorithm), table, env_args))
+            specs.append(AgentSpec(str(algorithm), table, env_args, file=file))
         except SettingError as exc:
-            raise ScenarioError(f"{where}: {exc.detail if exc.key == 'algorithm' else exc}") from None
+            detail = exc.detail if exc.key in ("algorithm", "file") else str(exc)
+            raise ScenarioError(f"{where}: {detail}") from None
         origins.append(where)
     return specs, origins
+
+
+def _relative_to(target: str, scenario: str) -> str:
+    """A learner's file named in a scenario, found beside the scenario file."""
+    from tui.lab.learner import split_target
+
+    path, cls = split_target(target)
+    if not path.is_absolute():
+        path = Path(scenario).parent / path
+    return str(path) + ("" if cls is None else f":{cls}")
 
 
 # -- writing ------------------------------------------------------------------------------
@@ -411,7 +431,8 @@ def dump(draft: Draft) -> str:
         lines += ["", "[env-args]"]
         lines += [f"{_toml_key(k)} = {toml_value(v)}" for k, v in draft.env_args.items()]
     for spec in draft.agents or []:
-        lines += ["", "[[agent]]", f"algorithm = {toml_value(spec.algorithm)}"]
+        lines += ["", "[[agent]]", f"algorithm = {toml_value(spec.algorithm)}"
+                  if spec.file is None else f"file = {toml_value(spec.file)}"]
         lines += [f"{k} = {toml_value(v)}" for k, v in spec.overrides.items()]
         if spec.env_args is not None:
             lines.append(f"env-args = {toml_value(dict(spec.env_args))}")

@@ -21,6 +21,7 @@ from envs.layout import Layout
 from envs.state import restore as restore_env
 from envs.state import snapshot as snapshot_env
 from tui.lab.config import AgentSpec, ExperimentConfig, ResolvedAgent, base_label
+from tui.lab.learner import LearnerError
 from tui.lab.measures import Measure
 from tui.lab.settings import EPISODE_CAP, format_value
 
@@ -183,6 +184,9 @@ class Lane:
     """a planner's last step: how many planning updates it made, and the last few"""
     planned_states: frozenset[int] = frozenset()
     """the states those planning updates were about (the model view marks them)"""
+    failed: str | None = None
+    """why a learner's own agent stopped (its code raised, or gave a bad answer): the lane
+    is paused with the message, the others run on"""
     queued: tuple[tuple[int, int, float, bool], ...] | None = None
     """prioritized sweeping's last step: its offers to the queue, (s, a, priority, taken),
     the real transition's first (None for the other agents)"""
@@ -267,9 +271,16 @@ class Lane:
             self.runner = EpisodeRunner(self.env, self.agent, env_seed)
         return self.runner
 
-    def step(self) -> StepRecord:
-        """One step of the current episode (starting the next one if the last ended)."""
-        record = self._runner().step()
+    def step(self) -> StepRecord | None:
+        """One step of the current episode (starting the next one if the last ended);
+        None, and the lane stopped, where a learner's own code failed (:attr:`failed`)."""
+        if self.failed is not None:
+            return None
+        try:
+            record = self._runner().step()
+        except LearnerError as exc:
+            self.failed = str(exc)
+            return None
         self.refresh()  # a map's timed change may have come with this step
         if record.t == 0:
             self.trail = [record.state]
@@ -360,7 +371,7 @@ class Lane:
 
     @property
     def in_episode(self) -> bool:
-        return self.last is not None and not self.last.done
+        return self.last is not None and not self.last.done and self.failed is None
 
     def finish_episode(self, limit: int = 1_000_000, stop: Stop | None = None) -> int:
         """Step until the current episode ends (or start and finish one); returns the steps.
@@ -369,7 +380,8 @@ class Lane:
         steps = 0
         while steps < limit:
             steps += 1
-            if self.step().done:
+            record = self.step()
+            if record is None or record.done:
                 break
             if stop is not None and (steps & 1023) == 0 and stop():
                 break
@@ -387,9 +399,9 @@ class Lane:
         the work early: an episode under way from stepping stays under way; one of
         ``agents.train`` ends truncated, and the episodes run are the ones counted."""
         steps = self.finish_episode(FINISH_STEPS, stop) if self.in_episode else 0
-        if self.in_episode:  # a long one: the next call goes on with it (a frame between)
-            return steps
-        model = self.model() if compiled else None
+        if self.in_episode or self.failed is not None:  # a long one: the next call goes on
+            return steps  # with it (a frame between); a learner's failed code: stopped
+        model = self.model() if compiled and agents.batch.supports(self.agent) else None
         if model is not None:
             clock = env_clock(self.env)
             batch = agents.batch.advance(
@@ -405,9 +417,13 @@ class Lane:
         else:
             # the agent's own stream goes on, as advance() does: on an env with a table the
             # two give the same numbers, compiled or not
-            result = agents.train(self.env, self.agent, n, seed=self._next_seed(),
-                                  max_steps=FAST_EPISODE_CAP, keep_agent_stream=True,
-                                  record_last=record_last, stop=stop, watch=self.watch)
+            try:
+                result = agents.train(self.env, self.agent, n, seed=self._next_seed(),
+                                      max_steps=FAST_EPISODE_CAP, keep_agent_stream=True,
+                                      record_last=record_last, stop=stop, watch=self.watch)
+            except LearnerError as exc:  # (the episodes of this call are not counted)
+                self.failed = str(exc)
+                return steps
             seen = result.watched
             assert seen is not None
             returns, lengths, updates = result.returns, result.lengths, result.updates
@@ -590,7 +606,8 @@ class Simulation:
 
     def compiled(self) -> bool:
         """Whether the batch engine is loaded for every lane's agent."""
-        return all(agents.batch.ready(lane.agent) for lane in self.lanes)
+        return all(agents.batch.ready(lane.agent) for lane in self.lanes
+                   if agents.batch.supports(lane.agent))
 
     def fast_forward(self, episodes: int, compiled: bool = False,
                      record_last: bool = True, stop: Stop | None = None) -> int:
@@ -725,7 +742,8 @@ def agent_spec(agent: ResolvedAgent, config: ExperimentConfig) -> AgentSpec:
     own_env = agent.env != config.env or dict(agent.env_args) != dict(config.env_kwargs)
     if own_env:
         overrides["env"] = agent.env
-    return AgentSpec(agent.algorithm, overrides, dict(agent.env_args) if own_env else None)
+    return AgentSpec(agent.algorithm, overrides, dict(agent.env_args) if own_env else None,
+                     file=agent.file if agent.algorithm == "file" else None)
 
 
 def changed_settings(old: ResolvedAgent, new: ResolvedAgent) -> str:

@@ -8,73 +8,16 @@ from agents.base import UpdateRecord
 from agents.planning import optimal_actions
 from envs.layout import Layout
 from tui.lab.simulation import Lane
-
-SUBSCRIPTS = str.maketrans("0123456789", "₀₁₂₃₄₅₆₇₈₉")
-SUPERSCRIPTS = str.maketrans("0123456789", "⁰¹²³⁴⁵⁶⁷⁸⁹")
-
-
-def _num(x: float) -> str:
-    text = f"{x:.2f}"
-    return "0.00" if text == "-0.00" else text
-
-
-def _paren(x: float) -> str:
-    text = _num(x)
-    return f"({text})" if text.startswith("-") else text
-
-
-def glyph(layout: Layout, action: int | None) -> str:
-    if action is None:
-        return "·"
-    return layout.action_glyphs[action] if action < len(layout.action_glyphs) else str(action)
-
-
-def state_label(layout: Layout, state: int) -> str:
-    """A state's name (maxbias's A), its (row,col) on a grid, else its number."""
-    if layout.state_names:
-        return layout.state_names[state]
-    where = layout.position(state)
-    return f"({where[0]},{where[1]})" if where is not None else str(state)
-
-
-def act(layout: Layout, state: int, action: int | None) -> str:
-    """An action as the grid or the table names it in ``state`` (maxbias: left in A, b3
-    in B; a grid's arrow)."""
-    if action is None:
-        return "·"
-    return layout.action_label(state, action)
-
-
-def format_update(u: UpdateRecord, layout: Layout) -> tuple[str, str]:
-    """The update as the book writes it, with the numbers the agent used: (the target,
-    the TD error and the new value)."""
-    table = f"Q{u.table}" if u.table else "Q"
-    s = state_label(layout, u.state)
-    pair = f"{table}({s},{act(layout, u.state, u.action)})"
-    n = "" if u.steps == 1 else str(u.steps).translate(SUPERSCRIPTS)
-    reward = "r" if u.steps == 1 else f"G{str(u.steps).translate(SUBSCRIPTS)}"
-    if u.kind == "terminal" or u.next_state is None:
-        target = f"target = {reward} = {_num(u.target)} (s' terminal)"
-    else:
-        ns = state_label(layout, u.next_state)
-        if u.kind in ("max", "planned"):
-            term = f"max Q({ns},·)"
-        elif u.kind == "expected":
-            term = f"Σ π(a'|{ns}) Q({ns},a')"
-        elif u.kind == "double":
-            other = "Q2" if u.table == 1 else "Q1"
-            term = f"{other}({ns},{act(layout, u.next_state, u.next_action)} = argmax {table})"
-        else:
-            term = f"Q({ns},{act(layout, u.next_state, u.next_action)})"
-        target = (f"target = {reward} + γ{n}·{term} = {_num(u.reward)} + {_num(u.discount)} × "
-                  f"{_num(u.bootstrap)} = {_num(u.target)}")
-    change = (f"δ = target − {pair} = {_num(u.target)} − {_paren(u.old_value)} = "
-              f"{_num(u.td_error)}   {pair} ← {_num(u.old_value)} + {_num(u.alpha)} × "
-              f"{_paren(u.td_error)} = {_num(u.new_value)}")
-    if u.moved:  # a trace agent: every pair with a trace moved, by alpha delta e
-        change = change.replace(f" × {_paren(u.td_error)} =", f" × e × {_paren(u.td_error)} =", 1)
-        change += f"   traces moved {u.moved} pairs (the most by {_num(u.largest)})"
-    return target, change
+from tui.lab.words import (  # noqa: F401  (the inspector's words, shared with check)
+    SUBSCRIPTS,
+    SUPERSCRIPTS,
+    _num,
+    _paren,
+    act,
+    format_update,
+    glyph,
+    state_label,
+)
 
 
 def terminal(layout: Layout, state: int) -> bool:
@@ -171,8 +114,8 @@ def format_policy(lane: Lane, state: int, width: int = 100) -> str:
     from agents.exploration import UCBExploration
 
     layout, agent = lane.layout, lane.agent
-    if terminal(layout, state):
-        return ""
+    if terminal(layout, state) or getattr(agent, "name", "") == "file":
+        return ""  # (a learner's select_action keeps its probabilities to itself)
     mask = None if lane.action_mask is None else lane.action_mask[state]
     probs = agent.policy(state, mask)
     strategy = agent.exploration
@@ -219,11 +162,57 @@ def lane_title(lane: Lane, width: int | None = None) -> str:
     narrow for all of it, α and γ give way first (the label names what differs, and the
     exploration value is the one that changes as it learns)."""
     agent = lane.agent
+    if lane.failed is not None:
+        return f"{lane.label} · ✗ stopped (its code failed)"
+    if getattr(agent, "name", "") == "file":  # a learner's own agent
+        return f"{lane.label} · " + learner_verdict(lane)
     alpha = "adaptive" if agent.alpha == "adaptive" else f"{agent.alpha:.2f}"
     full = f"{lane.label} · α {alpha} γ {agent.gamma:.2f} {exploration_text(lane)}"
     if width is None or len(full) <= width:
         return full
     return f"{lane.label} · {exploration_text(lane)}"
+
+
+def learner_verdict(lane: Lane) -> str:
+    """How a learner's own agent compares with ours: "differs at step N", "as SARSA so
+    far", or nothing to compare with."""
+    agent = lane.agent
+    against = lane.spec.compare
+    if against is None:
+        return "your code (no agent of its algorithm beside it to compare with)"
+    name = agents_label(against)
+    differs = getattr(agent, "differs", None)
+    if differs is not None:
+        return f"✗ differs from {name} at step {differs[0]:,}"
+    return f"✓ as {name} so far ({getattr(agent, '_steps_seen', 0):,} steps)"
+
+
+def agents_label(algorithm: str) -> str:
+    import agents
+
+    return agents.AGENTS[algorithm].label
+
+
+def format_differs(lane: Lane) -> list[str]:
+    """A learner's agent's first step that parted from ours: both updates side by side."""
+    differs = getattr(lane.agent, "differs", None)
+    if differs is None:
+        return []
+    step, ours, theirs = differs
+    name = agents_label(lane.spec.compare or "q-learning")
+    lines = [f"differs      at step {step:,}, {name}'s update of the same transition and yours:"]
+    for u in ours:
+        target, change = format_update(u, lane.layout)
+        lines.append(f"  ours        {target}")
+        if change:
+            lines.append(f"              {change}")
+    if not ours:
+        lines.append("  ours        (no update of one table alone fits: see tabrl-tui check)")
+    for u in theirs:
+        lines.append(f"  yours       {format_update(u, lane.layout)[0]}")
+    if not theirs:
+        lines.append("  yours       (your update changed nothing)")
+    return lines
 
 
 def lane_stats(lane: Lane, width: int = 80, short: bool | None = None) -> str:

@@ -404,6 +404,10 @@ class LabScreen(Screen[None]):
         lines = []
         move = fmt.format_move(lane)
         compact = inspector.has_class("compact")
+        if lane.failed is not None:  # a learner's own code failed: the lane is stopped
+            inspector.show(f"stopped      {lane.failed}\n(the other agents run on; fix the "
+                           f"file and start the lab again)")
+            return
         if lane.queued is not None and not compact:  # prioritized sweeping: no real update
             lines += fmt.format_queued(lane)
         elif lane.last_update is not None:
@@ -413,9 +417,12 @@ class LabScreen(Screen[None]):
                 lines.append(head + change + "   " + target)
             else:
                 lines.append(head + target + (f"  ({move})" if move else ""))
-                lines.append(" " * len(head) + change)
+                if change:
+                    lines.append(" " * len(head) + change)
         else:
             lines.append("last update  (none yet: press n to step)")
+        if not compact:
+            lines += fmt.format_differs(lane)
         count, plans = lane.planned
         if plans and not compact:  # Dyna: the model's replays after the real one
             source = "the queue" if lane.queued is not None else "the model"
@@ -1003,7 +1010,7 @@ class LabScreen(Screen[None]):
         app = {"speed": self.speed, "view": self.view, "focused": self.focused_lane}
         try:  # (between fast-forward chunks: the file holds whole episodes)
             path = save(self.simulation, self._file(".npz"), app)
-        except OSError as exc:
+        except (OSError, ValueError) as exc:
             self.notify(f"not saved: {exc}", severity="error")
             return
         self._written(path, f"saved {path} (tabrl-tui --load {path.name})")

@@ -100,7 +100,10 @@ class AgentSettingsScreen(ModalScreen[SettingsResult | None]):
             heading = "a new agent" if self.adding else \
                 f"settings of {self.agent.label} (at episode {self.episode})"
             yield Static(heading, id="heading")
-            yield self._row("algorithm", Select(_options(agents.agent_names()),
+            # (a learner's own agent keeps its file, named on the command line; nothing here
+            # names another: a browser on the served app must not choose code to run)
+            names = agents.agent_names() + (["file"] if self.agent.file is not None else [])
+            yield self._row("algorithm", Select(_options(names),
                                                 value=self.agent.algorithm, allow_blank=False,
                                                 compact=True, id="field-algorithm"),
                             "the update rule")
@@ -172,9 +175,12 @@ class AgentSettingsScreen(ModalScreen[SettingsResult | None]):
         algorithm = str(self.query_one("#field-algorithm", Select).value)
         settings = AgentSettings(**values)
         label = self.query_one("#field-label", Input).value.strip()
+        mine = algorithm == "file"
         if not label:
-            label = base_label(algorithm, settings)
-        return ResolvedAgent(algorithm, label, self.agent.env, self.agent.env_args, settings)
+            label = self.agent.label if mine else base_label(algorithm, settings)
+        return ResolvedAgent(algorithm, label, self.agent.env, self.agent.env_args, settings,
+                             self.agent.file if mine else None,
+                             self.agent.compare if mine else None)
 
     def _close(self, action: str) -> None:
         try:
