@@ -193,3 +193,19 @@ def test_model_view_of_prioritized_sweeping(snap_compare: Callable) -> None:
     # inspector: where the real step's pair went, the queue's length and head
     app = make_app("dyna-maze", ("prioritized-sweeping", "dyna-q"), alpha=0.5, gamma=0.95)
     assert snap_compare(app, terminal_size=SIZE, run_before=_before(4, 12, ("v", "v", "v")))
+
+
+def test_your_own_agent_beside_ours(snap_compare: Callable) -> None:
+    # a learner's SARSA with Q-learning's target beside ours: its panel says where the two
+    # tables parted, the inspector shows both updates of that transition
+    from pathlib import Path
+
+    from tui.lab.config import AgentSpec, ExperimentConfig
+    from tui.lab.simulation import Simulation
+    from tui.ui.app import TabrlApp
+
+    mine = Path(__file__).resolve().parents[1] / "learners" / "sarsa_with_max.py"
+    config = ExperimentConfig(env="cliff", agents=(AgentSpec("file", file=str(mine)),
+                                                   AgentSpec("sarsa")), seed=0)
+    app = TabrlApp(Simulation(config), paused=True, show_rates=False)
+    assert snap_compare(app, terminal_size=SIZE, run_before=_before(3, 5))

@@ -109,7 +109,9 @@ def add_experiment_options(parser: argparse.ArgumentParser, *, study: bool = Fal
                    help="repeatable: passed to the env, e.g. is_slippery=false")
     g.add_argument("--agent", action="append", metavar="NAME[:KEY=VALUE,...]", dest="agents",
                    help=f"repeatable: {', '.join(agents.agent_names())}, each with its own "
-                        "settings (sarsa:alpha=0.1,label=slow); default: q-learning and sarsa")
+                        "settings (sarsa:alpha=0.1,label=slow); or your own class: "
+                        "file:PATH[:Class][,KEY=VALUE...] (tabrl-tui new-agent starts one); "
+                        "default: q-learning and sarsa")
     for setting in AGENT_SETTINGS:
         default = setting.default
         shown = f" (default {default})" if default not in (None, "") else ""

@@ -292,9 +292,9 @@ def learner_agent(target: str, n_states: int, n_actions: int, alpha: float, gamm
         def __init__(self) -> None:
             self.loaded = loaded
             self.learner: Learner | None = None
+            seed_globals(_seed_of(seed))  # (before the class is made: its __init__ may draw)
             super().__init__(n_states, n_actions, alpha, gamma, epsilon, epsilon_decay,
                              epsilon_min, seed=seed)
-            self.reseed(seed)
             #: our agent beside it on the same transitions, and where the two parted:
             #: (step, our updates, the learner's) or None
             self.reference = compare_with
@@ -308,10 +308,10 @@ def learner_agent(target: str, n_states: int, n_actions: int, alpha: float, gamm
                 self.Q[...] = self.learner.q
 
         def reseed(self, seed: Any) -> None:
+            """The lab's seed for the class's draws: ``np.random`` and ``random`` (what it
+            has learned stays)."""
             super().reseed(seed)
             seed_globals(_seed_of(seed))
-            if getattr(self, "loaded", None) is not None:
-                self.reset()  # (a fresh object of the class, drawing from the fresh seed)
 
         def _begin(self, state: int, valid: Any) -> int:
             assert self.learner is not None
