@@ -310,19 +310,31 @@ def trace(ctx: Any, s: int, a: int) -> float:
 
 def set_trace(ctx: Any, s: int, a: int, e: float) -> None:
     # the pairs with a trace are listed (e_pairs: [how many, then s * A + a each]), so
-    # that sweep and decay visit those alone (a step sets only positive traces)
+    # that sweep and decay visit those alone (a step sets only positive traces); once a
+    # quarter of all pairs have one, to the episode's end, every pair is visited instead
+    # ([-1]: a plain loop over the table is faster than one through the list then)
     traces = ctx.e
-    if traces[s, a] == 0.0 and e != 0.0:
-        pairs = ctx.e_pairs
+    pairs = ctx.e_pairs
+    if pairs[0] >= 0 and traces[s, a] == 0.0 and e != 0.0:
         k = pairs[0] + 1
-        pairs[k] = s * traces.shape[1] + a
-        pairs[0] = k
+        if 4 * k > traces.shape[0] * traces.shape[1]:
+            pairs[0] = -1
+        else:
+            pairs[k] = s * traces.shape[1] + a
+            pairs[0] = k
     traces[s, a] = e
 
 
 def decay(ctx: Any, factor: float) -> None:
     traces = ctx.e
     pairs = ctx.e_pairs
+    if pairs[0] < 0:  # every pair (0 clears them, and the list starts again)
+        for x in range(traces.shape[0]):
+            for y in range(traces.shape[1]):
+                traces[x, y] = 0.0 if factor == 0.0 else traces[x, y] * factor
+        if factor == 0.0:
+            pairs[0] = 0
+        return
     n_actions = traces.shape[1]
     kept = 0
     for i in range(1, pairs[0] + 1):
@@ -342,12 +354,17 @@ def sweep(ctx: Any, s: int, a: int, reward: float, discount: float, bootstrap: f
     q = ctx.q1
     traces = ctx.e
     pairs = ctx.e_pairs
-    n_actions = traces.shape[1]
-    for i in range(1, pairs[0] + 1):
-        p = pairs[i]
-        x = p // n_actions
-        y = p - x * n_actions
-        q[x, y] = q[x, y] + step * traces[x, y]
+    if pairs[0] < 0:  # (a pair without a trace gains step * 0: it stays as it is)
+        for x in range(traces.shape[0]):
+            for y in range(traces.shape[1]):
+                q[x, y] = q[x, y] + step * traces[x, y]
+    else:
+        n_actions = traces.shape[1]
+        for i in range(1, pairs[0] + 1):
+            p = pairs[i]
+            x = p // n_actions
+            y = p - x * n_actions
+            q[x, y] = q[x, y] + step * traces[x, y]
     if ctx.counting:
         ctx.updates[s, a] += 1
 
