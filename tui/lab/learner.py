@@ -377,6 +377,8 @@ def learner_agent(target: str, n_states: int, n_actions: int, alpha: float, gamm
             ref = self.reference
             learner = self.learner
             assert learner is not None
+            for name, table in before.items():  # ours starts from the learner's table
+                getattr(ref, name)[...] = table
             ref.record_updates = True
             ref.last_updates = []
             if learner.double:

@@ -257,6 +257,8 @@ def relevant(key: str, algorithm: str, exploration: str, schedule: str) -> bool:
     """Whether setting ``key`` does anything for an agent of that algorithm, exploration
     strategy and schedule (the settings form shows only those; the others keep their
     values, unused)."""
+    if algorithm == "file":  # a learner's own class is handed these, and only these
+        return key in ("alpha", "gamma", "epsilon", "n")
     if key == "epsilon":
         return exploration == "epsilon"
     if key == "temperature":
