@@ -191,3 +191,31 @@ def test_nothing_a_browser_sends_names_a_file() -> None:
         f"file:{Path('mine.py').resolve()}:Agent,alpha=0.2"
     assert _absolute_file("--agent=file:x.py") == f"--agent=file:{Path('x.py').resolve()}"
     assert _absolute_file("sarsa") == "sarsa"
+
+
+def test_a_settings_change_keeps_what_it_learned_and_compares_from_there() -> None:
+    import dataclasses
+
+    from tui.lab.config import AgentSpec, ExperimentConfig
+    from tui.lab.simulation import Simulation
+
+    config = ExperimentConfig(env="cliff", agents=(
+        AgentSpec("file", file=str(LEARNERS / "nstep.py")), AgentSpec("n-step-sarsa")), seed=0)
+    sim = Simulation(config)
+    sim.fast_forward(2)  # (in Python: the learner's class, two episodes)
+    sim.step(7)
+    lane = sim.lanes[0]
+    learned = lane.agent.Q.copy()
+    assert learned.min() < 0 and lane.agent.differs is None
+    spec = dataclasses.replace(lane.spec, settings=dataclasses.replace(lane.spec.settings,
+                                                                       alpha=0.2))
+    sim.change_agent(0, spec)
+    lane = sim.lanes[0]
+    assert lane.label == "NStepSARSA (yours)" and float(lane.agent.alpha) == 0.2
+    import numpy as np
+
+    np.testing.assert_array_equal(lane.agent.Q, learned)  # its table, into a new object
+    np.testing.assert_array_equal(lane.agent.learner.agent.Q, learned)
+    assert lane.agent.learner.agent.alpha == 0.2  # handed to the class
+    sim.step(40)
+    assert lane.agent.differs is None  # compared from its table, not from zeros
