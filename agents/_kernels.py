@@ -30,7 +30,7 @@ from numba import types as nbtypes
 from numba.extending import intrinsic
 
 from agents import _kernel_cache, rules, steps
-from agents.codes import BOLTZMANN, DOUBLE_Q, EPSILON_GREEDY, Q_LEARNING, UCB
+from agents.codes import BOLTZMANN, DOUBLE_Q, EPSILON_GREEDY, PRIORITIZED_SWEEPING, Q_LEARNING, UCB
 from agents.steps import SECOND
 
 _kernel_cache.install()  # compiled kernels are cached per user, by a digest of this code
@@ -114,9 +114,6 @@ double_q_bootstrap = _r["double_q_bootstrap"]
 n_step_return = _r["n_step_return"]
 model_learn = _r["model_learn"]
 model_recall = _r["model_recall"]
-model_before = _r["model_before"]
-queue_push = _r["queue_push"]
-queue_pop = _r["queue_pop"]
 
 
 @njit(inline="always")
@@ -182,6 +179,111 @@ def _layer(model: Any, phase: int) -> tuple[Any, ...]:
             unowned(model.terminals[phase]))
 
 
+# -- prioritized sweeping's queue and predecessors, as the engine keeps them ----------------
+# The reference agent pops by scanning the (S, A) priorities for the largest (the first in
+# state, then action order among equals: rules.queue_pop) and finds predecessors by a scan
+# of the model. The engine keeps the same priorities and pops the same pair from a heap
+# ordered the same way (higher priority first, then the smaller pair), and keeps each
+# state's predecessors in a list, both in one int64 array per run (``pw``), rebuilt from
+# the priorities and the model at each call: [heap size | heap (pairs) | each pair's heap
+# place (0: out) | each state's first predecessor + 1 | next + 1 | previous + 1]. The order
+# in which a step offers pairs to the queue does not change it (a pair keeps the larger
+# offer), so the lists need no order.
+
+
+@njit(inline="always")
+def _pair_first(pq: np.ndarray, p: int, q: int, n_actions: int) -> bool:
+    """Whether pair p comes off the queue before pair q."""
+    x = p // n_actions
+    a = pq[x, p - x * n_actions]
+    y = q // n_actions
+    b = pq[y, q - y * n_actions]
+    return a > b or (a == b and p < q)
+
+
+@njit(inline="always")
+def _sift_up(w: np.ndarray, pq: np.ndarray, k: int, n_actions: int, n_pairs: int) -> None:
+    p = w[k]
+    while k > 1:
+        parent = k >> 1
+        q = w[parent]
+        if not _pair_first(pq, p, q, n_actions):
+            break
+        w[k] = q
+        w[n_pairs + 1 + q] = k
+        k = parent
+    w[k] = p
+    w[n_pairs + 1 + p] = k
+
+
+@njit(inline="always")
+def _sift_down(w: np.ndarray, pq: np.ndarray, k: int, n_actions: int, n_pairs: int) -> None:
+    n = w[0]
+    p = w[k]
+    while True:
+        c = 2 * k
+        if c > n:
+            break
+        if c + 1 <= n and _pair_first(pq, w[c + 1], w[c], n_actions):
+            c += 1
+        if not _pair_first(pq, w[c], p, n_actions):
+            break
+        w[k] = w[c]
+        w[n_pairs + 1 + w[k]] = k
+        k = c
+    w[k] = p
+    w[n_pairs + 1 + p] = k
+
+
+@njit(inline="always")
+def _link(w: np.ndarray, s: int, p: int, n_pairs: int, n_states: int) -> None:
+    """Pair p joins the predecessors of state s."""
+    head = 2 * n_pairs + 1
+    nxt = head + n_states
+    prv = nxt + n_pairs
+    first = w[head + s]
+    w[nxt + p] = first
+    w[prv + p] = 0
+    if first > 0:
+        w[prv + first - 1] = p + 1
+    w[head + s] = p + 1
+
+
+@njit(inline="always")
+def _unlink(w: np.ndarray, s: int, p: int, n_pairs: int, n_states: int) -> None:
+    """Pair p leaves the predecessors of state s."""
+    head = 2 * n_pairs + 1
+    nxt = head + n_states
+    prv = nxt + n_pairs
+    after = w[nxt + p]
+    before = w[prv + p]
+    if before > 0:
+        w[nxt + before - 1] = after
+    else:
+        w[head + s] = after
+    if after > 0:
+        w[prv + after - 1] = before
+
+
+@njit(inline="always")
+def _queue_build(w: np.ndarray, pq: np.ndarray, m_next: np.ndarray) -> None:
+    """The heap of the queued pairs and the predecessor lists, from the priorities and the
+    model (``w`` all zeros)."""
+    n_states = pq.shape[0]
+    n_actions = pq.shape[1]
+    n_pairs = n_states * n_actions
+    for x in range(n_states):
+        for y in range(n_actions):
+            p = x * n_actions + y
+            if pq[x, y] > 0.0:
+                n = w[0] + 1
+                w[0] = n
+                w[n] = p
+                _sift_up(w, pq, n, n_actions, n_pairs)
+            if m_next[x, y] > 0:
+                _link(w, m_next[x, y] - 1, p, n_pairs, n_states)
+
+
 #: the algorithm and strategy of a kernel: constants in each compiled copy (see kernel()),
 #: and the algorithm's step (a function of agents.steps, compiled with the primitives below)
 ALGORITHM = Q_LEARNING
@@ -195,7 +297,7 @@ Run = namedtuple("Run", ["q1", "q2", "updates", "counts", "valid", "n_valid", "r
                          "alpha", "adaptive", "counting", "track", "gamma", "c", "param",
                          "m_next", "m_reward", "m_end", "m_tried", "m_order", "m_regs",
                          "planning", "kappa", "every_action", "e", "lam", "replacing",
-                         "e_pairs", "pq", "theta"])
+                         "e_pairs", "pq", "theta", "pw"])
 
 
 # -- the steps' primitives (agents.steps says what each must do), on a Run -------------
@@ -283,8 +385,16 @@ def n_valid_in(ctx: Any, s: int) -> int:
 
 
 def learn(ctx: Any, s: int, a: int, r: float, s2: int, term: bool) -> None:
+    old = ctx.m_next[s, a]
     model_learn(ctx.m_next, ctx.m_reward, ctx.m_end, ctx.m_tried, ctx.m_order, ctx.m_regs,
                 s, a, r, s2, term, ctx.valid[s], ctx.n_valid[s], ctx.every_action)
+    if ALGORITHM == PRIORITIZED_SWEEPING and old != s2 + 1:  # (its predecessor lists)
+        n_states = ctx.pq.shape[0]
+        n_pairs = n_states * ctx.pq.shape[1]
+        p = s * ctx.pq.shape[1] + a
+        if old > 0:
+            _unlink(ctx.pw, old - 1, p, n_pairs, n_states)
+        _link(ctx.pw, s2, p, n_pairs, n_states)
 
 
 def recall(ctx: Any) -> tuple[int, int, float, int, bool]:
@@ -378,11 +488,44 @@ def memo(ctx: Any) -> np.ndarray:
 
 
 def queue(ctx: Any, s: int, a: int, priority: float) -> bool:
-    return queue_push(ctx.pq, s, a, priority, ctx.theta)
+    # rules.queue_push's rule, with the heap kept in step
+    if not priority > ctx.theta:
+        return False
+    pq = ctx.pq
+    if priority > pq[s, a]:
+        pq[s, a] = priority
+        w = ctx.pw
+        n_actions = pq.shape[1]
+        n_pairs = pq.shape[0] * n_actions
+        p = s * n_actions + a
+        k = w[n_pairs + 1 + p]
+        if k == 0:
+            k = w[0] + 1
+            w[0] = k
+            w[k] = p
+        _sift_up(w, pq, k, n_actions, n_pairs)
+    return True
 
 
 def dequeue(ctx: Any) -> tuple[int, int]:
-    return queue_pop(ctx.pq)
+    # rules.queue_pop's pair, off the heap's top
+    w = ctx.pw
+    pq = ctx.pq
+    n_actions = pq.shape[1]
+    n_pairs = pq.shape[0] * n_actions
+    n = w[0]
+    if n == 0:
+        return -1, -1
+    p = w[1]
+    w[0] = n - 1
+    w[n_pairs + 1 + p] = 0
+    if n > 1:
+        w[1] = w[n]
+        w[n_pairs + 1 + w[1]] = 1
+        _sift_down(w, pq, 1, n_actions, n_pairs)
+    x = p // n_actions
+    pq[x, p - x * n_actions] = 0.0
+    return x, p - x * n_actions
 
 
 def predicted(ctx: Any, s: int, a: int) -> tuple[float, int, bool]:
@@ -390,7 +533,20 @@ def predicted(ctx: Any, s: int, a: int) -> tuple[float, int, bool]:
 
 
 def before(ctx: Any, s: int, after_s: int, after_a: int) -> tuple[int, int]:
-    return model_before(ctx.m_next, s, after_s, after_a)
+    # the next in s's predecessor list (the reference scans the model in pair order: the
+    # same pairs, another order, which the queue does not see)
+    w = ctx.pw
+    n_states = ctx.pq.shape[0]
+    n_actions = ctx.pq.shape[1]
+    n_pairs = n_states * n_actions
+    if after_a < 0:
+        f = w[2 * n_pairs + 1 + s]
+    else:
+        f = w[2 * n_pairs + 1 + n_states + after_s * n_actions + after_a]
+    if f == 0:
+        return -1, -1
+    x = (f - 1) // n_actions
+    return x, f - 1 - x * n_actions
 
 
 def _run_one(run: int, model: Any, settings: Any, tables: Any, work: Any, out: Any,
@@ -449,6 +605,9 @@ def _run_one(run: int, model: Any, settings: Any, tables: Any, work: Any, out: A
     e_pairs = unowned(work.e_pairs[run])  # ... the pairs with one (none between episodes)
     e_pairs[0] = 0
     pq = unowned(tables.pq[run])  # prioritized sweeping's queue, kept from episode to episode
+    pw = unowned(work.pw[run])  # ... its heap and predecessor lists, built here
+    if ALGORITHM == PRIORITIZED_SWEEPING:
+        _queue_build(pw, pq, m_next)
     stopped = False  # (no early return: numba inlines this body into a parallel loop)
     for episode in range(params.shape[0]):
         if stop[0]:
@@ -464,7 +623,7 @@ def _run_one(run: int, model: Any, settings: Any, tables: Any, work: Any, out: A
                   settings.counting, track, settings.gamma,
                   settings.c, params[episode], m_next, m_reward, m_end, m_tried, m_order,
                   m_regs, settings.planning, settings.kappa, settings.every_action, traces,
-                  settings.lam, settings.replacing, e_pairs, pq, settings.theta)
+                  settings.lam, settings.replacing, e_pairs, pq, settings.theta, pw)
         if clock == following:  # a timed change, due as the episode starts
             phase += 1
             following = change_at[phase]

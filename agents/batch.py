@@ -250,15 +250,18 @@ class Work(NamedTuple):
     ring_pos: np.ndarray  # (R, 2) int64 ... where the oldest sits, how many are pending
     regs: np.ndarray  # (R, 1) int64 the actions chosen so far, as the run goes
     e_pairs: np.ndarray  # (R, S A + 1) int64 the pairs with a trace (how many first)
+    pw: np.ndarray  # (R, 4 S A + S + 1) int64 prioritized sweeping's heap and predecessors
 
     @classmethod
-    def of(cls, runs: int, n_actions: int, n: int, traced_pairs: int = 0) -> Work:
+    def of(cls, runs: int, n_actions: int, n: int, traced_pairs: int = 0,
+           sweeping: int = 0) -> Work:
         ring = max(n, 1)
         return cls(np.zeros((runs, n_actions)), np.zeros((runs, n_actions)),
                    np.zeros((runs, ring), dtype=np.int64), np.zeros((runs, ring), dtype=np.int64),
                    np.zeros((runs, ring)), np.zeros((runs, 2), dtype=np.int64),
                    np.zeros((runs, 1), dtype=np.int64),
-                   np.zeros((runs, traced_pairs + 1), dtype=np.int64))
+                   np.zeros((runs, traced_pairs + 1), dtype=np.int64),
+                   np.zeros((runs, sweeping if sweeping else 1), dtype=np.int64))
 
     def chunk(self, lo: int, hi: int) -> Work:
         return Work(*(x[lo:hi] for x in self))
@@ -698,7 +701,9 @@ def _run(
     runs = tables.q1.shape[0]
     out = Outputs.of(runs, episodes, probe is not None)
     work = Work.of(runs, n_actions, settings.n,
-                   n_states * n_actions if isinstance(template, SarsaLambdaAgent) else 0)
+                   n_states * n_actions if isinstance(template, SarsaLambdaAgent) else 0,
+                   4 * n_states * n_actions + n_states + 1
+                   if isinstance(template, PrioritizedSweepingAgent) else 0)
     for group in (arrays, tables, work, out):
         for x in group:
             if isinstance(x, np.ndarray) and not x.flags.c_contiguous:

@@ -15,7 +15,11 @@ from pathlib import Path
 import pytest
 
 LEARNERS = Path(__file__).with_name("learners")
-SEED = Path(__file__).resolve().parents[2] / "shared" / "seed" / "000_1f9997adf0d2dcff.txt"
+#: the chapter's text: beside the checkout (../shared), or where this machine keeps it (a
+#: clean clone for CI sits elsewhere)
+_TEXT = Path("shared") / "seed" / "000_1f9997adf0d2dcff.txt"
+SEED = next((p for p in (Path(__file__).resolve().parents[2] / _TEXT, Path("/work") / _TEXT)
+             if p.exists()), Path(__file__).resolve().parents[2] / _TEXT)
 
 TABULAR = '''
 import numpy as np
