@@ -260,3 +260,24 @@ def test_new_agent_writes_a_start_with_no_solution_that_check_reads(tmp_path: Pa
     result = _check(str(path), "--against", algorithm)
     # the class loads, its signature fits the algorithm; the unwritten update says so
     assert result.returncode == 2 and "NotImplementedError" in result.stderr, result.stderr
+
+
+@pytest.mark.parametrize(("args", "message"), [
+    (("--against", "q-learning", "--steps", "0"), "--steps must be in [1, 1e+07], got 0"),
+    (("--against", "q-learning", "--alpha", "2"), "--alpha must be in [1e-12, 1], got 2"),
+    (("--against", "q-learning", "--gamma", "x"), "--gamma must be a number in [0, 1], got 'x'"),
+    (("--against", "dyna-q",), "argument --against: invalid choice: 'dyna-q'"),
+    (("--against", "sarsa", "--env", "nope"), "--env: unknown env 'nope'"),
+    ((), "the following arguments are required: --against"),
+])
+def test_bad_check_options_are_one_line_exit_2(args: tuple[str, ...], message: str) -> None:
+    out = _check(str(LEARNERS / "nstep.py"), *args)
+    assert out.returncode == 2 and out.stdout == ""
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0], out.stderr
+
+
+def test_new_agent_refuses_an_algorithm_it_has_no_start_for() -> None:
+    out = subprocess.run([sys.executable, "-m", "tui", "new-agent", "dyna-q"],
+                         capture_output=True, text=True, timeout=60)
+    assert out.returncode == 2 and out.stdout == "" and "invalid choice" in out.stderr
