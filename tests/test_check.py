@@ -268,6 +268,7 @@ def test_new_agent_writes_a_start_with_no_solution_that_check_reads(tmp_path: Pa
     (("--against", "q-learning", "--gamma", "x"), "--gamma must be a number in [0, 1], got 'x'"),
     (("--against", "dyna-q",), "argument --against: invalid choice: 'dyna-q'"),
     (("--against", "sarsa", "--env", "nope"), "--env: unknown env 'nope'"),
+    (("--against", "sarsa", "--env", "map:nope.toml"), "--env: nope.toml: no such map file"),
     ((), "the following arguments are required: --against"),
 ])
 def test_bad_check_options_are_one_line_exit_2(args: tuple[str, ...], message: str) -> None:

@@ -76,17 +76,16 @@ def check_main(argv: Sequence[str]) -> None:
     args = build_parser().parse_args(argv)
     import envs
 
-    if args.env not in envs.available() and not args.env.startswith("map:"):
-        try:
-            envs.make(args.env)
-        except ValueError as exc:
-            _fail(f"--env: {exc}")
+    try:  # (made once: a bad name, map file or argument is one line here)
+        env = envs.make(args.env)
+    except ValueError as exc:
+        _fail(f"--env: {exc}")
     try:
         loaded = load(args.target)
     except LearnerError as exc:
         _fail(str(exc))
     try:
-        report = run_check(loaded, args.against, args.env, steps=args.steps, seed=args.seed,
+        report = run_check(loaded, args.against, env, args.env, steps=args.steps, seed=args.seed,
                            alpha=args.alpha, gamma=args.gamma, epsilon=args.epsilon, n=args.n,
                            atol=args.atol, strict=args.strict)
     except LearnerError as exc:

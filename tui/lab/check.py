@@ -110,18 +110,18 @@ def _settings(alpha: float, gamma: float, epsilon: float, n: int) -> dict[str, A
             "epsilon_min": min(0.01, epsilon), "n": n}
 
 
-def run_check(loaded: LearnerClass, against: str, env_name: str = "cliff",
-              env_args: dict[str, Any] | None = None, steps: int = 2000, seed: int = 0,
-              alpha: float = 0.5, gamma: float = 0.9, epsilon: float = 0.1, n: int = 3,
-              atol: float = ROUNDING, strict: bool = False) -> Report:
-    """Check ``loaded`` against the algorithm ``against``; LearnerError where the learner's
-    code cannot be used (an exception in it, a bad answer, a bad table)."""
+def run_check(loaded: LearnerClass, against: str, env: Any, env_name: str,
+              steps: int = 2000, seed: int = 0, alpha: float = 0.5, gamma: float = 0.9,
+              epsilon: float = 0.1, n: int = 3, atol: float = ROUNDING,
+              strict: bool = False) -> Report:
+    """Check ``loaded`` against the algorithm ``against`` on ``env`` (made by the caller,
+    as ``envs.make(env_name)``); LearnerError where the learner's code cannot be used (an
+    exception in it, a bad answer, a bad table)."""
     import agents
     import envs
 
-    env = envs.make(env_name, **(env_args or {}))
     base = env.unwrapped  # (no time limit: an episode ends where the world ends it)
-    n_states, n_actions = int(env.observation_space.n), int(env.action_space.n)  # type: ignore[attr-defined]
+    n_states, n_actions = int(env.observation_space.n), int(env.action_space.n)
     layout = envs.layout(env)
     settings = _settings(alpha, gamma, epsilon, n)
     report = Report(loaded.where, against, env_name, 0)
