@@ -314,12 +314,12 @@ def run_streams(seed: int | Sequence[int], runs: int,
 
 def _fresh_tables(template: TDAgent, runs: int, n_states: int, n_actions: int,
                   seed: int | Sequence[int], probing: bool = False,
-                  counting: bool = False) -> Tables:
+                  counting: bool = False, first_run: int = 0) -> Tables:
     double = isinstance(template, DoubleQLearningAgent)
     q1 = np.full((runs, n_states, n_actions), float(template.init_value))
     adaptive = template.alpha == "adaptive" or counting
     counted = isinstance(template.exploration, UCBExploration) or probing  # (action counts)
-    agent_rng, env_rng = run_streams(seed, runs)
+    agent_rng, env_rng = run_streams(seed, runs, first_run)
     return Tables(
         q1, q1.copy() if double else np.zeros((runs, 1, 1)),
         np.zeros((runs, n_states, n_actions) if adaptive else (runs, 1, 1), dtype=np.int64),
@@ -349,6 +349,7 @@ def run_batch(
     progress: Callable[[int], None] | None = None,
     clock: int | None = None,
     probe: tuple[int, int] | None = None,
+    first_run: int = 0,
     **params: Any,
 ) -> BatchResult:
     """Run ``runs`` independent copies of ``agent`` for ``episodes`` episodes each.
@@ -362,8 +363,11 @@ def run_batch(
     for a map's timed changes (default: the model's ``steps_taken``, 0 for a fresh env).
     ``probe=(state, action)`` watches that state through every episode (``result.probe``:
     its visits, the action's share of them, its value); the numbers learned are the same.
+    ``first_run``: the runs are ``first_run`` .. ``first_run + runs - 1`` of ``seed`` (a
+    slice of a bigger study, with the very streams the whole study gives them).
     """
     runs = check_int("runs", runs, 1)
+    first_run = check_int("first_run", first_run, 0)
     model = _model_of(env_or_model)
     template = _template(agent, model.n_states, model.n_actions, params)
     if probe is not None:
@@ -373,7 +377,7 @@ def run_batch(
                              f"{model.n_actions} actions")
         probe = (state, action)
     tables = _fresh_tables(template, runs, model.n_states, model.n_actions, seed,
-                           probing=probe is not None)
+                           probing=probe is not None, first_run=first_run)
     result = _run(model, template, tables, episodes=episodes, first_episode=0,
                   max_steps=max_steps, use_action_mask=use_action_mask, goal_states=goal_states,
                   eval_episodes=eval_episodes, write_back=False, chunk_runs=chunk_runs,
@@ -412,6 +416,7 @@ def run_until(
     max_steps: int | None = None,
     use_action_mask: bool = True,
     progress: Callable[[int], None] | None = None,
+    first_run: int = 0,
 ) -> UntilResult:
     """Run ``runs`` copies of ``agent`` (a template) episode by episode until ``test`` of a
     run's Q table (after an episode) is true, or ``max_episodes`` have run, counting the
@@ -419,15 +424,16 @@ def run_until(
     Run r learns as ``agents.train(..., seed=run_seed(seed, r))`` would, episode for episode
     (the engine is called one episode at a time; its streams carry on). ``progress`` is
     called with the number of runs finished. A world with timed changes is refused (its
-    clock would differ from run to run)."""
+    clock would differ from run to run). ``first_run`` as :func:`run_batch`'s."""
     runs = check_int("runs", runs, 1)
+    first_run = check_int("first_run", first_run, 0)
     max_episodes = check_int("max_episodes", max_episodes, 1)
     model = _model_of(env_or_model)
     if getattr(model, "changes", ()):
         raise ValueError("run_until needs a world without timed changes")
     template = _template(agent, model.n_states, model.n_actions, {})
     tables = _fresh_tables(template, runs, model.n_states, model.n_actions, seed,
-                           counting=True)
+                           counting=True, first_run=first_run)
     double = isinstance(template, DoubleQLearningAgent)
     steps = np.zeros(runs, dtype=np.int64)
     episodes = np.zeros(runs, dtype=np.int64)
