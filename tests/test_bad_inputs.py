@@ -137,13 +137,13 @@ def test_a_study_that_does_not_fit_the_machine_is_refused_before_it_starts(
     import time
 
     started = time.perf_counter()
-    for argv in (["--runs", "10000000000"], ["--runs", "100000000"],
+    for argv in (["--runs", "10000000000"], ["--runs", "1000000000"],
                  ["--episodes", "1000000000"]):
         line = _refused(capsys, "train", *argv)
         assert "this study would hold about" in line and "available: use fewer runs" in line
     scenario = tmp_path / "huge.toml"
     scenario.write_text('env = "cliff"\nruns = 1000000000\n')
-    assert "would hold about 26.2 TB" in _refused(capsys, "train", "--scenario", str(scenario))
+    assert "would hold about 128.5 GB" in _refused(capsys, "train", "--scenario", str(scenario))
     assert time.perf_counter() - started < 30  # refused at once, nothing allocated
     assert "n must be an integer in [1, 100000]" in _refused(
         capsys, "train", "--agent", "n-step-sarsa:n=100000000")
@@ -162,5 +162,10 @@ def test_the_estimate_counts_what_a_study_holds() -> None:
     worlds = Worlds()
     study = build(draft, study=True, prog="train", check_env=worlds)
     pairs = 48 * 4  # the cliff
-    expected = 10 * (17 * 100 + 8 * pairs * 3) + 10 * (17 * 100 + 8 * pairs * 5)
+    # per row: 64 bytes a run, 72 an episode; and the largest task in flight (Double Q's:
+    # all 10 runs' episodes, its three tables and two count tables)
+    expected = 2 * (10 * 64 + 72 * 100) + 10 * (17 * 100 + 8 * pairs * 5)
     assert memory_needed(study, worlds, 10, 100) == expected
+    # --save-q keeps every run's tables: Q for Q-learning, Q1, Q2 and their mean for Double Q
+    assert memory_needed(study, worlds, 10, 100, save_q=True) == \
+        expected + 10 * 8 * pairs * (1 + 3)

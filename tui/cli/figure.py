@@ -12,7 +12,6 @@ from __future__ import annotations
 import csv
 import math
 import sys
-from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -20,12 +19,12 @@ from typing import Any
 import numpy as np
 
 from tui.cli.options import Study
+from tui.cli.parts import POINT, UNTIL, PointPart, Task, pilot, run_here
 from tui.cli.study import (
     TRAIN,
     Progress,
     Worlds,
     ci95,
-    count_cut,
     make_template,
     show_value,
     strict_json,
@@ -62,52 +61,65 @@ class Point:
     """an ``until`` measure: how many runs got there within its episodes"""
 
 
-def run_measures(study: Study, max_steps: int, no_mask: bool,
-                 worlds: Worlds) -> list[Point]:
-    from agents.batch import run_batch, warm_up
+def run_measures(study: Study, max_steps: int, no_mask: bool, worlds: Worlds,
+                 cluster: Any = None) -> list[Point]:
+    """Every point's runs, as tasks (tui.cli.parts): here one after another, or on
+    ``cluster``; each point is a number per run, merged in run order."""
+    from agents.batch import warm_up
+    from agents.planning import reachable_states
 
     draft = study.draft
     seed = draft.get("seed")
     jobs = study_jobs(study)
     varied = varied_keys(jobs)
     total = sum(m.runs * m.episodes for m in draft.measures) * len(jobs)
-    points: list[Point] = []
+    firsts: list[Task] = []
+    for m_index, measure in enumerate(draft.measures):
+        for index, job in enumerate(jobs):
+            row_seed = int(np.random.SeedSequence([seed, m_index, index]).generate_state(1)[0])
+            firsts.append(pilot(Task(
+                row=len(firsts), job=job, kind=UNTIL if measure.until else POINT, seed=row_seed,
+                lo=0, hi=measure.runs, episodes=measure.episodes, max_steps=max_steps,
+                use_mask=not no_mask, within=measure.within, runs=measure.runs)))
+    measures = [m for m in draft.measures for _ in jobs]
+
+    def note(task: Task) -> None:
+        settings = "".join(f" {k}={used_value(task.job, k)}" for k in varied)
+        progress.note(f"{measures[task.row].name}: {task.job.label}{settings}")
+
+    def weight(task: Task) -> int:
+        return task.size * task.episodes
+
     with Progress(total, unit="episodes") as progress:
-        progress.note("compiling the batch engine (once per algorithm; cached afterwards)")
-        warm_up(*(make_template(job, worlds) for job in jobs))
-        done = 0
-        for m_index, measure in enumerate(draft.measures):
-            # chunks of at least two runs keep both cores busy; about 20 updates a job
-            chunk = max(2, measure.runs // 20)
-            for index, job in enumerate(jobs):
-                world = worlds(job)
-                template = job.make_agent(world.model.n_states, world.model.n_actions)
-                settings = "".join(f" {k}={used_value(job, k)}" for k in varied)
-                progress.note(f"{measure.name}: {job.label}{settings}")
-                row_seed = int(np.random.SeedSequence([seed, m_index, index]).generate_state(1)[0])
-                if measure.until:
-                    points.append(_until_point(job, measure, world, template, row_seed,
-                                               max_steps, no_mask, varied,
-                                               _report(progress, done, measure.episodes)))
-                    done += measure.runs * measure.episodes
-                    progress.update(done)
-                    continue
-                report = _report(progress, done, measure.episodes)
-                result = run_batch(
-                    world.model, template, runs=measure.runs, episodes=measure.episodes,
-                    seed=row_seed, max_steps=max_steps, use_action_mask=not no_mask,
-                    goal_states=world.goal, eval_episodes=0, chunk_runs=chunk,
-                    progress=report,
-                )
-                per_run = result.returns.mean(axis=1)
-                cut = count_cut(result.lengths, max_steps, world.model.time_limit)
-                points.append(Point(
-                    spec=job, measure=measure, varied={k: used_value(job, k) for k in varied},
-                    mean=float(per_run.mean()), ci=ci95(per_run), seed=row_seed,
-                    updates=result.updates, updates_per_second=result.updates_per_second,
-                    cut=cut))
-                done += measure.runs * measure.episodes
-                progress.update(done)
+        if cluster is None:
+            progress.note("compiling the batch engine (once per algorithm; cached afterwards)")
+            warm_up(*(make_template(job, worlds) for job in jobs))
+            parts = run_here(firsts, worlds, progress.update, note, weight)
+        else:
+            parts = cluster.run(firsts, progress, weight)
+    points: list[Point] = []
+    for first, measure, mixed in zip(firsts, measures, parts, strict=True):
+        job = first.job
+        row_parts = [p for p in mixed if isinstance(p, PointPart)]
+        per_run = np.concatenate([p.per_run for p in row_parts])
+        updates = sum(p.updates for p in row_parts)
+        elapsed = sum(p.elapsed for p in row_parts)
+        common: dict[str, Any] = {
+            "spec": job, "measure": measure, "varied": {k: used_value(job, k) for k in varied},
+            "seed": first.seed, "updates": updates,
+            "updates_per_second": updates / elapsed if elapsed > 0 else 0.0}
+        if first.kind == UNTIL:
+            reached = np.concatenate([p.reached for p in row_parts if p.reached is not None])
+            got = per_run[reached]
+            world = worlds(job)
+            points.append(Point(
+                mean=float(got.mean()) if got.size else math.nan,
+                ci=ci95(got) if got.size else (math.nan, math.nan), cut=0,
+                states=reachable_states(world.model, world.start), reached=int(reached.sum()),
+                **common))
+        else:
+            points.append(Point(mean=float(per_run.mean()), ci=ci95(per_run),
+                                cut=sum(p.cut for p in row_parts), **common))
     return points
 
 
@@ -127,42 +139,6 @@ def check_until(study: Study, worlds: Worlds) -> None:
                              f"timed changes (each run's clock would differ)")
         if shortest_steps(world.model, world.start, world.goal) is None:
             raise ValueError(f"{job.env}: no goal can be reached from the start")
-
-
-def _until_point(job: ResolvedAgent, measure: Measure, world: Any, template: Any, seed: int,
-                 max_steps: int, no_mask: bool, varied: list[str],
-                 report: Callable[[int], None]) -> Point:
-    """One point of an ``until = "near-optimal"`` measure: each run trains episode by
-    episode until its greedy path from the start is within ``within`` of the shortest;
-    the mean of the updates it made (over the runs that got there)."""
-    from agents.batch import run_until
-    from agents.planning import greedy_within, reachable_states, shortest_steps
-
-    model = world.model
-    if world.goal is None:
-        raise ValueError(f"{job.env}: until near-optimal needs a world with a goal")
-    start = world.start
-    shortest = shortest_steps(model, start, world.goal)
-    if shortest is None:
-        raise ValueError(f"{job.env}: no goal can be reached from the start")
-    limit = int(math.floor(shortest * (1.0 + measure.within) + 1e-9))
-    result = run_until(model, template,
-                       lambda q: greedy_within(q, model, start, world.goal, limit),
-                       runs=measure.runs, max_episodes=measure.episodes, seed=seed,
-                       max_steps=max_steps, use_action_mask=not no_mask, progress=report)
-    got = result.updates[result.reached].astype(float)
-    mean = float(got.mean()) if got.size else math.nan
-    return Point(spec=job, measure=measure, varied={k: used_value(job, k) for k in varied},
-                 mean=mean, ci=ci95(got) if got.size else (math.nan, math.nan), seed=seed,
-                 updates=int(result.updates.sum()),
-                 updates_per_second=float(result.updates.sum()) / result.elapsed
-                 if result.elapsed > 0 else 0.0,
-                 cut=0, states=reachable_states(model, start),
-                 reached=int(result.reached.sum()))
-
-
-def _report(progress: Progress, done: int, episodes: int) -> Callable[[int], None]:
-    return lambda runs: progress.update(done + runs * episodes)
 
 
 def _x_key(points: list[Point]) -> str | None:

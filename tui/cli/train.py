@@ -30,16 +30,14 @@ from tui.cli.options import (
     print_scenario,
     read_draft,
 )
+from tui.cli.parts import ROW, Task, pilot, run_here
 from tui.cli.study import (
     TRAIN,
     Progress,
     World,
     Worlds,
     ci95,
-    count_cut,
     make_template,
-    offset,
-    python_runs,
     show_value,
     strict_json,
     study_jobs,
@@ -49,7 +47,17 @@ from tui.cli.study import (
 from tui.lab.average import row_seed
 from tui.lab.config import ResolvedAgent
 from tui.lab.files import new_path, replacing
-from tui.lab.measures import Measure, MeasureError, Runs, band, series, summary
+from tui.lab.measures import (
+    Measure,
+    MeasureError,
+    Runs,
+    Series,
+    Stats,
+    band,
+    merged,
+    series,
+    summary,
+)
 
 LAST = 100
 TRAIN_RUN_KEYS = ("episodes", "runs", "max-steps", "metric")
@@ -77,6 +85,10 @@ def build_parser() -> argparse.ArgumentParser:
     out.add_argument("--json", action="store_true", help="one JSON object on stdout")
     run.add_argument("--csv", metavar="PATH", help="per-episode means, std and 95%% CI")
     run.add_argument("--plot", action="store_true", help="averaged learning curves (plotext)")
+    run.add_argument("--ray", nargs="?", const="local", metavar="ADDRESS",
+                     help="run the study's tasks on Ray: a local one started for the command, "
+                          "or join a running cluster (auto, ray://HOST:PORT); the numbers are "
+                          "the plain command's, bit for bit (pip install \"tabrl[ray]\")")
     run.add_argument("--save-q", metavar="PATH",
                      help="every run's final Q tables, per agent, to one .npz (open a run in "
                           "the app: tabrl-tui --load PATH --run K)")
@@ -85,15 +97,23 @@ def build_parser() -> argparse.ArgumentParser:
 
 @dataclass(kw_only=True)
 class Row:
-    """One agent with one combination of settings, and its results."""
+    """One agent with one combination of settings, and its results: per episode, sums over
+    its runs (merged from the tasks' parts in run order); per run, a few numbers."""
 
     spec: ResolvedAgent
     env_id: str
     seed: int
     """the batch engine's seed for this row: run_batch(..., seed=seed) gives it again"""
-    returns: np.ndarray
-    lengths: np.ndarray
-    successes: np.ndarray
+    runs: int
+    episodes: int
+    stats: dict[str, Stats]
+    """per episode: "return", "length", and the measure's own where it is another"""
+    last_returns: np.ndarray
+    """(R,) each run's mean return over the last (up to) 100 episodes"""
+    success_count: int
+    """episodes among every run's last 100 that reached a goal"""
+    measure_last: np.ndarray
+    """(R,) each run's measure over its last 100 episodes (NaN: none counted)"""
     has_goal: bool
     greedy: np.ndarray
     start_value: float
@@ -106,11 +126,11 @@ class Row:
     cut: int
     """episodes that ran into --max-steps (0 where the env's own time limit comes first)"""
     tables: dict[str, np.ndarray] | None = None
-    """every run's final tables by name (R, S, A)"""
+    """every run's final tables by name (R, S, A), with --save-q"""
     measure: Measure | None = None
     """the measure reported (--metric), resolved on this row's world"""
-    probe: Any = None
-    """the engine's watch of the measure's state (agents.batch.Probe), where it has one"""
+    step_runs: Runs | None = None
+    """every run's episodes, kept only for a time-step measure (its grid is every run's)"""
     greedy_runs: Any = None
     """how the greedy episodes after training went (agents.batch.Greedy)"""
 
@@ -128,7 +148,7 @@ class Row:
 
     def last(self) -> np.ndarray:
         """Per run: the mean return over the last (up to) 100 episodes."""
-        return self.returns[:, -LAST:].mean(axis=1)
+        return self.last_returns
 
     def mean_last(self) -> float:
         return float(self.last().mean())
@@ -137,17 +157,38 @@ class Row:
         return ci95(self.last())
 
     def success_last(self) -> float | None:
-        return float(self.successes[:, -LAST:].mean()) if self.has_goal else None
+        if not self.has_goal:
+            return None
+        return self.success_count / (self.runs * min(LAST, self.episodes))
 
     def measure_label(self) -> str:
         return self.measure.label if self.measure is not None else "return per episode"
 
-    def runs_data(self) -> Runs:
-        """The per-run, per-episode results, as the measures read them."""
-        p = self.probe
-        return Runs(self.returns, self.lengths, self.successes,
-                    None if p is None else p.visits, None if p is None else p.hits,
-                    None if p is None else p.values)
+    def band(self, name: str) -> tuple[np.ndarray, ...]:
+        """Mean, std, low and high per episode of "return", "length" or the measure's."""
+        return self.stats[name].band()
+
+    def curve(self) -> Series:
+        """The measure's mean curve over runs, with its band."""
+        assert self.measure is not None
+        if self.measure.per_step:
+            assert self.step_runs is not None
+            return series(self.measure, self.step_runs)
+        return self.stats[self.measure.name].series(self.runs)
+
+    def summary(self) -> tuple[float, float, float, str]:
+        """The measure over the last 100 episodes (a time-step one: by the last common
+        step): mean, 95% interval, and what it is over."""
+        assert self.measure is not None
+        if self.measure.per_step:
+            assert self.step_runs is not None
+            return summary(self.measure, self.step_runs)
+        over = f"last {min(LAST, self.episodes)}"
+        per = self.measure_last[np.isfinite(self.measure_last)]
+        if per.size == 0:
+            return math.nan, math.nan, math.nan, over
+        mean, _std, low, high = (float(x[0]) for x in band(per[:, None]))
+        return mean, low, high, over
 
     def greedy_text(self) -> str:
         """The greedy episodes after training: where the world has a goal, the mean length
@@ -211,14 +252,6 @@ def save_q(path: Path, rows: list[Row], draft: Any) -> Path:
     return write(path, scenario_of(config), [row.label for row in rows], tables)
 
 
-def _start_value(q: np.ndarray, model: Any) -> float:
-    """Mean over runs of sum_s start(s) max_a Q(s, a) over the valid actions."""
-    masked = np.where(model.action_mask[None], q, -np.inf)
-    best = masked.max(axis=2)
-    best[~np.isfinite(best)] = 0.0
-    return float((best @ model.start).mean())
-
-
 def _optimal_start(world: World, gamma: float) -> float | None:
     if gamma not in world.optimal:
         from agents.planning import value_iteration
@@ -231,18 +264,36 @@ def _optimal_start(world: World, gamma: float) -> float | None:
     return world.optimal[gamma]
 
 
-def memory_needed(study: Study, world_of: Worlds, runs: int, episodes: int) -> int:
-    """Bytes the study holds at its peak, about: per run and agent, every episode's return,
-    length and success (17 bytes), the final tables and counts (8 bytes a pair each), and
-    n-step SARSA's ring of pending updates."""
-    total = 0
+def memory_needed(study: Study, world_of: Worlds, runs: int, episodes: int,
+                  save_q: bool = False) -> int:
+    """Bytes the study holds at its peak, about. Per row: each run's few numbers (64
+    bytes), each episode's sums (72 bytes), every run's final tables with ``save_q`` (8
+    bytes a pair each), every run's episodes for a time-step measure (17 bytes each). And
+    the largest task in flight: its runs' episodes (17 bytes), tables and counts (8 bytes a
+    pair each) and n-step SARSA's ring of pending updates; a task holds at most the runs
+    that make TASK_STEPS steps at one step an episode."""
+    from tui.cli.parts import TASK_STEPS
+
+    metric = study.draft.get("metric")
+    total, task = 0, 0
     for job in study_jobs(study):
-        model = world_of(job).model
+        world = world_of(job)
+        model = world.model
         tables = 3 if job.algorithm == "double-q" else 1  # (Q1, Q2 and their mean)
         pairs = model.n_states * model.n_actions
         ring = 24 * job.settings.n if job.algorithm == "n-step-sarsa" else 0
-        total += runs * (17 * episodes + 8 * pairs * (tables + 2) + ring)
-    return total
+        total += runs * 64 + 72 * episodes
+        if save_q:
+            total += runs * 8 * pairs * tables
+        try:
+            per_step = world.measure(metric).per_step
+        except MeasureError:
+            per_step = False
+        if per_step:
+            total += runs * 17 * episodes
+        size = min(runs, max(1, TASK_STEPS // episodes))
+        task = max(task, size * (17 * episodes + 8 * pairs * (tables + 2) + ring))
+    return total + task
 
 
 def memory_available() -> int | None:
@@ -268,11 +319,11 @@ def _size(n: float) -> str:
     return f"{n:.1f} PB"
 
 
-def check_memory(study: Study, world_of: Worlds) -> None:
+def check_memory(study: Study, world_of: Worlds, save_q: bool = False) -> None:
     """Refuse, before anything is allocated, a study that would not fit the machine."""
     draft = study.draft
     runs, episodes = draft.get("runs"), draft.get("episodes")
-    needed = memory_needed(study, world_of, runs, episodes)
+    needed = memory_needed(study, world_of, runs, episodes, save_q)
     available = memory_available()
     if available is not None and needed > 0.8 * available:
         _fail(f"this study would hold about {_size(needed)} ({len(study_jobs(study))} agent "
@@ -280,8 +331,11 @@ def check_memory(study: Study, world_of: Worlds) -> None:
               f"{_size(available)} available: use fewer runs or episodes")
 
 
-def run(study: Study, args: argparse.Namespace, world_of: Worlds | None = None) -> list[Row]:
-    from agents.batch import run_batch, warm_up
+def run(study: Study, args: argparse.Namespace, world_of: Worlds | None = None,
+        cluster: Any = None) -> list[Row]:
+    """Every row's runs, as tasks (tui.cli.parts): here one after another, or on
+    ``cluster`` (tui.cli.cluster.Cluster); the same tasks give the same rows."""
+    from agents.batch import warm_up
 
     draft = study.draft
     episodes, runs, seed = draft.get("episodes"), draft.get("runs"), draft.get("seed")
@@ -290,46 +344,63 @@ def run(study: Study, args: argparse.Namespace, world_of: Worlds | None = None) 
     jobs = study_jobs(study)
     varied = varied_keys(jobs)
     metric = draft.get("metric")
-    rows: list[Row] = []
     for job in jobs:
         if job.file is not None:
             sys.stderr.write(f"{TRAIN}: {job.label} runs in Python, uncompiled (its speed is "
                              f"your code's)\n")
+    firsts = [pilot(Task(row=index, job=job, kind=ROW, seed=row_seed(seed, index), lo=0,
+                         hi=runs, episodes=episodes, max_steps=max_steps,
+                         use_mask=not args.no_mask, metric=metric,
+                         save_q=getattr(args, "save_q", None) is not None, runs=runs))
+              for index, job in enumerate(jobs)]
+
+    def note(task: Task) -> None:
+        job = task.job
+        what = job.label + "".join(f" {k}={used_value(job, k)}" for k in varied)
+        progress.note(what + (": your class runs in Python, uncompiled" if job.file else ""))
+
     with Progress(len(jobs) * runs) as progress:
-        progress.note("compiling the batch engine (once per algorithm; cached afterwards)")
-        warm_up(*(make_template(job, world_of) for job in jobs))
-        for index, job in enumerate(jobs):
-            world = world_of(job)
-            template = job.make_agent(world.model.n_states, world.model.n_actions)
-            progress.note(job.label + "".join(f" {k}={used_value(job, k)}" for k in varied))
-            seed_of_row = row_seed(seed, index)
-            measure = world.measure(metric)
-            probe = None if measure.state is None else (measure.state, measure.action or 0)
-            if job.file is not None:  # a learner's own class: its Python, uncompiled
-                progress.note(f"{job.label}: your class runs in Python, uncompiled")
-                result = python_runs(world, job, runs, episodes, seed_of_row, max_steps,
-                                     not args.no_mask, probe, offset(progress, index * runs))
-            else:
-                result = run_batch(
-                    world.model, template, runs=runs, episodes=episodes, seed=seed_of_row,
-                    max_steps=max_steps, use_action_mask=not args.no_mask,
-                    goal_states=world.goal, chunk_runs=max(1, runs // 20),
-                    progress=offset(progress, index * runs), return_q=True, probe=probe,
-                )
-            assert result.q is not None
-            rows.append(Row(
-                spec=job, env_id=world.env_id, seed=seed_of_row, returns=result.returns,
-                lengths=result.lengths, successes=result.successes,
-                has_goal=world.goal is not None, greedy=result.greedy_returns,
-                start_value=_start_value(result.q, world.model),
-                start_optimal=_optimal_start(world, min(job.settings.gamma, 1.0)),
-                updates_per_second=result.updates_per_second,
-                varied={k: used_value(job, k) for k in varied},
-                cut=count_cut(result.lengths, max_steps, world.model.time_limit),
-                tables=result.tables, measure=measure, probe=result.probe,
-                greedy_runs=result.greedy,
-            ))
-    return rows
+        if cluster is None:
+            progress.note("compiling the batch engine (once per algorithm; cached afterwards)")
+            warm_up(*(make_template(job, world_of) for job in jobs))
+            parts = run_here(firsts, world_of, progress.update, note)
+        else:
+            parts = cluster.run(firsts, progress)
+    return [_row(first, row_parts, world_of(first.job), varied)
+            for first, row_parts in zip(firsts, parts, strict=True)]
+
+
+def _row(first: Task, parts: list[Any], world: World, varied: list[str]) -> Row:
+    """A row from its tasks' parts (in run order)."""
+    from agents.batch import Greedy
+
+    job = first.job
+    cat = np.concatenate
+    step_runs = None
+    if parts[0].runs is not None:
+        step_runs = Runs(cat([p.runs.returns for p in parts]), cat([p.runs.lengths for p in parts]),
+                         cat([p.runs.successes for p in parts]))
+    tables = None
+    if parts[0].tables is not None:
+        tables = {name: cat([p.tables[name] for p in parts]) for name in parts[0].tables}
+    elapsed = sum(p.elapsed for p in parts)
+    updates = sum(p.updates for p in parts)
+    return Row(
+        spec=job, env_id=world.env_id, seed=first.seed, runs=first.runs,
+        episodes=first.episodes,
+        stats={name: merged([p.stats[name] for p in parts]) for name in parts[0].stats},
+        last_returns=cat([p.last for p in parts]),
+        success_count=sum(p.success_last for p in parts),
+        measure_last=cat([p.measure_last for p in parts]), has_goal=world.goal is not None,
+        greedy=cat([p.greedy for p in parts]),
+        start_value=float(cat([p.start for p in parts]).mean()),
+        start_optimal=_optimal_start(world, min(job.settings.gamma, 1.0)),
+        updates_per_second=updates / elapsed if elapsed > 0 else 0.0,
+        varied={k: used_value(job, k) for k in varied}, cut=sum(p.cut for p in parts),
+        tables=tables, measure=world.measure(first.metric), step_runs=step_runs,
+        greedy_runs=Greedy(parts[0].greedy_episodes, cat([p.reached for p in parts]),
+                           cat([p.reached_steps for p in parts]),
+                           cat([p.loops for p in parts])))
 
 
 def check_metric(study: Study, world_of: Worlds) -> None:
@@ -383,7 +454,7 @@ def print_table(rows: list[Row], runs: int, episodes: int, seed: int) -> None:
     table.add_column("95% CI", justify="right")
     extra = rows[0].measure if rows and _measured(rows[0]) else None
     if extra is not None:
-        over = summary(extra, rows[0].runs_data())[3]
+        over = rows[0].summary()[3]
         short = {"length": "steps", "success": "success", "cumulative-reward": "reward"}
         name = short.get(extra.name, extra.label if extra.state is not None else extra.name)
         table.add_column(f"{name} {over}" if extra.per_step else f"{name}, {over}",
@@ -414,7 +485,7 @@ def print_table(rows: list[Row], runs: int, episodes: int, seed: int) -> None:
 
 def _measure_cell(row: Row) -> str:
     assert row.measure is not None
-    mean, low, high, _ = summary(row.measure, row.runs_data())
+    mean, low, high, _ = row.summary()
     unit = "%" if row.measure.share else ""
     if not math.isfinite(mean):
         return "—"
@@ -426,9 +497,8 @@ def _measure_json(row: Row) -> dict[str, Any] | None:
     if row.measure is None:
         return None
     m = row.measure
-    data = row.runs_data()
-    curve = series(m, data)
-    mean, low, high, over = summary(m, data)
+    curve = row.curve()
+    mean, low, high, over = row.summary()
     out: dict[str, Any] = {"name": m.name, "spec": m.spec, "label": row.measure_label(),
                            "x": m.x_label, "over": over, "mean": mean,
                            "ci95": [low, high] if math.isfinite(low) else None,
@@ -453,8 +523,8 @@ def to_json(rows: list[Row], env: str, runs: int, episodes: int, seed: int) -> s
             "mean_return_last_100": row.mean_last(),
             "ci95_last_100": [lo, hi] if math.isfinite(lo) else None,
             "success_rate_last_100": row.success_last(),
-            "returns_mean": row.returns.mean(axis=0).tolist(),
-            "lengths_mean": row.lengths.mean(axis=0).tolist(),
+            "returns_mean": row.band("return")[0].tolist(),
+            "lengths_mean": row.band("length")[0].tolist(),
             "greedy_return": float(row.greedy.mean()),
             "greedy": row.greedy_json(),
             "metric": _measure_json(row),
@@ -485,7 +555,7 @@ def write_csv(path: Path, rows: list[Row]) -> None:
         if measure is not None and measure.per_step:
             writer.writerow(["agent", *varied, "step", *_stat_names(measure.name), "label"])
             for row in rows:
-                curve = series(measure, row.runs_data())
+                curve = row.curve()
                 for i, step in enumerate(curve.x):
                     values = [f"{col[i]:.6g}" for col in (curve.mean, curve.std, curve.low,
                                                           curve.high)]
@@ -496,11 +566,11 @@ def write_csv(path: Path, rows: list[Row]) -> None:
         writer.writerow(["agent", *varied, "episode", *_stat_names("return"),
                          *_stat_names("length"), *extra, "label"])
         for row in rows:
-            stats = [band(row.returns), band(row.lengths.astype(float))]
+            stats = [row.band("return"), row.band("length")]
             if measure is not None:
-                curve = series(measure, row.runs_data())
+                curve = row.curve()
                 stats.append((curve.mean, curve.std, curve.low, curve.high))
-            for e in range(row.returns.shape[1]):
+            for e in range(row.episodes):
                 values = [f"{col[e]:.6g}" for block in stats for col in block]
                 writer.writerow([row.agent, *(show_value(row.varied[n]) for n in varied), e + 1,
                                  *values, row.label])
@@ -519,24 +589,24 @@ def plot(rows: list[Row], stream: Any) -> None:
     plt.xlabel("episode" if measure is None else measure.x_label)
     for i, row in enumerate(rows):
         if measure is None:
-            mean, _, lo, hi = band(row.returns)
+            mean, _, lo, hi = row.band("return")
             x = list(range(1, mean.size + 1))
         else:
-            curve = series(measure, row.runs_data())
+            curve = row.curve()
             mean, lo, hi = curve.mean, curve.low, curve.high
             x = curve.x.tolist()
         color = PLOT_COLORS[i % len(PLOT_COLORS)]
         window = max(1, mean.size // 50)
         label = row.label + "".join(f" {k}={show_value(v)}" for k, v in row.varied.items()
                                     if v is not None and f"{k}=" not in row.label)
-        if row.returns.shape[0] > 1:
+        if row.runs > 1:
             plt.plot(x, moving_average(lo, window).tolist(), color=color, marker="dot")
             plt.plot(x, moving_average(hi, window).tolist(), color=color, marker="dot")
         plt.plot(x, moving_average(mean, window).tolist(), color=color, marker="braille",
                  label=label)
-    span = rows[0].returns.shape[1] if rows else 1
+    span = rows[0].episodes if rows else 1
     if measure is not None and measure.per_step:
-        span = int(max(series(measure, row.runs_data()).x[-1] for row in rows)) or 1
+        span = int(max(row.curve().x[-1] for row in rows)) or 1
     ticks = nice_ticks(span)
     plt.xticks([float(t) for t in ticks], [str(t) for t in ticks])
     plt.plotsize(min(plt.terminal_width() or 100, 120), 25)
@@ -557,7 +627,7 @@ def train_main(argv: Sequence[str]) -> None:
     if draft.measures:
         _measures_main(study, args, worlds)
         return
-    check_memory(study, worlds)
+    check_memory(study, worlds, args.save_q is not None)
     check_metric(study, worlds)
     inputs = (args.scenario,)
     csv_path = _check_csv(args.csv, inputs=inputs) if args.csv is not None else None
@@ -572,7 +642,8 @@ def train_main(argv: Sequence[str]) -> None:
 
     try:
         try:
-            rows = run(study, args, worlds)
+            with cluster_for(args, study, worlds) as cluster:
+                rows = run(study, args, worlds, cluster)
         except LearnerError as exc:  # the learner's own code: its message, nothing written
             _fail(str(exc))
         if args.json:
@@ -592,6 +663,44 @@ def train_main(argv: Sequence[str]) -> None:
     except KeyboardInterrupt:
         sys.stderr.write(f"{TRAIN}: interrupted\n")
         raise SystemExit(130) from None
+
+
+def cluster_for(args: argparse.Namespace, study: Study, worlds: Worlds) -> Any:
+    """The Ray cluster ``--ray`` names (a context manager), or a stand-in for none; a study
+    that cannot go there, or a cluster that cannot be reached: one line, exit 2."""
+    from contextlib import nullcontext
+
+    if args.ray is None:
+        return nullcontext(None)
+    mine = [job.label for job in study_jobs(study) if job.file is not None]
+    if mine:
+        _fail(f"--ray: {', '.join(mine)} is your own Python file; it runs here, never on a "
+              f"cluster: drop --ray")
+    from tui.cli.cluster import Cluster
+
+    return _Joined(Cluster(None if args.ray == "local" else args.ray, worlds))
+
+
+class _Joined:
+    """A cluster whose errors end the command in one line."""
+
+    def __init__(self, cluster: Any) -> None:
+        self.cluster = cluster
+
+    def __enter__(self) -> Any:
+        from tui.cli.cluster import ClusterError
+
+        try:
+            return self.cluster.__enter__()
+        except ClusterError as exc:
+            _fail(str(exc))
+
+    def __exit__(self, kind: Any, exc: Any, trace: Any) -> None:
+        from tui.cli.cluster import ClusterError
+
+        self.cluster.__exit__(kind, exc, trace)
+        if isinstance(exc, ClusterError):
+            _fail(str(exc))
 
 
 def _measures_main(study: Study, args: argparse.Namespace, worlds: Worlds) -> None:
@@ -629,7 +738,8 @@ def _measures_main(study: Study, args: argparse.Namespace, worlds: Worlds) -> No
         _fail(f"{draft.where('env')}: {exc}")
     seed = draft.get("seed")
     try:
-        points = run_measures(study, draft.get("max-steps"), args.no_mask, worlds)
+        with cluster_for(args, study, worlds) as cluster:
+            points = run_measures(study, draft.get("max-steps"), args.no_mask, worlds, cluster)
         if args.json:
             print(points_json(points, seed))
         else:

@@ -221,6 +221,64 @@ def band(values: np.ndarray, counted: np.ndarray | None = None) -> tuple[np.ndar
 
 
 @dataclass(frozen=True)
+class Stats:
+    """A per-episode quantity over some runs, as sums that merge: per episode the runs
+    counted, their total, and the sum of squared deviations from their own mean. A study
+    cut into slices of runs merges its slices' Stats in run order (Chan's update), so the
+    same slices give the same bits wherever they ran."""
+
+    n: np.ndarray
+    """(E,) int64 runs counted"""
+    total: np.ndarray
+    """(E,) their sum"""
+    m2: np.ndarray
+    """(E,) sum of (value - their mean) squared"""
+
+    @classmethod
+    def of(cls, values: np.ndarray, counted: np.ndarray | None = None) -> Stats:
+        """The Stats of (R, E) ``values`` (only where ``counted``, when given)."""
+        if counted is None:
+            counted = np.ones(values.shape, dtype=bool)
+        n = counted.sum(axis=0).astype(np.int64)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            total = np.where(counted, values, 0.0).sum(axis=0)
+            mean = np.where(n > 0, total / np.maximum(n, 1), 0.0)
+            m2 = (np.where(counted, values - mean, 0.0) ** 2).sum(axis=0)
+        return cls(n, total, m2)
+
+    def merge(self, later: Stats) -> Stats:
+        """These runs and ``later``'s (the runs after them)."""
+        n = self.n + later.n
+        with np.errstate(invalid="ignore", divide="ignore"):
+            delta = later.total / np.maximum(later.n, 1) - self.total / np.maximum(self.n, 1)
+            both = (self.n > 0) & (later.n > 0)
+            cross = np.where(both, delta ** 2 * (self.n * later.n / np.maximum(n, 1)), 0.0)
+        return Stats(n, self.total + later.total, self.m2 + later.m2 + cross)
+
+    def band(self) -> tuple[np.ndarray, ...]:
+        """Mean, std, low, high per episode (NaN where no run, or one, counted)."""
+        n = self.n
+        with np.errstate(invalid="ignore", divide="ignore"):
+            mean = np.where(n > 0, self.total / np.maximum(n, 1), np.nan)
+            var = np.where(n > 1, self.m2 / np.maximum(n - 1, 1), np.nan)
+            std = np.sqrt(var)
+            half = Z95 * std / np.sqrt(np.maximum(n, 1))
+        return mean, std, mean - half, mean + half
+
+    def series(self, runs: int) -> Series:
+        mean, std, low, high = self.band()
+        return Series(np.arange(1, mean.size + 1, dtype=float), mean, low, high, std, runs)
+
+
+def merged(parts: list[Stats]) -> Stats:
+    """Slices' Stats merged in the order given (run order)."""
+    out = parts[0]
+    for part in parts[1:]:
+        out = out.merge(part)
+    return out
+
+
+@dataclass(frozen=True)
 class Runs:
     """What the batch engine gives per run and episode, for the measures to read."""
 
