@@ -1,0 +1,154 @@
+"""``train --ray``: the study's tasks (:mod:`tui.cli.parts`) on a Ray cluster.
+
+The tasks are the ones ``train`` runs in its own process without ``--ray``: each row's
+pilot (run 0) first, then that row's other slices as soon as its pilot is back. Each runs
+in a worker with one engine thread (Ray gives each task one CPU), on the row's world as
+this process made it (sent once per world), and sends back its part. The parts are merged
+in run order, so the table, JSON, CSV and plots are those of the plain command. Ray retries
+a task once, whether its worker died or its code raised; a task that fails twice names its
+row and runs. Ctrl-C cancels what is still out. Ray is imported only here.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import os
+import sys
+from collections.abc import Callable
+from typing import Any
+
+from tui.cli.parts import Part, Task, _slice, rest, run_task, whole
+from tui.cli.study import Progress, Worlds
+
+RAY_MISSING = 'train --ray needs Ray: pip install "tabrl[ray]"'
+#: seconds between two looks at the cluster (how soon a finished task is counted)
+POLL = 0.2
+
+
+class ClusterError(Exception):
+    """A cluster that cannot run the study (its message is one line, for the user)."""
+
+
+def _work(task: Task, world: Any) -> Part:
+    """What a worker runs: one task, with the engine on one thread. The world comes out of
+    Ray's object store read-only; the engine's compiled kernels take writable arrays (a
+    read-only one would be compiled again, for minutes), so the task works on a copy."""
+    import copy
+
+    return run_task(task, copy.deepcopy(world))
+
+
+class Cluster:
+    """A Ray to run tasks on: started here for the command (``address`` None) or joined
+    (``auto``, ``ray://host:port``, ``host:port``)."""
+
+    def __init__(self, address: str | None, worlds: Worlds, *, num_cpus: int | None = None,
+                 work: Callable[[Task, Any], Part] | None = None) -> None:
+        self.address = address
+        self.worlds = worlds
+        self.num_cpus = num_cpus
+        self.work = work
+        self.started = 0.0
+        self.task_sizes: list[int] = []
+        """the runs of each task sent, in the order sent (the benchmark reports them)"""
+
+    def __enter__(self) -> Cluster:
+        try:
+            import ray
+        except ImportError:
+            raise ClusterError(RAY_MISSING) from None
+        self._ray = ray
+        # Ray prints what its raylet reports (a worker that died, a task retried) on
+        # stdout, where the table or JSON goes: while the cluster runs, that is stderr
+        self._quiet = contextlib.redirect_stdout(sys.stderr)
+        self._quiet.__enter__()
+        env = {"NUMBA_NUM_THREADS": "1", "RAY_DEDUP_LOGS": "0"}
+        try:
+            if self.address is None:
+                ray.init(num_cpus=self.num_cpus or os.cpu_count(), include_dashboard=False,
+                         logging_level=logging.ERROR, log_to_driver=False,
+                         runtime_env={"env_vars": env})
+            else:
+                ray.init(address=self.address, logging_level=logging.ERROR, log_to_driver=False,
+                         runtime_env={"env_vars": env})
+        except Exception as exc:  # (ConnectionError, RuntimeError, ValueError from Ray)
+            self._quiet.__exit__(None, None, None)
+            where = "a local Ray" if self.address is None else f"Ray at {self.address}"
+            raise ClusterError(f"could not start {where}: {_one_line(exc)}") from None
+        work = self.work or _work
+        self._remote = ray.remote(num_cpus=1, max_retries=1, retry_exceptions=True)(work)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        try:
+            self._ray.shutdown()
+        finally:
+            self._quiet.__exit__(None, None, None)
+
+    def cpus(self) -> int:
+        return int(self._ray.cluster_resources().get("CPU", 0))
+
+    def run(self, firsts: list[Task], progress: Progress,
+            weight: Callable[[Task], int] = lambda t: t.size) -> list[list[Part]]:
+        """Every row's tasks on the cluster; the parts of each row in run order."""
+        ray = self._ray
+        refs: dict[str, Any] = {}  # one copy of each world in the object store
+
+        def world_ref(task: Task) -> Any:
+            key = repr((task.job.env, sorted(task.job.env_args.items())))
+            if key not in refs:
+                refs[key] = ray.put(self.worlds(task.job))
+            return refs[key]
+
+        pending: dict[Any, Task] = {}
+
+        def send(task: Task) -> None:
+            self.task_sizes.append(task.size)
+            pending[self._remote.remote(task, world_ref(task))] = task
+
+        for first in firsts:
+            send(_slice(first, 0, first.runs) if whole(first) else first)
+        progress.note(f"on the cluster ({self.cpus()} CPUs)")
+        out: list[list[Part]] = [[] for _ in firsts]
+        done = 0
+        try:
+            while pending:
+                ready, _ = ray.wait(list(pending), num_returns=1, timeout=POLL)
+                for ref in ready:
+                    task = pending.pop(ref)
+                    try:
+                        part = ray.get(ref)
+                    except ray.exceptions.RayError as exc:
+                        raise ClusterError(f"{task.describe()} failed twice on the cluster: "
+                                           f"{_one_line(exc)}") from None
+                    out[task.row].append(part)
+                    done += weight(task)
+                    progress.update(done)
+                    if task.lo == 0 and task.hi == 1 and not whole(task):
+                        for later in rest(task, part):
+                            send(later)
+        except BaseException:
+            self.cancel(list(pending))
+            raise
+        for parts in out:
+            parts.sort(key=lambda p: p.lo)
+        return out
+
+    def cancel(self, refs: list[Any]) -> None:
+        """Stop what is still out (its workers are killed: nothing of it comes back)."""
+        for ref in refs:
+            try:
+                self._ray.cancel(ref, force=True)
+            except Exception:  # already done, or gone with its worker
+                pass
+
+
+def _one_line(exc: BaseException) -> str:
+    """The last line of an error that says what went wrong (Ray's carry tracebacks)."""
+    text = str(exc).strip()
+    lines = [line.strip() for line in text.splitlines() if line.strip()]
+    for line in reversed(lines):
+        if not line.startswith(("File ", "Traceback", "^", "~")):
+            return line[:300]
+    return type(exc).__name__
