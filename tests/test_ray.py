@@ -196,6 +196,11 @@ def test_without_ray_or_with_a_learners_file_it_is_one_line(
         main(["train", "--agent", f"file:{learner}", "--runs", "2", "--episodes", "2", "--ray"])
     assert exit_.value.code == 2
     assert "runs here, never on a cluster: drop --ray" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exit_:  # (Ray itself would wait minutes there)
+        main(["train", "--runs", "2", "--episodes", "2", "--ray", "127.0.0.1:1"])
+    assert exit_.value.code == 2
+    assert capsys.readouterr().err.strip().splitlines() == [
+        "tabrl-tui train: error: could not reach Ray at 127.0.0.1:1: Connection refused"]
     monkeypatch.setitem(sys.modules, "ray", None)  # import ray fails, as without the extra
     with pytest.raises(SystemExit) as exit_:
         main(["train", "--runs", "2", "--episodes", "2", "--ray"])

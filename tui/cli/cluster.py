@@ -64,6 +64,11 @@ class Cluster:
         self._quiet = contextlib.redirect_stdout(sys.stderr)
         self._quiet.__enter__()
         env = {"NUMBA_NUM_THREADS": "1", "RAY_DEDUP_LOGS": "0"}
+        if self.address is not None:
+            problem = unreachable(self.address)
+            if problem is not None:
+                self._quiet.__exit__(None, None, None)
+                raise ClusterError(f"could not reach Ray at {self.address}: {problem}")
         try:
             if self.address is None:
                 ray.init(num_cpus=self.num_cpus or os.cpu_count(), include_dashboard=False,
@@ -142,6 +147,25 @@ class Cluster:
                 self._ray.cancel(ref, force=True)
             except Exception:  # already done, or gone with its worker
                 pass
+
+
+def unreachable(address: str, timeout: float = 3.0) -> str | None:
+    """Why nothing answers at ``address`` (``host:port`` or ``ray://host:port``), or None
+    where something does or the address names no port (``auto``: Ray looks for itself).
+    Ray itself would wait minutes on a dead address before saying so."""
+    import socket
+
+    where = address.removeprefix("ray://")
+    host, sep, port = where.rpartition(":")
+    if not sep:
+        return None
+    if not port.isdigit() or not host:
+        return f"{address!r} is not HOST:PORT (or ray://HOST:PORT, or auto)"
+    try:
+        with socket.create_connection((host.strip("[]"), int(port)), timeout=timeout):
+            return None
+    except OSError as exc:
+        return exc.strerror or type(exc).__name__
 
 
 def _one_line(exc: BaseException) -> str:
