@@ -90,7 +90,7 @@ def ctrl_c() -> float:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--runs", type=int, default=3000, help="runs per row (default 3000)")
+    parser.add_argument("--runs", type=int, default=15000, help="runs per row (default 15,000)")
     parser.add_argument("--repeats", type=int, default=3)
     options = parser.parse_args()
     from agents.batch import warm_up

@@ -24,6 +24,32 @@ from tui.cli import cluster as cluster_module  # noqa: E402
 from tui.cli import main, parts  # noqa: E402
 
 
+def _ray_processes() -> list[str]:
+    """Ray's own processes on this machine (a local Ray's head, agents and workers)."""
+    found = []
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            line = (entry / "cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
+        except OSError:
+            continue
+        if line.startswith("ray::") or "/ray/core/src/ray/" in line or "gcs_server" in line \
+                or "raylet" in line.split(" ")[0]:
+            found.append(f"{entry.name} {line[:60]}")
+    return found
+
+
+@pytest.fixture(autouse=True)
+def nothing_left_behind() -> Iterator[None]:
+    """Each test's local Ray is gone when it ends: no head, agent or worker left over."""
+    yield
+    deadline = time.monotonic() + 15
+    while _ray_processes() and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not _ray_processes()
+
+
 @pytest.fixture
 def small_tasks(monkeypatch: pytest.MonkeyPatch) -> Iterator[list[list[int]]]:
     """Tasks of a few thousand steps (a row in several slices, as a big study has), and

@@ -22,8 +22,9 @@ from tui.cli.parts import Part, Task, _slice, rest, run_task, whole
 from tui.cli.study import Progress, Worlds
 
 RAY_MISSING = 'train --ray needs Ray: pip install "tabrl[ray]"'
-#: seconds between two looks at the cluster (how soon a finished task is counted)
-POLL = 0.2
+#: seconds between two looks at the cluster (how soon a finished task is counted, and
+#: how soon Ctrl-C is heard: Ray's wait does not return for a signal)
+POLL = 0.05
 
 
 class ClusterError(Exception):
