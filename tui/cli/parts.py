@@ -139,7 +139,7 @@ def _row_part(task: Task, world: World, progress: Callable[[int], None] | None) 
         result = run_batch(model, template, runs=task.size, episodes=task.episodes,
                            seed=task.seed, first_run=task.lo, max_steps=task.max_steps,
                            use_action_mask=task.use_mask, goal_states=world.goal,
-                           chunk_runs=max(1, task.size // 20), progress=progress,
+                           progress=progress,
                            return_q=True, probe=probe)
     assert result.q is not None and result.greedy is not None
     p = result.probe
@@ -216,7 +216,7 @@ def _point_part(task: Task, world: World, progress: Callable[[int], None] | None
     result = run_batch(model, template, runs=task.size, episodes=task.episodes, seed=task.seed,
                        first_run=task.lo, max_steps=task.max_steps,
                        use_action_mask=task.use_mask, goal_states=world.goal, eval_episodes=0,
-                       chunk_runs=max(2, task.size // 20), progress=progress)
+                       progress=progress)
     return PointPart(task.lo, task.hi, result.returns.mean(axis=1), None,
                      count_cut(result.lengths, task.max_steps, model.time_limit),
                      result.updates, _cost(job, result.updates), result.elapsed)
