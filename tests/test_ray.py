@@ -253,3 +253,35 @@ def test_ctrl_c_cancels_the_cluster_and_writes_nothing(tmp_path: Path) -> None:
     assert not out.exists() and not list(tmp_path.iterdir())
     time.sleep(1.0)
     assert not _ray_workers()  # nothing left at work
+
+
+def _free_port() -> int:
+    import socket
+
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return int(probe.getsockname()[1])
+
+
+def test_joining_a_running_cluster_by_its_address_and_through_ray_client(
+        capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    ray_cli = str(Path(sys.executable).parent / "ray")
+    port, client = _free_port(), _free_port()
+    env = {**os.environ, "RAY_USAGE_STATS_ENABLED": "0"}
+    subprocess.run([ray_cli, "start", "--head", "--num-cpus", "2", "--port", str(port),
+                    "--ray-client-server-port", str(client), "--include-dashboard=false",
+                    "--disable-usage-stats"],
+                   check=True, capture_output=True, env=env, timeout=120)
+    try:
+        study = ["--agent", "q-learning", "--agent", "sarsa", "--runs", "30", "--episodes", "40",
+                 "--seed", "4", "--json"]
+        plain = _without_speed(_out(capsys, *study))
+        assert _without_speed(_out(capsys, *study, "--ray", f"127.0.0.1:{port}")) == plain
+        # (Ray client in a process of its own, as a person runs it: one that was a driver
+        # before does not start a client session)
+        through_client = subprocess.run(
+            [sys.executable, "-m", "tui", "train", *study, "--ray", f"ray://127.0.0.1:{client}"],
+            capture_output=True, text=True, env=env, timeout=300, check=True)
+        assert _without_speed(through_client.stdout) == plain
+    finally:
+        subprocess.run([ray_cli, "stop", "--force"], capture_output=True, env=env, timeout=120)
