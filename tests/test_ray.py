@@ -24,30 +24,34 @@ from tui.cli import cluster as cluster_module  # noqa: E402
 from tui.cli import main, parts  # noqa: E402
 
 
+def _processes() -> Iterator[tuple[int, str]]:
+    """(pid, command line) of every process on this machine."""
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                line = (entry / "cmdline").read_bytes().replace(b"\0", b" ")
+            except OSError:
+                continue
+            yield int(entry.name), line.decode(errors="replace")
+
+
 def _ray_processes() -> list[str]:
     """Ray's own processes on this machine (a local Ray's head, agents and workers)."""
-    found = []
-    for entry in Path("/proc").iterdir():
-        if not entry.name.isdigit():
-            continue
-        try:
-            line = (entry / "cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
-        except OSError:
-            continue
-        if line.startswith("ray::") or "/ray/core/src/ray/" in line or "gcs_server" in line \
-                or "raylet" in line.split(" ")[0]:
-            found.append(f"{entry.name} {line[:60]}")
-    return found
+    return [f"{pid} {line[:60]}" for pid, line in _processes()
+            if line.startswith("ray::") or "/ray/core/src/ray/" in line or "gcs_server" in line
+            or "raylet" in line.split(" ")[0]]
 
 
 @pytest.fixture(autouse=True)
 def nothing_left_behind() -> Iterator[None]:
-    """Each test's local Ray is gone when it ends: no head, agent or worker left over."""
+    """Each test's local Ray is gone when it ends: no head, agent or worker left over (a
+    Ray that was running before the test is not the test's)."""
+    before = set(_ray_processes())
     yield
     deadline = time.monotonic() + 15
-    while _ray_processes() and time.monotonic() < deadline:
+    while set(_ray_processes()) - before and time.monotonic() < deadline:
         time.sleep(0.1)
-    assert not _ray_processes()
+    assert not set(_ray_processes()) - before
 
 
 @pytest.fixture
@@ -146,17 +150,7 @@ def test_a_time_step_measure_and_measure_tables_on_ray(
 
 def _ray_workers() -> list[int]:
     """The pids of Ray workers running one of train's tasks (process title ray::_work)."""
-    found = []
-    for entry in Path("/proc").iterdir():
-        if not entry.name.isdigit():
-            continue
-        try:
-            line = (entry / "cmdline").read_bytes().replace(b"\0", b" ")
-        except OSError:
-            continue
-        if line.startswith(b"ray::_work"):
-            found.append(int(entry.name))
-    return found
+    return [pid for pid, line in _processes() if line.startswith("ray::_work")]
 
 
 def test_a_worker_killed_mid_study_is_survived(capsys: pytest.CaptureFixture[str]) -> None:
