@@ -83,8 +83,18 @@ def _without_speed(text: str) -> Any:
     return data
 
 
-def _table_without_speed(text: str) -> list[str]:
-    return [line.rsplit("│", 2)[0] if "│" in line else line for line in text.splitlines()]
+def _table_without_speed(text: str) -> list[list[str]]:
+    """The table's cells as printed, less the last column (updates/s, a timing whose width
+    also moves the borders: those are left out)."""
+    import re
+
+    rows = []
+    for line in text.splitlines():
+        if "│" in line or "┃" in line:
+            rows.append([cell.strip() for cell in re.split("[│┃]", line)][:-2])
+        elif line.strip() and not set(line.strip()) <= set("┏┳┓┡╇┩└┴┘━─ "):
+            rows.append([line.strip()])
+    return rows
 
 
 def test_the_ray_study_is_the_plain_one_bit_for_bit(
@@ -92,10 +102,16 @@ def test_the_ray_study_is_the_plain_one_bit_for_bit(
     study = ["--env", "cliff", "--agent", "q-learning", "--agent", "sarsa", "--alpha", "0.3,0.5",
              "--runs", "40", "--episodes", "60", "--seed", "7"]
     plain_csv, ray_csv = tmp_path / "plain.csv", tmp_path / "ray.csv"
-    plain = _out(capsys, *study, "--csv", str(plain_csv), "--plot")
-    on_ray = _out(capsys, *study, "--csv", str(ray_csv), "--plot", "--ray")
+    plain = _out(capsys, *study, "--csv", str(plain_csv))
+    on_ray = _out(capsys, *study, "--csv", str(ray_csv), "--ray")
     assert _table_without_speed(plain) == _table_without_speed(on_ray)
+    assert len(_table_without_speed(plain)) >= 6  # title, header, four rows (some wrap)
     assert plain_csv.read_bytes() == ray_csv.read_bytes()
+    # the plot, with --json, goes to stderr after everything Ray said there
+    main(["train", *study, "--json", "--plot"])
+    plot = capsys.readouterr().err
+    main(["train", *study, "--json", "--plot", "--ray"])
+    assert capsys.readouterr().err.endswith(plot) and len(plot.splitlines()) > 20
     assert _without_speed(_out(capsys, *study, "--json")) == \
         _without_speed(_out(capsys, *study, "--json", "--ray"))
     sizes = small_tasks[0]
@@ -242,7 +258,7 @@ def test_ctrl_c_cancels_the_cluster_and_writes_nothing(tmp_path: Path) -> None:
     time.sleep(0.5)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=30)
-    assert proc.returncode == 130
+    assert proc.returncode == 130, err[-3000:]
     assert err.strip().splitlines()[-1] == "tabrl-tui train: interrupted"
     assert not out.exists() and not list(tmp_path.iterdir())
     time.sleep(1.0)

@@ -14,7 +14,9 @@ from __future__ import annotations
 import contextlib
 import logging
 import os
+import signal
 import sys
+import threading
 from collections.abc import Callable
 from typing import Any
 
@@ -118,9 +120,13 @@ class Cluster:
         progress.note(f"on the cluster ({self.cpus()} CPUs)")
         out: list[list[Part]] = [[] for _ in firsts]
         done = 0
+        interrupted = threading.Event()
+        previous = _hear_ctrl_c(interrupted)
         try:
             while pending:
                 ready, _ = ray.wait(list(pending), num_returns=1, timeout=POLL)
+                if interrupted.is_set():  # raised here, between two calls into Ray
+                    raise KeyboardInterrupt
                 for ref in ready:
                     task = pending.pop(ref)
                     try:
@@ -137,6 +143,9 @@ class Cluster:
         except BaseException:
             self.cancel(list(pending))
             raise
+        finally:
+            if previous is not None:
+                signal.signal(signal.SIGINT, previous)
         for parts in out:
             parts.sort(key=lambda p: p.lo)
         return out
@@ -148,6 +157,15 @@ class Cluster:
                 self._ray.cancel(ref, force=True)
             except Exception:  # already done, or gone with its worker
                 pass
+
+
+def _hear_ctrl_c(heard: threading.Event) -> Any:
+    """While the cluster runs, Ctrl-C sets ``heard`` (the loop raises KeyboardInterrupt at
+    its next look) instead of landing inside a call into Ray, whose own state it could
+    leave half-changed; the handler it replaces (None off the main thread)."""
+    if threading.current_thread() is not threading.main_thread():
+        return None
+    return signal.signal(signal.SIGINT, lambda *_: heard.set())
 
 
 def unreachable(address: str, timeout: float = 3.0) -> str | None:
