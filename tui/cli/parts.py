@@ -21,7 +21,7 @@ import numpy as np
 
 from tui.cli.study import World, Worlds, count_cut, python_runs
 from tui.lab.config import PLANNERS, ResolvedAgent
-from tui.lab.measures import Runs, Stats, per_run, per_run_over
+from tui.lab.measures import Runs, Stats, per_run, per_run_kept
 
 #: the engine steps (real steps times one plus the planning steps) a task aims at: about
 #: a second on one core of this machine for the one-step methods
@@ -154,7 +154,7 @@ def _row_part(task: Task, world: World, progress: Callable[[int], None] | None) 
     if measure.per_step:
         measure_last = np.zeros(0)
     else:
-        measure_last = _per_run_last(measure, runs)
+        measure_last = per_run_kept(measure, runs, slice(-LAST, None))
     g = result.greedy
     return RowPart(
         lo=task.lo, hi=task.hi, stats=stats,
@@ -167,20 +167,6 @@ def _row_part(task: Task, world: World, progress: Callable[[int], None] | None) 
         updates=result.updates, cost=_cost(job, result.updates), elapsed=result.elapsed,
         runs=runs if measure.per_step else None,
         tables=result.tables if task.save_q else None)
-
-
-def _per_run_last(measure: Any, runs: Runs) -> np.ndarray:
-    """Each run's measure over its last episodes, NaN where a run has none counted (kept,
-    so that the parts line up run by run; dropped when merged)."""
-    values, counted = per_run(measure, runs)
-    if counted is None:
-        return per_run_over(measure, runs, slice(-LAST, None))
-    seen = counted[:, -LAST:]
-    window = values[:, -LAST:]
-    with np.errstate(invalid="ignore", divide="ignore"):
-        return np.where(seen.any(axis=1),
-                        np.where(seen, window, 0.0).sum(axis=1) / np.maximum(seen.sum(axis=1), 1),
-                        np.nan)
 
 
 def start_values(q: np.ndarray, model: Any) -> np.ndarray:
@@ -233,7 +219,7 @@ def _slice(task: Task, lo: int, hi: int) -> Task:
 
 def rest(first: Task, part: Part) -> list[Task]:
     """The row's other tasks, sized from its pilot's cost: each about TASK_STEPS (at least
-    one run). A learner's own class is one task of every run (it runs here, in Python)."""
+    one run)."""
     if first.hi >= first.runs:
         return []
     per_run = max(1, part.cost // max(1, part.hi - part.lo))

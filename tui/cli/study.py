@@ -138,10 +138,6 @@ def count_cut(lengths: np.ndarray, max_steps: int, time_limit: int | None) -> in
     return int((lengths >= max_steps).sum())
 
 
-def offset(progress: Progress, done: int) -> Callable[[int], None]:
-    return lambda k: progress.update(done + k)
-
-
 class Progress:
     """A rich progress bar on stderr when stderr is a terminal; off a terminal (``| tee``,
     ``2>log``, CI) once the work has lasted PROGRESS_EVERY seconds, a line at each new phase

@@ -350,18 +350,23 @@ def series(measure: Measure, runs: Runs) -> Series:
     return Series(x, mean, low, high, std, count)
 
 
-def per_run_over(measure: Measure, runs: Runs, part: slice) -> np.ndarray:
+def per_run_kept(measure: Measure, runs: Runs, part: slice) -> np.ndarray:
     """Each run's mean of a per-episode measure over the episodes ``part`` picks (for
-    action-share, over the episodes that visited its state; a run with none is left out)."""
+    action-share, over the episodes that visited its state; NaN for a run with none)."""
     values, counted = per_run(measure, runs)
     window = values[:, part]
     if counted is None:
         return window.mean(axis=1)
     seen = counted[:, part]
     with np.errstate(invalid="ignore", divide="ignore"):
-        per = np.where(seen.any(axis=1),
-                       np.where(seen, window, 0.0).sum(axis=1) / np.maximum(seen.sum(axis=1), 1),
-                       np.nan)
+        return np.where(seen.any(axis=1),
+                        np.where(seen, window, 0.0).sum(axis=1) / np.maximum(seen.sum(axis=1), 1),
+                        np.nan)
+
+
+def per_run_over(measure: Measure, runs: Runs, part: slice) -> np.ndarray:
+    """:func:`per_run_kept`, a run without a counted episode left out."""
+    per = per_run_kept(measure, runs, part)
     return per[np.isfinite(per)]
 
 
