@@ -20,7 +20,7 @@ import threading
 from collections.abc import Callable
 from typing import Any
 
-from tui.cli.parts import Part, Task, _slice, rest, run_task, whole
+from tui.cli.parts import Part, Task, opening, rest, run_task, whole
 from tui.cli.study import Progress, Worlds
 
 RAY_MISSING = 'train --ray needs Ray: pip install "tabrl[ray]"'
@@ -39,7 +39,17 @@ def _work(task: Task, world: Any) -> Part:
     read-only one would be compiled again, for minutes), so the task works on a copy."""
     import copy
 
+    one_engine_thread()
     return run_task(task, copy.deepcopy(world))
+
+
+def one_engine_thread() -> None:
+    """The engine in this worker on one thread (Ray gives the task one CPU). numba reads
+    its thread count when first imported, which in a worker is in its first task's batch
+    call, after this. (Not through a Ray runtime_env: with one, a Ray client's own server
+    failed to start now and then, about one connection in eight here.)"""
+    if "numba" not in sys.modules:
+        os.environ["NUMBA_NUM_THREADS"] = "1"
 
 
 class Cluster:
@@ -66,7 +76,6 @@ class Cluster:
         # stdout, where the table or JSON goes: while the cluster runs, that is stderr
         self._quiet = contextlib.redirect_stdout(sys.stderr)
         self._quiet.__enter__()
-        env = {"NUMBA_NUM_THREADS": "1", "RAY_DEDUP_LOGS": "0"}
         if self.address is not None:
             problem = unreachable(self.address)
             if problem is not None:
@@ -75,11 +84,9 @@ class Cluster:
         try:
             if self.address is None:
                 ray.init(num_cpus=self.num_cpus or os.cpu_count(), include_dashboard=False,
-                         logging_level=logging.ERROR, log_to_driver=False,
-                         runtime_env={"env_vars": env})
+                         logging_level=logging.ERROR, log_to_driver=False)
             else:
-                ray.init(address=self.address, logging_level=logging.ERROR, log_to_driver=False,
-                         runtime_env={"env_vars": env})
+                ray.init(address=self.address, logging_level=logging.ERROR, log_to_driver=False)
         except Exception as exc:  # (ConnectionError, RuntimeError, ValueError from Ray)
             self._quiet.__exit__(None, None, None)
             where = "a local Ray" if self.address is None else f"Ray at {self.address}"
@@ -116,7 +123,7 @@ class Cluster:
             pending[self._remote.remote(task, world_ref(task))] = task
 
         for first in firsts:
-            send(_slice(first, 0, first.runs) if whole(first) else first)
+            send(opening(first))
         progress.note(f"on the cluster ({self.cpus()} CPUs)")
         out: list[list[Part]] = [[] for _ in firsts]
         done = 0

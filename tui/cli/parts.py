@@ -232,6 +232,11 @@ def whole(task: Task) -> bool:
     return task.job.file is not None
 
 
+def opening(first: Task) -> Task:
+    """The row's first task to run: its pilot, or every run where the row is whole."""
+    return _slice(first, 0, first.runs) if whole(first) else first
+
+
 def run_here(firsts: list[Task], worlds: Worlds,
              progress: Callable[[int], None] | None = None,
              note: Callable[[Task], None] | None = None,
@@ -243,10 +248,7 @@ def run_here(firsts: list[Task], worlds: Worlds,
         if note is not None:
             note(first)
         parts: list[Part] = []
-        if whole(first):
-            tasks_left = [_slice(first, 0, first.runs)]
-        else:
-            tasks_left = [first]
+        tasks_left = [opening(first)]
         while tasks_left:
             task = tasks_left.pop(0)
             unit = weight(task) // max(1, task.size)
