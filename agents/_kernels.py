@@ -66,6 +66,12 @@ def _data_pointer(typingctx: Any, array: Any) -> Any:
 
 
 @njit(inline="always")
+def flat(array: np.ndarray) -> np.ndarray:
+    """The same (C-contiguous) memory as a one-dimensional array that owns nothing."""
+    return carray(_data_pointer(array), (array.size,))  # type: ignore[call-arg]
+
+
+@njit(inline="always")
 def unowned(array: np.ndarray) -> np.ndarray:
     """The same (C-contiguous) memory as an array that owns nothing.
 
@@ -182,65 +188,32 @@ def _layer(model: Any, phase: int) -> tuple[Any, ...]:
 # -- prioritized sweeping's queue and predecessors, as the engine keeps them ----------------
 # The reference agent pops by scanning the (S, A) priorities for the largest (the first in
 # state, then action order among equals: rules.queue_pop) and finds predecessors by a scan
-# of the model. The engine keeps the same priorities and pops the same pair from a heap
-# ordered the same way (higher priority first, then the smaller pair), and keeps each
-# state's predecessors in a list, both in one int64 array per run (``pw``), rebuilt from
-# the priorities and the model at each call: [heap size | heap (pairs) | each pair's heap
-# place (0: out) | each state's first predecessor + 1 | next + 1 | previous + 1]. The order
-# in which a step offers pairs to the queue does not change it (a pair keeps the larger
-# offer), so the lists need no order.
+# of the model. The engine pops the same pair with the priorities cut into blocks of
+# 2^shift consecutive pairs (2^shift at least the square root of S A), each block's
+# largest priority kept (``bmax``): an offer raises at most one pair and its block's
+# largest, without a branch (no order to restore: on the cliff a step makes about five
+# offers to one pop, and a heap spent most of a step restoring its order), and a pop scans
+# the blocks' largest for the first block holding the largest of all, that block for its
+# first pair at it, then the block again for its new largest. Each state's predecessors
+# are kept in a list. Both are rebuilt from the priorities and the model at each call;
+# ``pw`` holds [shift | each state's first predecessor + 1 | next + 1 | previous + 1 |
+# each pair's state (no division to find it)]. The order in which a step offers pairs to
+# the queue does not change it (a pair keeps the larger offer), so the lists need no
+# order. Indices the compiler cannot prove non-negative are made unsigned here (numba
+# computes a wraparound for a signed one: in the predecessor loop that was a tenth of
+# the step).
 
 
 @njit(inline="always")
-def _pair_first(pq: np.ndarray, p: int, q: int, n_actions: int) -> bool:
-    """Whether pair p comes off the queue before pair q."""
-    x = p // n_actions
-    a = pq[x, p - x * n_actions]
-    y = q // n_actions
-    b = pq[y, q - y * n_actions]
-    return a > b or (a == b and p < q)
+def _lists(n_states: int, n_pairs: int) -> tuple[int, int, int, int]:
+    """Where the predecessor lists sit in ``pw``: (heads, nexts, previous, states)."""
+    return 1, 1 + n_states, 1 + n_states + n_pairs, 1 + n_states + 2 * n_pairs
 
 
 @njit(inline="always")
-def _sift_up(w: np.ndarray, pq: np.ndarray, k: int, n_actions: int, n_pairs: int) -> None:
-    p = w[k]
-    while k > 1:
-        parent = k >> 1
-        q = w[parent]
-        if not _pair_first(pq, p, q, n_actions):
-            break
-        w[k] = q
-        w[n_pairs + 1 + q] = k
-        k = parent
-    w[k] = p
-    w[n_pairs + 1 + p] = k
-
-
-@njit(inline="always")
-def _sift_down(w: np.ndarray, pq: np.ndarray, k: int, n_actions: int, n_pairs: int) -> None:
-    n = w[0]
-    p = w[k]
-    while True:
-        c = 2 * k
-        if c > n:
-            break
-        if c + 1 <= n and _pair_first(pq, w[c + 1], w[c], n_actions):
-            c += 1
-        if not _pair_first(pq, w[c], p, n_actions):
-            break
-        w[k] = w[c]
-        w[n_pairs + 1 + w[k]] = k
-        k = c
-    w[k] = p
-    w[n_pairs + 1 + p] = k
-
-
-@njit(inline="always")
-def _link(w: np.ndarray, s: int, p: int, n_pairs: int, n_states: int) -> None:
+def _link(w: np.ndarray, s: int, p: int, n_states: int, n_pairs: int) -> None:
     """Pair p joins the predecessors of state s."""
-    head = 2 * n_pairs + 1
-    nxt = head + n_states
-    prv = nxt + n_pairs
+    head, nxt, prv, _states = _lists(n_states, n_pairs)
     first = w[head + s]
     w[nxt + p] = first
     w[prv + p] = 0
@@ -250,11 +223,9 @@ def _link(w: np.ndarray, s: int, p: int, n_pairs: int, n_states: int) -> None:
 
 
 @njit(inline="always")
-def _unlink(w: np.ndarray, s: int, p: int, n_pairs: int, n_states: int) -> None:
+def _unlink(w: np.ndarray, s: int, p: int, n_states: int, n_pairs: int) -> None:
     """Pair p leaves the predecessors of state s."""
-    head = 2 * n_pairs + 1
-    nxt = head + n_states
-    prv = nxt + n_pairs
+    head, nxt, prv, _states = _lists(n_states, n_pairs)
     after = w[nxt + p]
     before = w[prv + p]
     if before > 0:
@@ -266,22 +237,52 @@ def _unlink(w: np.ndarray, s: int, p: int, n_pairs: int, n_states: int) -> None:
 
 
 @njit(inline="always")
-def _queue_build(w: np.ndarray, pq: np.ndarray, m_next: np.ndarray) -> None:
-    """The heap of the queued pairs and the predecessor lists, from the priorities and the
-    model (``w`` all zeros)."""
+def _queue_build(w: np.ndarray, bmax: np.ndarray, pq: np.ndarray, m_next: np.ndarray) -> None:
+    """The blocks' largest priorities and the predecessor lists, from the priorities and
+    the model (``w`` and ``bmax`` all zeros)."""
     n_states = pq.shape[0]
     n_actions = pq.shape[1]
     n_pairs = n_states * n_actions
+    shift = 0
+    while (1 << (2 * shift)) < n_pairs:
+        shift += 1
+    w[0] = shift
+    states = _lists(n_states, n_pairs)[3]
     for x in range(n_states):
         for y in range(n_actions):
             p = x * n_actions + y
-            if pq[x, y] > 0.0:
-                n = w[0] + 1
-                w[0] = n
-                w[n] = p
-                _sift_up(w, pq, n, n_actions, n_pairs)
+            bmax[p >> shift] = max(bmax[p >> shift], pq[x, y])
+            w[states + p] = x
             if m_next[x, y] > 0:
-                _link(w, m_next[x, y] - 1, p, n_pairs, n_states)
+                _link(w, m_next[x, y] - 1, p, n_states, n_pairs)
+
+
+@njit(inline="always")
+def _queue_pop(w: np.ndarray, bmax: np.ndarray, key: np.ndarray) -> int:
+    """The queued pair of the highest priority (the first among equals), taken off the
+    queue; -1 when it is empty (every priority of a queued pair is above 0)."""
+    shift = w[0]
+    best = 0.0
+    for b in range(bmax.shape[0]):
+        v = bmax[b]
+        best = v if v > best else best
+    if best == 0.0:
+        return -1
+    block = 0
+    while bmax[block] != best:
+        block += 1
+    lo = block << shift
+    hi = min(lo + (1 << shift), key.shape[0])
+    p = lo
+    while key[p] != best and p < hi - 1:  # (the block holds it: its largest)
+        p += 1
+    key[p] = 0.0
+    rest = 0.0
+    for i in range(lo, hi):
+        v = key[i]
+        rest = v if v > rest else rest
+    bmax[block] = rest
+    return p
 
 
 #: the algorithm and strategy of a kernel: constants in each compiled copy (see kernel()),
@@ -297,7 +298,8 @@ Run = namedtuple("Run", ["q1", "q2", "updates", "counts", "valid", "n_valid", "r
                          "alpha", "adaptive", "counting", "track", "gamma", "c", "param",
                          "m_next", "m_reward", "m_end", "m_tried", "m_order", "m_regs",
                          "planning", "kappa", "every_action", "e", "lam", "replacing",
-                         "e_pairs", "pq", "theta", "pw"])
+                         "e_pairs", "pq", "theta", "pw", "bmax", "flat_next",
+                         "flat_reward", "flat_end"])
 
 
 # -- the steps' primitives (agents.steps says what each must do), on a Run -------------
@@ -389,12 +391,12 @@ def learn(ctx: Any, s: int, a: int, r: float, s2: int, term: bool) -> None:
     model_learn(ctx.m_next, ctx.m_reward, ctx.m_end, ctx.m_tried, ctx.m_order, ctx.m_regs,
                 s, a, r, s2, term, ctx.valid[s], ctx.n_valid[s], ctx.every_action)
     if ALGORITHM == PRIORITIZED_SWEEPING and old != s2 + 1:  # (its predecessor lists)
-        n_states = ctx.pq.shape[0]
-        n_pairs = n_states * ctx.pq.shape[1]
-        p = s * ctx.pq.shape[1] + a
+        n_states = ctx.q1.shape[0]
+        n_pairs = n_states * ctx.q1.shape[1]
+        p = s * ctx.q1.shape[1] + a
         if old > 0:
-            _unlink(ctx.pw, old - 1, p, n_pairs, n_states)
-        _link(ctx.pw, s2, p, n_pairs, n_states)
+            _unlink(ctx.pw, old - 1, p, n_states, n_pairs)
+        _link(ctx.pw, s2, p, n_states, n_pairs)
 
 
 def recall(ctx: Any) -> tuple[int, int, float, int, bool]:
@@ -488,64 +490,53 @@ def memo(ctx: Any) -> np.ndarray:
 
 
 def queue(ctx: Any, s: int, a: int, priority: float) -> bool:
-    # rules.queue_push's rule, with the heap kept in step
-    if not priority > ctx.theta:
-        return False
-    pq = ctx.pq
-    if priority > pq[s, a]:
-        pq[s, a] = priority
-        w = ctx.pw
-        n_actions = pq.shape[1]
-        n_pairs = pq.shape[0] * n_actions
-        p = s * n_actions + a
-        k = w[n_pairs + 1 + p]
-        if k == 0:
-            k = w[0] + 1
-            w[0] = k
-            w[k] = p
-        _sift_up(w, pq, k, n_actions, n_pairs)
-    return True
+    # rules.queue_push's rule, with the pair's block kept in step; without branches (on
+    # the cliff about two offers in five raise a priority: no pattern to predict), an offer
+    # at or below theta counting as 0, which no priority is below
+    taken = priority > ctx.theta
+    offer = priority if taken else 0.0
+    key = ctx.pq
+    p = np.uint64(s * ctx.q1.shape[1] + a)
+    now = key[p]
+    key[p] = offer if offer > now else now
+    block = p >> np.uint64(ctx.pw[0])
+    top = ctx.bmax[block]
+    ctx.bmax[block] = offer if offer > top else top
+    return taken
 
 
 def dequeue(ctx: Any) -> tuple[int, int]:
-    # rules.queue_pop's pair, off the heap's top
-    w = ctx.pw
-    pq = ctx.pq
-    n_actions = pq.shape[1]
-    n_pairs = pq.shape[0] * n_actions
-    n = w[0]
-    if n == 0:
+    # rules.queue_pop's pair
+    p = _queue_pop(ctx.pw, ctx.bmax, ctx.pq)
+    if p < 0:
         return -1, -1
-    p = w[1]
-    w[0] = n - 1
-    w[n_pairs + 1 + p] = 0
-    if n > 1:
-        w[1] = w[n]
-        w[n_pairs + 1 + w[1]] = 1
-        _sift_down(w, pq, 1, n_actions, n_pairs)
-    x = p // n_actions
-    pq[x, p - x * n_actions] = 0.0
+    n_states = ctx.q1.shape[0]
+    n_actions = ctx.q1.shape[1]
+    x = ctx.pw[np.uint64(_lists(n_states, n_states * n_actions)[3] + p)]
     return x, p - x * n_actions
 
 
 def predicted(ctx: Any, s: int, a: int) -> tuple[float, int, bool]:
-    return ctx.m_reward[s, a], ctx.m_next[s, a] - 1, ctx.m_end[s, a] == 1
+    # (the model read flat, at s A + a with the A of q1's rows: one offset for the
+    # compiler to see, the same a step reads q1 at)
+    p = np.uint64(s * ctx.q1.shape[1] + a)
+    return ctx.flat_reward[p], ctx.flat_next[p] - 1, ctx.flat_end[p] == 1
 
 
 def before(ctx: Any, s: int, after_s: int, after_a: int) -> tuple[int, int]:
     # the next in s's predecessor list (the reference scans the model in pair order: the
     # same pairs, another order, which the queue does not see)
     w = ctx.pw
-    n_states = ctx.pq.shape[0]
-    n_actions = ctx.pq.shape[1]
-    n_pairs = n_states * n_actions
+    n_states = ctx.q1.shape[0]
+    n_actions = ctx.q1.shape[1]
+    head, nxt, _prv, states = _lists(n_states, n_states * n_actions)
     if after_a < 0:
-        f = w[2 * n_pairs + 1 + s]
+        f = w[np.uint64(head + s)]
     else:
-        f = w[2 * n_pairs + 1 + n_states + after_s * n_actions + after_a]
+        f = w[np.uint64(nxt + after_s * n_actions + after_a)]
     if f == 0:
         return -1, -1
-    x = (f - 1) // n_actions
+    x = w[np.uint64(states + f - 1)]
     return x, f - 1 - x * n_actions
 
 
@@ -605,9 +596,11 @@ def _run_one(run: int, model: Any, settings: Any, tables: Any, work: Any, out: A
     e_pairs = unowned(work.e_pairs[run])  # ... the pairs with one (none between episodes)
     e_pairs[0] = 0
     pq = unowned(tables.pq[run])  # prioritized sweeping's queue, kept from episode to episode
-    pw = unowned(work.pw[run])  # ... its heap and predecessor lists, built here
+    pw = unowned(work.pw[run])  # ... its predecessor lists, built here
+    bmax = unowned(work.bmax[run])  # ... and its blocks' largest priorities
     if ALGORITHM == PRIORITIZED_SWEEPING:
-        _queue_build(pw, pq, m_next)
+        _queue_build(pw, bmax, pq, m_next)
+    key = flat(pq)  # (the same priorities, flat, for the queue; and the model, in Run)
     stopped = False  # (no early return: numba inlines this body into a parallel loop)
     for episode in range(params.shape[0]):
         if stop[0]:
@@ -623,7 +616,8 @@ def _run_one(run: int, model: Any, settings: Any, tables: Any, work: Any, out: A
                   settings.counting, track, settings.gamma,
                   settings.c, params[episode], m_next, m_reward, m_end, m_tried, m_order,
                   m_regs, settings.planning, settings.kappa, settings.every_action, traces,
-                  settings.lam, settings.replacing, e_pairs, pq, settings.theta, pw)
+                  settings.lam, settings.replacing, e_pairs, key, settings.theta, pw, bmax,
+                  flat(m_next), flat(m_reward), flat(m_end))
         if clock == following:  # a timed change, due as the episode starts
             phase += 1
             following = change_at[phase]

@@ -250,18 +250,25 @@ class Work(NamedTuple):
     ring_pos: np.ndarray  # (R, 2) int64 ... where the oldest sits, how many are pending
     regs: np.ndarray  # (R, 1) int64 the actions chosen so far, as the run goes
     e_pairs: np.ndarray  # (R, S A + 1) int64 the pairs with a trace (how many first)
-    pw: np.ndarray  # (R, 4 S A + S + 1) int64 prioritized sweeping's heap and predecessors
+    pw: np.ndarray  # (R, 3 S A + S + 1) int64 prioritized sweeping's predecessor lists
+    bmax: np.ndarray  # (R, blocks) ... its queue's largest priority in each block of pairs
 
     @classmethod
     def of(cls, runs: int, n_actions: int, n: int, traced_pairs: int = 0,
-           sweeping: int = 0) -> Work:
+           sweeping_pairs: int = 0, n_states: int = 0) -> Work:
         ring = max(n, 1)
+        sweeping = 3 * sweeping_pairs + n_states + 1 if sweeping_pairs else 0
+        size = 1  # (the queue's blocks of pairs: as _kernels._queue_build cuts them)
+        while size * size < sweeping_pairs:
+            size *= 2
+        blocks = -(-sweeping_pairs // size) if sweeping_pairs else 1
         return cls(np.zeros((runs, n_actions)), np.zeros((runs, n_actions)),
                    np.zeros((runs, ring), dtype=np.int64), np.zeros((runs, ring), dtype=np.int64),
                    np.zeros((runs, ring)), np.zeros((runs, 2), dtype=np.int64),
                    np.zeros((runs, 1), dtype=np.int64),
                    np.zeros((runs, traced_pairs + 1), dtype=np.int64),
-                   np.zeros((runs, sweeping if sweeping else 1), dtype=np.int64))
+                   np.zeros((runs, sweeping if sweeping else 1), dtype=np.int64),
+                   np.zeros((runs, blocks)))
 
     def chunk(self, lo: int, hi: int) -> Work:
         return Work(*(x[lo:hi] for x in self))
@@ -708,8 +715,8 @@ def _run(
     out = Outputs.of(runs, episodes, probe is not None)
     work = Work.of(runs, n_actions, settings.n,
                    n_states * n_actions if isinstance(template, SarsaLambdaAgent) else 0,
-                   4 * n_states * n_actions + n_states + 1
-                   if isinstance(template, PrioritizedSweepingAgent) else 0)
+                   n_states * n_actions if isinstance(template, PrioritizedSweepingAgent) else 0,
+                   n_states)
     for group in (arrays, tables, work, out):
         for x in group:
             if isinstance(x, np.ndarray) and not x.flags.c_contiguous:

@@ -463,15 +463,17 @@ def prioritized_sweeping(ctx: Any, s: int, a: int, r: float, s2: int, term: bool
     is updated from the model, and every pair the model says leads to its state is queued
     at its own |delta|; then act. The real step updates nothing itself."""
     learn(ctx, s, a, r, s2, term)
-    best = 0.0
+    best, ties, choice = 0.0, 0, -1
     if not term:
-        best, _ties, _choice = argmax_ties(row(ctx, ONLY, s2), valid(ctx, s2), n_valid(ctx, s2))
+        best, ties, choice = argmax_ties(row(ctx, ONLY, s2), valid(ctx, s2), n_valid(ctx, s2))
     discount = 0.0 if term else gamma(ctx)
     queue(ctx, s, a, abs(r + discount * best - value(ctx, ONLY, s, a)))
+    fresh = True  # (whether the row of s2 is as it was: then its pass serves the action)
     for _ in range(planning(ctx)):
         ps, pa = dequeue(ctx)
         if ps < 0:
             break
+        fresh = fresh and ps != s2
         pr, ps2, pend = predicted(ctx, ps, pa)
         if pend:
             update(ctx, ONLY, ps, pa, pr, 0.0, 0.0, PLANNED, -1, -1, 1)
@@ -489,7 +491,7 @@ def prioritized_sweeping(ctx: Any, s: int, a: int, r: float, s2: int, term: bool
             bs, ba = before(ctx, ps, bs, ba)
     if term or trunc:
         return -1
-    return act(ctx, s2)
+    return act_known(ctx, s2, fresh, best, ties, choice)
 
 
 #: the primitives a step may call: the engine defines each of these names too

@@ -220,6 +220,23 @@ def main() -> None:
                       epsilon=EPSILON, **params).updates_per_second
             for seed in range(args.repeats))
         print(f"  {label:32s} {rate:14,.0f} updates/s {rate / rates['q-learning']:8.2f}x")
+    # the cliff at gamma 1 is prioritized sweeping's hardest case (every -1 keeps about 130
+    # of its 192 pairs queued, five offers a step); its own world, the Dyna maze, beside it
+    maze = envs.transition_model(envs.make("dyna-maze"))
+    pairs = []
+    for seed in range(max(args.repeats, 5)):  # (each pair run back to back: the machine is noisy)
+        q = run_batch(maze, "q-learning", runs=1000, episodes=50, seed=seed, alpha=ALPHA,
+                      gamma=0.95, epsilon=EPSILON).updates_per_second
+        ps = run_batch(maze, "prioritized-sweeping", runs=1000, episodes=50, seed=seed,
+                       alpha=ALPHA, gamma=0.95, epsilon=EPSILON,
+                       planning_steps=1).updates_per_second
+        pairs.append((q, ps))
+    print("\nDyna maze, gamma 0.95, 1000 runs x 50 episodes, prioritized sweeping with 1 planning "
+          "step against Q-learning there (per real step)")
+    print(f"  q-learning                       {statistics.median(p[0] for p in pairs):14,.0f} "
+          "updates/s")
+    print(f"  prioritized-sweeping, 1 planning {statistics.median(p[1] for p in pairs):14,.0f} "
+          f"updates/s {statistics.median(p[1] / p[0] for p in pairs):8.2f}x")
     floor_loop(10, 10, 99)  # compile
     pairs = [floor_loop(1000, args.episodes, seed) for seed in range(max(args.repeats, 5))]
     floor = statistics.median(p[0] for p in pairs)

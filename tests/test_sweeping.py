@@ -76,6 +76,25 @@ def test_the_engine_sweeps_as_the_reference_agent_does(env_name: str, exploratio
         np.testing.assert_array_equal(batch.q[r], agent.Q)
 
 
+@pytest.mark.parametrize(("planning", "theta"), [(1, 1e-4), (3, 0.0)])
+def test_the_engine_pops_ties_as_the_reference_agent_does(planning: int, theta: float) -> None:
+    # the cliff at gamma 1: every -1 keeps most pairs queued, at a handful of equal
+    # priorities (1, 0.5, ...): the engine's blocks of 16 pairs must give up the first of
+    # equals in pair order, across blocks, as the reference's scan does
+    model = envs.transition_model(envs.make("cliff"))
+    params = {"alpha": 0.5, "gamma": 1.0, "epsilon": 0.1, "planning_steps": planning,
+              "theta": theta}
+    template = agents.make_agent("prioritized-sweeping", 48, 4, **params)
+    batch = agents.run_batch(model, template, runs=3, episodes=40, seed=5, return_q=True)
+    for r in range(3):
+        agent = agents.make_agent("prioritized-sweeping", 48, 4, **params)
+        ref = agents.train(envs.make("cliff"), agent, 40, seed=agents.run_seed(5, r))
+        np.testing.assert_array_equal(batch.lengths[r], ref.lengths)
+        assert batch.q is not None
+        np.testing.assert_array_equal(batch.q[r], agent.Q)
+        assert ref.lengths[:5].sum() > 200  # (long first episodes: a full queue, many ties)
+
+
 def test_advance_keeps_the_queue_and_a_lab_file_restores_it() -> None:
     from agents.batch import advance
     from agents.training import split_seed
