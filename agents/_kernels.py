@@ -239,14 +239,11 @@ def _unlink(w: np.ndarray, s: int, p: int, n_states: int, n_pairs: int) -> None:
 @njit(inline="always")
 def _queue_build(w: np.ndarray, bmax: np.ndarray, pq: np.ndarray, m_next: np.ndarray) -> None:
     """The blocks' largest priorities and the predecessor lists, from the priorities and
-    the model (``w`` and ``bmax`` all zeros)."""
+    the model (``bmax`` all zeros, ``w`` too but its shift: agents.batch.queue_blocks)."""
     n_states = pq.shape[0]
     n_actions = pq.shape[1]
     n_pairs = n_states * n_actions
-    shift = 0
-    while (1 << (2 * shift)) < n_pairs:
-        shift += 1
-    w[0] = shift
+    shift = w[0]
     states = _lists(n_states, n_pairs)[3]
     for x in range(n_states):
         for y in range(n_actions):
@@ -600,7 +597,10 @@ def _run_one(run: int, model: Any, settings: Any, tables: Any, work: Any, out: A
     bmax = unowned(work.bmax[run])  # ... and its blocks' largest priorities
     if ALGORITHM == PRIORITIZED_SWEEPING:
         _queue_build(pw, bmax, pq, m_next)
-    key = flat(pq)  # (the same priorities, flat, for the queue; and the model, in Run)
+    key = flat(pq)  # (the same priorities, flat, for the queue)
+    flat_next = flat(m_next)  # (the model, flat, for prioritized sweeping's predecessors)
+    flat_reward = flat(m_reward)
+    flat_end = flat(m_end)
     stopped = False  # (no early return: numba inlines this body into a parallel loop)
     for episode in range(params.shape[0]):
         if stop[0]:
@@ -617,7 +617,7 @@ def _run_one(run: int, model: Any, settings: Any, tables: Any, work: Any, out: A
                   settings.c, params[episode], m_next, m_reward, m_end, m_tried, m_order,
                   m_regs, settings.planning, settings.kappa, settings.every_action, traces,
                   settings.lam, settings.replacing, e_pairs, key, settings.theta, pw, bmax,
-                  flat(m_next), flat(m_reward), flat(m_end))
+                  flat_next, flat_reward, flat_end)
         if clock == following:  # a timed change, due as the episode starts
             phase += 1
             following = change_at[phase]

@@ -239,6 +239,15 @@ def _empty_models(runs: int, n_states: int, n_actions: int, planner: bool) -> tu
             np.zeros((runs, 2), dtype=np.int64))
 
 
+def queue_blocks(n_pairs: int) -> tuple[int, int]:
+    """How the engine cuts prioritized sweeping's queue of ``n_pairs`` pairs: blocks of
+    2^shift consecutive pairs, 2^shift at least sqrt(n_pairs); (shift, how many blocks)."""
+    shift = 0
+    while 4 ** shift < n_pairs:
+        shift += 1
+    return shift, -(-n_pairs // 2 ** shift)
+
+
 class Work(NamedTuple):
     """Each run's scratch space (allocated here: the kernel's arrays own no memory)."""
 
@@ -258,17 +267,15 @@ class Work(NamedTuple):
            sweeping_pairs: int = 0, n_states: int = 0) -> Work:
         ring = max(n, 1)
         sweeping = 3 * sweeping_pairs + n_states + 1 if sweeping_pairs else 0
-        size = 1  # (the queue's blocks of pairs: as _kernels._queue_build cuts them)
-        while size * size < sweeping_pairs:
-            size *= 2
-        blocks = -(-sweeping_pairs // size) if sweeping_pairs else 1
+        shift, blocks = queue_blocks(sweeping_pairs) if sweeping_pairs else (0, 1)
+        pw = np.zeros((runs, sweeping if sweeping else 1), dtype=np.int64)
+        pw[:, 0] = shift
         return cls(np.zeros((runs, n_actions)), np.zeros((runs, n_actions)),
                    np.zeros((runs, ring), dtype=np.int64), np.zeros((runs, ring), dtype=np.int64),
                    np.zeros((runs, ring)), np.zeros((runs, 2), dtype=np.int64),
                    np.zeros((runs, 1), dtype=np.int64),
                    np.zeros((runs, traced_pairs + 1), dtype=np.int64),
-                   np.zeros((runs, sweeping if sweeping else 1), dtype=np.int64),
-                   np.zeros((runs, blocks)))
+                   pw, np.zeros((runs, blocks)))
 
     def chunk(self, lo: int, hi: int) -> Work:
         return Work(*(x[lo:hi] for x in self))
