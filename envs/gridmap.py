@@ -180,6 +180,8 @@ def parse(text: str, name: str = "map") -> GridMap:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise MapError(f"{name}: not valid TOML: {exc}") from None
+    except RecursionError:  # (thousands of brackets deep: Python's parser gives up)
+        raise MapError(f"{name}: not valid TOML here: nested too deep to read") from None
     for key in data:
         if key not in KEYS:
             import difflib

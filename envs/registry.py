@@ -150,6 +150,8 @@ def _booleans(name: str, gym_id: str, params: dict[str, Any]) -> dict[str, Any]:
     out = dict(params)
     if gym_id.startswith("FrozenLake") and isinstance(out.get("desc"), str):
         out["desc"] = [row.strip() for row in out["desc"].split(",")]  # --env-arg desc=SF,HG
+    if gym_id.startswith("FrozenLake") and out.get("desc") is not None:
+        _check_lake(name, out["desc"])
     for key, value in params.items():
         if not isinstance(defaults.get(key), bool) or isinstance(value, bool):
             continue
@@ -160,6 +162,25 @@ def _booleans(name: str, gym_id: str, params: dict[str, Any]) -> dict[str, Any]:
             raise UnknownEnvError(f"bad arguments for {name!r}: {key} is true or false (or yes/no, "
                                   f"on/off, 1/0), got {value!r}")
     return out
+
+
+def _check_lake(name: str, desc: Any) -> None:
+    """A lake drawn with ``desc``: rows of one length, of the letters S F H G, a start."""
+    hint = "desc rows of S F H G cells of one length (desc=SFFF,FHFH,FFFH,HFFG)"
+    rows = [desc] if isinstance(desc, str) else desc
+    if not isinstance(rows, list | tuple) or not rows \
+            or not all(isinstance(r, str) and r for r in rows):
+        raise UnknownEnvError(f"bad arguments for {name!r}: {hint}")
+    for i, row in enumerate(rows, 1):
+        odd = sorted(set(row) - set("SFHG"))
+        if odd:
+            raise UnknownEnvError(f"bad arguments for {name!r}: desc row {i} ({row!r}) has "
+                                  f"{', '.join(map(repr, odd))}; the lake knows S start, F "
+                                  f"frozen, H hole, G goal")
+    if len({len(r) for r in rows}) > 1:
+        raise UnknownEnvError(f"bad arguments for {name!r}: {hint}")
+    if not any("S" in r for r in rows):
+        raise UnknownEnvError(f"bad arguments for {name!r}: desc has no start S")
 
 
 def make(name: str, **kwargs: Any) -> gym.Env:

@@ -121,7 +121,7 @@ def test_bad_files_are_refused_in_one_line(tmp_path: Path, saved: Path) -> None:
         tmp_path: "is a directory",
         text: "not a tabrl lab or Q-table file",
         truncated: "not a tabrl lab or Q-table file",
-        _rewrite(saved, agent0__Q=np.zeros((3, 4))): "Q has shape (3, 4), the env needs (48, 4)",
+        _rewrite(saved, agent0__Q=np.zeros((3, 4))): "agent0/Q has shape (3, 4), expected 48 x 4",
         _rewrite(saved, format=2): "format 2 is newer than this tabrl reads (1): upgrade",
         _rewrite(saved, scenario=scenario): "alpha must be in (0, 1]",
         _rewrite(saved, state="{"): "its state is not readable",

@@ -9,8 +9,9 @@ and exits with status 2. ``tabrl-tui train``, ``presets``, ``check``, ``new-agen
 from __future__ import annotations
 
 import argparse
+import contextlib
 import sys
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 from tui.cli.app_options import (
@@ -42,8 +43,82 @@ def presets_main(argv: Sequence[str]) -> None:
 
 
 def main(argv: Sequence[str] | None = None) -> None:
-    """Entry point of ``tabrl-tui`` (and of ``tabrl-tui train`` and ``presets``)."""
+    """Entry point of ``tabrl-tui`` (and of ``tabrl-tui train``, ``presets`` ...). Output
+    that cannot reach its reader (``| head`` closed the pipe, a full disk behind stdout) is
+    one line on stderr and a non-zero exit, never a traceback."""
+    try:
+        _dispatch(argv)
+        sys.stdout.flush()  # (here, where a failure can still be said)
+    except BrokenPipeError:
+        _lost_stdout()
+        sys.stderr.write(f"{PROG}: error: the output's reader closed it before the end "
+                         f"(broken pipe)\n")
+        raise SystemExit(141) from None
+    except OSError as exc:
+        if not _is_stdout(exc):
+            raise
+        _lost_stdout()
+        fail(f"cannot write the output: {exc.strerror or exc}")
+
+
+def _is_stdout(exc: OSError) -> bool:
+    """Whether ``exc`` came from writing standard output (a print, a flush)."""
+    import errno
+
+    if exc.errno not in (errno.ENOSPC, errno.EIO, errno.EDQUOT, errno.EFBIG, errno.EPIPE):
+        return False
+    return getattr(exc, "filename", None) is None
+
+
+def _lost_stdout() -> None:
+    """Standard output pointed at nothing, so that Python's own flush at exit does not
+    fail again (and print a second complaint)."""
+    import os
+
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError, AttributeError):  # (no real stdout: a test's capture)
+        pass
+
+
+@contextlib.contextmanager
+def stop_as_ctrl_c() -> Iterator[None]:
+    """SIGTERM and SIGHUP (a ``kill``, a closed terminal) end a command as Ctrl-C does:
+    the file being written is removed, the result it would replace is untouched. (The
+    handlers the process had are put back after.)"""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def interrupt(signum: int, frame: object) -> None:
+        raise KeyboardInterrupt
+
+    kept = {}
+    for name in ("SIGTERM", "SIGHUP"):
+        number = getattr(signal, name, None)
+        if number is not None and signal.getsignal(number) == signal.SIG_DFL:
+            kept[number] = signal.signal(number, interrupt)
+    try:
+        yield
+    finally:
+        for number, handler in kept.items():
+            signal.signal(number, handler)
+
+
+def _dispatch(argv: Sequence[str] | None = None) -> None:
     argv = list(sys.argv[1:] if argv is None else argv)
+    if argv[:1] in (["train"], ["check"]):
+        with stop_as_ctrl_c():
+            _command(argv)
+        return
+    _command(argv)
+
+
+def _command(argv: list[str]) -> None:
     if argv[:1] == ["train"]:
         from tui.cli.train import train_main
 

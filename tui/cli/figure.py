@@ -169,11 +169,13 @@ def _base_label(label: str, key: str) -> str:
 def print_points(points: list[Point], seed: int) -> None:
     from rich.console import Console
     from rich.table import Table
+    from rich.text import Text
 
     measures = list(dict.fromkeys(p.measure for p in points))
     keys = list(points[0].varied)
     where = "" if "env" in keys else f"{points[0].spec.env} · "
-    table = Table(title=where + " · ".join(m.describe() for m in measures) + f" · seed {seed}")
+    table = Table(title=Text(where + " · ".join(m.describe() for m in measures)
+                             + f" · seed {seed}"))
     table.add_column("agent")
     for key in keys:
         table.add_column(key, justify="right")
@@ -202,7 +204,7 @@ def print_points(points: list[Point], seed: int) -> None:
                           f"{point.reached}/{m.runs}"]
             else:
                 cells += [f"{point.mean:.2f}", _interval(point.ci)]
-        table.add_row(*cells)
+        table.add_row(*(Text(cell) for cell in cells))  # (labels are plain text: no markup)
     width = None if sys.stdout.isatty() else 120
     Console(width=width).print(table)
 

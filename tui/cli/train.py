@@ -218,22 +218,22 @@ class Row:
                 "loops": int(g.loops.sum())}
 
 
-def _check_csv(path: str, flag: str = "--csv", inputs: Sequence[str | None] = ()) -> Path:
-    """An output path that can be written and is none of the command's ``inputs``."""
-    if not path.strip():
-        _fail(f"{flag} needs a file name (got an empty one)")
-    target = Path(path)
-    for given in inputs:
-        if given and target.exists() and Path(given).exists() and os.path.samefile(target, given):
-            _fail(f"{flag}: {path} is {given}, which this command reads: write elsewhere")
-    folder = target.parent if str(target.parent) else Path(".")
-    if target.is_dir():
-        _fail(f"{flag}: {path} is a directory")
-    if not folder.is_dir():
-        _fail(f"{flag}: folder {folder} does not exist")
-    if not os.access(folder, os.W_OK) or (target.exists() and not os.access(target, os.W_OK)):
-        _fail(f"{flag}: {path} is not writable")
-    return target
+def _outputs(args: argparse.Namespace, study: Study, *, csv: str | None = None,
+             save_q: bool = True) -> tuple[Path | None, Path | None]:
+    """The files this command writes (``--csv``, or ``csv`` for a measure study's points;
+    ``--save-q``), checked by the one rule (tui.cli.outputs) against what it reads."""
+    from tui.cli.outputs import output_path, read_by
+
+    jobs = study_jobs(study)
+    inputs = read_by(args.scenario, (job.env for job in jobs), (job.file for job in jobs))
+    text = args.csv if csv is None else csv
+    csv_path = None if text is None else output_path(text, "--csv", _fail, inputs=inputs)
+    q_path = None
+    if save_q and args.save_q is not None:
+        others = [] if csv_path is None else [("--csv", csv_path)]
+        q_path = output_path(args.save_q, "--save-q", _fail, suffix=".npz", inputs=inputs,
+                             others=others)
+    return csv_path, q_path
 
 
 def save_q(path: Path, rows: list[Row], draft: Any) -> Path:
@@ -440,8 +440,9 @@ def _title(rows: list[Row], runs: int, episodes: int, seed: int) -> str:
 def print_table(rows: list[Row], runs: int, episodes: int, seed: int) -> None:
     from rich.console import Console
     from rich.table import Table
+    from rich.text import Text
 
-    table = Table(title=_title(rows, runs, episodes, seed))
+    table = Table(title=Text(_title(rows, runs, episodes, seed)))
     table.add_column("agent")
     varied = list(rows[0].varied) if rows else []
     together = len(varied) > MAX_SETTING_COLUMNS
@@ -475,10 +476,11 @@ def print_table(rows: list[Row], runs: int, episodes: int, seed: int) -> None:
         measured = []
         if extra is not None:
             measured = [_measure_cell(row)]
-        table.add_row(row.label, *settings, _fmt(row.mean_last()), half, *measured,
-                      "—" if success is None else f"{success:.1%}", row.greedy_text(),
-                      f"{_fmt(row.start_value)} / {_fmt(row.start_optimal)}",
-                      f"{row.updates_per_second:.3g}")
+        cells = [row.label, *settings, _fmt(row.mean_last()), half, *measured,
+                 "—" if success is None else f"{success:.1%}", row.greedy_text(),
+                 f"{_fmt(row.start_value)} / {_fmt(row.start_optimal)}",
+                 f"{row.updates_per_second:.3g}"]
+        table.add_row(*(Text(cell) for cell in cells))  # (labels are plain text: no markup)
     # a pipe or a file gets 120 columns, not rich's 80: the table stays one line a row
     Console(width=None if sys.stdout.isatty() else 120).print(table)
 
@@ -629,14 +631,7 @@ def train_main(argv: Sequence[str]) -> None:
         return
     check_memory(study, worlds, args.save_q is not None)
     check_metric(study, worlds)
-    inputs = (args.scenario,)
-    csv_path = _check_csv(args.csv, inputs=inputs) if args.csv is not None else None
-    q_path = None
-    if args.save_q is not None:
-        if not args.save_q.strip():
-            _fail("--save-q needs a file name (got an empty one)")
-        q_path = _check_csv(args.save_q if args.save_q.endswith(".npz") else args.save_q + ".npz",
-                            "--save-q", inputs)
+    csv_path, q_path = _outputs(args, study)
     episodes, runs, seed = draft.get("episodes"), draft.get("runs"), draft.get("seed")
     from tui.lab.learner import LearnerError
 
@@ -646,6 +641,14 @@ def train_main(argv: Sequence[str]) -> None:
                 rows = run(study, args, worlds, cluster)
         except LearnerError as exc:  # the learner's own code: its message, nothing written
             _fail(str(exc))
+        # the files first: a report that cannot reach its reader (a closed pipe, a full
+        # disk) loses nothing the study wrote
+        if csv_path is not None:
+            written(csv_path, "--csv", lambda: write_csv(csv_path, rows))
+        if q_path is not None:
+            written(q_path, "--save-q", lambda: save_q(q_path, rows, draft))
+            sys.stderr.write(f"{TRAIN}: wrote {q_path} (open a run: {PROG} --load {q_path} "
+                             f"--run K)\n")
         if args.json:
             env = ",".join(map(str, draft.get("env")))
             print(to_json(rows, env, runs, episodes, seed))
@@ -654,15 +657,18 @@ def train_main(argv: Sequence[str]) -> None:
         report_cuts(rows, draft.get("max-steps"))
         if args.plot:
             plot(rows, sys.stderr if args.json else sys.stdout)
-        if csv_path is not None:
-            write_csv(csv_path, rows)
-        if q_path is not None:
-            save_q(q_path, rows, draft)
-            sys.stderr.write(f"{TRAIN}: wrote {q_path} (open a run: {PROG} --load {q_path} "
-                             f"--run K)\n")
     except KeyboardInterrupt:
         sys.stderr.write(f"{TRAIN}: interrupted\n")
         raise SystemExit(130) from None
+
+
+def written(path: Path, flag: str, write: Any) -> None:
+    """``write()`` the output ``flag`` names; a write that fails (a full disk, a device
+    that refuses) is one line naming it, and the file is as it was."""
+    try:
+        write()
+    except OSError as exc:
+        _fail(f"{flag}: cannot write {path}: {exc.strerror or exc}")
 
 
 def cluster_for(args: argparse.Namespace, study: Study, worlds: Worlds) -> Any:
@@ -731,7 +737,7 @@ def _measures_main(study: Study, args: argparse.Namespace, worlds: Worlds) -> No
     # (unnamed: a new file, never over an earlier run's; named: where the person said)
     named = args.csv if args.csv is not None else \
         str(new_path(Path("."), draft.name or "measures", ".csv"))
-    csv_path = _check_csv(named, inputs=(args.scenario,))
+    csv_path, _ = _outputs(args, study, csv=named, save_q=False)
     try:
         check_until(study, worlds)
     except ValueError as exc:
@@ -740,6 +746,8 @@ def _measures_main(study: Study, args: argparse.Namespace, worlds: Worlds) -> No
     try:
         with cluster_for(args, study, worlds) as cluster:
             points = run_measures(study, draft.get("max-steps"), args.no_mask, worlds, cluster)
+        assert csv_path is not None
+        written(csv_path, "--csv", lambda: write_points_csv(csv_path, points))
         if args.json:
             print(points_json(points, seed))
         else:
@@ -749,7 +757,6 @@ def _measures_main(study: Study, args: argparse.Namespace, worlds: Worlds) -> No
             sys.stderr.write(f"{TRAIN}: episodes cut at {draft.get('max-steps'):,} steps "
                              f"(--max-steps): {', '.join(cut)}\n")
         plot_points(points, sys.stderr if args.json else sys.stdout)
-        write_points_csv(csv_path, points)
         sys.stderr.write(f"{TRAIN}: wrote {csv_path}\n")
     except KeyboardInterrupt:
         sys.stderr.write(f"{TRAIN}: interrupted\n")

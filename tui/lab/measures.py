@@ -27,6 +27,7 @@ common time steps, up to the step every run reached. Nothing here imports textua
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass
 from typing import Any
 
@@ -95,11 +96,14 @@ class Measure:
         return ":".join(parts)
 
 
+_WHOLE = re.compile(r"-?[0-9]+")
+
+
 def _state(text: str, layout: object, start: int, n_states: int) -> int:
     names = list(getattr(layout, "state_names", ()) or ())
     if text in ("start", "s0"):
         return start
-    if text.lstrip("-").isdigit():
+    if _WHOLE.fullmatch(text):  # (ASCII digits: "①" is a digit to str.isdigit, not to int)
         s = int(text)
         if not 0 <= s < n_states:
             raise MeasureError(f"state {s} is not one of the world's {n_states} states")
@@ -121,7 +125,7 @@ def _state(text: str, layout: object, start: int, n_states: int) -> int:
 
 def _action(text: str, layout: object, n_actions: int) -> int:
     names = [str(n) for n in getattr(layout, "action_names", ()) or ()]
-    if text.isdigit():
+    if _WHOLE.fullmatch(text) and not text.startswith("-"):
         a = int(text)
         if not 0 <= a < n_actions:
             raise MeasureError(f"action {a} is not one of the world's {n_actions} actions")

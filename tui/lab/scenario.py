@@ -65,6 +65,16 @@ class ScenarioError(ValueError):
     """A scenario that cannot be used; the message is the whole line to show."""
 
 
+class UntrustedFile(ScenarioError):
+    """A scenario read from a data file names a learner's Python file (``target``): it is
+    never run from there."""
+
+    def __init__(self, target: str) -> None:
+        super().__init__(f"this lab names a Python file ({target}); open it with --agent "
+                         f"file:{target} if you trust it")
+        self.target = target
+
+
 @dataclass(frozen=True)
 class Measure:
     """A performance measure of a parameter study: the mean return over all ``episodes``
@@ -187,7 +197,7 @@ def about(path: str | Path, name: str = "") -> About:
     cannot be read (loading it reports that)."""
     try:
         text = Path(path).read_text(encoding="utf-8-sig")
-        data = tomllib.loads(text)
+        data = parse_toml(text, str(path))
         description = str(data.get("description", ""))
         metric = str(data.get("metric", "return"))
         episodes = data.get("episodes", About.episodes)
@@ -195,7 +205,7 @@ def about(path: str | Path, name: str = "") -> About:
         if not isinstance(episodes, int) or not isinstance(average, int):
             episodes, average = About.episodes, 0  # (loading the file says what is wrong)
         checks = _checks(data.get("check", []), str(path))
-    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError, ScenarioError):
+    except (OSError, UnicodeDecodeError, ScenarioError):
         return About(name)
     lines = []
     for line in text.splitlines():
@@ -230,15 +240,26 @@ def load(path: str | Path, draft: Draft | None = None, *, label: str | None = No
         raise ScenarioError(f"--scenario: {name} is a directory") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise ScenarioError(f"--scenario: cannot read {name}: {exc}") from None
+    return from_mapping(parse_toml(text, name), name, draft)
+
+
+def parse_toml(text: str, name: str) -> dict[str, Any]:
+    """TOML text as a table; ScenarioError naming ``name`` for text that is not TOML, or is
+    nested deeper than Python's parser goes (a crafted file, thousands of brackets deep)."""
     try:
-        data = tomllib.loads(text)
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{name}: not valid TOML: {exc}") from None
-    return from_mapping(data, name, draft)
+    except RecursionError:
+        raise ScenarioError(f"{name}: not valid TOML here: nested too deep to read") from None
 
 
-def from_mapping(data: dict[str, Any], name: str, draft: Draft | None = None) -> Draft:
-    """A parsed scenario into ``draft``, every key and value checked."""
+def from_mapping(data: dict[str, Any], name: str, draft: Draft | None = None, *,
+                 trusted: bool = True) -> Draft:
+    """A parsed scenario into ``draft``, every key and value checked. ``trusted``: the
+    person at the machine named it (``--scenario``, a preset); a scenario that came inside
+    a data file (a lab file's) is not, and an agent of a learner's Python file in it is
+    refused before anything of that file is read: loading data never runs code."""
     draft = draft if draft is not None else Draft()
     for key, value in data.items():
         if key not in TOP_KEYS:
@@ -252,7 +273,7 @@ def from_mapping(data: dict[str, Any], name: str, draft: Draft | None = None) ->
         elif key == "env-args":
             draft.env_args = {**draft.env_args, **_env_args(value, name)}
         elif key == "agent":
-            draft.agents, draft.agent_origin = _agents(value, name)
+            draft.agents, draft.agent_origin = _agents(value, name, trusted)
         elif key == "measure":
             draft.measures = _measures(value, name)
         elif key == "check":  # (the app checks them on its average: see about())
@@ -336,7 +357,7 @@ def _measures(value: Any, name: str) -> list[Measure]:
     return out
 
 
-def _agents(value: Any, name: str) -> tuple[list[AgentSpec], list[str]]:
+def _agents(value: Any, name: str, trusted: bool = True) -> tuple[list[AgentSpec], list[str]]:
     if not isinstance(value, list) or not all(isinstance(t, dict) for t in value):
         raise ScenarioError(f"{name}: agent must be an array of tables: write [[agent]]")
     if not value:
@@ -355,6 +376,8 @@ def _agents(value: Any, name: str) -> tuple[list[AgentSpec], list[str]]:
             if not isinstance(file, str) or not file.strip():
                 raise ScenarioError(f"{where}: file must be a path, as in \"my_agent.py\" or "
                                     f"\"my_agent.py:MyAgent\"")
+            if not trusted:
+                raise UntrustedFile(file.strip())
             file = _relative_to(file.strip(), name)
             table["algorithm"] = "file"
         if "algorithm" not in table:

@@ -28,6 +28,8 @@ from tui.lab.settings import EPISODE_CAP, format_value
 #: what the history keeps of each episode (a point holds the mean of its episodes; the
 #: watched action's share of a point is hits / visits, a ratio of means)
 COLUMNS = ("returns", "lengths", "successes", "visits", "hits", "values")
+#: the most points an episode history keeps (a lab file asking for more is refused)
+MAX_HISTORY = 10_000_000
 
 
 class EpisodeHistory:
@@ -137,6 +139,9 @@ class EpisodeHistory:
             last = values["last_return"]
         except (KeyError, TypeError, ValueError) as exc:
             raise ValueError(f"bad episode history: {exc!r}") from None
+        if not 2 <= capacity <= MAX_HISTORY:
+            raise ValueError(f"bad episode history: a capacity of {capacity:,} points (2 to "
+                             f"{MAX_HISTORY:,})")
         if returns.ndim != 1 or any(c.shape != returns.shape for c in columns) \
                 or returns.size > capacity or stride < 1 or len(partial) >= stride \
                 or any(len(p) != len(COLUMNS) for p in partial):
@@ -351,6 +356,7 @@ class Lane:
         history_arrays, history = self.history.state()
         arrays.update(history_arrays)
         values = {
+            "algorithm": self.spec.algorithm,  # (an edited scenario that names another is refused)
             "slot": self.slot, "spawned": self.seeds.n_children_spawned,
             "agent": self.agent.progress(),
             "runner": None if self.runner is None else self.runner.progress(),

@@ -65,7 +65,9 @@ class TabrlApp(App[None]):
         self.files.use_downloads()
 
     def notify(self, message: str, **options: Any) -> None:
-        """Textual's notification, and the message kept in :attr:`notices`."""
+        """Textual's notification, and the message kept in :attr:`notices`: plain text
+        (a label or a path in it is shown as written, never read as markup)."""
         self.notices.append(message)
         del self.notices[:-100]
+        options["markup"] = False  # (a widget's notify passes markup=True on)
         super().notify(message, **options)

@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from rich.text import Text
 from textual import events, on, work
 from textual.app import ComposeResult
 from textual.containers import Horizontal, Vertical
@@ -400,7 +401,7 @@ class LabScreen(Screen[None]):
         lane = sim.lanes[self.focused_lane]
         grid = self._grid(self.focused_lane)
         inspector = self._inspector
-        inspector.border_title = f"inspector · {lane.label}"
+        inspector.border_title = Text(f"inspector · {lane.label}")
         lines = []
         move = fmt.format_move(lane)
         compact = inspector.has_class("compact")

@@ -3,6 +3,8 @@ claim, as the preset or scenario file's opening comment gives them."""
 
 from __future__ import annotations
 
+from typing import Any
+
 from textual.app import ComposeResult
 from textual.binding import Binding
 from textual.containers import VerticalScroll
@@ -11,6 +13,11 @@ from textual.widgets import Static
 from tui.lab.checks import Outcome
 from tui.lab.scenario import About
 from tui.ui.screens.sheet import Sheet, sheet_css
+
+
+def _Plain(text: str, **options: Any) -> Static:  # noqa: N802 - a widget's maker
+    """Text a preset, a scenario file or a person wrote, shown as written (no markup)."""
+    return Static(text, markup=False, **options)
 
 
 class AboutScreen(Sheet):
@@ -38,34 +45,34 @@ class AboutScreen(Sheet):
         who = ", ".join(self.agents)
         with VerticalScroll():
             if not about.description and not about.story:
-                yield Static(f"{self.world}: {who}", classes="title")
-                yield Static("No preset or scenario file says what this experiment is about. "
+                yield _Plain(f"{self.world}: {who}", classes="title")
+                yield _Plain("No preset or scenario file says what this experiment is about. "
                              "ctrl+p, 'Open preset' opens one of the book's experiments (each "
                              "with what to watch for and its claim); tabrl-tui presets lists "
                              "them.")
                 return
             where = f"preset {about.name}" if about.name else "scenario"
-            yield Static(about.title or about.description, classes="title")
-            yield Static(f"{where} · {self.world} · {who}")
+            yield _Plain(about.title or about.description, classes="title")
+            yield _Plain(f"{where} · {self.world} · {who}")
             if about.story:
-                yield Static(about.story)
+                yield _Plain(about.story)
             if about.watch:
-                yield Static("watch for", classes="heading")
-                yield Static(about.watch)
+                yield _Plain("watch for", classes="heading")
+                yield _Plain(about.watch)
             if about.claim:
-                yield Static("the claim", classes="heading")
-                yield Static(about.claim)
+                yield _Plain("the claim", classes="heading")
+                yield _Plain(about.claim)
                 for claim in self.claims:
-                    yield Static(f"{'✓' if claim.holds else '✗'} {claim.text}",
+                    yield _Plain(f"{'✓' if claim.holds else '✗'} {claim.text}",
                                  classes="held" if claim.holds else "failed")
                 if about.checks and not self.claims:
                     how = "it is averaging" if self.average else "A averages the runs"
-                    yield Static(f"checked on the averaged curves: {how}", classes="hint")
+                    yield _Plain(f"checked on the averaged curves: {how}", classes="hint")
                 if about.name:
-                    yield Static(f"checked over many runs: tabrl-tui train --preset "
+                    yield _Plain(f"checked over many runs: tabrl-tui train --preset "
                                  f"{about.name}", classes="hint")
             if about.metric != "return":
-                yield Static("its measure", classes="heading")
+                yield _Plain("its measure", classes="heading")
                 how = f"--preset {about.name}" if about.name else "--scenario FILE"
-                yield Static(f"{about.metric}: the curves show it (m cycles the measures); "
+                yield _Plain(f"{about.metric}: the curves show it (m cycles the measures); "
                              f"averaged over runs: A here, or tabrl-tui train {how} --plot")

@@ -99,7 +99,7 @@ class AgentSettingsScreen(ModalScreen[SettingsResult | None]):
         with VerticalScroll():
             heading = "a new agent" if self.adding else \
                 f"settings of {self.agent.label} (at episode {self.episode})"
-            yield Static(heading, id="heading")
+            yield Static(heading, id="heading", markup=False)
             # (a learner's own agent keeps its file, named on the command line; nothing here
             # names another: a browser on the served app must not choose code to run)
             names = agents.agent_names() + (["file"] if self.agent.file is not None else [])
@@ -120,7 +120,7 @@ class AgentSettingsScreen(ModalScreen[SettingsResult | None]):
                     widget = Input(format_value(values[setting.key]), compact=True,
                                    validators=[_Checked(setting)], id=f"field-{setting.key}")
                 yield self._row(setting.key, widget, setting.help)
-            yield Static("", id="problem")
+            yield Static("", id="problem", markup=False)
             with Horizontal(id="buttons"):
                 if self.adding:
                     yield Button("Add (enter)", variant="primary", id="add")
@@ -238,7 +238,7 @@ class ConfirmScreen(ModalScreen[bool]):
 
     def compose(self) -> ComposeResult:
         with VerticalScroll():
-            yield Static(self.question)
+            yield Static(self.question, markup=False)
             with Horizontal(id="buttons"):
                 yield Button("Yes (y)", variant="error", id="yes")
                 yield Button("No (n)", variant="primary", id="no")
@@ -273,7 +273,7 @@ class PromptScreen(ModalScreen[str | None]):
 
     def compose(self) -> ComposeResult:
         with VerticalScroll():
-            yield Static(self.question)
+            yield Static(self.question, markup=False)
             checks = [] if self.setting is None else [_Checked(self.setting)]
             yield Input(self.value, validators=checks, id="prompt")
             yield Static("enter to apply, escape to cancel", id="prompt-note")
