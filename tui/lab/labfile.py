@@ -22,7 +22,10 @@ in the same directory, then a rename.
 
 from __future__ import annotations
 
+import io
 import json
+import os
+import stat
 import zipfile
 from collections.abc import Iterator, Mapping
 from pathlib import Path
@@ -65,7 +68,12 @@ def scenario_of(config: ExperimentConfig, speed: int | None = None) -> str:
 def write_npz(path: Path, arrays: Mapping[str, np.ndarray]) -> None:
     """``arrays`` to ``path`` through a temporary file in the same directory."""
     with replacing(path, "wb") as handle:
-        np.savez_compressed(handle, **arrays)  # type: ignore[arg-type]
+        if stat.S_ISCHR(os.fstat(handle.fileno()).st_mode):  # (a device: a zip archive needs
+            buffer = io.BytesIO()                           # a file it can seek in)
+            np.savez_compressed(buffer, **arrays)  # type: ignore[arg-type]
+            handle.write(buffer.getbuffer())
+        else:
+            np.savez_compressed(handle, **arrays)  # type: ignore[arg-type]
 
 
 def _text(value: str) -> np.ndarray:
