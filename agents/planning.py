@@ -8,14 +8,26 @@ import numpy as np
 
 from agents.validation import check_number
 
+#: value iteration is left out of the tools above this many states (it takes a second or
+#: two at 50,000 here, an open 300 x 300 map 4.8 s, a 1000 x 1000 one minutes)
+OPTIMAL_STATES = 50_000
+
+
+class TooLarge(ValueError):
+    """A model with more states than value iteration is asked to take (its message says
+    how many)."""
+
 
 def value_iteration(
-    env_or_model: Any, gamma: float, tol: float = 1e-10, max_iterations: int = 100_000
+    env_or_model: Any, gamma: float, tol: float = 1e-10, max_iterations: int = 100_000,
+    max_states: int | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """(Q*, V*) by value iteration.
 
     ``env_or_model`` is an env with a transition table or an ``envs.TransitionModel``.
     Masked actions get Q* = -inf. Time limits are ignored (the infinite-horizon answer).
+    ``max_states``: a larger model raises :class:`TooLarge` before any work is done (the
+    tools pass :data:`OPTIMAL_STATES`).
     """
     gamma = check_number("gamma", gamma, 0.0, 1.0)
     model = env_or_model
@@ -23,6 +35,9 @@ def value_iteration(
         from envs.model import transition_model  # an env: envs knows how to read it
 
         model = transition_model(env_or_model)
+    if max_states is not None and model.probs.shape[0] > max_states:
+        raise TooLarge(f"value iteration over {model.probs.shape[0]:,} states would take "
+                       f"minutes here (it is left out above {max_states:,})")
     probs, rewards = model.probs, model.rewards
     next_states, continuing = model.next_states, ~model.terminals
     mask = np.asarray(model.action_mask, dtype=bool).copy()

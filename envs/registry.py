@@ -166,7 +166,7 @@ def _booleans(name: str, gym_id: str, params: dict[str, Any]) -> dict[str, Any]:
 
 def _check_lake(name: str, desc: Any) -> None:
     """A lake drawn with ``desc``: rows of one length, of the letters S F H G, a start."""
-    hint = "desc rows of S F H G cells of one length (desc=SFFF,FHFH,FFFH,HFFG)"
+    hint = _ARGUMENT_HINTS["FrozenLake-v1"]
     rows = [desc] if isinstance(desc, str) else desc
     if not isinstance(rows, list | tuple) or not rows \
             or not all(isinstance(r, str) and r for r in rows):
@@ -183,10 +183,26 @@ def _check_lake(name: str, desc: Any) -> None:
         raise UnknownEnvError(f"bad arguments for {name!r}: desc has no start S")
 
 
+def _check_wrapping(name: str, kwargs: dict[str, Any]) -> None:
+    """The arguments gymnasium's make takes for every env: a time limit of at least one
+    step, and no window to draw in (tabrl draws the world itself; ``ansi`` is text)."""
+    if "max_episode_steps" in kwargs:
+        steps = kwargs["max_episode_steps"]
+        if isinstance(steps, bool) or not isinstance(steps, int) or steps < 1:
+            raise UnknownEnvError(f"bad arguments for {name!r}: max_episode_steps is a whole "
+                                  f"number of steps >= 1, got {steps!r}")
+    mode = kwargs.get("render_mode")
+    if mode is not None and mode != "ansi":
+        raise UnknownEnvError(f"bad arguments for {name!r}: render_mode {mode!r} opens a "
+                              f"window of its own; tabrl draws the world itself (drop "
+                              f"render_mode, or ansi for text)")
+
+
 def make(name: str, **kwargs: Any) -> gym.Env:
     """Make an env by short name or gymnasium id, wrapped as ``gymnasium.make`` wraps."""
     if not isinstance(name, str) or not name:
         raise UnknownEnvError(f"env name must be a non-empty string; valid: {_valid_names()}")
+    _check_wrapping(name, kwargs)
     if _scaled_name(name)[0] is not None or name.startswith("map:"):
         return _make_map(name, **kwargs)
     spec = ENVS.get(name.lower())

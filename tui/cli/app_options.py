@@ -112,7 +112,7 @@ def app_about(args: argparse.Namespace) -> About:
     if args.preset:
         found = about(preset_path(args.preset), args.preset)
     elif args.scenario:
-        found = about(args.scenario, Path(args.scenario).stem)
+        found = about(args.scenario, Path(args.scenario).stem, preset=False)
     if args.metric is not None:
         try:
             check_name(args.metric)
@@ -146,4 +146,10 @@ def build_simulation(config: ExperimentConfig, about: About | None = None) -> Si
             simulation.lanes[0].measure(about.metric)
         except MeasureError as exc:
             fail(f"--metric: {exc}")
+    where = "" if about is None else (about.path or f"preset {about.name}")
+    for i, check in enumerate(about.checks if about is not None else (), start=1):
+        try:  # (its state and action named on the world: A, left)
+            simulation.lanes[0].measure(check.measure)
+        except MeasureError as exc:
+            fail(f"{where}: [[check]] {i}: measure: {exc}")
     return simulation

@@ -16,9 +16,10 @@ from collections.abc import Sequence
 from typing import NoReturn
 
 from tui.cli.options import PROG
-from tui.lab.check import AGAINST, Report, report_json, run_check
+from tui.lab.check import AGAINST, Report, check_file, report_json
 from tui.lab.compare import ROUNDING
-from tui.lab.learner import LearnerError, load
+from tui.lab.learner import LearnerError, split_target
+from tui.lab.sandbox import TIME_LIMIT, run
 
 CHECK = f"{PROG} check"
 
@@ -69,6 +70,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--strict", action="store_true",
                    help="ties broken toward the first action fail (else a warning)")
     p.add_argument("--json", action="store_true", help="the report as JSON (for a grader)")
+    p.add_argument("--time-limit", type=_number(0.1, 86_400, "--time-limit"), default=TIME_LIMIT,  # type: ignore[arg-type]
+                   metavar="SECONDS",
+                   help=f"how long one call into your class may take (default {TIME_LIMIT:g} s)")
     return p
 
 
@@ -77,19 +81,25 @@ def check_main(argv: Sequence[str]) -> None:
     import envs
 
     try:  # (made once: a bad name, map file or argument is one line here)
-        env = envs.make(args.env)
+        envs.make(args.env).close()
     except ValueError as exc:
         _fail(f"--env: {exc}")
-    try:
-        loaded = load(args.target)
+    if args.target.endswith(":"):
+        _fail(f"{args.target!r}: nothing after ':'; give PATH, or PATH:Class "
+              f"({args.target.rstrip(':')}:MyAgent)")
+    path, _ = split_target(args.target)
+    if not path.exists():
+        _fail(f"{path}: no such file")
+    try:  # (the learner's code in a child process: nothing it does reaches this one)
+        options = dict(steps=args.steps, seed=args.seed, alpha=args.alpha, gamma=args.gamma,
+                       epsilon=args.epsilon, n=args.n, atol=args.atol, strict=args.strict)
+        report = run(check_file, args.target, args.against, args.env, options,
+                     what=str(path), limit=args.time_limit)
     except LearnerError as exc:
         _fail(str(exc))
-    try:
-        report = run_check(loaded, args.against, env, args.env, steps=args.steps, seed=args.seed,
-                           alpha=args.alpha, gamma=args.gamma, epsilon=args.epsilon, n=args.n,
-                           atol=args.atol, strict=args.strict)
-    except LearnerError as exc:
-        _fail(str(exc))
+    except KeyboardInterrupt:
+        sys.stderr.write(f"{CHECK}: interrupted\n")
+        raise SystemExit(130) from None
     code = 0 if report.ok else 1
     if args.json:
         print(json.dumps(report_json(report, code), allow_nan=False))

@@ -285,6 +285,7 @@ def build(draft: Draft, *, study: bool, prog: str,
     for values in itertools.product(*(lists[k] for k in STUDY_KEYS)):
         combo = dict(zip(STUDY_KEYS, values, strict=True))
         shared = {k: v for k, v in combo.items() if k != "env"}
+        _check_agents(draft, shared, prog)
         try:
             config = ExperimentConfig(
                 env=combo["env"], agents=tuple(draft.agents or ()),
@@ -306,7 +307,116 @@ def build(draft: Draft, *, study: bool, prog: str,
                     where = draft.agent_origin[index] if own else draft.where("env")
                     fail(f"{where}: {exc}", prog)
         configs.append((combo, config))
+    _check_claims(draft, configs, prog)
+    _check_shared_flags(draft, configs, prog)
     return Study(configs, varied, draft)
+
+
+def _check_shared_flags(draft: Draft, configs: list[tuple[dict[str, Any], ExperimentConfig]],
+                        prog: str) -> None:
+    """A shared setting given on the command line that no agent uses is refused (say
+    ``--exploration ucb`` beside agents that are all your own classes, which choose their
+    own actions): it would change nothing, and the row would not say so."""
+    from tui.lab.settings import relevant
+
+    for setting in AGENT_SETTINGS:
+        flag = draft.origin.get(setting.key, "")
+        if not flag.startswith("--"):
+            continue
+        users = [a for _, config in configs for spec, a in zip(config.agents, config.resolved(),
+                                                              strict=True)
+                 if setting.key not in spec.overrides]
+        if not users:  # (every agent sets it itself)
+            continue
+        if not any(relevant(setting.key, a.algorithm, a.settings.exploration, a.settings.schedule)
+                   for a in users):
+            names = ", ".join(dict.fromkeys(a.label for a in users))
+            fail(f"{flag}: no agent here uses {setting.key} ({names}): drop it", prog)
+
+
+#: what a setting is for, as a refusal says it (the settings an exploration strategy or a
+#: schedule uses); the algorithms' own settings are refused in parse_agent
+_FOR = {"epsilon": "epsilon-greedy's (exploration=epsilon)",
+        "temperature": "Boltzmann's (exploration=boltzmann)", "c": "UCB's (exploration=ucb)",
+        "schedule": "for epsilon-greedy and Boltzmann (UCB has no schedule)",
+        "epsilon-min": "a decaying schedule's floor (linear, exponential, step)",
+        "decay": "the exponential schedule's", "rate": "the linear schedule's",
+        "k": "the step schedule's"}
+
+
+def _check_agents(draft: Draft, shared: dict[str, Any], prog: str) -> None:
+    """Each agent over the shared settings, an error named where it was written: the agent
+    spec for a setting it gives itself, else the shared flag or file. A setting an agent
+    spec on the command line gives that the agent would not use is refused (a scenario or
+    lab file lists every setting of an agent, used or not: it waits there for a change of
+    algorithm); a learner's class is handed only what its constructor takes."""
+    from tui.lab.config import FILE
+    from tui.lab.settings import relevant
+
+    try:
+        base = AgentSettings.from_keys(shared)
+    except SettingError:
+        return  # (the shared settings' own error: build() reports it where it was written)
+    for i, spec in enumerate(draft.agents or ()):
+        origin = draft.agent_origin[i] if i < len(draft.agent_origin) else "--agent"
+        try:
+            settings = AgentSettings.from_keys(spec.overrides, base)
+            ResolvedAgent(spec.algorithm, spec.algorithm, draft.get("env")[0], {}, settings,
+                          spec.file)
+        except SettingError as exc:
+            own = exc.key in spec.overrides
+            where = origin if own else draft.where(exc.key)
+            fail(f"{where}: {exc.detail}" if exc.sep == ": " else exc.named(where), prog)
+        if not origin.startswith("--agent"):
+            continue
+        if spec.algorithm == FILE:
+            _check_learner_keys(spec, origin, prog)
+            continue
+        for key in spec.overrides:
+            if key in _FOR and not relevant(key, spec.algorithm, settings.exploration,
+                                            settings.schedule):
+                how = f"explores with {settings.exploration}" if key in (
+                    "epsilon", "temperature", "c", "schedule") else \
+                    f"has the {settings.schedule} schedule"
+                fail(f"{origin}: {key} is {_FOR[key]}; this agent {how}: drop {key}", prog)
+
+
+def _check_learner_keys(spec: AgentSpec, origin: str, prog: str) -> None:
+    """A learner's class is handed alpha, gamma, epsilon and n, each only if its
+    constructor takes it."""
+    from tui.lab.learner import PARAMS, info
+
+    assert spec.file is not None
+    loaded = info(spec.file)
+    parameters, takes_any = loaded.params, loaded.takes_any
+    handed = [k for k in ("alpha", "gamma", "epsilon", "n") if k in PARAMS]
+    for key in spec.overrides:
+        if key in ("label", "env"):
+            continue
+        if key not in handed:
+            fail(f"{origin}: {key}: your class is handed {', '.join(handed[:-1])} and "
+                 f"{handed[-1]} (what its constructor takes), not {key}: drop it", prog)
+        if not takes_any and key not in parameters:
+            fail(f"{origin}: {key}: {loaded.name}'s constructor takes no {key}: add it to "
+                 f"__init__, or drop it", prog)
+
+
+def _check_claims(draft: Draft, configs: list[tuple[dict[str, Any], ExperimentConfig]],
+                  prog: str) -> None:
+    """The [[check]] tables against the experiment: the agents they name are here, their
+    windows fit in the episodes the file runs (given on the command line instead: not
+    checked, the claim is the file's)."""
+    from tui.lab.checks import CheckError
+
+    given = draft.origin.get("episodes", "")
+    episodes = None if given.startswith("--") else draft.get("episodes")
+    for _, config in configs[:1]:
+        labels = [agent.label for agent in config.resolved()]
+        for i, check in enumerate(draft.checks, start=1):
+            try:
+                check.against(labels, episodes, f"{draft.check_origin}: [[check]] {i}")
+            except CheckError as exc:
+                fail(str(exc), prog)
 
 
 def _agents_where(draft: Draft) -> str:

@@ -240,8 +240,11 @@ def opening(first: Task) -> Task:
 def run_here(firsts: list[Task], worlds: Worlds,
              progress: Callable[[int], None] | None = None,
              note: Callable[[Task], None] | None = None,
-             weight: Callable[[Task], int] = lambda t: t.size) -> list[list[Part]]:
-    """Every row's tasks one after another in this process (pilot, then the rest)."""
+             weight: Callable[[Task], int] = lambda t: t.size,
+             limit: float | None = None) -> list[list[Part]]:
+    """Every row's tasks one after another here (pilot, then the rest); a learner's row in
+    a child process (tui.lab.sandbox), each call into its code at most ``limit`` seconds
+    (default: the sandbox's)."""
     out: list[list[Part]] = []
     done = 0
     for first in firsts:
@@ -254,7 +257,17 @@ def run_here(firsts: list[Task], worlds: Worlds,
             unit = weight(task) // max(1, task.size)
             report = None if progress is None else \
                 (lambda k, base=done, u=unit: progress(base + k * u))
-            part = run_task(task, worlds(task.job), report)
+            if whole(task):  # a learner's own class: its code where it cannot reach ours
+                from tui.lab.learner import split_target
+                from tui.lab.sandbox import TIME_LIMIT
+                from tui.lab.sandbox import run as in_child
+
+                assert task.job.file is not None
+                part = in_child(run_task, task, worlds(task.job),
+                                what=str(split_target(task.job.file)[0]),
+                                limit=TIME_LIMIT if limit is None else limit, progress=report)
+            else:
+                part = run_task(task, worlds(task.job), report)
             parts.append(part)
             done += weight(task)
             if progress is not None:

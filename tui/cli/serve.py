@@ -136,6 +136,9 @@ def serve_main(argv: Sequence[str]) -> None:
     port = _int("--port", args.port, 1, 65535)
     max_users = _int("--max-users", args.max_users, 1, 1000)
     host = args.host
+    if not host.strip():
+        fail("--host needs an address: 127.0.0.1 for this machine only, 0.0.0.0 for every "
+             "network it is on", SERVE)
     if args.no_token and args.token:
         fail("--token and --no-token: give one of them", SERVE)
     if args.no_token and not is_loopback(host):
@@ -148,9 +151,45 @@ def serve_main(argv: Sequence[str]) -> None:
         import textual_serve.server  # noqa: F401
     except ImportError:
         fail('serve needs textual-serve, an optional extra: pip install "tabrl[serve]"', SERVE)
+    check_address(host, port)
     command = app_command(app_argv(args, raw))
     token = None if args.no_token else (args.token or secrets.token_urlsafe(16))
-    make_server(command, host=host, port=port, token=token, max_users=max_users).serve()
+    try:
+        make_server(command, host=host, port=port, token=token, max_users=max_users).serve()
+    except OSError as exc:  # (taken between the check and the server's own bind)
+        fail(f"--host {host} --port {port}: cannot listen there: {exc.strerror or exc}", SERVE)
+
+
+def check_address(host: str, port: int) -> None:
+    """The server can listen at host:port (one line naming the option if not), before
+    anything is printed: a link to a server that never started misleads a room."""
+    import errno
+    import socket
+
+    if not host.strip():
+        fail("--host needs an address: 127.0.0.1 for this machine only, 0.0.0.0 for every "
+             "network it is on", SERVE)
+    try:
+        found = socket.getaddrinfo(host, port, type=socket.SOCK_STREAM)
+    except (socket.gaierror, UnicodeError):
+        fail(f"--host {host}: no such host (the name does not resolve)", SERVE)
+    family, kind, proto, _, address = found[0]
+    with socket.socket(family, kind, proto) as probe:
+        probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)  # (as the server does)
+        try:
+            probe.bind(address)
+        except OSError as exc:
+            if exc.errno == errno.EADDRINUSE:
+                fail(f"--port {port}: another program listens at {host}:{port}: pick another "
+                     f"--port", SERVE)
+            if exc.errno == errno.EADDRNOTAVAIL:
+                fail(f"--host {host}: not an address of this machine (127.0.0.1 for this "
+                     f"machine only, 0.0.0.0 for every network it is on)", SERVE)
+            if exc.errno == errno.EACCES:
+                fail(f"--port {port}: only the system may listen below 1024: pick a port from "
+                     f"1024 up", SERVE)
+            fail(f"--host {host} --port {port}: cannot listen there: {exc.strerror or exc}",
+                 SERVE)
 
 
 def _page(title: str, text: str) -> str:
@@ -303,7 +342,29 @@ class LabRules:
                 pass
         self.services.discard(service)
 
+    def serve(self, debug: bool = False) -> None:
+        """textual-serve's ``serve``, saying where to go once the server listens (its
+        own prints nothing, and the link printed before the bind led to no server)."""
+        import signal
+
+        from aiohttp import web
+
+        self.debug = debug
+        self.initialize_logging()
+        loop = asyncio.new_event_loop()
+        try:
+            loop.add_signal_handler(signal.SIGINT, self.request_exit)  # type: ignore[attr-defined]
+            loop.add_signal_handler(signal.SIGTERM, self.request_exit)  # type: ignore[attr-defined]
+        except NotImplementedError:  # pragma: no cover - not on Linux
+            pass
+        web.run_app(self._make_app(), host=self.host, port=self.port, handle_signals=False,
+                    loop=loop, print=lambda *_: self.announce())
+
     async def on_startup(self, app: Any) -> None:
+        """Nothing to say yet (textual-serve's prints its logo): :meth:`announce` speaks once
+        the server listens."""
+
+    def announce(self) -> None:
         where = "this machine only" if is_loopback(self.host) else \
             f"anyone who can reach {self.host}:{self.port} on the network, with the link"
         print(f"{SERVE}: serving the lab to {where}; at most {self.max_users} at once", flush=True)

@@ -9,7 +9,7 @@ import sys
 import threading
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -57,6 +57,8 @@ class World:
     optimal: dict[float, float | None]
     layout: Any = None
     """how the world is drawn and named (its states' and actions' names)"""
+    said: set[str] = field(default_factory=set)
+    """what has been said of it on stderr (once a world)"""
 
     @property
     def start(self) -> int:

@@ -69,6 +69,17 @@ def _fail(message: str) -> NoReturn:
     fail(message, TRAIN)
 
 
+def _seconds(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = -1.0
+    if not 0.1 <= value <= 86_400:
+        raise argparse.ArgumentTypeError(f"--time-limit must be seconds in [0.1, 86400], got "
+                                         f"{text!r}")
+    return value
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = Parser(
         prog=TRAIN,
@@ -89,6 +100,9 @@ def build_parser() -> argparse.ArgumentParser:
                      help="run the study's tasks on Ray: a local one started for the command, "
                           "or join a running cluster (auto, ray://HOST:PORT); the numbers are "
                           "the plain command's, bit for bit (pip install \"tabrl[ray]\")")
+    run.add_argument("--time-limit", type=_seconds, metavar="SECONDS",
+                     help="how long one call into your own agent's class may take (default "
+                          "10 s); its rows run in a process of their own")
     run.add_argument("--save-q", metavar="PATH",
                      help="every run's final Q tables, per agent, to one .npz (open a run in "
                           "the app: tabrl-tui --load PATH --run K)")
@@ -254,13 +268,19 @@ def save_q(path: Path, rows: list[Row], draft: Any) -> Path:
 
 def _optimal_start(world: World, gamma: float) -> float | None:
     if gamma not in world.optimal:
-        from agents.planning import value_iteration
+        from agents.planning import OPTIMAL_STATES, TooLarge, value_iteration
 
         try:
-            _, v_star = value_iteration(world.model, gamma)
+            _, v_star = value_iteration(world.model, gamma, max_states=OPTIMAL_STATES)
             world.optimal[gamma] = float(v_star @ world.model.start)
         except RuntimeError:  # did not converge (gamma 1 on an env that need not end)
             world.optimal[gamma] = None
+        except TooLarge as exc:
+            world.optimal[gamma] = None
+            if "optimal" not in world.said:  # (once a world)
+                world.said.add("optimal")
+                sys.stderr.write(f"{TRAIN}: V* left out (the table's V(s₀) / V* shows —): "
+                                 f"{exc}\n")
     return world.optimal[gamma]
 
 
@@ -363,7 +383,8 @@ def run(study: Study, args: argparse.Namespace, world_of: Worlds | None = None,
         if cluster is None:
             progress.note("compiling the batch engine (once per algorithm; cached afterwards)")
             warm_up(*(make_template(job, world_of) for job in jobs))
-            parts = run_here(firsts, world_of, progress.update, note)
+            parts = run_here(firsts, world_of, progress.update, note,
+                             limit=getattr(args, "time_limit", None))
         else:
             parts = cluster.run(firsts, progress)
     return [_row(first, row_parts, world_of(first.job), varied)

@@ -105,6 +105,16 @@ class Report:
         return self.difference is None and not self.failures
 
 
+def check_file(target: str, against: str, env_name: str, options: dict[str, Any]) -> Report:
+    """:func:`run_check` of the learner's file ``target`` (loaded here) on a fresh
+    ``envs.make(env_name)``: what ``tabrl-tui check`` runs in a child process
+    (tui.lab.sandbox), so that nothing the learner's code does reaches the harness."""
+    import envs
+    from tui.lab.learner import load
+
+    return run_check(load(target), against, envs.make(env_name), env_name, **options)
+
+
 def _settings(alpha: float, gamma: float, epsilon: float, n: int) -> dict[str, Any]:
     return {"alpha": alpha, "gamma": gamma, "epsilon": epsilon, "epsilon_decay": 1.0,
             "epsilon_min": min(0.01, epsilon), "n": n}

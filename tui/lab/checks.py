@@ -63,18 +63,75 @@ class Check:
         numbers = {}
         for key in ("by", "at-least", "at-most"):
             value = table.get(key)
-            if value is not None and (isinstance(value, bool) or not isinstance(value, (int, float))):
+            if value is not None and (isinstance(value, bool) or not isinstance(value, (int, float))
+                                      or not math.isfinite(value)):
                 raise CheckError(f"{where}: {key} must be a number, got {value!r}")
             numbers[key] = None if value is None else float(value)
         above = table.get("above")
-        if above is None and numbers["at-least"] is None and numbers["at-most"] is None:
+        if above is not None and (not isinstance(above, str) or not above.strip()):
+            raise CheckError(f"{where}: above must be an agent's label, got {above!r}")
+        ranged = numbers["at-least"] is not None or numbers["at-most"] is not None
+        if above is None and not ranged:
             raise CheckError(f"{where}: a check needs above = AGENT, at-least or at-most")
+        if above is not None and ranged:
+            raise CheckError(f"{where}: give above = AGENT or a range (at-least, at-most), not "
+                             f"both: write two checks")
+        if above is None and numbers["by"] is not None:
+            raise CheckError(f"{where}: by belongs to a check with above")
+        if numbers["at-least"] is not None and numbers["at-most"] is not None \
+                and numbers["at-least"] > numbers["at-most"]:
+            raise CheckError(f"{where}: at-least {numbers['at-least']:g} is above at-most "
+                             f"{numbers['at-most']:g}: nothing could pass")
         step = table.get("step")
         if step is not None and (isinstance(step, bool) or not isinstance(step, int)
                                  or step < 0):
             raise CheckError(f"{where}: step must be an integer >= 0, got {step!r}")
-        return cls(table["measure"], episodes, table["agent"], above,
+        from tui.lab.measures import MEASURES, MeasureError, check_name
+
+        name = table["measure"].strip()
+        try:
+            base = check_name(name)
+        except MeasureError as exc:
+            raise CheckError(f"{where}: measure: {exc}") from None
+        per_step = MEASURES[base][1] == "time step"
+        if per_step and step is None:
+            raise CheckError(f"{where}: {name} is against time steps: give step = N, not "
+                             f"episodes")
+        if not per_step and step is not None:
+            raise CheckError(f"{where}: step belongs to a measure against time steps (episodes, "
+                             f"cumulative-reward); {name} is per episode: give episodes")
+        return cls(name, episodes, table["agent"].strip(), None if above is None else above.strip(),
                    numbers["by"] or 0.0, numbers["at-least"], numbers["at-most"], step)
+
+    def table(self) -> dict[str, Any]:
+        """The check as its [[check]] table (what :meth:`of` reads)."""
+        out: dict[str, Any] = {"measure": self.measure}
+        if self.step is not None:
+            out["step"] = self.step
+        else:
+            out["episodes"] = self.episodes
+        out["agent"] = self.agent
+        if self.above is not None:
+            out["above"] = self.above
+            if self.by:
+                out["by"] = self.by
+        if self.at_least is not None:
+            out["at-least"] = self.at_least
+        if self.at_most is not None:
+            out["at-most"] = self.at_most
+        return out
+
+    def against(self, labels: list[str], episodes: int | None, where: str) -> None:
+        """CheckError where the check names an agent the experiment does not have, or a
+        window longer than its ``episodes`` (None: not known here)."""
+        for who in (self.agent, self.above):
+            if who is not None and who not in labels:
+                raise CheckError(f"{where}: no agent {who!r} here (the agents: "
+                                 f"{', '.join(labels)})")
+        kind, n = _window(self.episodes, where)
+        if episodes is not None and self.step is None and kind != "all" and n > episodes:
+            raise CheckError(f"{where}: episodes {self.episodes!r}, but the experiment runs "
+                             f"{episodes:,} episode{'s' if episodes != 1 else ''}")
 
 
 def _window(text: str, where: str = "check") -> tuple[str, int]:

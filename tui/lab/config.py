@@ -161,11 +161,11 @@ class AgentSpec:
 
     def __post_init__(self) -> None:
         if self.file is not None:
-            from tui.lab.learner import LearnerError, load_cached
+            from tui.lab.learner import LearnerError, info
 
             object.__setattr__(self, "algorithm", FILE)
             try:
-                load_cached(self.file)
+                info(self.file)  # (loaded in a child process: nothing it does reaches here)
             except LearnerError as exc:
                 raise SettingError("file", str(exc), sep=": ") from None
         try:
@@ -245,9 +245,9 @@ FILE = "file"
 
 def file_label(target: str) -> str:
     """A learner's agent's label: its class's name, and whose it is."""
-    from tui.lab.learner import load_cached
+    from tui.lab.learner import info
 
-    return f"{load_cached(target).name} (yours)"
+    return f"{info(target).name} (yours)"
 
 
 def base_label(algorithm: str, settings: AgentSettings) -> str:
@@ -311,9 +311,9 @@ class ExperimentConfig:
         if spec.file is None:
             return None
         from tui.lab.check import AGAINST, STYLE
-        from tui.lab.learner import load_cached
+        from tui.lab.learner import info
 
-        style = load_cached(spec.file).style
+        style = info(spec.file).style
         return next((a.algorithm for a in self.agents
                      if a.algorithm in AGAINST and STYLE[a.algorithm] == style), None)
 

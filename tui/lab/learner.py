@@ -29,6 +29,8 @@ from typing import Any
 
 import numpy as np
 
+from tui.lab.sandbox import learner_call
+
 #: the settings a learner's constructor may take, by their parameter names
 PARAMS = ("alpha", "gamma", "epsilon", "epsilon_decay", "epsilon_min", "n")
 
@@ -75,6 +77,16 @@ def _learner_frames(exc: BaseException, path: Path) -> str:
     return "\n".join(lines)
 
 
+def _what_it_did(exc: BaseException) -> str:
+    """How a learner's call ended that did not return: "raised an error", "called
+    sys.exit(0)"."""
+    if isinstance(exc, SystemExit):
+        return f"called sys.exit({exc.code!r})"
+    if isinstance(exc, KeyboardInterrupt):
+        return "raised KeyboardInterrupt"
+    return "raised an error"
+
+
 def load(text: str) -> LearnerClass:
     """The agent class of ``PATH[:Class]`` (LearnerError for anything unusable)."""
     path, wanted = split_target(text)
@@ -95,10 +107,11 @@ def load(text: str) -> LearnerClass:
     module.__file__ = str(path)
     sys.modules[name] = module  # (dataclasses and pickling look a class's module up)
     try:
-        exec(code, module.__dict__)
-    except Exception as exc:
+        with learner_call("loading the file"):
+            exec(code, module.__dict__)
+    except (Exception, SystemExit, KeyboardInterrupt) as exc:
         del sys.modules[name]
-        raise LearnerError(f"{path}: running the file raised an error:\n"
+        raise LearnerError(f"{path}: running the file {_what_it_did(exc)}:\n"
                            + _learner_frames(exc, path)) from None
     classes = {k: v for k, v in vars(module).items()
                if isinstance(v, type) and v.__module__ == name}
@@ -159,6 +172,8 @@ class Learner:
                  settings: dict[str, Any]) -> None:
         self.loaded = loaded
         self.n_states, self.n_actions = n_states, n_actions
+        self.steps = 0
+        """updates made so far (a call that does not return is said with its step)"""
         cls = loaded.cls
         try:
             sig = inspect.signature(cls)
@@ -182,11 +197,12 @@ class Learner:
 
     def _guard(self, method: str, call: Any) -> Any:
         try:
-            return call()
+            with learner_call(method, self.steps):
+                return call()
         except LearnerError:
             raise
-        except Exception as exc:
-            raise LearnerError(f"{self.loaded.where}: {method} raised an error:\n"
+        except (Exception, SystemExit, KeyboardInterrupt) as exc:
+            raise LearnerError(f"{self.loaded.where}: {method} {_what_it_did(exc)}:\n"
                                + _learner_frames(exc, self.loaded.path)) from None
 
     def tables(self) -> dict[str, np.ndarray]:
@@ -229,6 +245,7 @@ class Learner:
 
     def update(self, state: int, action: int, reward: float, next_state: int,
                next_action: int | None, done: bool) -> None:
+        self.steps += 1
         if self.style == "sarsa":
             self._guard("update", lambda: self.agent.update(state, action, reward, next_state,
                                                             next_action, done))
@@ -240,6 +257,59 @@ class Learner:
         decay = getattr(self.agent, "decay_epsilon", None)
         if callable(decay):
             self._guard("decay_epsilon", decay)
+
+
+# -- what the harness knows of a learner's class, learned in a child process --------------
+@dataclass(frozen=True)
+class LearnerInfo:
+    """A learner's class as the harness needs it before any of its code runs here: its
+    name, its update's form, its constructor's parameters."""
+
+    path: Path
+    name: str
+    style: str
+    params: tuple[str, ...]
+    """its constructor's parameter names (beyond self)"""
+    takes_any: bool
+    """its constructor takes **kwargs"""
+
+    @property
+    def where(self) -> str:
+        return f"{self.path}:{self.name}"
+
+
+def describe(target: str) -> LearnerInfo:
+    """:class:`LearnerInfo` of ``PATH[:Class]``, loading the file in this process."""
+    loaded = load(target)
+    try:
+        with learner_call("its constructor's signature"):
+            parameters = inspect.signature(loaded.cls).parameters
+    except (TypeError, ValueError):
+        return LearnerInfo(loaded.path, loaded.name, loaded.style, (), True)
+    return LearnerInfo(loaded.path, loaded.name, loaded.style, tuple(parameters),
+                       any(p.kind is p.VAR_KEYWORD for p in parameters.values()))
+
+
+_INFO: dict[tuple[str, float], LearnerInfo] = {}
+
+
+def info(target: str) -> LearnerInfo:
+    """:func:`describe`, its file loaded in a child process (tui.lab.sandbox) so that
+    nothing it does at import (sys.exit, os._exit, a loop) reaches this one; once per file
+    and modification time in a process."""
+    from tui.lab.sandbox import run
+
+    path, _ = split_target(target)
+    try:
+        stamp = path.stat().st_mtime
+    except OSError:
+        stamp = -1.0
+    key = (target, stamp)
+    if key not in _INFO:
+        if not path.exists():  # (said at once, as load() says it, without a child)
+            raise LearnerError(f"{path}: no such file")
+        _INFO[key] = run(describe, target, what=str(path))
+    return _INFO[key]
 
 
 # -- a learner's agent in the lab ----------------------------------------------------------

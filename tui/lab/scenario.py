@@ -121,6 +121,12 @@ class Draft:
     """the ``[[measure]]`` tables (train alone)"""
     name: str = ""
     """the preset's name or the scenario file's stem ("" when neither was given)"""
+    checks: tuple[Check, ...] = ()
+    """the ``[[check]]`` tables: the claim, as the app checks it"""
+    check_origin: str = ""
+    """the file the checks came from (their errors name it)"""
+    comment: str = ""
+    """the file's opening comment (what it is about, what to watch for, its claim)"""
 
     def set(self, key: str, value: Any, origin: str) -> None:
         self.values[key] = value
@@ -175,6 +181,15 @@ class About:
     """how many runs the app averages (the file's ``average``; 0: none)"""
     checks: tuple[Check, ...] = ()
     """the claim, as the app checks it on its average (the file's [[check]] tables)"""
+    path: str = ""
+    """the scenario file it came from ("" for a preset, or nothing)"""
+
+    @property
+    def opened_with(self) -> str:
+        """The options that open it again: ``--preset NAME`` or ``--scenario PATH``."""
+        if self.path:
+            return f"--scenario {self.path}"
+        return f"--preset {self.name}" if self.name else ""
 
     @property
     def title(self) -> str:
@@ -192,9 +207,10 @@ TITLE_WIDTH = 60
 WATCH, CLAIM = "Watch for:", "Claim"
 
 
-def about(path: str | Path, name: str = "") -> About:
+def about(path: str | Path, name: str = "", *, preset: bool = True) -> About:
     """The opening comment of a scenario file, in its parts; an empty About for a file that
-    cannot be read (loading it reports that)."""
+    cannot be read (loading it reports that). ``preset``: ``name`` is a preset's (else
+    the file is a person's scenario, opened again with ``--scenario PATH``)."""
     try:
         text = Path(path).read_text(encoding="utf-8-sig")
         data = parse_toml(text, str(path))
@@ -222,7 +238,7 @@ def about(path: str | Path, name: str = "") -> About:
         parts[part].append(line)
     joined = {key: " ".join(x for x in value if x) for key, value in parts.items()}
     return About(name, description, joined["story"], joined["watch"], joined["claim"], metric,
-                 episodes, average, checks)
+                 episodes, average, checks, "" if preset else str(path))
 
 
 def load(path: str | Path, draft: Draft | None = None, *, label: str | None = None) -> Draft:
@@ -240,7 +256,19 @@ def load(path: str | Path, draft: Draft | None = None, *, label: str | None = No
         raise ScenarioError(f"--scenario: {name} is a directory") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise ScenarioError(f"--scenario: cannot read {name}: {exc}") from None
-    return from_mapping(parse_toml(text, name), name, draft)
+    draft = from_mapping(parse_toml(text, name), name, draft, folder=path.parent)
+    draft.comment = opening_comment(text)
+    return draft
+
+
+def opening_comment(text: str) -> str:
+    """A TOML file's opening comment lines, as written (without the ``#``'s)."""
+    lines = []
+    for line in text.splitlines():
+        if not line.startswith("#"):
+            break
+        lines.append(line[1:].removeprefix(" "))
+    return "\n".join(lines)
 
 
 def parse_toml(text: str, name: str) -> dict[str, Any]:
@@ -255,11 +283,13 @@ def parse_toml(text: str, name: str) -> dict[str, Any]:
 
 
 def from_mapping(data: dict[str, Any], name: str, draft: Draft | None = None, *,
-                 trusted: bool = True) -> Draft:
+                 trusted: bool = True, folder: Path | None = None) -> Draft:
     """A parsed scenario into ``draft``, every key and value checked. ``trusted``: the
     person at the machine named it (``--scenario``, a preset); a scenario that came inside
     a data file (a lab file's) is not, and an agent of a learner's Python file in it is
-    refused before anything of that file is read: loading data never runs code."""
+    refused before anything of that file is read: loading data never runs code.
+    ``folder``: the scenario file's, where the maps (``map:PATH``) and learners' files it
+    names are found (None: where the command runs)."""
     draft = draft if draft is not None else Draft()
     for key, value in data.items():
         if key not in TOP_KEYS:
@@ -273,14 +303,26 @@ def from_mapping(data: dict[str, Any], name: str, draft: Draft | None = None, *,
         elif key == "env-args":
             draft.env_args = {**draft.env_args, **_env_args(value, name)}
         elif key == "agent":
-            draft.agents, draft.agent_origin = _agents(value, name, trusted)
+            draft.agents, draft.agent_origin = _agents(value, name, trusted, folder)
         elif key == "measure":
             draft.measures = _measures(value, name)
         elif key == "check":  # (the app checks them on its average: see about())
-            _checks(value, name)
+            draft.checks, draft.check_origin = _checks(value, name), name
         else:
-            draft.set(key, _value(key, value, name), name)
+            value = _value(key, value, name)
+            if key == "env":
+                value = [beside(env, folder) for env in value]
+            draft.set(key, value, name)
     return draft
+
+
+def beside(env: str, folder: Path | None) -> str:
+    """A map a scenario names (``map:PATH``), found beside the scenario file: a relative
+    PATH is the scenario's folder's. Any other env as it is."""
+    if folder is None or not env.startswith("map:"):
+        return env
+    path = Path(env[len("map:"):])
+    return env if path.is_absolute() or not str(path) else f"map:{folder / path}"
 
 
 def _checks(value: Any, name: str) -> tuple[Check, ...]:
@@ -357,7 +399,8 @@ def _measures(value: Any, name: str) -> list[Measure]:
     return out
 
 
-def _agents(value: Any, name: str, trusted: bool = True) -> tuple[list[AgentSpec], list[str]]:
+def _agents(value: Any, name: str, trusted: bool = True,
+            folder: Path | None = None) -> tuple[list[AgentSpec], list[str]]:
     if not isinstance(value, list) or not all(isinstance(t, dict) for t in value):
         raise ScenarioError(f"{name}: agent must be an array of tables: write [[agent]]")
     if not value:
@@ -378,12 +421,14 @@ def _agents(value: Any, name: str, trusted: bool = True) -> tuple[list[AgentSpec
                                     f"\"my_agent.py:MyAgent\"")
             if not trusted:
                 raise UntrustedFile(file.strip())
-            file = _relative_to(file.strip(), name)
+            file = _relative_to(file.strip(), folder)
             table["algorithm"] = "file"
         if "algorithm" not in table:
             raise ScenarioError(f"{where}: algorithm is missing (q-learning, sarsa, ...)")
         algorithm = table.pop("algorithm")
         env_args = _env_args(table.pop("env-args"), where) if "env-args" in table else None
+        if isinstance(table.get("env"), str):
+            table["env"] = beside(table["env"], folder)
         for key, v in table.items():
             if isinstance(v, list):
                 raise ScenarioError(f"{where}: {key} must be one value; a list runs a study "
@@ -397,13 +442,13 @@ def _agents(value: Any, name: str, trusted: bool = True) -> tuple[list[AgentSpec
     return specs, origins
 
 
-def _relative_to(target: str, scenario: str) -> str:
+def _relative_to(target: str, folder: Path | None) -> str:
     """A learner's file named in a scenario, found beside the scenario file."""
     from tui.lab.learner import split_target
 
     path, cls = split_target(target)
-    if not path.is_absolute():
-        path = Path(scenario).parent / path
+    if not path.is_absolute() and folder is not None:
+        path = folder / path
     return str(path) + ("" if cls is None else f":{cls}")
 
 
@@ -436,8 +481,11 @@ def _toml_key(key: str) -> str:
 
 def dump(draft: Draft) -> str:
     """The draft as a scenario file: every run and shared setting, then the agents."""
-    lines = ["# A tabrl scenario: tabrl-tui --scenario FILE, or tabrl-tui train --scenario FILE.",
-             "# Options on the command line override what is written here."]
+    lines = [f"# {line}".rstrip() for line in draft.comment.splitlines()]
+    if lines:  # (the opening comment is what the experiment says of itself: about())
+        lines.append("")
+    lines += ["# A tabrl scenario: tabrl-tui --scenario FILE, or tabrl-tui train --scenario FILE.",
+              "# Options on the command line override what is written here."]
     if draft.description:
         lines.append(f"description = {toml_value(draft.description)}")
     for setting in RUN_SETTINGS:
@@ -464,6 +512,11 @@ def dump(draft: Draft) -> str:
                   f"runs = {measure.runs}", f"episodes = {measure.episodes}"]
         if measure.until:
             lines += [f"until = {toml_value(measure.until)}", f"within = {measure.within!r}"]
+    if draft.checks:
+        lines += ["", "# the claim, as the app checks it on its averaged curves (A)"]
+    for check in draft.checks:
+        lines += ["", "[[check]]"]
+        lines += [f"{k} = {toml_value(v)}" for k, v in check.table().items()]
     return "\n".join(lines) + "\n"
 
 

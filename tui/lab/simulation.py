@@ -716,10 +716,11 @@ class Simulation:
             q_star = None
             if lane.transition is not None:
                 try:
-                    q_star, _ = agents.value_iteration(lane.transition,
-                                                       min(lane.agent.gamma, 1.0))
-                except RuntimeError:  # did not converge
-                    q_star = None
+                    q_star, _ = agents.value_iteration(
+                        lane.transition, min(lane.agent.gamma, 1.0),
+                        max_states=agents.planning.OPTIMAL_STATES)
+                except (RuntimeError, agents.planning.TooLarge):  # did not converge, or
+                    q_star = None                                 # would take minutes
             self._optimal[lane.index] = (key, q_star)
         return self._optimal[lane.index][1]
 

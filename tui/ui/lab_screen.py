@@ -601,6 +601,15 @@ class LabScreen(Screen[None]):
 
     def action_optimal(self) -> None:
         self.show_optimal = not self.show_optimal
+        if self.show_optimal:
+            from agents.planning import OPTIMAL_STATES
+
+            big = [lane for lane in self.simulation.lanes
+                   if lane.agent.n_states > OPTIMAL_STATES]
+            if big:
+                self.notify(f"no optimal overlay on {big[0].layout.title}: value iteration "
+                            f"over {big[0].agent.n_states:,} states would take minutes (it is "
+                            f"left out above {OPTIMAL_STATES:,})", severity="warning")
 
     def watch_show_optimal(self) -> None:
         for grid in (panel.grid for panel in self._panels):

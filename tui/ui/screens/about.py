@@ -51,7 +51,8 @@ class AboutScreen(Sheet):
                              "with what to watch for and its claim); tabrl-tui presets lists "
                              "them.")
                 return
-            where = f"preset {about.name}" if about.name else "scenario"
+            where = f"scenario {about.path}" if about.path else \
+                f"preset {about.name}" if about.name else "scenario"
             yield _Plain(about.title or about.description, classes="title")
             yield _Plain(f"{where} · {self.world} · {who}")
             if about.story:
@@ -68,11 +69,11 @@ class AboutScreen(Sheet):
                 if about.checks and not self.claims:
                     how = "it is averaging" if self.average else "A averages the runs"
                     yield _Plain(f"checked on the averaged curves: {how}", classes="hint")
-                if about.name:
-                    yield _Plain(f"checked over many runs: tabrl-tui train --preset "
-                                 f"{about.name}", classes="hint")
+                if about.opened_with:
+                    yield _Plain(f"checked over many runs: tabrl-tui train "
+                                 f"{about.opened_with}", classes="hint")
             if about.metric != "return":
                 yield _Plain("its measure", classes="heading")
-                how = f"--preset {about.name}" if about.name else "--scenario FILE"
+                how = about.opened_with or "--scenario FILE"
                 yield _Plain(f"{about.metric}: the curves show it (m cycles the measures); "
                              f"averaged over runs: A here, or tabrl-tui train {how} --plot")
