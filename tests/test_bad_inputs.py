@@ -169,3 +169,157 @@ def test_the_estimate_counts_what_a_study_holds() -> None:
     # --save-q keeps every run's tables: Q for Q-learning, Q1, Q2 and their mean for Double Q
     assert memory_needed(study, worlds, 10, 100, save_q=True) == \
         expected + 10 * 8 * pairs * (1 + 3)
+
+
+# -- issue 29: settings that would do nothing, claims that could not be checked ------------
+LEARNER = Path(__file__).parent / "learners" / "sarsa_with_max.py"
+
+
+@pytest.mark.parametrize(("spec", "said"), [
+    ("sarsa:exploration=ucb,temperature=0.5",
+     "temperature is Boltzmann's (exploration=boltzmann); this agent explores with ucb: drop "
+     "temperature"),
+    ("sarsa:schedule=constant,decay=0.5",
+     "decay is the exponential schedule's; this agent has the constant schedule: drop decay"),
+    ("q-learning:exploration=boltzmann,epsilon=0.2", "epsilon is epsilon-greedy's"),
+    ("q-learning:exploration=ucb,schedule=linear", "schedule is for epsilon-greedy and Boltzmann"),
+    ("sarsa:n=5", "n is n-step SARSA's; sarsa has no n"),
+])
+def test_a_setting_an_agent_would_not_use_is_refused(
+        capsys: pytest.CaptureFixture[str], spec: str, said: str) -> None:
+    line = _refused(capsys, "train", "--agent", spec)
+    assert line.startswith(f"tabrl-tui train: error: --agent {spec!r}: ") and said in line
+
+
+@pytest.mark.parametrize(("extra", "said"), [
+    ("lambda=0.5", "lambda: your class is handed alpha, gamma, epsilon and n (what its "
+                   "constructor takes), not lambda: drop it"),
+    ("epsilon-min=0.5", "epsilon-min: your class is handed alpha, gamma, epsilon and n"),
+    ("n=5", "n: SarsaWithMax's constructor takes no n: add it to __init__, or drop it"),
+])
+def test_a_learners_agent_is_given_only_what_its_class_takes(
+        capsys: pytest.CaptureFixture[str], extra: str, said: str) -> None:
+    assert said in _refused(capsys, "train", "--agent", f"file:{LEARNER},{extra}")
+
+
+def test_a_shared_flag_no_agent_uses_is_refused(capsys: pytest.CaptureFixture[str]) -> None:
+    line = _refused(capsys, "train", "--agent", f"file:{LEARNER}", "--exploration", "ucb")
+    assert line.endswith("--exploration: no agent here uses exploration (SarsaWithMax (yours)): "
+                         "drop it")
+    assert "--temperature: no agent here uses temperature (SARSA)" in _refused(
+        capsys, "train", "--agent", "sarsa", "--temperature", "0.5")
+    out = _json(capsys, "--agent", "sarsa", "--agent", "sarsa:exploration=boltzmann",
+                "--temperature", "0.5")  # (one agent uses it: taken)
+    assert out["results"][1]["params"]["temperature"] == 0.5
+
+
+def test_an_agents_own_adaptive_alpha_is_named_at_its_spec(
+        capsys: pytest.CaptureFixture[str]) -> None:
+    line = _refused(capsys, "train", "--agent", "sarsa-lambda:alpha=adaptive")
+    assert line.startswith("tabrl-tui train: error: --agent 'sarsa-lambda:alpha=adaptive': "
+                           "sarsa-lambda takes a fixed alpha")
+    assert "--alpha: sarsa-lambda takes a fixed alpha" in _refused(
+        capsys, "train", "--agent", "sarsa-lambda", "--alpha", "adaptive")
+
+
+CLAIM = 'env = "cliff"\nepisodes = 500\n\n[[agent]]\nalgorithm = "sarsa"\n\n[[check]]\n'
+
+
+@pytest.mark.parametrize(("table", "said"), [
+    ('measure = "retrun"\nagent = "SARSA"\nat-least = 1', "measure: unknown measure 'retrun'"),
+    ('measure = "return"\nagent = "Nobody"\nat-least = 1',
+     "no agent 'Nobody' here (the agents: SARSA)"),
+    ('measure = "return"\nagent = "SARSA"\nabove = "SARSA"\nat-most = 3',
+     "give above = AGENT or a range (at-least, at-most), not both"),
+    ('measure = "return"\nagent = "SARSA"\nat-least = nan', "at-least must be a number, got nan"),
+    ('measure = "return"\nstep = 100\nagent = "SARSA"\nat-least = 1',
+     "step belongs to a measure against time steps"),
+    ('measure = "episodes"\nagent = "SARSA"\nat-least = 1',
+     "episodes is against time steps: give step = N"),
+    ('measure = "return"\nepisodes = "first 600"\nagent = "SARSA"\nat-least = 1',
+     "episodes 'first 600', but the experiment runs 500 episodes"),
+])
+def test_a_claim_that_could_not_be_checked_is_refused_at_start_naming_its_table(
+        capsys: pytest.CaptureFixture[str], tmp_path: Path, table: str, said: str) -> None:
+    scenario = tmp_path / "claim.toml"
+    scenario.write_text(CLAIM + table + "\n")
+    for command in (["train"], []):
+        line = _refused(capsys, *command, "--scenario", str(scenario), "--print-scenario")
+        assert f"{scenario}: [[check]] 1: {said}" in line, line
+
+
+def test_a_claims_state_is_checked_on_the_world(capsys: pytest.CaptureFixture[str],
+                                                tmp_path: Path) -> None:
+    scenario = tmp_path / "claim.toml"
+    scenario.write_text('env = "maxbias"\n[[agent]]\nalgorithm = "sarsa"\n[[check]]\n'
+                        'measure = "action-share:Z:left"\nepisodes = "first 5"\n'
+                        'agent = "SARSA"\nat-least = 1\n')
+    assert _refused(capsys, "--scenario", str(scenario)).endswith(
+        f"{scenario}: [[check]] 1: measure: unknown state 'Z' (use start, A, B, end)")
+
+
+def test_print_scenario_keeps_the_claims_and_the_opening_comment(
+        capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    from tui.lab.scenario import about
+
+    main(["--preset", "maxbias", "--print-scenario"])
+    text = capsys.readouterr().out
+    assert text.startswith("# Example 6.7 of Sutton & Barto (maximization bias)")
+    assert text.count("[[check]]") == 2 and 'agent = "Double Q"' in text
+    again = tmp_path / "again.toml"
+    again.write_text(text)
+    found = about(again, "again", preset=False)
+    original = about(Path(__file__).parents[1] / "tui/lab/presets/maxbias.toml", "maxbias")
+    assert (found.story, found.watch, found.claim) == (original.story, original.watch,
+                                                       original.claim)
+    assert found.checks == original.checks
+    assert found.opened_with == f"--scenario {again}"
+
+
+def test_a_map_a_scenario_names_is_found_beside_the_scenario(
+        capsys: pytest.CaptureFixture[str], tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    folder = tmp_path / "course"
+    folder.mkdir()
+    (folder / "m.toml").write_text("name = \"M\"\ngrid = '''\nS..\n..G\n'''\n")
+    (folder / "s.toml").write_text('env = "map:m.toml"\n\n[[agent]]\nalgorithm = "sarsa"\n'
+                                   'env = "map:m.toml"\n')
+    monkeypatch.chdir(tmp_path)  # (no m.toml here)
+    main(["train", "--scenario", "course/s.toml", "--runs", "1", "--episodes", "2", "--json"])
+    row = json.loads(capsys.readouterr().out)["results"][0]
+    assert row["settings"]["env"] == "map:course/m.toml"
+
+
+@pytest.mark.parametrize(("arg", "said"), [
+    ("max_episode_steps=-1", "max_episode_steps is a whole number of steps >= 1, got -1"),
+    ("render_mode=human", "render_mode 'human' opens a window of its own"),
+])
+def test_wrapper_arguments_that_cannot_work_are_refused(
+        capsys: pytest.CaptureFixture[str], arg: str, said: str) -> None:
+    for command in (["train"], []):
+        assert said in _refused(capsys, *command, "--env-arg", arg)
+
+
+def test_value_iteration_on_a_huge_map_is_left_out_and_said(
+        capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    import time
+
+    import agents
+    from agents.planning import OPTIMAL_STATES, TooLarge
+
+    side = 240  # 57,600 states: past the limit, quick to build
+    grid = "S" + "." * (side - 1) + "\n" + ("." * side + "\n") * (side - 2) + \
+        "." * (side - 1) + "G\n"
+    big = tmp_path / "big.toml"
+    big.write_text(f"name = \"Big\"\ngrid = '''\n{grid}'''\n")
+    model = envs.transition_model(envs.make(f"map:{big}"))
+    assert model.n_states > OPTIMAL_STATES
+    with pytest.raises(TooLarge, match="value iteration over 57,600 states would take"):
+        agents.value_iteration(model, 1.0, max_states=OPTIMAL_STATES)
+    started = time.perf_counter()
+    main(["train", "--env", f"map:{big}", "--runs", "1", "--episodes", "1", "--json",
+          "--max-steps", "50"])
+    out, err = capsys.readouterr()
+    assert json.loads(out)["results"][0]["start_value_optimal"] is None
+    assert "V* left out (the table's V(s₀) / V* shows —): value iteration over 57,600 " \
+           "states would take minutes here" in err
+    assert time.perf_counter() - started < 60

@@ -4,6 +4,7 @@ killed worker, names a task that fails twice, and stops at Ctrl-C writing nothin
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import signal
@@ -273,21 +274,109 @@ def _free_port() -> int:
         return int(probe.getsockname()[1])
 
 
-def test_joining_a_running_cluster_by_its_address(
-        capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+@contextlib.contextmanager
+def _head(token: str | None = None) -> Iterator[tuple[int, dict[str, str]]]:
+    """A Ray head started apart, as a cluster's is: the port, and the environment that
+    reaches it. Recent Rays turn token authentication on: the head takes ``token``, or the
+    user's own (~/.ray/auth_token, which a local Ray makes where it is missing: made here
+    the same way, so that this process, whichever test ran first, joins with it)."""
     ray_cli = str(Path(sys.executable).parent / "ray")
     # (ray://, Ray client, is left out: on this machine the head's client server fails to
     # start a client's own server now and then, for the rest of that head's life: Ray's)
     port, client = _free_port(), _free_port()
     env = {**os.environ, "RAY_USAGE_STATS_ENABLED": "0"}
+    if token is None:
+        subprocess.run([ray_cli, "get-auth-token", "--generate"], capture_output=True, env=env,
+                       timeout=120)
+    else:
+        env["RAY_AUTH_TOKEN"] = token
     subprocess.run([ray_cli, "start", "--head", "--num-cpus", "2", "--port", str(port),
                     "--ray-client-server-port", str(client), "--include-dashboard=false",
                     "--disable-usage-stats"],
                    check=True, capture_output=True, env=env, timeout=120)
     try:
-        study = ["--agent", "q-learning", "--agent", "sarsa", "--runs", "30", "--episodes", "40",
-                 "--seed", "4", "--json"]
-        plain = _without_speed(_out(capsys, *study))
-        assert _without_speed(_out(capsys, *study, "--ray", f"127.0.0.1:{port}")) == plain
+        yield port, env
     finally:
         subprocess.run([ray_cli, "stop", "--force"], capture_output=True, env=env, timeout=120)
+
+
+@pytest.fixture
+def head() -> Iterator[tuple[int, dict[str, str]]]:
+    with _head() as started:
+        yield started
+
+
+def test_joining_a_running_cluster_by_its_address(
+        capsys: pytest.CaptureFixture[str], head: tuple[int, dict[str, str]]) -> None:
+    port, _ = head
+    study = ["--agent", "q-learning", "--agent", "sarsa", "--runs", "30", "--episodes", "40",
+             "--seed", "4", "--json"]
+    plain = _without_speed(_out(capsys, *study))
+    assert _without_speed(_out(capsys, *study, "--ray", f"127.0.0.1:{port}")) == plain
+
+
+def test_a_head_that_goes_away_mid_study_is_said_within_seconds(
+        head: tuple[int, dict[str, str]], tmp_path: Path) -> None:
+    port, env = head
+    out = tmp_path / "never.csv"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "tui", "train", "--runs", "400000", "--episodes", "300",
+         "--ray", f"127.0.0.1:{port}", "--csv", str(out)], stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE, text=True, env=env)
+    deadline = time.monotonic() + 120
+    while not _ray_workers() and time.monotonic() < deadline and proc.poll() is None:
+        time.sleep(0.05)
+    assert _ray_workers(), "the study never reached the cluster"
+    for pid, line in _processes():  # the head's control store: the cluster is gone
+        if "gcs_server" in line:
+            os.kill(pid, signal.SIGKILL)
+    killed = time.monotonic()
+    _, err = proc.communicate(timeout=60)
+    assert time.monotonic() - killed < 30
+    assert proc.returncode == 2, err[-2000:]
+    last = err.strip().splitlines()[-1]
+    assert last.startswith(f"tabrl-tui train: error: the Ray cluster at 127.0.0.1:{port} went "
+                           f"away (row 1, Q-learning: run")
+    assert last.endswith("); nothing was written") and not out.exists()
+
+
+def test_a_head_with_a_token_it_was_not_given_is_said_whole(
+        capsys: pytest.CaptureFixture[str]) -> None:
+    import secrets
+
+    with _head(token=secrets.token_hex(32)) as (port, _), pytest.raises(SystemExit) as exit_:
+        main(["train", "--runs", "2", "--episodes", "2", "--ray", f"127.0.0.1:{port}"])
+    assert exit_.value.code == 2
+    line = capsys.readouterr().err.strip().splitlines()[-1]
+    assert line.startswith(f"tabrl-tui train: error: could not start Ray at 127.0.0.1:{port}: ")
+    assert "token" in line.lower()  # (Ray's own words: which depend on what it kept)
+    assert line.endswith("for more information.")  # (whole sentences, to the last)
+
+
+def test_a_port_out_of_range_is_said_as_such(capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as exit_:
+        main(["train", "--runs", "2", "--episodes", "2", "--ray", "127.0.0.1:99999"])
+    assert exit_.value.code == 2
+    assert capsys.readouterr().err.strip().splitlines() == [
+        "tabrl-tui train: error: could not reach Ray at 127.0.0.1:99999: port 99999 is out of "
+        "range (a port is 1 to 65535)"]
+
+
+def test_two_ctrl_cs_in_a_row_still_stop_cleanly(tmp_path: Path) -> None:
+    out = tmp_path / "never.csv"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "tui", "train", "--runs", "400000", "--episodes", "500",
+         "--ray", "--csv", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+        text=True)
+    deadline = time.monotonic() + 120
+    while not _ray_workers() and time.monotonic() < deadline and proc.poll() is None:
+        time.sleep(0.05)
+    assert _ray_workers(), "the study never reached the cluster"
+    time.sleep(0.5)
+    proc.send_signal(signal.SIGINT)
+    time.sleep(0.1)
+    proc.send_signal(signal.SIGINT)  # (while the first one's shutdown is under way)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err[-3000:]
+    assert err.strip().splitlines()[-1] == "tabrl-tui train: interrupted"
+    assert "Check failed" not in err and not out.exists()

@@ -140,3 +140,17 @@ def test_a_target_with_an_empty_class_says_so(capsys: pytest.CaptureFixture[str]
     assert code == 2
     assert err.strip() == ("tabrl-tui check: error: 'good.py:': nothing after ':'; give PATH, "
                            "or PATH:Class (good.py:MyAgent)")
+
+
+def test_a_learner_that_breaks_the_checks_world_is_one_line(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    line = ("        if self.k == 5:\n            import gc\n"
+            "            from gymnasium.envs.toy_text.cliffwalking import CliffWalkingEnv\n"
+            "            for o in gc.get_objects():\n"
+            "                if isinstance(o, CliffWalkingEnv):\n                    o.P.clear()")
+    path = _learner(tmp_path, "breaks", line)
+    code, out, err = _ends(capsys, "check", str(path), "--against", "q-learning")
+    assert code == 2 and out == "" and len(err.strip().splitlines()) == 1
+    assert err.startswith(f"tabrl-tui check: error: {path}: tabrl's own code failed while your "
+                          f"code was loaded (KeyError")
+    assert "did your code change the world or tabrl's objects?" in err

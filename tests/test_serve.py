@@ -33,12 +33,28 @@ def _run(*args: str) -> subprocess.CompletedProcess[str]:
     (("--token", "short"), "--token must be at least 8 characters"),
     (("--alpha", "5"), "--alpha must be in (0, 1] or 'adaptive', got 5.0"),
     (("--load", "/nonexistent.npz"), "--load: /nonexistent.npz: no such file"),
+    (("--host", ""), "--host needs an address: 127.0.0.1 for this machine only, 0.0.0.0 for "
+                     "every network it is on"),
+    (("--host", "192.0.2.7"), "--host 192.0.2.7: not an address of this machine"),
+    (("--host", "nosuch.invalid"), "--host nosuch.invalid: no such host"),
 ])
 def test_bad_serve_options_are_one_line_and_status_2(args: tuple[str, ...], message: str) -> None:
     out = _run(*args)
     lines = out.stderr.strip().splitlines()
     assert out.returncode == 2 and len(lines) == 1, out.stderr
     assert message in lines[0], lines[0]
+    assert out.stdout == ""  # (no link to a server that never started)
+
+
+def test_a_port_in_use_is_one_line_before_any_link() -> None:
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        out = _run("--port", str(port))
+    assert out.returncode == 2 and out.stdout == ""
+    assert out.stderr.strip() == (f"tabrl-tui serve: error: --port {port}: another program "
+                                  f"listens at 127.0.0.1:{port}: pick another --port")
 
 
 def test_without_textual_serve_it_says_how_to_install_it() -> None:

@@ -17,6 +17,7 @@ import os
 import signal
 import sys
 import threading
+import time
 from collections.abc import Callable
 from typing import Any
 
@@ -32,6 +33,14 @@ POLL = 0.05
 class ClusterError(Exception):
     """A cluster that cannot run the study (its message is one line, for the user)."""
 
+
+class ClusterLost(ClusterError):
+    """The cluster went away under the study (its head is gone): nothing of Ray may be
+    called any more (a call would wait for it, or Ray would end the process itself)."""
+
+
+#: seconds the head may not answer before the cluster counts as gone
+LOST_AFTER = 5.0
 
 def _work(task: Task, world: Any) -> Part:
     """What a worker runs: one task, with the engine on one thread. The world comes out of
@@ -72,6 +81,12 @@ class Cluster:
         except ImportError:
             raise ClusterError(RAY_MISSING) from None
         self._ray = ray
+        self.lost = False
+        # Ctrl-C (and a kill, a closed terminal) from here until Ray is shut down sets a
+        # flag the loop raises on, never lands inside a call into Ray (a second Ctrl-C
+        # during the shutdown made Ray's C++ fail a check and leave its agents behind)
+        self.interrupted = threading.Event()
+        self._handlers = _hear_signals(self.interrupted)
         # Ray prints what its raylet reports (a worker that died, a task retried) on
         # stdout, where the table or JSON goes: while the cluster runs, that is stderr
         self._quiet = contextlib.redirect_stdout(sys.stderr)
@@ -80,6 +95,7 @@ class Cluster:
             problem = unreachable(self.address)
             if problem is not None:
                 self._quiet.__exit__(None, None, None)
+                _restore(self._handlers)
                 raise ClusterError(f"could not reach Ray at {self.address}: {problem}")
         try:
             if self.address is None:
@@ -89,17 +105,27 @@ class Cluster:
                 ray.init(address=self.address, logging_level=logging.ERROR, log_to_driver=False)
         except Exception as exc:  # (ConnectionError, RuntimeError, ValueError from Ray)
             self._quiet.__exit__(None, None, None)
+            _restore(self._handlers)
             where = "a local Ray" if self.address is None else f"Ray at {self.address}"
             raise ClusterError(f"could not start {where}: {_one_line(exc)}") from None
+        try:
+            self.gcs = str(ray.get_runtime_context().gcs_address)
+        except Exception:  # (an older Ray: the address given, where there is one)
+            self.gcs = "" if self.address is None else self.address.removeprefix("ray://")
         work = self.work or _work
         self._remote = ray.remote(num_cpus=1, max_retries=1, retry_exceptions=True)(work)
         return self
 
     def __exit__(self, *exc: object) -> None:
         try:
-            self._ray.shutdown()
+            if not self.lost:  # (a lost cluster answers no call: shutting down would wait)
+                self._ray.shutdown()
         finally:
             self._quiet.__exit__(None, None, None)
+            if self.interrupted.is_set() or (exc and isinstance(exc[1], KeyboardInterrupt)):
+                # the command is ending: a second Ctrl-C must not land in what is left of it
+                self._handlers = {n: signal.SIG_IGN for n in self._handlers}
+            _restore(self._handlers)
 
     def cpus(self) -> int:
         return int(self._ray.cluster_resources().get("CPU", 0))
@@ -127,13 +153,26 @@ class Cluster:
         progress.note(f"on the cluster ({self.cpus()} CPUs)")
         out: list[list[Part]] = [[] for _ in firsts]
         done = 0
-        interrupted = threading.Event()
-        previous = _hear_ctrl_c(interrupted)
+        interrupted = self.interrupted
+        heard = time.monotonic()  # when the head last answered
+        looked = 0.0
         try:
             while pending:
                 ready, _ = ray.wait(list(pending), num_returns=1, timeout=POLL)
                 if interrupted.is_set():  # raised here, between two calls into Ray
                     raise KeyboardInterrupt
+                now = time.monotonic()
+                if self.gcs and now - looked >= 1.0:  # is the head still there?
+                    looked = now
+                    if unreachable(self.gcs, timeout=1.0) is None:
+                        heard = now
+                    elif now - heard > LOST_AFTER:
+                        self.lost = True
+                        where = "a local Ray" if self.address is None else \
+                            f"the Ray cluster at {self.address}"
+                        first = min(pending.values(), key=lambda t: (t.row, t.lo))
+                        raise ClusterLost(f"{where} went away (row {first.row + 1}, "
+                                          f"{first.describe()}); nothing was written")
                 for ref in ready:
                     task = pending.pop(ref)
                     try:
@@ -148,11 +187,9 @@ class Cluster:
                         for later in rest(task, part):
                             send(later)
         except BaseException:
-            self.cancel(list(pending))
+            if not self.lost:
+                self.cancel(list(pending))
             raise
-        finally:
-            if previous is not None:
-                signal.signal(signal.SIGINT, previous)
         for parts in out:
             parts.sort(key=lambda p: p.lo)
         return out
@@ -166,13 +203,24 @@ class Cluster:
                 pass
 
 
-def _hear_ctrl_c(heard: threading.Event) -> Any:
-    """While the cluster runs, Ctrl-C sets ``heard`` (the loop raises KeyboardInterrupt at
-    its next look) instead of landing inside a call into Ray, whose own state it could
-    leave half-changed; the handler it replaces (None off the main thread)."""
+def _hear_signals(heard: threading.Event) -> dict[int, Any]:
+    """While Ray runs, Ctrl-C, SIGTERM and SIGHUP set ``heard`` (the loop raises
+    KeyboardInterrupt at its next look) instead of landing inside a call into Ray, whose
+    own state they could leave half-changed; the handlers they replace ({} off the main
+    thread)."""
     if threading.current_thread() is not threading.main_thread():
-        return None
-    return signal.signal(signal.SIGINT, lambda *_: heard.set())
+        return {}
+    replaced = {}
+    for name in ("SIGINT", "SIGTERM", "SIGHUP"):
+        number = getattr(signal, name, None)
+        if number is not None:
+            replaced[number] = signal.signal(number, lambda *_: heard.set())
+    return replaced
+
+
+def _restore(handlers: dict[int, Any]) -> None:
+    for number, handler in handlers.items():
+        signal.signal(number, handler)
 
 
 def unreachable(address: str, timeout: float = 3.0) -> str | None:
@@ -187,6 +235,8 @@ def unreachable(address: str, timeout: float = 3.0) -> str | None:
         return None
     if not port.isdigit() or not host:
         return f"{address!r} is not HOST:PORT (or ray://HOST:PORT, or auto)"
+    if not 1 <= int(port) <= 65535:
+        return f"port {port} is out of range (a port is 1 to 65535)"
     try:
         with socket.create_connection((host.strip("[]"), int(port)), timeout=timeout):
             return None
@@ -194,11 +244,15 @@ def unreachable(address: str, timeout: float = 3.0) -> str | None:
         return exc.strerror or type(exc).__name__
 
 
-def _one_line(exc: BaseException) -> str:
-    """The last line of an error that says what went wrong (Ray's carry tracebacks)."""
+def _one_line(exc: BaseException, most: int = 600) -> str:
+    """The last line of an error that says what went wrong (Ray's carry tracebacks), in
+    whole sentences: a long one is cut after the last sentence that fits in ``most``."""
     text = str(exc).strip()
     lines = [line.strip() for line in text.splitlines() if line.strip()]
     for line in reversed(lines):
         if not line.startswith(("File ", "Traceback", "^", "~")):
-            return line[:300]
+            if len(line) <= most:
+                return line
+            cut = line.rfind(". ", 0, most)
+            return line[:cut + 1] if cut > 0 else line[:most].rsplit(" ", 1)[0] + " …"
     return type(exc).__name__

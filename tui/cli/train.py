@@ -679,8 +679,18 @@ def train_main(argv: Sequence[str]) -> None:
         if args.plot:
             plot(rows, sys.stderr if args.json else sys.stdout)
     except KeyboardInterrupt:
+        _ending()
         sys.stderr.write(f"{TRAIN}: interrupted\n")
         raise SystemExit(130) from None
+
+
+def _ending() -> None:
+    """The command ends at a Ctrl-C: another one now must not interrupt its last words."""
+    import signal
+    import threading
+
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def written(path: Path, flag: str, write: Any) -> None:
@@ -723,9 +733,14 @@ class _Joined:
             _fail(str(exc))
 
     def __exit__(self, kind: Any, exc: Any, trace: Any) -> None:
-        from tui.cli.cluster import ClusterError
+        from tui.cli.cluster import ClusterError, ClusterLost
 
         self.cluster.__exit__(kind, exc, trace)
+        if isinstance(exc, ClusterLost):  # Ray's own threads would keep this process for a
+            sys.stderr.write(f"{TRAIN}: error: {exc}\n")  # minute, then abort it: leave now
+            sys.stderr.flush()
+            sys.stdout.flush()
+            os._exit(2)
         if isinstance(exc, ClusterError):
             _fail(str(exc))
 
@@ -780,5 +795,6 @@ def _measures_main(study: Study, args: argparse.Namespace, worlds: Worlds) -> No
         plot_points(points, sys.stderr if args.json else sys.stdout)
         sys.stderr.write(f"{TRAIN}: wrote {csv_path}\n")
     except KeyboardInterrupt:
+        _ending()
         sys.stderr.write(f"{TRAIN}: interrupted\n")
         raise SystemExit(130) from None

@@ -89,9 +89,9 @@ def _child(conn: Any, watch: Watch, fn: Callable[..., Any], args: tuple[Any, ...
     except ChildError as exc:
         conn.send(("error", str(exc)))
     except BaseException as exc:  # (ours, after the learner's code ran: say it as such)
-        conn.send(("error", f"tabrl's own code failed while your code was loaded ({type(exc).__name__}: "
-                            f"{str(exc)[:200]}); did your code change the world or tabrl's "
-                            f"objects?"))
+        conn.send(("ours", f"tabrl's own code failed while your code was loaded "
+                           f"({type(exc).__name__}: {str(exc)[:200]}); did your code change "
+                           f"the world or tabrl's objects?"))
     finally:
         conn.close()
 
@@ -125,6 +125,8 @@ def run(fn: Callable[..., Any], *args: Any, what: str, limit: float = TIME_LIMIT
                     return value
                 elif kind == "error":
                     raise LearnerError(str(value))
+                elif kind == "ours":
+                    raise LearnerError(f"{what}: {value}")
                 continue
             started = watch.started.value
             if started and time.monotonic() - started > limit:
