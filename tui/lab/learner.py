@@ -29,16 +29,12 @@ from typing import Any
 
 import numpy as np
 
-from tui.lab.sandbox import learner_call
+from tui.lab.sandbox import LearnerError, learner_call
 
 #: the settings a learner's constructor may take, by their parameter names
 PARAMS = ("alpha", "gamma", "epsilon", "epsilon_decay", "epsilon_min", "n")
 
 _COUNTER = itertools.count()
-
-
-class LearnerError(ValueError):
-    """A learner's file or class that cannot be used; the message is what to show."""
 
 
 @dataclass(frozen=True)

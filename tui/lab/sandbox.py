@@ -32,6 +32,11 @@ METHODS = ("", "loading the file", "__init__", "select_action", "update", "decay
            "its constructor's signature")
 
 
+class LearnerError(ValueError):
+    """A learner's file or class that cannot be used, or what its code did; the message is
+    what to show (``tui.lab.learner`` raises it too)."""
+
+
 class ChildError(Exception):
     """The child's work failed in a way the parent reports in one line."""
 
@@ -76,8 +81,6 @@ def _child(conn: Any, watch: Watch, fn: Callable[..., Any], args: tuple[Any, ...
         pass
     sys.stdout = sys.stderr
     _WATCH = watch
-    from tui.lab.learner import LearnerError
-
     try:
         if reports:
             result = fn(*args, progress=lambda done: conn.send(("progress", done)))
@@ -102,8 +105,6 @@ def run(fn: Callable[..., Any], *args: Any, what: str, limit: float = TIME_LIMIT
     process; its result. ``what`` names the learner's file in a message. LearnerError for
     anything the learner's code did: an error in it, a call past ``limit`` seconds, the
     child's end before its answer. KeyboardInterrupt here stops the child."""
-    from tui.lab.learner import LearnerError
-
     context = multiprocessing.get_context("spawn")
     watch = Watch(context.Value("d", 0.0, lock=False), context.Value("i", 0, lock=False),
                   context.Value("q", 0, lock=False))
