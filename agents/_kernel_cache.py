@@ -48,6 +48,7 @@ class TabrlCacheLocator(caching._CacheLocator):
     this digest, the digest as the source stamp."""
 
     def __init__(self, py_func: Any, py_file: str) -> None:
+        self._py_file = py_file  # (numba names it where a function cannot be cached)
         self._lineno = py_func.__code__.co_firstlineno
         self._cache_path = str(cache_root() / DIGEST)
 

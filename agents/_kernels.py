@@ -11,7 +11,15 @@ r))`` to the last bit.
 
 Two things make it fast: every array is read through :func:`unowned` (no reference
 counting in the loop), and :func:`kernel` compiles one copy of the loop per algorithm and
-exploration strategy, with the other rules pruned.
+exploration strategy, with the other rules pruned. Four make it compile in seconds (one
+kernel 7 s here, against 52 s before them; ``benchmarks/bench_compile.py``): every
+function is compiled once as a function of its own and marked for LLVM to inline
+(:data:`INLINE`: numba's own inlining copied each callee's IR at every call, with its
+callees', 356 times a kernel), without the wrappers Python would need to call it; the runs
+are shared among threads in Python (numba's ``parallel`` compiled the loop twice: once
+for its parallel region); the choice of strategy is a branch on a constant the compiler
+prunes before it types anything; and LLVM optimises at level 1 (:func:`optimised`:
+faster to compile than level 3, and here as fast to run, or faster).
 
 Compiled kernels are kept in the user's cache folder, under a digest of this file,
 ``steps.py`` and ``rules.py`` (:mod:`agents._kernel_cache`): compiled once per user and
@@ -20,26 +28,72 @@ version of the code.
 
 from __future__ import annotations
 
+import contextlib
+import os
 import types
 from collections import namedtuple
+from collections.abc import Iterator
 from typing import Any
 
+import numba
+import numba.extending
 import numpy as np
-from numba import carray, njit, prange
 from numba import types as nbtypes
-from numba.extending import intrinsic
 
 from agents import _kernel_cache, rules, steps
 from agents.codes import BOLTZMANN, DOUBLE_Q, EPSILON_GREEDY, PRIORITIZED_SWEEPING, Q_LEARNING, UCB
 from agents.steps import SECOND
 
+# (numba's own type hints know neither the options a kernel's functions are compiled with
+# nor how an intrinsic is called: both are taken as they are)
+njit: Any = numba.njit
+intrinsic: Any = numba.extending.intrinsic
+
+#: how every function of a kernel is compiled: alone, once, and inlined by LLVM where it
+#: is called (an alwaysinline function); no wrapper, since only compiled code calls it
+INLINE: dict[str, Any] = dict(forceinline=True, error_model="numpy", no_cpython_wrapper=True,
+              no_cfunc_wrapper=True, _nrt=False)
+#: a tiny function (a field read, a product) is inlined by numba itself instead: its IR is a
+#: few statements, cheaper to copy where it is called than a compile of its own (~50 ms)
+TINY: dict[str, Any] = dict(inline="always", error_model="numpy", _nrt=False)
+
+
+def jit(function: Any) -> Any:
+    """``function`` compiled as a kernel's functions are: TINY where it is a few
+    instructions without a loop, else INLINE."""
+    import dis
+
+    code = function.__code__
+    looping = any(op.opname in ("FOR_ITER", "JUMP_BACKWARD") for op in dis.get_instructions(code))
+    tiny = len(code.co_code) <= 80 and not looping and os.environ.get("TABRL_TINY", "1") == "1"
+    return njit(**(TINY if tiny else INLINE))(function)
+
+
+#: LLVM's optimisation level for the kernels (numba's default is 3; TABRL_OPT sets another)
+OPT_LEVEL = int(os.environ.get("TABRL_OPT", "1")) if os.environ.get("TABRL_OPT", "1").isdigit() \
+    else 1
+
 _kernel_cache.install()  # compiled kernels are cached per user, by a digest of this code
+
+
+@contextlib.contextmanager
+def optimised(level: int | None = None) -> Iterator[None]:
+    """Compile at LLVM optimisation ``level`` (default :data:`OPT_LEVEL`) in the block
+    (numba reads its level each time it builds a pass pipeline; the process's own level is
+    put back after)."""
+    config: Any = numba.config
+    kept = config.OPT
+    config.OPT = type(kept)(OPT_LEVEL if level is None else level)
+    try:
+        yield
+    finally:
+        config.OPT = kept
 
 
 _TO_UNIT = 1.0 / 9007199254740992.0  # 2**-53, as numpy's random() turns 64 bits into a double
 
 
-@njit(inline="always")
+@njit(forceinline=True, error_model="numpy", _nrt=False)  # (callable from Python: the tests check it)
 def sfc64_uniform(state: np.ndarray) -> float:
     """numpy's SFC64 step and ``Generator.random()``'s conversion, on a 4-word state."""
     a = state[0]
@@ -54,38 +108,55 @@ def sfc64_uniform(state: np.ndarray) -> float:
     return float(tmp >> np.uint64(11)) * _TO_UNIT
 
 
+def _bare(context: Any, builder: Any, array_type: Any, value: Any, out_type: Any,
+          flat: bool) -> Any:
+    """An array struct of ``out_type`` over ``value``'s memory with no owner (meminfo and
+    parent null: nothing to count), ``flat`` as one dimension of all its items."""
+    from numba.core import cgutils
+
+    ary = context.make_array(array_type)(context, builder, value)
+    out = context.make_array(out_type)(context, builder)
+    if flat:
+        shape, strides = [ary.nitems], [ary.itemsize]
+    else:
+        shape = cgutils.unpack_tuple(builder, ary.shape)
+        strides = cgutils.unpack_tuple(builder, ary.strides)
+    context.populate_array(out, data=ary.data, shape=shape, strides=strides,
+                           itemsize=ary.itemsize, meminfo=None)
+    return out._getvalue()
+
+
 @intrinsic
-def _data_pointer(typingctx: Any, array: Any) -> Any:
-    """An array's data as a typed pointer."""
-    signature = nbtypes.CPointer(array.dtype)(array)
+def flat(typingctx: Any, array: Any) -> Any:
+    """The same (C-contiguous) memory as a one-dimensional array that owns nothing."""
+    out = nbtypes.Array(array.dtype, 1, "C")
 
     def codegen(context: Any, builder: Any, sig: Any, args: Any) -> Any:
-        return context.make_array(sig.args[0])(context, builder, args[0]).data
+        return _bare(context, builder, sig.args[0], args[0], out, True)
 
-    return signature, codegen
-
-
-@njit(inline="always")
-def flat(array: np.ndarray) -> np.ndarray:
-    """The same (C-contiguous) memory as a one-dimensional array that owns nothing."""
-    return carray(_data_pointer(array), (array.size,))  # type: ignore[call-arg]
+    return out(array), codegen
 
 
-@njit(inline="always")
-def unowned(array: np.ndarray) -> np.ndarray:
+@intrinsic
+def unowned(typingctx: Any, array: Any) -> Any:
     """The same (C-contiguous) memory as an array that owns nothing.
 
-    Every array numba passes to an inlined rule, and every row view (``q1[s]``), has its
-    reference count raised and lowered, atomically, and numba cannot prune those pairs
-    around a rule with loops and branches: on this loop they cost more than half the time
-    (37M against 86M updates per second, Q-learning on the cliff, one thread). An array
-    made by ``carray`` over a bare pointer has no count to change. The memory stays owned
-    by the caller's arrays, alive until the kernel returns."""
-    return carray(_data_pointer(array), array.shape)  # type: ignore[call-arg]
+    Every array numba passes to a rule, and every row view (``q1[s]``), has its reference
+    count raised and lowered, atomically, and numba cannot prune those pairs around a rule
+    with loops and branches: on this loop they cost more than half the time (37M against
+    86M updates per second, Q-learning on the cliff, one thread). An array with no owner
+    has no count to change. The memory stays owned by the caller's arrays, alive until
+    the kernel returns. (An intrinsic: its code is written in place, nothing to compile.)"""
+    out = nbtypes.Array(array.dtype, array.ndim, "C")
+
+    def codegen(context: Any, builder: Any, sig: Any, args: Any) -> Any:
+        return _bare(context, builder, sig.args[0], args[0], out, False)
+
+    return out(array), codegen
 
 
 def _compile_rules() -> dict[str, Any]:
-    """Every function of agents.rules, jitted (inline) against each other and the SFC64 draw."""
+    """Every function of agents.rules, jitted against each other and the SFC64 draw."""
     namespace: dict[str, Any] = dict(vars(rules))
     namespace["uniform"] = sfc64_uniform
     for name, value in vars(rules).items():
@@ -93,7 +164,7 @@ def _compile_rules() -> dict[str, Any]:
                 and name != "uniform":
             copy = types.FunctionType(value.__code__, namespace, name, value.__defaults__,
                                       value.__closure__)
-            namespace[name] = njit(inline="always")(copy)
+            namespace[name] = jit(copy)
     return namespace
 
 
@@ -122,29 +193,7 @@ model_learn = _r["model_learn"]
 model_recall = _r["model_recall"]
 
 
-@njit(inline="always")
-def _act(kind: int, values: np.ndarray, counts: np.ndarray, valid: np.ndarray, n_valid: int,
-         param: float, c: float, total: int, scratch: np.ndarray, rng: np.ndarray) -> int:
-    """The behaviour policy's choice (exploration.py's strategies dispatch the same way)."""
-    if kind == EPSILON_GREEDY:
-        return epsilon_greedy(values, valid, n_valid, param, rng)
-    if kind == BOLTZMANN:
-        return boltzmann(values, valid, n_valid, param, scratch, rng)
-    return ucb(values, counts, valid, n_valid, total, c, scratch, rng)
-
-
-@njit(inline="always")
-def _policy(kind: int, values: np.ndarray, counts: np.ndarray, valid: np.ndarray, n_valid: int,
-            param: float, c: float, total: int, out: np.ndarray) -> None:
-    if kind == EPSILON_GREEDY:
-        epsilon_greedy_policy(values, valid, n_valid, param, out)
-    elif kind == BOLTZMANN:
-        boltzmann_policy(values, valid, n_valid, param, out)
-    else:
-        ucb_policy(values, counts, valid, n_valid, total, c, out)
-
-
-@njit(inline="always")
+@njit(**INLINE)
 def _row_sum(row: np.ndarray) -> int:
     total = 0
     for a in range(row.shape[0]):
@@ -152,7 +201,7 @@ def _row_sum(row: np.ndarray) -> int:
     return total
 
 
-@njit(inline="always")
+@njit(**INLINE)
 def _outcome(cum: np.ndarray, n_outcomes: np.ndarray, next_states: np.ndarray,
              rewards: np.ndarray, noisy: bool, reward_std: np.ndarray, terminals: np.ndarray,
              s: int, a: int, env: np.ndarray) -> tuple[int, float, bool]:
@@ -164,7 +213,7 @@ def _outcome(cum: np.ndarray, n_outcomes: np.ndarray, next_states: np.ndarray,
     return next_states[s, a, k], r, terminals[s, a, k]
 
 
-@njit(inline="always")
+@njit(**TINY)
 def _values(double: bool, q1: np.ndarray, q2: np.ndarray, s: int, both: np.ndarray) -> np.ndarray:
     """What the behaviour policy acts on: Q(s, ·), or Q1(s, ·) + Q2(s, ·) for Double Q."""
     if not double:
@@ -174,7 +223,7 @@ def _values(double: bool, q1: np.ndarray, q2: np.ndarray, s: int, both: np.ndarr
     return both
 
 
-@njit(inline="always")
+@njit(**INLINE)
 def _layer(model: Any, phase: int) -> tuple[Any, ...]:
     """The model's layer ``phase`` (a map's grid between two timed changes), as the arrays
     the loop samples from."""
@@ -204,13 +253,13 @@ def _layer(model: Any, phase: int) -> tuple[Any, ...]:
 # the step).
 
 
-@njit(inline="always")
+@njit(**INLINE)
 def _lists(n_states: int, n_pairs: int) -> tuple[int, int, int, int]:
     """Where the predecessor lists sit in ``pw``: (heads, nexts, previous, states)."""
     return 1, 1 + n_states, 1 + n_states + n_pairs, 1 + n_states + 2 * n_pairs
 
 
-@njit(inline="always")
+@njit(**INLINE)
 def _link(w: np.ndarray, s: int, p: int, n_states: int, n_pairs: int) -> None:
     """Pair p joins the predecessors of state s."""
     head, nxt, prv, _states = _lists(n_states, n_pairs)
@@ -222,7 +271,7 @@ def _link(w: np.ndarray, s: int, p: int, n_states: int, n_pairs: int) -> None:
     w[head + s] = p + 1
 
 
-@njit(inline="always")
+@njit(**INLINE)
 def _unlink(w: np.ndarray, s: int, p: int, n_states: int, n_pairs: int) -> None:
     """Pair p leaves the predecessors of state s."""
     head, nxt, prv, _states = _lists(n_states, n_pairs)
@@ -236,7 +285,7 @@ def _unlink(w: np.ndarray, s: int, p: int, n_states: int, n_pairs: int) -> None:
         w[prv + after - 1] = before
 
 
-@njit(inline="always")
+@njit(**INLINE)
 def _queue_build(w: np.ndarray, bmax: np.ndarray, pq: np.ndarray, m_next: np.ndarray) -> None:
     """The blocks' largest priorities and the predecessor lists, from the priorities and
     the model (``bmax`` all zeros, ``w`` too but its shift: agents.batch.queue_blocks)."""
@@ -254,7 +303,7 @@ def _queue_build(w: np.ndarray, bmax: np.ndarray, pq: np.ndarray, m_next: np.nda
                 _link(w, m_next[x, y] - 1, p, n_states, n_pairs)
 
 
-@njit(inline="always")
+@njit(**INLINE)
 def _queue_pop(w: np.ndarray, bmax: np.ndarray, key: np.ndarray) -> int:
     """The queued pair of the highest priority (the first among equals), taken off the
     queue; -1 when it is empty (every priority of a queued pair is above 0)."""
@@ -308,8 +357,15 @@ def act(ctx: Any, s: int) -> int:
     if KIND == UCB:  # UCB's t, counted as it goes (the others are counted per episode)
         total = ctx.regs[0] + 1
         ctx.regs[0] = total
-    a = _act(KIND, _values(ALGORITHM == DOUBLE_Q, ctx.q1, ctx.q2, s, ctx.both), ctx.counts[s],
-             ctx.valid[s], ctx.n_valid[s], ctx.param, ctx.c, total, ctx.scratch, ctx.rng)
+    values = _values(ALGORITHM == DOUBLE_Q, ctx.q1, ctx.q2, s, ctx.both)
+    # (a branch on the constant KIND, pruned before typing: one strategy compiled)
+    if KIND == EPSILON_GREEDY:
+        a = epsilon_greedy(values, ctx.valid[s], ctx.n_valid[s], ctx.param, ctx.rng)
+    elif KIND == BOLTZMANN:
+        a = boltzmann(values, ctx.valid[s], ctx.n_valid[s], ctx.param, ctx.scratch, ctx.rng)
+    else:
+        a = ucb(values, ctx.counts[s], ctx.valid[s], ctx.n_valid[s], total, ctx.c, ctx.scratch,
+                ctx.rng)
     if ctx.track:
         ctx.counts[s, a] += 1
     return a
@@ -352,8 +408,11 @@ def stream(ctx: Any) -> np.ndarray:
 def expected(ctx: Any, s: int) -> float:
     if KIND == EPSILON_GREEDY:
         return epsilon_greedy_expectation(ctx.q1[s], ctx.valid[s], ctx.n_valid[s], ctx.param)
-    _policy(KIND, ctx.q1[s], ctx.counts[s], ctx.valid[s], ctx.n_valid[s], ctx.param, ctx.c,
-            ctx.regs[0] + 1, ctx.scratch)
+    if KIND == BOLTZMANN:
+        boltzmann_policy(ctx.q1[s], ctx.valid[s], ctx.n_valid[s], ctx.param, ctx.scratch)
+    else:
+        ucb_policy(ctx.q1[s], ctx.counts[s], ctx.valid[s], ctx.n_valid[s], ctx.regs[0] + 1,
+                   ctx.c, ctx.scratch)
     return expectation(ctx.q1[s], ctx.scratch, ctx.valid[s], ctx.n_valid[s])
 
 
@@ -537,208 +596,204 @@ def before(ctx: Any, s: int, after_s: int, after_a: int) -> tuple[int, int]:
     return x, f - 1 - x * n_actions
 
 
-def _run_one(run: int, model: Any, settings: Any, tables: Any, work: Any, out: Any,
-             stop: np.ndarray) -> None:
-    """One run, every episode: the episode protocol around the algorithm's ``STEP``. A
-    template: :func:`kernel` compiles a copy of it for each algorithm and strategy, with
-    ``ALGORITHM``, ``KIND`` and ``STEP`` constants, so numba prunes the branches of the
-    other rules before it compiles."""
-    double = ALGORITHM == DOUBLE_Q
-    limit = settings.limit
-    valid = unowned(model.valid)
-    n_valid = unowned(model.n_valid)
-    noisy = model.noisy
-    goal = unowned(model.goal)
-    # the model's layer now: a map's timed changes switch layers on the env's step clock
-    change_at = unowned(model.change_at)
-    clock = settings.clock
-    phase = 0
-    while change_at[phase] >= 0 and change_at[phase] <= clock:
-        phase += 1
-    following = change_at[phase]
-    (starts, start_cum, n_starts, cum, n_outcomes, next_states, rewards, reward_std,
-     terminals) = _layer(model, phase)
-    params = unowned(settings.params)
-    q1 = unowned(tables.q1[run])
-    q2 = unowned(tables.q2[run]) if double else q1
-    agent = unowned(tables.agent_rng[run])
-    env = unowned(tables.env_rng[run])
-    both = unowned(work.both[run])
-    ring_pos = unowned(work.ring_pos[run])
-    # results through local unowned arrays too (a store into a named tuple's field made
-    # inside a function inlined into a parallel loop is lost: numba 0.68, found here)
-    totals = unowned(tables.totals)
-    regs = unowned(work.regs[run])
-    regs[0] = totals[run]  # actions chosen so far: UCB's t, counted by act()
-    chosen = 0  # ... or the actions chosen here, counted per episode: one per step
-    returns = unowned(out.returns[run])
-    lengths = unowned(out.lengths[run])
-    successes = unowned(out.successes[run])
-    greedy_returns = unowned(out.greedy)
-    # a probed state (the measures action-share and value), per episode
-    probe = settings.probe_state
-    probe_action = settings.probe_action
-    visits = unowned(out.visits[run])
-    hits = unowned(out.hits[run])
-    probe_values = unowned(out.values[run])
-    counts = unowned(tables.counts[run])
-    # Dyna's model, kept from episode to episode
-    m_next = unowned(tables.m_next[run])
-    m_reward = unowned(tables.m_reward[run])
-    m_end = unowned(tables.m_end[run])
-    m_tried = unowned(tables.m_tried[run])
-    m_order = unowned(tables.m_order[run])
-    m_regs = unowned(tables.m_regs[run])
-    traces = unowned(tables.e[run])  # eligibility traces (cleared by the step as an episode ends)
-    e_pairs = unowned(work.e_pairs[run])  # ... the pairs with one (none between episodes)
-    e_pairs[0] = 0
-    pq = unowned(tables.pq[run])  # prioritized sweeping's queue, kept from episode to episode
-    pw = unowned(work.pw[run])  # ... its predecessor lists, built here
-    bmax = unowned(work.bmax[run])  # ... and its blocks' largest priorities
-    if ALGORITHM == PRIORITIZED_SWEEPING:
-        _queue_build(pw, bmax, pq, m_next)
-    key = flat(pq)  # (the same priorities, flat, for the queue)
-    flat_next = flat(m_next)  # (the model, flat, for prioritized sweeping's predecessors)
-    flat_reward = flat(m_reward)
-    flat_end = flat(m_end)
-    stopped = False  # (no early return: numba inlines this body into a parallel loop)
-    for episode in range(params.shape[0]):
-        if stop[0]:
-            stopped = True
-            break
-        # (no control flow inside this call: with over 30 arguments Python builds a
-        # tuple for it, and numba cannot follow a branch into that)
-        track = KIND == UCB or settings.track_counts
-        ctx = Run(q1, q2, unowned(tables.updates[run]), unowned(tables.counts[run]), valid,
-                  n_valid, regs, unowned(work.scratch[run]), both, agent,
-                  unowned(work.ring_s[run]), unowned(work.ring_a[run]),
-                  unowned(work.ring_r[run]), ring_pos, settings.alpha, settings.adaptive,
-                  settings.counting, track, settings.gamma,
-                  settings.c, params[episode], m_next, m_reward, m_end, m_tried, m_order,
-                  m_regs, settings.planning, settings.kappa, settings.every_action, traces,
-                  settings.lam, settings.replacing, e_pairs, key, settings.theta, pw, bmax,
-                  flat_next, flat_reward, flat_end)
-        if clock == following:  # a timed change, due as the episode starts
-            phase += 1
-            following = change_at[phase]
-            (starts, start_cum, n_starts, cum, n_outcomes, next_states, rewards, reward_std,
-             terminals) = _layer(model, phase)
-        s = starts[sample_index(start_cum, n_starts, env)]
-        ring_pos[0] = 0
-        ring_pos[1] = 0
-        seen = 0
-        taken = 0
-        if probe >= 0:  # (the action counts are kept when probing: the visits are theirs)
-            seen = -_row_sum(counts[probe])
-            taken = -counts[probe, probe_action]
-        a = act(ctx, s)
-        g = 0.0
-        t = 0
-        term = False
-        while True:
-            if clock == following:  # a timed change: the new layer from this step on
-                phase += 1
-                following = change_at[phase]
-                (starts, start_cum, n_starts, cum, n_outcomes, next_states, rewards,
-                 reward_std, terminals) = _layer(model, phase)
-            clock += 1
-            s2, r, term = _outcome(cum, n_outcomes, next_states, rewards, noisy, reward_std,
-                                   terminals, s, a, env)
-            t += 1
-            g += r
-            trunc = t == limit
-            if (t & 1023) == 0 and not term and stop[0]:  # asked to stop (Ctrl-C), even
-                trunc = stopped = True  # mid-episode: it ends here, as a time limit ends it
-            a = STEP(ctx, s, a, r, s2, term, trunc)
-            s = s2
-            if a < 0:
-                break
-        returns[episode] = g
-        lengths[episode] = t
-        chosen += t  # the first action and one after every step but the last
-        if probe >= 0:
-            visits[episode] = seen + _row_sum(counts[probe])
-            hits[episode] = taken + counts[probe, probe_action]
-            best = max_value(_values(double, q1, q2, probe, both), valid[probe], n_valid[probe])
-            probe_values[episode] = 0.5 * best if double else best
-        successes[episode] = term and goal[s]
-        if stopped:
-            break
-    totals[run] = regs[0] if KIND == UCB else totals[run] + chosen
-    # the greedy policy's return after training
-    acc = 0.0
-    reached = 0
-    reached_steps = 0
-    loops = 0
-    for _ in range(0 if stopped else settings.eval_episodes):
-        s = starts[sample_index(start_cum, n_starts, env)]
-        g = 0.0
-        steps_taken = 0
-        term = False
-        for _t in range(settings.eval_limit):
-            a = greedy(_values(double, q1, q2, s, both), valid[s], n_valid[s], agent)
-            s2, r, term = _outcome(cum, n_outcomes, next_states, rewards, noisy, reward_std,
-                                   terminals, s, a, env)
-            g += r
-            steps_taken += 1
-            s = s2
-            if term:
-                break
-        acc += g
-        if not term:
-            loops += 1
-        elif goal[s]:
-            reached += 1
-            reached_steps += steps_taken
-    greedy_returns[run] = acc / max(settings.eval_episodes, 1)
-    greedy_reached = unowned(out.greedy_reached)
-    greedy_steps = unowned(out.greedy_steps)
-    greedy_loops = unowned(out.greedy_loops)
-    greedy_reached[run] = reached
-    greedy_steps[run] = reached_steps
-    greedy_loops[run] = loops
-
-
 def _run_batch(model: Any, settings: Any, tables: Any, work: Any, out: Any,
                stop: np.ndarray) -> None:
-    """Every run of ``tables`` in parallel, from the tables, counts, step totals and random
-    streams passed in (left as each run finishes); results into ``out``. Releases the GIL.
-    Setting ``stop[0]`` ends every run within about a thousand steps (results incomplete).
-    A template, like :func:`_run_one`."""
-    for run in prange(tables.q1.shape[0]):
-        _run_one(run, model, settings, tables, work, out, stop)
+    """Every run of ``tables``, one after another (the engine gives each thread a slice of
+    the runs), every episode of each: the episode protocol around the algorithm's
+    ``STEP``, from the tables, counts, step totals and random streams passed in (left as
+    each run finishes); results into ``out``. Releases the GIL. Setting ``stop[0]`` ends
+    every run within about a thousand steps (results incomplete). A template:
+    :func:`kernel` compiles a copy of it for each algorithm and strategy, with
+    ``ALGORITHM``, ``KIND`` and ``STEP`` constants, so numba prunes the branches of the
+    other rules before it types anything. (One function: a loop over runs calling one run
+    compiled that run twice, once alone and once in the caller's code.)"""
+    for run in range(tables.q1.shape[0]):
+        double = ALGORITHM == DOUBLE_Q
+        limit = settings.limit
+        valid = unowned(model.valid)
+        n_valid = unowned(model.n_valid)
+        noisy = model.noisy
+        goal = unowned(model.goal)
+        # the model's layer now: a map's timed changes switch layers on the env's step clock
+        change_at = unowned(model.change_at)
+        clock = settings.clock
+        phase = 0
+        while change_at[phase] >= 0 and change_at[phase] <= clock:
+            phase += 1
+        following = change_at[phase]
+        (starts, start_cum, n_starts, cum, n_outcomes, next_states, rewards, reward_std,
+         terminals) = _layer(model, phase)
+        params = unowned(settings.params)
+        q1 = unowned(tables.q1[run])
+        q2 = unowned(tables.q2[run]) if double else q1
+        agent = unowned(tables.agent_rng[run])
+        env = unowned(tables.env_rng[run])
+        both = unowned(work.both[run])
+        ring_pos = unowned(work.ring_pos[run])
+        # results through local unowned arrays too (a store into a named tuple's field made
+        # inside a function inlined into a loop was lost: numba 0.68, found here)
+        totals = unowned(tables.totals)
+        regs = unowned(work.regs[run])
+        regs[0] = totals[run]  # actions chosen so far: UCB's t, counted by act()
+        chosen = 0  # ... or the actions chosen here, counted per episode: one per step
+        returns = unowned(out.returns[run])
+        lengths = unowned(out.lengths[run])
+        successes = unowned(out.successes[run])
+        greedy_returns = unowned(out.greedy)
+        # a probed state (the measures action-share and value), per episode
+        probe = settings.probe_state
+        probe_action = settings.probe_action
+        visits = unowned(out.visits[run])
+        hits = unowned(out.hits[run])
+        probe_values = unowned(out.values[run])
+        counts = unowned(tables.counts[run])
+        # Dyna's model, kept from episode to episode
+        m_next = unowned(tables.m_next[run])
+        m_reward = unowned(tables.m_reward[run])
+        m_end = unowned(tables.m_end[run])
+        m_tried = unowned(tables.m_tried[run])
+        m_order = unowned(tables.m_order[run])
+        m_regs = unowned(tables.m_regs[run])
+        traces = unowned(tables.e[run])  # eligibility traces (cleared by the step as an episode ends)
+        e_pairs = unowned(work.e_pairs[run])  # ... the pairs with one (none between episodes)
+        e_pairs[0] = 0
+        pq = unowned(tables.pq[run])  # prioritized sweeping's queue, kept from episode to episode
+        pw = unowned(work.pw[run])  # ... its predecessor lists, built here
+        bmax = unowned(work.bmax[run])  # ... and its blocks' largest priorities
+        if ALGORITHM == PRIORITIZED_SWEEPING:
+            _queue_build(pw, bmax, pq, m_next)
+        key = flat(pq)  # (the same priorities, flat, for the queue)
+        flat_next = flat(m_next)  # (the model, flat, for prioritized sweeping's predecessors)
+        flat_reward = flat(m_reward)
+        flat_end = flat(m_end)
+        stopped = False  # (no early return: LLVM inlines this body into the loop over runs)
+        for episode in range(params.shape[0]):
+            if stop[0]:
+                stopped = True
+                break
+            # (no control flow inside this call: with over 30 arguments Python builds a
+            # tuple for it, and numba cannot follow a branch into that)
+            track = KIND == UCB or settings.track_counts
+            ctx = Run(q1, q2, unowned(tables.updates[run]), unowned(tables.counts[run]), valid,
+                      n_valid, regs, unowned(work.scratch[run]), both, agent,
+                      unowned(work.ring_s[run]), unowned(work.ring_a[run]),
+                      unowned(work.ring_r[run]), ring_pos, settings.alpha, settings.adaptive,
+                      settings.counting, track, settings.gamma,
+                      settings.c, params[episode], m_next, m_reward, m_end, m_tried, m_order,
+                      m_regs, settings.planning, settings.kappa, settings.every_action, traces,
+                      settings.lam, settings.replacing, e_pairs, key, settings.theta, pw, bmax,
+                      flat_next, flat_reward, flat_end)
+            if clock == following:  # a timed change, due as the episode starts
+                phase += 1
+                following = change_at[phase]
+                (starts, start_cum, n_starts, cum, n_outcomes, next_states, rewards, reward_std,
+                 terminals) = _layer(model, phase)
+            s = starts[sample_index(start_cum, n_starts, env)]
+            ring_pos[0] = 0
+            ring_pos[1] = 0
+            seen = 0
+            taken = 0
+            if probe >= 0:  # (the action counts are kept when probing: the visits are theirs)
+                seen = -_row_sum(counts[probe])
+                taken = -counts[probe, probe_action]
+            a = act(ctx, s)
+            g = 0.0
+            t = 0
+            term = False
+            while True:
+                if clock == following:  # a timed change: the new layer from this step on
+                    phase += 1
+                    following = change_at[phase]
+                    (starts, start_cum, n_starts, cum, n_outcomes, next_states, rewards,
+                     reward_std, terminals) = _layer(model, phase)
+                clock += 1
+                s2, r, term = _outcome(cum, n_outcomes, next_states, rewards, noisy, reward_std,
+                                       terminals, s, a, env)
+                t += 1
+                g += r
+                trunc = t == limit
+                if (t & 1023) == 0 and not term and stop[0]:  # asked to stop (Ctrl-C), even
+                    trunc = stopped = True  # mid-episode: it ends here, as a time limit ends it
+                a = STEP(ctx, s, a, r, s2, term, trunc)
+                s = s2
+                if a < 0:
+                    break
+            returns[episode] = g
+            lengths[episode] = t
+            chosen += t  # the first action and one after every step but the last
+            if probe >= 0:
+                visits[episode] = seen + _row_sum(counts[probe])
+                hits[episode] = taken + counts[probe, probe_action]
+                best = max_value(_values(double, q1, q2, probe, both), valid[probe], n_valid[probe])
+                probe_values[episode] = 0.5 * best if double else best
+            successes[episode] = term and goal[s]
+            if stopped:
+                break
+        totals[run] = regs[0] if KIND == UCB else totals[run] + chosen
+        # the greedy policy's return after training
+        acc = 0.0
+        reached = 0
+        reached_steps = 0
+        loops = 0
+        for _ in range(0 if stopped else settings.eval_episodes):
+            s = starts[sample_index(start_cum, n_starts, env)]
+            g = 0.0
+            steps_taken = 0
+            term = False
+            for _t in range(settings.eval_limit):
+                a = greedy(_values(double, q1, q2, s, both), valid[s], n_valid[s], agent)
+                s2, r, term = _outcome(cum, n_outcomes, next_states, rewards, noisy, reward_std,
+                                       terminals, s, a, env)
+                g += r
+                steps_taken += 1
+                s = s2
+                if term:
+                    break
+            acc += g
+            if not term:
+                loops += 1
+            elif goal[s]:
+                reached += 1
+                reached_steps += steps_taken
+        greedy_returns[run] = acc / max(settings.eval_episodes, 1)
+        greedy_reached = unowned(out.greedy_reached)
+        greedy_steps = unowned(out.greedy_steps)
+        greedy_loops = unowned(out.greedy_loops)
+        greedy_reached[run] = reached
+        greedy_steps[run] = reached_steps
+        greedy_loops[run] = loops
 
 
 def _make_kernel(algorithm: int, kind: int) -> Any:
     namespace = dict(globals())
     namespace["ALGORITHM"], namespace["KIND"] = algorithm, kind
+
+    def own(code: Any, name: str) -> Any:
+        # each kernel's functions under names of their own: numba names a compiled
+        # function by its qualified name and a counter of the process that compiled it, so
+        # two kernels cached by two processes could both hold an "act$N", and the second
+        # loaded would run the first one's (seen here: prioritized sweeping with
+        # epsilon-greedy ran UCB's loop, and crashed)
+        function = types.FunctionType(code, namespace, name)
+        function.__qualname__ = f"{name}_{algorithm}_{kind}"
+        return jit(function)
+
     # the steps' primitives as defined above, for one run's arrays; then every step (and
     # the steps' constants) in the same namespace, calling those
     for name in steps.PRIMITIVES:
-        template = globals()[name]
-        namespace[name] = njit(inline="always")(
-            types.FunctionType(template.__code__, namespace, name))
+        namespace[name] = own(globals()[name].__code__, name)
     for name, value in vars(steps).items():
         if isinstance(value, int) and name.isupper():
             namespace[name] = value
         elif isinstance(value, types.FunctionType) and value.__module__ == steps.__name__ \
                 and name not in steps.PRIMITIVES:
-            namespace[name] = njit(inline="always")(
-                types.FunctionType(value.__code__, namespace, name))
+            namespace[name] = own(value.__code__, name)
     namespace["STEP"] = namespace[steps.STEPS[algorithm].__name__]
-    # each kernel's loop under its own name: numba names a compiled function by its
-    # qualified name and a counter of the process that compiled it, so two kernels cached
-    # by two processes could both hold a "_run_one$N", and the second one loaded would run
-    # the first one's loop (seen here: prioritized sweeping with epsilon-greedy ran with
-    # UCB's loop after it, and crashed)
-    one = types.FunctionType(_run_one.__code__, namespace, f"run_one_{algorithm}_{kind}")
-    one.__qualname__ = one.__name__
-    namespace["_run_one"] = njit(error_model="numpy")(one)
     # numba's disk cache names a function's entries by its qualified name: one per pair
     name = f"run_batch_{algorithm}_{kind}"
     batch = types.FunctionType(_run_batch.__code__, namespace, name)
     batch.__qualname__ = name
-    return njit(parallel=True, cache=True, nogil=True, error_model="numpy")(batch)
+    return njit(cache=True, nogil=True, error_model="numpy", _nrt=False)(batch)
 
 
 _KERNELS: dict[tuple[int, int], Any] = {}
@@ -749,12 +804,21 @@ def kernel(algorithm: int, kind: int) -> Any:
 
     One compiled loop per pair: with the pair a constant, the loop holds only its own rule
     (with every rule behind a runtime switch, Q-learning on the cliff ran at 6.8e7 updates
-    per second on two threads; alone, 9.0e7) and compiles in ~25 s instead of ~90 s for
-    all. numba caches each on disk, under its own name."""
+    per second on two threads; alone, 9.0e7). numba caches each on disk, under its own
+    name; :func:`prepare` compiles it (or loads it) for the arguments at hand."""
     key = (int(algorithm), int(kind))
     if key not in _KERNELS:
         _KERNELS[key] = _make_kernel(*key)
     return _KERNELS[key]
+
+
+def prepare(dispatcher: Any, args: tuple[Any, ...]) -> None:
+    """Compile ``dispatcher`` for ``args``' types, or load it from the disk cache, at the
+    kernels' optimisation level (a call then finds it ready)."""
+    signature = tuple(numba.typeof(a) for a in args)
+    if signature not in dispatcher.overloads:
+        with optimised():
+            dispatcher.compile(signature)
 
 
 def compiled(algorithm: int, kind: int) -> bool:

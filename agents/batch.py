@@ -746,30 +746,74 @@ def _run(
                        probe=probed, greedy=greedy)
 
 
-#: one kernel call at a time in a process: numba's default threading layer (workqueue)
-#: must not run two parallel regions at once, and the app has two callers (its
-#: fast-forward and its background average), each calling in chunks
-_KERNEL_LOCK = threading.Lock()
+def engine_threads() -> int:
+    """Threads the engine shares a batch's runs among: ``NUMBA_NUM_THREADS`` where it is
+    set (a Ray worker sets 1), else the CPUs this process may use."""
+    import os
+
+    given = os.environ.get("NUMBA_NUM_THREADS", "").strip()
+    if given.isdigit() and int(given) > 0:
+        return int(given)
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):  # pragma: no cover - not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def _call(kernel: Any, args: tuple[Any, ...], stop: np.ndarray) -> None:
+    """The kernel over ``args``' runs, shared among :func:`engine_threads` threads, each a
+    slice of the runs (a run's numbers do not depend on which thread runs it)."""
+    model, settings, tables, work, out = args
+    runs = tables.q1.shape[0]
+    n = min(engine_threads(), runs)
+    if n <= 1:
+        kernel(model, settings, tables, work, out, stop)
+        return
+    bounds = [runs * i // n for i in range(n + 1)]
+    failure: list[BaseException] = []
+
+    def part(lo: int, hi: int) -> None:
+        try:
+            kernel(model, settings, tables.chunk(lo, hi), work.chunk(lo, hi), out.chunk(lo, hi),
+                   stop)
+        except BaseException as exc:  # (re-raised in the caller's thread)
+            failure.append(exc)
+            stop[0] = True
+
+    threads = [threading.Thread(target=part, args=(lo, hi), name="tabrl-runs", daemon=True)
+               for lo, hi in zip(bounds, bounds[1:], strict=False)]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join()
+    if failure:
+        raise failure[0]
 
 
 def _interruptible(kernel: Any, *args: Any) -> None:
-    """Run the kernel (which releases the GIL) in a thread while this one waits in short
-    joins, so that Ctrl-C lands here at once; it then sets the kernel's stop flag, waits
-    the few microseconds the kernel needs to notice, and raises KeyboardInterrupt.
+    """Compile (or load) the kernel for ``args``, then run it, in threads while this one
+    waits in short joins, so that Ctrl-C lands here at once: it then sets the kernel's
+    stop flag, waits the few microseconds the kernel needs to notice, and raises
+    KeyboardInterrupt. Ctrl-C during a compile leaves at once (the compile, in a daemon
+    thread, ends with the process; nothing half-made reaches the disk cache: numba writes
+    a kernel there whole, once compiled).
 
-    Off the main thread (the app's fast-forward worker) no Ctrl-C can arrive, and a thread
-    per call would cost more than the app's short chunks: the kernel is called directly."""
+    Off the main thread (the app's workers) no Ctrl-C can arrive: the work is done
+    there."""
     stop = np.zeros(1, dtype=np.bool_)
     if threading.current_thread() is not threading.main_thread():
-        with _KERNEL_LOCK:
-            kernel(*args, stop)
+        _load().prepare(kernel, (*args, stop))
+        _call(kernel, args, stop)
         return
     failure: list[BaseException] = []
+    compiling = threading.Event()
 
     def call() -> None:
         try:
-            with _KERNEL_LOCK:
-                kernel(*args, stop)
+            compiling.set()
+            _load().prepare(kernel, (*args, stop))
+            compiling.clear()
+            _call(kernel, args, stop)
         except BaseException as exc:  # re-raised in the caller's thread
             failure.append(exc)
 
@@ -780,7 +824,8 @@ def _interruptible(kernel: Any, *args: Any) -> None:
             thread.join(0.05)
     except KeyboardInterrupt:
         stop[0] = True
-        thread.join()
+        if not compiling.is_set():
+            thread.join()
         raise
     if failure:
         raise failure[0]

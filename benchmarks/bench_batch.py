@@ -14,14 +14,13 @@ import argparse
 import statistics
 import time
 
-import numba
 import numpy as np
 from numba import njit, prange
 
 import agents
 import envs
 from agents._kernels import sfc64_uniform, unowned
-from agents.batch import model_arrays, run_batch, run_streams, warm_up
+from agents.batch import engine_threads, model_arrays, run_batch, run_streams, warm_up
 
 ENVS = {"CliffWalking": ("cliff", {}, 48), "FrozenLake (slippery)": ("frozenlake", {}, 16)}
 ALPHA, GAMMA, EPSILON = 0.5, 0.99, 0.1
@@ -167,7 +166,7 @@ def main() -> None:
     args = parser.parse_args()
     warm_up(*(agents.make_agent(name, 1, 1) for name in agents.agent_names()))
     print(f"{args.episodes} episodes per run, alpha {ALPHA} gamma {GAMMA} epsilon {EPSILON}, "
-          f"median of {args.repeats}; numba threads: {numba.get_num_threads()}")
+          f"median of {args.repeats}; engine threads: {engine_threads()}")
     for title, (env_name, kwargs, _) in ENVS.items():
         for algorithm in ("q-learning", "sarsa"):
             def median(fn: object, *extra: int, env_name: str = env_name,

@@ -145,20 +145,20 @@ def test_the_compiled_generator_is_numpys_sfc64() -> None:
     np.testing.assert_array_equal(ours, np.random.Generator(np.random.SFC64(123)).random(1000))
 
 
-def test_same_seed_same_numbers_whatever_the_chunking_and_threads() -> None:
-    import numba
+def test_same_seed_same_numbers_whatever_the_chunking_and_threads(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    from agents.batch import engine_threads
 
     env = envs.make("windy-stochastic")
     kwargs = {"runs": 40, "episodes": 30, "alpha": 0.5, "gamma": 1.0, "epsilon": 0.1}
     a = run_batch(env, "sarsa", seed=3, **kwargs)
     b = run_batch(env, "sarsa", seed=3, chunk_runs=7, **kwargs)
-    threads = numba.get_num_threads()
-    numba.set_num_threads(1)
-    try:
-        c = run_batch(env, "sarsa", seed=3, **kwargs)
-    finally:
-        numba.set_num_threads(threads)
-    for other in (b, c):
+    monkeypatch.setenv("NUMBA_NUM_THREADS", "1")
+    assert engine_threads() == 1
+    c = run_batch(env, "sarsa", seed=3, **kwargs)
+    monkeypatch.setenv("NUMBA_NUM_THREADS", "3")  # (more threads than this machine's CPUs)
+    e = run_batch(env, "sarsa", seed=3, **kwargs)
+    for other in (b, c, e):
         np.testing.assert_array_equal(a.returns, other.returns)
         np.testing.assert_array_equal(a.lengths, other.lengths)
         np.testing.assert_array_equal(a.greedy_returns, other.greedy_returns)
@@ -353,7 +353,7 @@ def test_each_algorithm_is_one_step_function_run_by_the_agent_and_the_kernel() -
         ours, twin = getattr(steps, name), getattr(_kernels, name)
         assert list(inspect.signature(ours).parameters) == \
             list(inspect.signature(twin).parameters), name
-    loop = inspect.getsource(_kernels._run_one)
+    loop = inspect.getsource(_kernels._run_batch)
     for name in ("Q_LEARNING", "SARSA", "EXPECTED", "N_STEP", "td_update", "n_step_return"):
         assert name not in loop, name
 
@@ -361,10 +361,13 @@ def test_each_algorithm_is_one_step_function_run_by_the_agent_and_the_kernel() -
 def test_each_kernel_compiles_its_loop_under_its_own_name() -> None:
     # numba names a compiled function by its qualified name and a counter of the process:
     # two kernels cached by two processes under one name ran each other's loop (found when
-    # prioritized sweeping's were compiled in two processes); each loop has its own name
+    # prioritized sweeping's were compiled in two processes); each loop, and each function
+    # a kernel compiles of its own, has its own name
     from agents import _kernels
 
-    loops = [_kernels._make_kernel(algorithm, kind).py_func.__globals__["_run_one"]
-             for algorithm, kind in ((0, 0), (9, 0), (9, 2))]
-    names = [loop.py_func.__qualname__ for loop in loops]
-    assert names == ["run_one_0_0", "run_one_9_0", "run_one_9_2"]
+    kernels = [_kernels._make_kernel(algorithm, kind) for algorithm, kind in
+               ((0, 0), (9, 0), (9, 2))]
+    assert [k.py_func.__qualname__ for k in kernels] == \
+        ["run_batch_0_0", "run_batch_9_0", "run_batch_9_2"]
+    acts = [k.py_func.__globals__["act"].py_func.__qualname__ for k in kernels]
+    assert acts == ["act_0_0", "act_9_0", "act_9_2"]
