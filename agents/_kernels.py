@@ -790,10 +790,18 @@ def _make_kernel(algorithm: int, kind: int) -> Any:
             namespace[name] = own(value.__code__, name)
     namespace["STEP"] = namespace[steps.STEPS[algorithm].__name__]
     # numba's disk cache names a function's entries by its qualified name: one per pair
-    name = f"run_batch_{algorithm}_{kind}"
+    name = kernel_name(algorithm, kind)
     batch = types.FunctionType(_run_batch.__code__, namespace, name)
     batch.__qualname__ = name
-    return njit(cache=True, nogil=True, error_model="numpy", _nrt=False)(batch)
+    dispatcher = njit(cache=_kernel_cache.cacheable(), nogil=True, error_model="numpy",
+                      _nrt=False)(batch)
+    _kernel_cache.keep_quietly(dispatcher)
+    return dispatcher
+
+
+def kernel_name(algorithm: int, kind: int) -> str:
+    """A kernel's name (its function's, its files' in the cache, its noted compile time's)."""
+    return f"run_batch_{int(algorithm)}_{int(kind)}"
 
 
 _KERNELS: dict[tuple[int, int], Any] = {}
@@ -814,11 +822,22 @@ def kernel(algorithm: int, kind: int) -> Any:
 
 def prepare(dispatcher: Any, args: tuple[Any, ...]) -> None:
     """Compile ``dispatcher`` for ``args``' types, or load it from the disk cache, at the
-    kernels' optimisation level (a call then finds it ready)."""
+    kernels' optimisation level (a call then finds it ready); a compile's time is noted."""
+    import time
+
     signature = tuple(numba.typeof(a) for a in args)
     if signature not in dispatcher.overloads:
+        fresh = not _kernel_cache.on_disk(dispatcher)
+        started = time.perf_counter()
         with optimised():
             dispatcher.compile(signature)
+        if fresh:
+            _kernel_cache.note_time(dispatcher.py_func.__name__, time.perf_counter() - started)
+
+
+def on_disk(algorithm: int, kind: int) -> bool:
+    """Whether that pair's kernel is in the disk cache (its first use here loads it)."""
+    return _kernel_cache.on_disk(kernel(algorithm, kind))
 
 
 def compiled(algorithm: int, kind: int) -> bool:

@@ -111,7 +111,7 @@ def stop_as_ctrl_c() -> Iterator[None]:
 
 def _dispatch(argv: Sequence[str] | None = None) -> None:
     argv = list(sys.argv[1:] if argv is None else argv)
-    if argv[:1] in (["train"], ["check"]):
+    if argv[:1] in (["train"], ["check"], ["compile"]):
         with stop_as_ctrl_c():
             _command(argv)
         return
@@ -131,6 +131,11 @@ def _command(argv: list[str]) -> None:
         from tui.cli.check import check_main
 
         check_main(argv[1:])
+        return
+    if argv[:1] == ["compile"]:
+        from tui.cli.compile import compile_main
+
+        compile_main(argv[1:])
         return
     if argv[:1] == ["new-agent"]:
         from tui.cli.check import new_agent_main

@@ -26,6 +26,7 @@ from tui.cli.study import (
     Worlds,
     ci95,
     make_template,
+    ready_engine,
     show_value,
     strict_json,
     study_jobs,
@@ -65,7 +66,6 @@ def run_measures(study: Study, max_steps: int, no_mask: bool, worlds: Worlds,
                  cluster: Any = None) -> list[Point]:
     """Every point's runs, as tasks (tui.cli.parts): here one after another, or on
     ``cluster``; each point is a number per run, merged in run order."""
-    from agents.batch import warm_up
     from agents.planning import reachable_states
 
     draft = study.draft
@@ -92,8 +92,7 @@ def run_measures(study: Study, max_steps: int, no_mask: bool, worlds: Worlds,
 
     with Progress(total, unit="episodes") as progress:
         if cluster is None:
-            progress.note("compiling the batch engine (once per algorithm; cached afterwards)")
-            warm_up(*(make_template(job, worlds) for job in jobs))
+            ready_engine([make_template(job, worlds) for job in jobs], progress.say)
             parts = run_here(firsts, worlds, progress.update, note, weight)
         else:
             parts = cluster.run(firsts, progress, weight)

@@ -132,6 +132,27 @@ def make_template(job: ResolvedAgent, world_of: Worlds) -> Any:
     return job.make_agent(model.n_states, model.n_actions)
 
 
+def ready_engine(templates: list[Any], say: Callable[[str], None]) -> None:
+    """The engine's kernels for ``templates`` ready in this process: loaded from the cache,
+    or compiled (each said first, with how long it takes here, about: a first use on a new
+    machine is seconds of silence otherwise); several at once in child processes, one per
+    CPU. Ctrl-C stops a compile at once."""
+    from agents import _kernel_cache
+    from agents.batch import warm_up
+    from agents.compiling import compile_many, estimate, kernel_of, load, loaded, on_disk
+
+    kernels = list(dict.fromkeys(k for k in map(kernel_of, templates) if k is not None))
+    missing = [k for k in kernels if not loaded(k) and not on_disk(k)]
+    for kernel in missing:
+        say(f"compiling the engine for {kernel.describe()} (first use on this machine, "
+            f"about {estimate(kernel):.0f} s)")
+    if len(missing) > 1 and _kernel_cache.cacheable():
+        compile_many(missing, lambda kernel, seconds: None)  # (each CPU one at a time)
+    for kernel in kernels:
+        load(kernel)
+    warm_up(*templates)
+
+
 def count_cut(lengths: np.ndarray, max_steps: int, time_limit: int | None) -> int:
     """How many episodes --max-steps cut (an episode that ended on its last allowed step
     is counted too: the lengths cannot tell the two apart)."""
@@ -202,6 +223,14 @@ class Progress:
             self._bar.update(self._task, description=text)
         elif self._thread is not None and time.monotonic() - self._started >= PROGRESS_EVERY:
             sys.stderr.write(self.line() + "\n")
+            sys.stderr.flush()
+
+    def say(self, text: str) -> None:
+        """A line said now, on a terminal or off it (above the bar where there is one)."""
+        if self._bar is not None:
+            self._bar.console.print(f"{TRAIN}: {text}", markup=False, highlight=False)
+        else:
+            sys.stderr.write(f"{TRAIN}: {text}\n")
             sys.stderr.flush()
 
     def update(self, completed: int) -> None:

@@ -38,6 +38,7 @@ from tui.cli.study import (
     Worlds,
     ci95,
     make_template,
+    ready_engine,
     show_value,
     strict_json,
     study_jobs,
@@ -355,8 +356,6 @@ def run(study: Study, args: argparse.Namespace, world_of: Worlds | None = None,
         cluster: Any = None) -> list[Row]:
     """Every row's runs, as tasks (tui.cli.parts): here one after another, or on
     ``cluster`` (tui.cli.cluster.Cluster); the same tasks give the same rows."""
-    from agents.batch import warm_up
-
     draft = study.draft
     episodes, runs, seed = draft.get("episodes"), draft.get("runs"), draft.get("seed")
     max_steps = draft.get("max-steps")
@@ -381,8 +380,7 @@ def run(study: Study, args: argparse.Namespace, world_of: Worlds | None = None,
 
     with Progress(len(jobs) * runs) as progress:
         if cluster is None:
-            progress.note("compiling the batch engine (once per algorithm; cached afterwards)")
-            warm_up(*(make_template(job, world_of) for job in jobs))
+            ready_engine([make_template(job, world_of) for job in jobs], progress.say)
             parts = run_here(firsts, world_of, progress.update, note,
                              limit=getattr(args, "time_limit", None))
         else:

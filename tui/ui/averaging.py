@@ -20,8 +20,10 @@ class Averager:
     """What is averaged, for whom, and how far it has got."""
 
     def __init__(self, screen: Any, changed: Callable[[], None],
-                 failed: Callable[[str], None]) -> None:
+                 failed: Callable[[str], None], engine: Any = None) -> None:
         self._screen = screen
+        self._engine = engine
+        """tui.lab.engine.Engine: the kernels, compiled in child processes where need be"""
         self._changed = changed
         self._failed = failed
         self._generation = 0
@@ -59,6 +61,8 @@ class Averager:
         results: dict[int, Runs] = {}
         app = self._screen.app
         for job in jobs:
+            if not self._wait_for_engine(generation, job, worker):
+                return
             try:
                 result = average_runs(job, runs, about.episodes, lambda: worker.is_cancelled,
                                       watch)
@@ -71,6 +75,38 @@ class Averager:
             claims = check_claims(about.checks, [j.spec for j in jobs], results) \
                 if len(results) == len(jobs) else []
             app.call_from_thread(self._done, generation, job.index, result, claims)
+
+    def _wait_for_engine(self, generation: int, job: AverageJob, worker: Any) -> bool:
+        """The job's kernel ready (compiled in a child process if it is not in the cache:
+        the curves' title says so meanwhile); False if the average was cancelled first."""
+        if self._engine is None or job.spec.file is not None:
+            return not worker.is_cancelled
+        from envs import make, transition_model
+
+        model = transition_model(make(job.spec.env, **job.spec.env_args))
+        template = job.spec.make_agent(model.n_states, model.n_actions)
+        app = self._screen.app
+        said = [""]
+
+        def stop() -> bool:
+            note = self._engine.note()
+            if note != said[0]:
+                said[0] = note
+                app.call_from_thread(self._waiting, generation, note)
+            return bool(worker.is_cancelled)
+
+        self._engine.prepare([template], stop)
+        if said[0]:
+            app.call_from_thread(self._waiting, generation, "")
+        return not worker.is_cancelled
+
+    def _waiting(self, generation: int, note: str) -> None:
+        if generation != self._generation:
+            return
+        done = len(self.results)
+        self.note = note or (f"averaging {self._runs:,} runs…" if not done else
+                             f"averaging {self._runs:,} runs… {done}/{self._lanes}")
+        self._changed()
 
     def _done(self, generation: int, index: int, result: Runs, claims: list[Outcome]) -> None:
         if generation != self._generation:

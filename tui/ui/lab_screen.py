@@ -22,8 +22,8 @@ from textual.screen import Screen
 from textual.timer import Timer
 from textual.widgets import Static
 
-import agents.batch
 from tui.lab.checks import Outcome
+from tui.lab.engine import Engine
 from tui.lab.exports import write_curves
 from tui.lab.files import unstamped
 from tui.lab.measures import Runs
@@ -118,9 +118,11 @@ class LabScreen(Screen[None]):
         self.about = about or About()
         """what the experiment is about (its preset's or scenario's words)"""
         self._greedy_at = {}  # lane index: its step count at its last greedy check
+        self.engine = Engine()
+        """the batch engine's kernels: loaded, or compiled in child processes meanwhile"""
         self.averager = Averager(self, self._curves_changed,
                                  lambda why: self.notify(f"no average: {why}",
-                                                         severity="warning"))
+                                                         severity="warning"), self.engine)
         """the background average (A) and the claim checked on it"""
         self._initial_average = self.about.average
         self.set_reactive(LabScreen.measure, self._adopt_measure())
@@ -282,11 +284,20 @@ class LabScreen(Screen[None]):
 
     @work(thread=True, exclusive=True, group="warm-up")
     def _warm_up(self) -> None:
-        """Load (or, the first time ever, compile) the batch engine for fast-forward."""
-        try:
-            agents.batch.warm_up(*(lane.agent for lane in self.simulation.lanes))
-        except Exception as exc:  # numba missing or broken: Python fast-forward goes on
-            self.log.warning(f"batch engine unavailable: {exc}")
+        """Load the batch engine for fast-forward (the first time ever, it compiles in
+        child processes meanwhile: fast-forward runs in Python until it is ready)."""
+        from textual.worker import get_current_worker
+
+        worker = get_current_worker()
+        self.engine.prepare([lane.agent for lane in self.simulation.lanes],
+                            stop=lambda: worker.is_cancelled)
+        if self.engine.problem:
+            self.log.warning(self.engine.problem)
+        if not worker.is_cancelled:
+            self.app.call_from_thread(self.refresh_status)
+
+    def on_unmount(self) -> None:
+        self.engine.stop()  # (a compile under way ends with the app: it quits at once)
 
     @property
     def fast_running(self) -> bool:
@@ -383,6 +394,9 @@ class LabScreen(Screen[None]):
         elif self.fast:
             rate = f" · {self._fast_rate:,.0f} steps/s" if self.show_rates else ""
             right = f"▶▶ fast{rate}"
+            waiting = self.engine.note()
+            if waiting and not self.simulation.compiled():  # (Python meanwhile)
+                left = f"fast-forward in Python: {waiting}"
         else:
             state = "▶ running" if self.running else "■ paused"
             right = f"{state} · {self.speed} steps/s"
