@@ -116,7 +116,7 @@ def test_the_kernel_cache_is_the_users_and_follows_the_code(tmp_path: Path,
                                                             monkeypatch: pytest.MonkeyPatch) -> None:
     # numba's own cache watches _kernels.py only, and sits beside the installed source: the
     # kernels live in the user's cache folder under a digest of rules.py, steps.py and
-    # _kernels.py (the three files compiled into them)
+    # _kernels.py (the three files compiled into them) and of numba's and Python's versions
     from agents import _kernel_cache, _kernels, rules, steps
 
     texts = tuple(Path(module.__file__).read_bytes() for module in (rules, steps, _kernels))
@@ -127,6 +127,7 @@ def test_the_kernel_cache_is_the_users_and_follows_the_code(tmp_path: Path,
     assert _kernel_cache.code_digest((texts[0] + texts[1], b"", texts[2])) != \
         _kernel_cache.DIGEST
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    monkeypatch.setattr(_kernel_cache, "_FOLDER", False)  # (looked for afresh)
     locator = _kernel_cache.TabrlCacheLocator.from_function(_kernels._run_batch,
                                                             _kernels.__file__)
     assert locator is not None
