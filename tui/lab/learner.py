@@ -90,6 +90,9 @@ def load(text: str) -> LearnerClass:
         raise LearnerError(f"{path}: no such file")
     if not path.is_file():
         raise LearnerError(f"{path}: not a regular file")
+    if path.suffix != ".py":
+        raise LearnerError(f"{path}: not a Python file: your agent's class is in a .py file "
+                           f"(tabrl-tui new-agent starts one)")
     try:
         source = path.read_text(encoding="utf-8-sig")
     except (OSError, UnicodeDecodeError) as exc:
