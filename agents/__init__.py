@@ -1,10 +1,12 @@
 """Tabular TD control agents on numpy alone: Q-learning, SARSA, Expected SARSA,
-Double Q-learning, n-step SARSA, SARSA(lambda), Watkins's Q(lambda), true online
-SARSA(lambda), and the planners Dyna-Q, Dyna-Q+ and prioritized sweeping, with
-epsilon-greedy, Boltzmann and UCB exploration."""
+Double Q-learning, n-step SARSA, n-step tree backup, n-step Q(sigma), SARSA(lambda),
+Watkins's Q(lambda), true online SARSA(lambda), and the planners Dyna-Q, Dyna-Q+ and
+prioritized sweeping, with epsilon-greedy, Boltzmann and UCB exploration; every algorithm
+one entry of :mod:`agents.algorithms`."""
 
 from __future__ import annotations
 
+from agents.algorithms import ALGORITHMS, Algorithm, QSigmaAgent, TreeBackupAgent
 from agents.base import StepOutcome, TDAgent, UpdateRecord
 from agents.batch import BatchResult, run_batch, run_seed
 from agents.double_q import DoubleQLearningAgent
@@ -38,14 +40,13 @@ from agents.traces import QLambdaAgent, SarsaLambdaAgent, TrueOnlineSarsaAgent
 from agents.training import StepRecord, TrainingResult, split_seed, stream, train
 
 __all__ = [
-    "AGENTS", "SCHEDULES", "BatchResult", "BoltzmannExploration", "ConstantSchedule", "DoubleQLearningAgent",
-    "DynaQAgent", "DynaQPlusAgent", "EpsilonGreedy", "ExpectedSARSAAgent", "ExplorationStrategy",
-    "ExponentialSchedule",
-    "LinearSchedule", "NStepSARSAAgent", "PrioritizedSweepingAgent", "QLambdaAgent",
-    "QLearningAgent", "QTable", "RandomStream",
-    "SARSAAgent", "SarsaLambdaAgent", "Schedule", "StepOutcome", "StepRecord", "StepSchedule", "TDAgent",
-    "TrainingResult", "TrueOnlineSarsaAgent", "UCBExploration", "UpdateRecord", "agent_names",
-    "greedy_actions",
+    "AGENTS", "ALGORITHMS", "SCHEDULES", "Algorithm", "BatchResult", "BoltzmannExploration",
+    "ConstantSchedule", "DoubleQLearningAgent", "DynaQAgent", "DynaQPlusAgent", "EpsilonGreedy",
+    "ExpectedSARSAAgent", "ExplorationStrategy", "ExponentialSchedule", "LinearSchedule",
+    "NStepSARSAAgent", "PrioritizedSweepingAgent", "QLambdaAgent", "QLearningAgent",
+    "QSigmaAgent", "QTable", "RandomStream", "SARSAAgent", "SarsaLambdaAgent", "Schedule",
+    "StepOutcome", "StepRecord", "StepSchedule", "TDAgent", "TrainingResult", "TreeBackupAgent",
+    "TrueOnlineSarsaAgent", "UCBExploration", "UpdateRecord", "agent_names", "greedy_actions",
     "greedy_path", "make_agent", "make_exploration", "make_schedule", "resolve_agent_name",
     "run_batch", "run_seed", "split_seed", "stream", "train", "value_iteration",
 ]

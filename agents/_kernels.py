@@ -41,7 +41,7 @@ import numpy as np
 from numba import types as nbtypes
 
 from agents import _kernel_cache, rules, steps
-from agents.codes import BOLTZMANN, DOUBLE_Q, EPSILON_GREEDY, PRIORITIZED_SWEEPING, Q_LEARNING, UCB
+from agents.codes import BOLTZMANN, EPSILON_GREEDY, UCB
 from agents.steps import SECOND
 
 # (numba's own type hints know neither the options a kernel's functions are compiled with
@@ -169,6 +169,10 @@ def _compile_rules() -> dict[str, Any]:
 
 
 _r = _compile_rules()
+# every rule, compiled, under its own name here (the steps call them by these names)
+globals().update({name: value for name, value in _r.items()
+                  if isinstance(getattr(value, "py_func", None), types.FunctionType)})
+# (the ones this module calls itself, named for the reader)
 sample_index = _r["sample_index"]
 normal = _r["normal"]
 greedy = _r["greedy"]
@@ -186,9 +190,6 @@ step_size = _r["step_size"]
 max_value = _r["max_value"]
 td_update = _r["td_update"]
 td_target = _r["td_target"]
-double_q_pick = _r["double_q_pick"]
-double_q_bootstrap = _r["double_q_bootstrap"]
-n_step_return = _r["n_step_return"]
 model_learn = _r["model_learn"]
 model_recall = _r["model_recall"]
 
@@ -331,9 +332,11 @@ def _queue_pop(w: np.ndarray, bmax: np.ndarray, key: np.ndarray) -> int:
     return p
 
 
-#: the algorithm and strategy of a kernel: constants in each compiled copy (see kernel()),
-#: and the algorithm's step (a function of agents.steps, compiled with the primitives below)
-ALGORITHM = Q_LEARNING
+#: what a kernel's algorithm keeps (its entry in agents.algorithms: two tables, a queue)
+#: and its strategy: constants in each compiled copy (see kernel()); and the algorithm's
+#: step (a function of agents.steps, compiled with the primitives below)
+TWO_TABLES = False
+QUEUED = False
 KIND = EPSILON_GREEDY
 STEP = steps.q_learning
 
@@ -345,7 +348,7 @@ Run = namedtuple("Run", ["q1", "q2", "updates", "counts", "valid", "n_valid", "r
                          "m_next", "m_reward", "m_end", "m_tried", "m_order", "m_regs",
                          "planning", "kappa", "every_action", "e", "lam", "replacing",
                          "e_pairs", "pq", "theta", "pw", "bmax", "flat_next",
-                         "flat_reward", "flat_end"])
+                         "flat_reward", "flat_end", "extra"])
 
 
 # -- the steps' primitives (agents.steps says what each must do), on a Run -------------
@@ -357,7 +360,7 @@ def act(ctx: Any, s: int) -> int:
     if KIND == UCB:  # UCB's t, counted as it goes (the others are counted per episode)
         total = ctx.regs[0] + 1
         ctx.regs[0] = total
-    values = _values(ALGORITHM == DOUBLE_Q, ctx.q1, ctx.q2, s, ctx.both)
+    values = _values(TWO_TABLES, ctx.q1, ctx.q2, s, ctx.both)
     # (a branch on the constant KIND, pruned before typing: one strategy compiled)
     if KIND == EPSILON_GREEDY:
         a = epsilon_greedy(values, ctx.valid[s], ctx.n_valid[s], ctx.param, ctx.rng)
@@ -416,6 +419,21 @@ def expected(ctx: Any, s: int) -> float:
     return expectation(ctx.q1[s], ctx.scratch, ctx.valid[s], ctx.n_valid[s])
 
 
+def chance(ctx: Any, s: int, a: int) -> float:
+    if KIND == EPSILON_GREEDY:
+        epsilon_greedy_policy(ctx.q1[s], ctx.valid[s], ctx.n_valid[s], ctx.param, ctx.scratch)
+    elif KIND == BOLTZMANN:
+        boltzmann_policy(ctx.q1[s], ctx.valid[s], ctx.n_valid[s], ctx.param, ctx.scratch)
+    else:
+        ucb_policy(ctx.q1[s], ctx.counts[s], ctx.valid[s], ctx.n_valid[s], ctx.regs[0] + 1,
+                   ctx.c, ctx.scratch)
+    return ctx.scratch[a]
+
+
+def setting(ctx: Any, index: int) -> float:
+    return ctx.extra[index]
+
+
 def update(ctx: Any, table: int, s: int, a: int, reward: float, discount: float,
            bootstrap: float, how: int, s2: int, a2: int, steps: int) -> None:
     q = ctx.q2 if table == SECOND else ctx.q1
@@ -446,7 +464,7 @@ def learn(ctx: Any, s: int, a: int, r: float, s2: int, term: bool) -> None:
     old = ctx.m_next[s, a]
     model_learn(ctx.m_next, ctx.m_reward, ctx.m_end, ctx.m_tried, ctx.m_order, ctx.m_regs,
                 s, a, r, s2, term, ctx.valid[s], ctx.n_valid[s], ctx.every_action)
-    if ALGORITHM == PRIORITIZED_SWEEPING and old != s2 + 1:  # (its predecessor lists)
+    if QUEUED and old != s2 + 1:  # (its predecessor lists)
         n_states = ctx.q1.shape[0]
         n_pairs = n_states * ctx.q1.shape[1]
         p = s * ctx.q1.shape[1] + a
@@ -604,11 +622,12 @@ def _run_batch(model: Any, settings: Any, tables: Any, work: Any, out: Any,
     each run finishes); results into ``out``. Releases the GIL. Setting ``stop[0]`` ends
     every run within about a thousand steps (results incomplete). A template:
     :func:`kernel` compiles a copy of it for each algorithm and strategy, with
-    ``ALGORITHM``, ``KIND`` and ``STEP`` constants, so numba prunes the branches of the
+    ``TWO_TABLES``, ``QUEUED``, ``KIND`` and ``STEP`` constants, so numba prunes the
+    branches of the
     other rules before it types anything. (One function: a loop over runs calling one run
     compiled that run twice, once alone and once in the caller's code.)"""
     for run in range(tables.q1.shape[0]):
-        double = ALGORITHM == DOUBLE_Q
+        double = TWO_TABLES
         limit = settings.limit
         valid = unowned(model.valid)
         n_valid = unowned(model.n_valid)
@@ -660,12 +679,13 @@ def _run_batch(model: Any, settings: Any, tables: Any, work: Any, out: Any,
         pq = unowned(tables.pq[run])  # prioritized sweeping's queue, kept from episode to episode
         pw = unowned(work.pw[run])  # ... its predecessor lists, built here
         bmax = unowned(work.bmax[run])  # ... and its blocks' largest priorities
-        if ALGORITHM == PRIORITIZED_SWEEPING:
+        if QUEUED:
             _queue_build(pw, bmax, pq, m_next)
         key = flat(pq)  # (the same priorities, flat, for the queue)
         flat_next = flat(m_next)  # (the model, flat, for prioritized sweeping's predecessors)
         flat_reward = flat(m_reward)
         flat_end = flat(m_end)
+        extra = unowned(settings.extra)  # (the algorithm's own settings: steps.setting)
         stopped = False  # (no early return: LLVM inlines this body into the loop over runs)
         for episode in range(params.shape[0]):
             if stop[0]:
@@ -682,7 +702,7 @@ def _run_batch(model: Any, settings: Any, tables: Any, work: Any, out: Any,
                       settings.c, params[episode], m_next, m_reward, m_end, m_tried, m_order,
                       m_regs, settings.planning, settings.kappa, settings.every_action, traces,
                       settings.lam, settings.replacing, e_pairs, key, settings.theta, pw, bmax,
-                      flat_next, flat_reward, flat_end)
+                      flat_next, flat_reward, flat_end, extra)
             if clock == following:  # a timed change, due as the episode starts
                 phase += 1
                 following = change_at[phase]
@@ -766,7 +786,9 @@ def _run_batch(model: Any, settings: Any, tables: Any, work: Any, out: Any,
 
 def _make_kernel(algorithm: int, kind: int) -> Any:
     namespace = dict(globals())
-    namespace["ALGORITHM"], namespace["KIND"] = algorithm, kind
+    from agents.algorithms import ENGINE_STEPS, of_code
+
+    entry = of_code(algorithm)
 
     def own(code: Any, name: str) -> Any:
         # each kernel's functions under names of their own: numba names a compiled
@@ -788,7 +810,10 @@ def _make_kernel(algorithm: int, kind: int) -> Any:
         elif isinstance(value, types.FunctionType) and value.__module__ == steps.__name__ \
                 and name not in steps.PRIMITIVES:
             namespace[name] = own(value.__code__, name)
-    namespace["STEP"] = namespace[steps.STEPS[algorithm].__name__]
+    namespace["STEP"] = namespace[ENGINE_STEPS[algorithm].__name__]
+    # (after the steps' constants: DOUBLE there names Double Q's kind of bootstrap)
+    namespace["TWO_TABLES"], namespace["QUEUED"] = entry.double, entry.queue
+    namespace["KIND"] = kind
     # numba's disk cache names a function's entries by its qualified name: one per pair
     name = kernel_name(algorithm, kind)
     batch = types.FunctionType(_run_batch.__code__, namespace, name)

@@ -99,6 +99,9 @@ class TDAgent:
     label: ClassVar[str] = ""
     #: the algorithm's step (a function of agents.steps, run with the agent as its ctx)
     rule: ClassVar[Callable[..., int]]
+    #: settings of agents.params the class takes as keywords without naming them (its
+    #: algorithm's entry gives them; kept as attributes by their Python names)
+    own_params: ClassVar[tuple[str, ...]] = ()
 
     def __init__(
         self,
@@ -114,7 +117,9 @@ class TDAgent:
         schedule: Schedule | None = None,
         init_value: float = 0.0,
         seed: SeedLike = None,
+        **params: object,
     ) -> None:
+        self._take_params(params)
         self.n_states = check_int("n_states", n_states, 1)
         self.n_actions = check_int("n_actions", n_actions, 1)
         self.alpha = alpha
@@ -133,6 +138,9 @@ class TDAgent:
         self.schedule = schedule
         self._stream = RandomStream(seed)
         self._all_actions = list(range(self.n_actions))
+        #: the valid actions of each state met where the env masks some (steps that look
+        #: back at states met before, and planning, read them: steps.valid_in)
+        self._valid_of: dict[int, Sequence[int]] = {}
         #: the valid actions where the step under way leads (steps.valid asks for them)
         self._next_valid: Sequence[int] = self._all_actions
         #: whether step() keeps UpdateRecords (train() switches this off for speed)
@@ -140,6 +148,36 @@ class TDAgent:
         self.last_updates: list[UpdateRecord] = []
         self._last_error = 0.0
         self.reset()
+
+    def _take_params(self, params: dict[str, object]) -> None:
+        """The class's own settings (:attr:`own_params`), checked against their ranges in
+        agents.params; TypeError for a keyword nobody takes."""
+        from agents.params import PARAMS
+        from agents.validation import check_int as whole
+
+        for key in type(self).own_params:
+            p = PARAMS[key]
+            if hasattr(self, p.field) and p.field not in params:
+                continue  # (the class set it itself)
+            value = params.pop(p.field, p.default)
+            if p.kind == "int":
+                value = whole(p.field, value, int(p.low or 0))
+                if p.high is not None and value > p.high:
+                    raise ValueError(f"{p.field} must be at most {p.high:g}, got {value}")
+            elif p.kind == "real":
+                value = check_number(p.key, value, p.low, p.high, low_open=p.low_open)
+            elif value not in p.choices:
+                raise ValueError(f"{p.key} must be one of {', '.join(p.choices)}, got {value!r}")
+            setattr(self, p.field, value)
+        if params:
+            raise TypeError(f"unexpected keyword {next(iter(params))!r}")
+
+    def engine_settings(self) -> list[float]:
+        """The settings its step reads with steps.setting(ctx, INDEX), in
+        agents.params.ENGINE_ORDER (0.0 where it has none)."""
+        from agents.params import ENGINE_ORDER, PARAMS
+
+        return [float(getattr(self, PARAMS[k].field, 0.0)) for k in ENGINE_ORDER]
 
     @property
     def alpha(self) -> Alpha:
@@ -257,6 +295,17 @@ class TDAgent:
         return np.asarray(probs)
 
     # -- the update -------------------------------------------------------------------
+    def _valid_in(self, state: int) -> Sequence[int]:
+        """The valid actions of a state met (every action where none was masked)."""
+        return self._valid_of.get(state, self._all_actions)
+
+    def _chance(self, state: int) -> list[float]:
+        """pi(·|state) of the behaviour policy, as it would act in ``state`` now."""
+        strategy = self.exploration
+        valid = self._valid_in(state)
+        counts = self.action_counts[state].tolist() if strategy.uses_counts else None
+        return list(strategy.policy(self._values(state), valid, counts, self.total_steps + 1))
+
     def _expected(self, state: int, valid: Sequence[int]) -> float:
         """sum_a pi(a|state) Q(state, a) under the behaviour policy as it would act next."""
         strategy = self.exploration
@@ -308,6 +357,8 @@ class TDAgent:
         return self._begin(int(state), self._valid(action_mask))
 
     def _begin(self, state: int, valid: Sequence[int]) -> int:
+        if valid is not self._all_actions:
+            self._valid_of[state] = valid
         self._t = 0
         self._state = state
         self._action = self._select(state, valid)
@@ -336,6 +387,8 @@ class TDAgent:
         """The algorithm's step (:attr:`rule`) on the transition from the pair under way;
         the next action, or None once the episode is over."""
         self._next_valid = valid
+        if valid is not self._all_actions:
+            self._valid_of[next_state] = valid
         action = type(self).rule(self, self._state, self._action, reward, next_state,
                                  terminated, truncated)
         self._t += 1
@@ -366,7 +419,9 @@ class TDAgent:
         and the position of its random stream (with :meth:`tables`, all it holds)."""
         return {"total_steps": self.total_steps, "episodes_done": self.episodes_done,
                 "schedule_t": self._schedule_t, "state": self._state, "action": self._action,
-                "t": self._t, "stream": [int(x) for x in self._stream.position()]}
+                "t": self._t, "stream": [int(x) for x in self._stream.position()],
+                "valid": {str(s): list(v) for s, v in self._valid_of.items()
+                          if list(v) != self._all_actions}}
 
     def restore(self, tables: dict[str, np.ndarray], progress: dict[str, object]) -> None:
         """Put back what :meth:`tables` and :meth:`progress` gave (of an agent with the
@@ -396,8 +451,14 @@ class TDAgent:
             self._action = int(progress["action"])  # type: ignore[call-overload]
             self._t = int(progress["t"])  # type: ignore[call-overload]
             stream = np.array(progress["stream"], dtype=np.uint64)
+            valid = {int(s): [int(a) for a in v]
+                     for s, v in dict(progress.get("valid", {})).items()}  # type: ignore[call-overload]
         except (KeyError, TypeError, ValueError, OverflowError) as exc:
             raise ValueError(f"bad agent progress: {exc}") from None
+        if any(not 0 <= s < self.n_states or not v or any(not 0 <= a < self.n_actions for a in v)
+               for s, v in valid.items()):
+            raise ValueError("bad agent progress: a state's valid actions out of range")
+        self._valid_of = dict(valid)
         if stream.shape != (4,):
             raise ValueError("bad agent progress: the stream needs 4 words")
         if min(self.total_steps, self.episodes_done, self._schedule_t, self._t) < 0:

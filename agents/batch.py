@@ -26,28 +26,18 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from agents import codes
+from agents.algorithms import BY_AGENT, Algorithm, engine_code
 from agents.base import TDAgent
-from agents.double_q import DoubleQLearningAgent
-from agents.dyna import MODEL, DynaQAgent, DynaQPlusAgent, PrioritizedSweepingAgent
-from agents.expected_sarsa import ExpectedSARSAAgent
+from agents.dyna import MODEL, DynaQAgent
 from agents.exploration import BoltzmannExploration, EpsilonGreedy, UCBExploration
 from agents.factory import make_agent
-from agents.nstep_sarsa import NStepSARSAAgent
 from agents.qlearning import QLearningAgent
 from agents.rng import sfc64_state
-from agents.sarsa import SARSAAgent
-from agents.traces import QLambdaAgent, SarsaLambdaAgent, TrueOnlineSarsaAgent
 from agents.training import GREEDY_LIMIT, cumulative, split_seed
 from agents.validation import check_int
 
-_ALGORITHMS: dict[type, int] = {
-    QLearningAgent: codes.Q_LEARNING, SARSAAgent: codes.SARSA,
-    ExpectedSARSAAgent: codes.EXPECTED_SARSA, DoubleQLearningAgent: codes.DOUBLE_Q,
-    NStepSARSAAgent: codes.N_STEP_SARSA, DynaQAgent: codes.DYNA_Q, DynaQPlusAgent: codes.DYNA_Q,
-    SarsaLambdaAgent: codes.SARSA_LAMBDA, QLambdaAgent: codes.Q_LAMBDA,
-    TrueOnlineSarsaAgent: codes.TRUE_ONLINE_SARSA,
-    PrioritizedSweepingAgent: codes.PRIORITIZED_SWEEPING,
-}
+#: each algorithm's agent class and the number of its kernel (agents.algorithms)
+_ALGORITHMS: dict[type, int] = {cls: engine_code(entry) for cls, entry in BY_AGENT.items()}
 _EXPLORATION: dict[type, int] = {EpsilonGreedy: codes.EPSILON_GREEDY,
                                  BoltzmannExploration: codes.BOLTZMANN, UCBExploration: codes.UCB}
 
@@ -132,6 +122,11 @@ def supports(template: TDAgent) -> bool:
     return type(template) in _ALGORITHMS and type(template.exploration) in _EXPLORATION
 
 
+def _entry(template: TDAgent) -> Algorithm:
+    """The algorithm ``template`` runs (its entry: what the engine keeps for it)."""
+    return BY_AGENT[type(template)]
+
+
 def _pair(template: TDAgent) -> tuple[int, int]:
     algorithm = _ALGORITHMS.get(type(template))
     kind = _EXPLORATION.get(type(template.exploration))
@@ -206,6 +201,7 @@ class Settings(NamedTuple):
     lam: float  # the traces' lambda
     replacing: bool  # replacing traces (else accumulating)
     theta: float  # prioritized sweeping's threshold
+    extra: np.ndarray  # the algorithm's own settings a step reads (agents.params.ENGINE_ORDER)
 
 
 class Tables(NamedTuple):
@@ -329,7 +325,7 @@ def run_streams(seed: int | Sequence[int], runs: int,
 def _fresh_tables(template: TDAgent, runs: int, n_states: int, n_actions: int,
                   seed: int | Sequence[int], probing: bool = False,
                   counting: bool = False, first_run: int = 0) -> Tables:
-    double = isinstance(template, DoubleQLearningAgent)
+    double = _entry(template).double
     q1 = np.full((runs, n_states, n_actions), float(template.init_value))
     adaptive = template.alpha == "adaptive" or counting
     counted = isinstance(template.exploration, UCBExploration) or probing  # (action counts)
@@ -339,11 +335,11 @@ def _fresh_tables(template: TDAgent, runs: int, n_states: int, n_actions: int,
         np.zeros((runs, n_states, n_actions) if adaptive else (runs, 1, 1), dtype=np.int64),
         np.zeros((runs, n_states, n_actions) if counted else (runs, 1, 1), dtype=np.int64),
         np.zeros(runs, dtype=np.int64), agent_rng, env_rng,
-        *(_empty_models(runs, n_states, n_actions, isinstance(template, DynaQAgent))
-          + (np.zeros((runs, n_states, n_actions) if isinstance(template, SarsaLambdaAgent)
+        *(_empty_models(runs, n_states, n_actions, _entry(template).model)
+          + (np.zeros((runs, n_states, n_actions) if _entry(template).traces
                       else (runs, 1, 1)),
              np.zeros((runs, n_states, n_actions)
-                      if isinstance(template, PrioritizedSweepingAgent) else (runs, 1, 1)))),
+                      if _entry(template).queue else (runs, 1, 1)))),
     )
 
 
@@ -397,7 +393,7 @@ def run_batch(
                   eval_episodes=eval_episodes, write_back=False, chunk_runs=chunk_runs,
                   progress=progress, clock=clock, probe=probe)
     if return_q:
-        double = isinstance(template, DoubleQLearningAgent)
+        double = _entry(template).double
         q = (tables.q1 + tables.q2) / 2.0 if double else tables.q1
         named = {"Q1": tables.q1, "Q2": tables.q2} if double else {"Q": tables.q1}
         result = dataclasses.replace(result, q=q, tables=named)
@@ -448,7 +444,7 @@ def run_until(
     template = _template(agent, model.n_states, model.n_actions, {})
     tables = _fresh_tables(template, runs, model.n_states, model.n_actions, seed,
                            counting=True, first_run=first_run)
-    double = isinstance(template, DoubleQLearningAgent)
+    double = _entry(template).double
     steps = np.zeros(runs, dtype=np.int64)
     episodes = np.zeros(runs, dtype=np.int64)
     reached = np.zeros(runs, dtype=bool)
@@ -557,10 +553,11 @@ def _advance_recording(model: Any, agent: TDAgent, episodes: int, env_state: np.
 def _advance(model: Any, agent: TDAgent, episodes: int, env_state: np.ndarray,
              max_steps: int | None, use_action_mask: bool,
              clock: int = 0, watch: Any = None) -> tuple[BatchResult, np.ndarray]:
-    double = isinstance(agent, DoubleQLearningAgent)
-    planner = isinstance(agent, DynaQAgent)
-    models = tuple(getattr(agent, name)[None].copy() for name in MODEL) + (
-        agent.model_regs[None].copy(),) if planner else _empty_models(1, 1, 1, False)  # type: ignore[attr-defined]
+    double = _entry(agent).double
+    planner = _entry(agent).model
+    models: tuple[np.ndarray, ...] = (
+        tuple(getattr(agent, name)[None].copy() for name in MODEL + ("model_regs",))
+        if planner else _empty_models(1, 1, 1, False))
     tables = Tables(
         (agent.Q1 if double else agent.Q)[None].copy(),  # type: ignore[attr-defined]
         agent.Q2[None].copy() if double else np.zeros((1, 1, 1)),  # type: ignore[attr-defined]
@@ -570,8 +567,9 @@ def _advance(model: Any, agent: TDAgent, episodes: int, env_state: np.ndarray,
         agent._stream.position()[None].copy(),
         np.asarray(env_state, dtype=np.uint64)[None].copy(),
         *(models + (np.zeros((1, agent.n_states, agent.n_actions)  # (0 between episodes)
-                             if isinstance(agent, SarsaLambdaAgent) else (1, 1, 1)),
-                    agent.queue[None].copy() if isinstance(agent, PrioritizedSweepingAgent)
+                             if _entry(agent).traces else (1, 1, 1)),
+                    agent.queue[None].copy()  # type: ignore[attr-defined]
+                    if _entry(agent).queue
                     else np.zeros((1, 1, 1)))),
     )
     result = _run(model, agent, tables, episodes=episodes, first_episode=agent._schedule_t,
@@ -593,8 +591,8 @@ def _advance(model: Any, agent: TDAgent, episodes: int, env_state: np.ndarray,
             getattr(agent, name)[...] = array[0]
         agent.model_regs[...] = tables.m_regs[0]
         agent.learn_valid(model, use_action_mask)
-        if isinstance(agent, PrioritizedSweepingAgent):
-            agent.queue[...] = tables.pq[0]
+        if _entry(agent).queue:
+            agent.queue[...] = tables.pq[0]  # type: ignore[attr-defined]
     agent.total_steps = int(tables.totals[0])
     agent._stream.resume(tables.agent_rng[0])
     agent.episodes_done += episodes
@@ -717,12 +715,13 @@ def _run(
         lam=float(getattr(template, "lam", 0.0)),
         replacing=bool(getattr(template, "replacing", False)),
         theta=float(getattr(template, "theta", 0.0)),
+        extra=np.array(template.engine_settings() or [0.0], dtype=float),
     )
     runs = tables.q1.shape[0]
     out = Outputs.of(runs, episodes, probe is not None)
     work = Work.of(runs, n_actions, settings.n,
-                   n_states * n_actions if isinstance(template, SarsaLambdaAgent) else 0,
-                   n_states * n_actions if isinstance(template, PrioritizedSweepingAgent) else 0,
+                   n_states * n_actions if _entry(template).traces else 0,
+                   n_states * n_actions if _entry(template).queue else 0,
                    n_states)
     for group in (arrays, tables, work, out):
         for x in group:
@@ -836,7 +835,7 @@ def ready(template: TDAgent | None = None) -> bool:
     default Q-learning with epsilon-greedy) is loaded in this process."""
     if _kernels is None or (template is not None and not supports(template)):
         return False
-    algorithm, kind = (codes.Q_LEARNING, codes.EPSILON_GREEDY) if template is None \
+    algorithm, kind = (0, codes.EPSILON_GREEDY) if template is None \
         else _pair(template)
     return bool(_kernels.compiled(algorithm, kind))
 

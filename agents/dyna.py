@@ -57,8 +57,6 @@ class DynaQAgent(TDAgent):
     ) -> None:
         self.planning_steps = check_int("planning_steps", planning_steps, 0)
         self.kappa = check_number("kappa", kappa, 0.0)
-        #: the valid actions of each state met (planning bootstraps on states met before)
-        self._valid_of: dict[int, Sequence[int]] = {}
         super().__init__(
             n_states, n_actions, alpha, gamma, epsilon, epsilon_decay, epsilon_min,
             exploration=exploration, schedule=schedule, init_value=init_value, seed=seed,
@@ -79,19 +77,6 @@ class DynaQAgent(TDAgent):
         #: [pairs known, real steps so far]
         self.model_regs = np.zeros(2, dtype=np.int64)
 
-    # -- the primitives the step asks for (agents.steps) ---------------------------------
-    def _begin(self, state: int, valid: Sequence[int]) -> int:
-        self._valid_of[state] = valid
-        return super()._begin(state, valid)
-
-    def _step(self, reward: float, next_state: int, terminated: bool, truncated: bool,
-              valid: Sequence[int]) -> int | None:
-        self._valid_of[next_state] = valid
-        return super()._step(reward, next_state, terminated, truncated, valid)
-
-    def _valid_in(self, state: int) -> Sequence[int]:
-        return self._valid_of.get(state, self._all_actions)
-
     def learn_valid(self, model: object, use_action_mask: bool = True) -> None:
         """Every state's valid actions from an env's model (the batch engine trained this
         agent on it: the states it met there are known here too)."""
@@ -110,22 +95,17 @@ class DynaQAgent(TDAgent):
     def progress(self) -> dict[str, object]:
         out = super().progress()
         out["model"] = [int(x) for x in self.model_regs]
-        out["valid"] = {str(s): list(v) for s, v in self._valid_of.items()
-                        if list(v) != self._all_actions}
         return out
 
     def restore(self, tables: dict[str, np.ndarray], progress: dict[str, object]) -> None:
         super().restore(tables, progress)
         try:
             regs = [int(x) for x in progress.get("model", (0, 0))]  # type: ignore[attr-defined]
-            valid = {int(s): [int(a) for a in v]
-                     for s, v in dict(progress.get("valid", {})).items()}  # type: ignore[call-overload]
         except (KeyError, TypeError, ValueError) as exc:
             raise ValueError(f"bad Dyna model: {exc!r}") from None
         if len(regs) != 2 or not 0 <= regs[0] <= self.n_states * self.n_actions or regs[1] < 0:
             raise ValueError("bad Dyna model: its counters do not fit the tables")
         self.model_regs[:] = regs
-        self._valid_of = dict(valid)
 
 
 class DynaQPlusAgent(DynaQAgent):

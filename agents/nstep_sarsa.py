@@ -44,6 +44,7 @@ class NStepSARSAAgent(TDAgent):
         schedule: Schedule | None = None,
         init_value: float = 0.0,
         seed: SeedLike = None,
+        **params: object,
     ) -> None:
         self.n = check_int("n", n, 1)
         # the pending (S, A, R) of the last n steps: a ring of n slots from _head
@@ -54,6 +55,7 @@ class NStepSARSAAgent(TDAgent):
         super().__init__(
             n_states, n_actions, alpha, gamma, epsilon, epsilon_decay, epsilon_min,
             exploration=exploration, schedule=schedule, init_value=init_value, seed=seed,
+            **params,
         )
 
     def reset(self) -> None:

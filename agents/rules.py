@@ -89,6 +89,15 @@ def argmax_ties(values: Any, valid: Any, n_valid: int) -> tuple[float, int, int]
     return best, ties, choice
 
 
+def greedy_share(values: Any, valid: Any, n_valid: int, action: int) -> tuple[float, float]:
+    """Under the greedy policy of ``values`` (tied best actions share its probability):
+    (pi(action|s), sum over the other actions b of pi(b|s) values[b])."""
+    best, ties, _choice = argmax_ties(values, valid, n_valid)
+    if values[action] == best:
+        return 1.0 / ties, best * (ties - 1) / ties
+    return 0.0, best
+
+
 def max_value(values: Any, valid: Any, n_valid: int) -> float:
     """max over the valid actions of ``values``."""
     return argmax_ties(values, valid, n_valid)[0]

@@ -28,10 +28,12 @@ from typing import Any
 
 import numpy as np
 
+from agents.params import SIGMA
 from agents.rules import (
     argmax_ties,
     double_q_bootstrap,
     double_q_pick,
+    greedy_share,
     model_before,
     model_learn,
     model_recall,
@@ -41,9 +43,11 @@ from agents.rules import (
 )
 
 # how a target's bootstrap was formed (UpdateRecord.kind names them); PLANNED: Dyna's
-# update on a pair its model recalled (max Q(s',·), or none where it ended the episode)
-TERMINAL, MAX, SAMPLE, EXPECTED, DOUBLE, PLANNED = 0, 1, 2, 3, 4, 5
-KINDS = ("terminal", "max", "sample", "expected", "double", "planned")
+# update on a pair its model recalled (max Q(s',·), or none where it ended the episode);
+# TREE and SIGMA: a return built back from the last step (tree backup's, Q(sigma)'s), whole
+# in the record's reward
+TERMINAL, MAX, SAMPLE, EXPECTED, DOUBLE, PLANNED, TREE, SIGMA_RETURN = 0, 1, 2, 3, 4, 5, 6, 7
+KINDS = ("terminal", "max", "sample", "expected", "double", "planned", "tree", "sigma")
 
 # which table an update writes or a read reads: the one table, or Double Q's Q1 and Q2
 ONLY, FIRST, SECOND = 0, 1, 2
@@ -97,8 +101,19 @@ def stream(ctx: Any) -> Any:
 
 
 def expected(ctx: Any, s: int) -> float:
-    """sum_a pi(a|s) Q(s, a) under the behaviour policy as it would act in ``s`` next."""
-    return float(ctx._expected(s, ctx._next_valid))
+    """sum_a pi(a|s) Q(s, a) under the behaviour policy as it would act in ``s`` now (any
+    state met: its own valid actions)."""
+    return float(ctx._expected(s, ctx._valid_in(s)))
+
+
+def chance(ctx: Any, s: int, a: int) -> float:
+    """pi(a|s): the behaviour policy's probability of ``a`` in ``s``, as it would act now."""
+    return float(ctx._chance(s)[a])
+
+
+def setting(ctx: Any, index: int) -> float:
+    """The algorithm's own setting ``index`` (agents.params.ENGINE_ORDER: SIGMA ...)."""
+    return float(ctx.engine_settings()[index])
 
 
 def update(ctx: Any, table: int, s: int, a: int, reward: float, discount: float,
@@ -123,8 +138,8 @@ def planning(ctx: Any) -> int:
 
 
 def valid_in(ctx: Any, s: int) -> Any:
-    """The valid actions of any state met so far (planning bootstraps on them); the first
-    :func:`n_valid_in` entries count."""
+    """The valid actions of any state met so far (planning bootstraps on them, the n-step
+    methods look back at them); the first :func:`n_valid_in` entries count."""
     return ctx._valid_in(s)
 
 
@@ -494,12 +509,105 @@ def prioritized_sweeping(ctx: Any, s: int, a: int, r: float, s2: int, term: bool
     return act_known(ctx, s2, fresh, best, ties, choice)
 
 
+def n_step_ready(ctx: Any, term: bool, trunc: bool) -> bool:
+    """Whether the oldest pending step is due: n are pending, or the episode ended."""
+    ring_s, _ring_a, _ring_r, pos = ring(ctx)
+    return pos[1] > 0 and (pos[1] == len(ring_s) or term or trunc)
+
+
+def tree_backup_return(ctx: Any, s2: int, term: bool) -> float:
+    """The n-step tree-backup return of the oldest pending pair (S&B 7.5), from the last
+    step back: R_T where the episode terminated there, else R + gamma sum_a pi(a|S')
+    Q(S', a); then at each earlier step k, G <- R_k + gamma [sum_{a != A_k} pi(a|S_k)
+    Q(S_k, a) + pi(A_k|S_k) G], pi greedy in Q (ties share its probability)."""
+    ring_s, ring_a, ring_r, pos = ring(ctx)
+    size = len(ring_s)
+    head, count = pos[0], pos[1]
+    last = (head + count - 1) % size
+    g = ring_r[last]
+    if not term:
+        best, _ties, _choice = argmax_ties(row(ctx, ONLY, s2), valid(ctx, s2), n_valid(ctx, s2))
+        g += gamma(ctx) * best
+    for j in range(count - 1, 0, -1):
+        k = (head + j) % size
+        sk = ring_s[k]
+        taken, rest = greedy_share(row(ctx, ONLY, sk), valid_in(ctx, sk), n_valid_in(ctx, sk),
+                                   ring_a[k])
+        g = ring_r[(head + j - 1) % size] + gamma(ctx) * (rest + taken * g)
+    return g
+
+
+def tree_backup(ctx: Any, s: int, a: int, r: float, s2: int, term: bool, trunc: bool) -> int:
+    """n-step tree backup (S&B 7.5): the step joins the pending ones, A' is chosen by the
+    behaviour policy, and once n are pending the oldest is updated towards its tree-backup
+    return (every pending one as the episode ends): off-policy, learning the greedy
+    policy's values, with no importance sampling."""
+    n_step_push(ctx, s, a, r)
+    a2 = -1 if term else act(ctx, s2)
+    ring_s, ring_a, _ring_r, pos = ring(ctx)
+    while n_step_ready(ctx, term, trunc):
+        head, count = pos[0], pos[1]
+        g = tree_backup_return(ctx, s2, term)
+        update(ctx, ONLY, ring_s[head], ring_a[head], g, 0.0, 0.0, TREE, -1, -1, count)
+        pos[0] = (head + 1) % len(ring_s)
+        pos[1] = count - 1
+        if not (term or trunc):
+            break
+    return -1 if term or trunc else a2
+
+
+def q_sigma_return(ctx: Any, s2: int, a2: int, term: bool) -> float:
+    """The n-step Q(sigma) return of the oldest pending pair (S&B 7.6, equation 7.17, on
+    policy: the target policy is the behaviour policy, rho 1): from the last step back,
+    R_T where the episode terminated there, else G = Q(S', A'); then at each step k (its
+    state, action and the reward before it), G <- R + gamma (sigma + (1 - sigma)
+    pi(A_k|S_k)) (G - Q(S_k, A_k)) + gamma sum_a pi(a|S_k) Q(S_k, a)."""
+    ring_s, ring_a, ring_r, pos = ring(ctx)
+    size = len(ring_s)
+    head, count = pos[0], pos[1]
+    sigma = setting(ctx, SIGMA)
+    last = (head + count - 1) % size
+    if term:
+        g = ring_r[last]
+        top = count - 1
+    else:
+        g = value(ctx, ONLY, s2, a2)
+        top = count
+    for j in range(top - 1, -1, -1):
+        if j == count - 1:  # (the step after the newest pending one: S', A')
+            sk, ak = s2, a2
+        else:
+            k = (head + j + 1) % size
+            sk, ak = ring_s[k], ring_a[k]
+        weight = sigma + (1.0 - sigma) * chance(ctx, sk, ak)
+        g = ring_r[(head + j) % size] + gamma(ctx) * (
+            weight * (g - value(ctx, ONLY, sk, ak)) + expected(ctx, sk))
+    return g
+
+
+def q_sigma(ctx: Any, s: int, a: int, r: float, s2: int, term: bool, trunc: bool) -> int:
+    """n-step Q(sigma) (S&B 7.6): the step joins the pending ones, A' is chosen, and once
+    n are pending the oldest is updated towards its Q(sigma) return (every pending one as
+    the episode ends). sigma 1 samples each step's action value (an n-step SARSA, with the
+    expected value as a control variate), sigma 0 takes its expectation (tree backup under
+    the behaviour policy)."""
+    n_step_push(ctx, s, a, r)
+    a2 = -1 if term else act(ctx, s2)
+    ring_s, ring_a, _ring_r, pos = ring(ctx)
+    while n_step_ready(ctx, term, trunc):
+        head, count = pos[0], pos[1]
+        g = q_sigma_return(ctx, s2, a2, term)
+        update(ctx, ONLY, ring_s[head], ring_a[head], g, 0.0, 0.0, SIGMA_RETURN, -1, -1, count)
+        pos[0] = (head + 1) % len(ring_s)
+        pos[1] = count - 1
+        if not (term or trunc):
+            break
+    return -1 if term or trunc else a2
+
+
 #: the primitives a step may call: the engine defines each of these names too
 PRIMITIVES = ("act", "act_known", "row", "value", "valid", "n_valid", "gamma", "stream",
-              "expected", "update", "ring", "planning", "valid_in", "n_valid_in", "learn",
-              "recall", "alpha", "lam", "replacing", "trace", "set_trace", "decay", "sweep",
-              "shift", "memo", "queue", "dequeue", "predicted", "before")
-
-#: each algorithm's step by its engine code (agents.codes)
-STEPS = (q_learning, sarsa, expected_sarsa, double_q, n_step_sarsa, dyna_q, sarsa_lambda,
-         q_lambda, true_online_sarsa, prioritized_sweeping)
+              "expected", "chance", "setting", "update", "ring", "planning", "valid_in",
+              "n_valid_in", "learn", "recall", "alpha", "lam", "replacing", "trace",
+              "set_trace", "decay", "sweep", "shift", "memo", "queue", "dequeue", "predicted",
+              "before")

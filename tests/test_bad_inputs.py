@@ -62,7 +62,7 @@ def test_agent_specs_that_say_two_things_are_refused(capsys: pytest.CaptureFixtu
     line = _refused(capsys, "train", "--agent", "sarsa:alpha=0.1,alpha=0.2")
     assert "alpha is given twice" in line
     line = _refused(capsys, "train", "--agent", "sarsa:n=3")
-    assert "n is n-step SARSA's; sarsa has no n" in line
+    assert "n is for n-step-sarsa, tree-backup and q-sigma; sarsa does not take it" in line
     line = _refused(capsys, "train", "--schedule", "linear", "--epsilon", "0.1",
                     "--epsilon-min", "0.5")
     assert line.endswith("--epsilon-min 0.5 is above the schedule's start (epsilon 0.1): a "
@@ -183,7 +183,7 @@ LEARNER = Path(__file__).parent / "learners" / "sarsa_with_max.py"
      "decay is the exponential schedule's; this agent has the constant schedule: drop decay"),
     ("q-learning:exploration=boltzmann,epsilon=0.2", "epsilon is epsilon-greedy's"),
     ("q-learning:exploration=ucb,schedule=linear", "schedule is for epsilon-greedy and Boltzmann"),
-    ("sarsa:n=5", "n is n-step SARSA's; sarsa has no n"),
+    ("sarsa:n=5", "n is for n-step-sarsa, tree-backup and q-sigma; sarsa does not take it"),
 ])
 def test_a_setting_an_agent_would_not_use_is_refused(
         capsys: pytest.CaptureFixture[str], spec: str, said: str) -> None:

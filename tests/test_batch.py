@@ -336,20 +336,14 @@ def test_each_algorithm_is_one_step_function_run_by_the_agent_and_the_kernel() -
     # parameters, and its loop names no algorithm
     import inspect
 
-    from agents import _kernels, codes, steps
+    from agents import _kernels, steps
+    from agents.algorithms import ALGORITHMS, ENGINE_STEPS, engine_code
     from agents.batch import _ALGORITHMS
 
-    engine = {agents.QLearningAgent: codes.Q_LEARNING, agents.SARSAAgent: codes.SARSA,
-              agents.ExpectedSARSAAgent: codes.EXPECTED_SARSA,
-              agents.DoubleQLearningAgent: codes.DOUBLE_Q,
-              agents.NStepSARSAAgent: codes.N_STEP_SARSA, agents.DynaQAgent: codes.DYNA_Q,
-              agents.DynaQPlusAgent: codes.DYNA_Q, agents.SarsaLambdaAgent: codes.SARSA_LAMBDA,
-              agents.QLambdaAgent: codes.Q_LAMBDA,
-              agents.TrueOnlineSarsaAgent: codes.TRUE_ONLINE_SARSA,
-              agents.PrioritizedSweepingAgent: codes.PRIORITIZED_SWEEPING}
-    assert set(engine) == set(_ALGORITHMS) == set(agents.AGENTS.values())
-    for cls, code in engine.items():
-        assert cls.rule is steps.STEPS[code] and _ALGORITHMS[cls] == code
+    assert set(_ALGORITHMS) == {a.agent for a in ALGORITHMS} == set(agents.AGENTS.values())
+    for entry in ALGORITHMS:  # each algorithm's kernel runs its own step
+        assert ENGINE_STEPS[engine_code(entry)] is entry.agent.rule
+        assert _ALGORITHMS[entry.agent] == engine_code(entry)
     for name in steps.PRIMITIVES:
         ours, twin = getattr(steps, name), getattr(_kernels, name)
         assert list(inspect.signature(ours).parameters) == \

@@ -246,16 +246,18 @@ def test_measures_belong_to_train_and_set_its_sizes(tmp_path: Path,
 
 
 def test_agent_settings_are_the_settings_table() -> None:
-    """One definition: AgentSettings has the table's fields, in its order, with its
-    defaults, and every setting has one name (the key with underscores)."""
+    """One definition: AgentSettings has the table's fields with its defaults (the
+    algorithms' own settings among them, made from agents.params), and every setting has
+    one name (the key with underscores)."""
     import dataclasses
 
+    from agents.params import PARAMS
     from tui.lab.config import AgentSettings
     from tui.lab.settings import AGENT_SETTINGS
 
-    fields = dataclasses.fields(AgentSettings)
-    assert [f.name for f in fields] == [s.field for s in AGENT_SETTINGS]
-    assert [f.default for f in fields] == [s.default for s in AGENT_SETTINGS]
+    fields = {f.name: f.default for f in dataclasses.fields(AgentSettings)}
+    assert fields == {s.field: s.default for s in AGENT_SETTINGS}
+    assert {p.field for p in PARAMS.values()} <= set(fields)
     # (lambda is the one exception: a Python keyword, its field is lam)
     assert all(s.field == s.key.replace("-", "_") or (s.key, s.field) == ("lambda", "lam")
                for s in AGENT_SETTINGS)

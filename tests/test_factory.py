@@ -22,9 +22,10 @@ def test_every_name_makes_its_class() -> None:
         "dyna-q": agents.DynaQAgent, "dyna-q-plus": agents.DynaQPlusAgent,
         "prioritized-sweeping": agents.PrioritizedSweepingAgent,
         "sarsa-lambda": agents.SarsaLambdaAgent, "q-lambda": agents.QLambdaAgent,
-        "true-online-sarsa": agents.TrueOnlineSarsaAgent,
+        "true-online-sarsa": agents.TrueOnlineSarsaAgent, "tree-backup": agents.TreeBackupAgent,
+        "q-sigma": agents.QSigmaAgent,
     }
-    assert agents.agent_names() == list(expected)
+    assert agents.agent_names() == list(expected) == [a.name for a in agents.ALGORITHMS]
     for name, cls in expected.items():
         assert type(make_agent(name, 5, 3, seed=0)) is cls
 

@@ -71,20 +71,22 @@ def _config(*argv: str):  # noqa: ANN202
         (("--kappa", "-1"), "--kappa must be in [0, 1e+06], got -1.0"),
         (("--lambda", "2"), "--lambda must be in [0, 1], got 2.0"),
         (("--trace", "dutch"), "--trace must be one of replacing, accumulating, got 'dutch'"),
-        (("--agent", "sarsa:lambda=0.5"), "lambda is for the trace agents (sarsa-lambda, "
-                                          "q-lambda, true-online-sarsa); sarsa has no traces"),
-        (("--agent", "q-learning:planning-steps=3"), "planning-steps is for the planners "
-                                                     "(dyna-q, dyna-q-plus, prioritized-sweeping); "
-                                                     "q-learning does not plan"),
-        (("--agent", "dyna-q:theta=0.1"), "theta is prioritized sweeping's; dyna-q keeps no queue"),
+        (("--agent", "sarsa:lambda=0.5"), "lambda is for sarsa-lambda, q-lambda and "
+                                          "true-online-sarsa; sarsa does not take it"),
+        (("--agent", "q-learning:planning-steps=3"), "planning-steps is for dyna-q, dyna-q-plus "
+                                                     "and prioritized-sweeping; q-learning does "
+                                                     "not take it"),
+        (("--agent", "dyna-q:theta=0.1"), "theta is prioritized sweeping's; dyna-q does not "
+                                          "take it"),
         (("--theta", "-1"), "--theta must be in [0, 1e+06], got -1.0"),
         (("--agent", "prioritized-sweeping:planning-steps=0"), "prioritized-sweeping takes "
                                                                "planning_steps of at least 1"),
         (("--env", "dyna-maze-12x"), "scale must be a whole number from 1 to 10, got 12"),
         (("--env", "dyna-maze", "--env-arg", "scale=big"), "scale is a whole number from 1 to 10"),
-        (("--agent", "dyna-q:kappa=0.1"), "kappa is Dyna-Q+'s; dyna-q has no bonus"),
-        (("--agent", "true-online-sarsa:trace=replacing"), "true-online-sarsa has no choice of "
-                                                           "trace"),
+        (("--agent", "dyna-q:kappa=0.1"), "kappa is Dyna-Q+'s; dyna-q does not take it"),
+        (("--agent", "true-online-sarsa:trace=replacing"), "trace is for sarsa-lambda and "
+                                                           "q-lambda; true-online-sarsa does not "
+                                                           "take it"),
         (("--agent", "sarsa-lambda", "--alpha", "adaptive"), "sarsa-lambda takes a fixed alpha "
                                                              "in (0, 1], not 'adaptive'"),
     ],

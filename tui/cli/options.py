@@ -15,14 +15,14 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, NoReturn
 
+from agents.algorithms import BY_NAME
+from agents.params import PARAMS
 from tui.lab.config import DEFAULT_AGENTS, AgentSettings, AgentSpec, ExperimentConfig, ResolvedAgent
 from tui.lab.scenario import STUDY_KEYS, Draft, ScenarioError, load, preset_path
 from tui.lab.settings import (
     AGENT_SETTINGS,
-    PLANNERS,
     RUN_BY_KEY,
     SPEC_KEYS,
-    TRACE_AGENTS,
     SettingError,
     coerce,
     did_you_mean,
@@ -216,24 +216,24 @@ def parse_agent(text: str, prog: str = PROG) -> AgentSpec:
         spec = AgentSpec(name.strip(), overrides)
     except SettingError as exc:
         fail(f"{where}: {exc.detail if exc.key == 'algorithm' else exc}", prog)
-    if "n" in overrides and spec.algorithm != "n-step-sarsa":
-        # (scenario files and lab files may name n for any agent: a lab file writes every
-        # setting of every agent, and n waits there for a change of algorithm)
-        fail(f"{where}: n is n-step SARSA's; {spec.algorithm} has no n", prog)
-    if "planning-steps" in overrides and spec.algorithm not in PLANNERS:
-        fail(f"{where}: planning-steps is for the planners ({', '.join(PLANNERS)}); "
-             f"{spec.algorithm} does not plan", prog)
-    if "theta" in overrides and spec.algorithm != "prioritized-sweeping":
-        fail(f"{where}: theta is prioritized sweeping's; {spec.algorithm} keeps no queue", prog)
-    if "kappa" in overrides and spec.algorithm != "dyna-q-plus":
-        fail(f"{where}: kappa is Dyna-Q+'s; {spec.algorithm} has no bonus", prog)
-    if "lambda" in overrides and spec.algorithm not in TRACE_AGENTS:
-        fail(f"{where}: lambda is for the trace agents ({', '.join(TRACE_AGENTS)}); "
-             f"{spec.algorithm} has no traces", prog)
-    if "trace" in overrides and spec.algorithm not in ("sarsa-lambda", "q-lambda"):
-        fail(f"{where}: trace is SARSA(lambda)'s and Q(lambda)'s; {spec.algorithm} has no "
-             f"choice of trace", prog)
+    # (scenario files and lab files may name any setting for any agent: a lab file writes
+    # every setting of every agent, and n waits there for a change of algorithm)
+    entry = BY_NAME.get(spec.algorithm)
+    for key in overrides:
+        if key in PARAMS and entry is not None and not entry.takes(key):
+            fail(f"{where}: {key} is {takers(key)}; {spec.algorithm} does not take it", prog)
     return spec
+
+
+def takers(key: str) -> str:
+    """Whose setting ``key`` is, as a refusal says it: "n-step SARSA's", "for sarsa-lambda,
+    q-lambda and true-online-sarsa"."""
+    from agents.algorithms import taking
+
+    names = [a.name for a in taking(key)]
+    if len(names) == 1:
+        return f"{BY_NAME[names[0]].label}'s"
+    return "for " + ", ".join(names[:-1]) + " and " + names[-1]
 
 
 def _file_agent(text: str, where: str, prog: str) -> AgentSpec:

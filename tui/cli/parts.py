@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from tui.cli.study import World, Worlds, count_cut, python_runs
-from tui.lab.config import PLANNERS, ResolvedAgent
+from tui.lab.config import ResolvedAgent
 from tui.lab.measures import Runs, Stats, per_run, per_run_kept
 
 #: the engine steps (real steps times one plus the planning steps) a task aims at: about
@@ -112,7 +112,10 @@ class PointPart:
 Part = RowPart | PointPart
 
 def _cost(job: ResolvedAgent, steps: int) -> int:
-    planning = job.settings.planning_steps if job.algorithm in PLANNERS else 0
+    from agents.algorithms import BY_NAME
+
+    entry = BY_NAME.get(job.algorithm)
+    planning = job.settings.planning_steps if entry is not None and entry.model else 0
     return int(steps) * (1 + int(planning))
 
 

@@ -293,6 +293,7 @@ def memory_needed(study: Study, world_of: Worlds, runs: int, episodes: int,
     the largest task in flight: its runs' episodes (17 bytes), tables and counts (8 bytes a
     pair each) and n-step SARSA's ring of pending updates; a task holds at most the runs
     that make TASK_STEPS steps at one step an episode."""
+    from agents.algorithms import BY_NAME
     from tui.cli.parts import TASK_STEPS
 
     metric = study.draft.get("metric")
@@ -300,9 +301,10 @@ def memory_needed(study: Study, world_of: Worlds, runs: int, episodes: int,
     for job in study_jobs(study):
         world = world_of(job)
         model = world.model
-        tables = 3 if job.algorithm == "double-q" else 1  # (Q1, Q2 and their mean)
+        entry = BY_NAME.get(job.algorithm)
+        tables = 3 if entry is not None and entry.double else 1  # (Q1, Q2 and their mean)
         pairs = model.n_states * model.n_actions
-        ring = 24 * job.settings.n if job.algorithm == "n-step-sarsa" else 0
+        ring = 24 * job.settings.n if entry is not None and entry.pending else 0
         total += runs * 64 + 72 * episodes
         if save_q:
             total += runs * 8 * pairs * tables

@@ -9,19 +9,19 @@ table in :mod:`tui.lab.settings`, so a bad value is reported before any screen i
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field, replace
-from typing import Any
+from dataclasses import dataclass, field, make_dataclass, replace
+from typing import TYPE_CHECKING, Any
 
 import agents
+from agents.algorithms import BY_NAME
 from agents.base import TDAgent
+from agents.params import PARAMS
 from agents.schedules import Schedule, make_schedule
 from tui.lab.settings import (
     AGENT_SETTINGS,
     BY_KEY,
-    PLANNERS,
     RUN_BY_KEY,
     SPEC_KEYS,
-    TRACE_AGENTS,
     SettingError,
     coerce,
     default,
@@ -35,9 +35,11 @@ APP_MAX_AGENTS = 4
 
 
 @dataclass(frozen=True)
-class AgentSettings:
+class _Settings:
     """The learning settings of one agent (every field checked in ``__post_init__``; the
-    defaults are the settings table's)."""
+    defaults are the settings table's). :class:`AgentSettings` adds a field for every
+    algorithm's own setting of agents.params (n, planning_steps, lam ...), made from that
+    table: a setting declared there is a setting here."""
 
     alpha: float | str = default("alpha")
     """step size in (0, 1], or 'adaptive' for 1 / (1 + N(s, a))"""
@@ -61,20 +63,11 @@ class AgentSettings:
     """linear schedule's decrease per episode"""
     k: float = default("k")
     """step schedule's k in start / (1 + t / k)"""
-    n: int = default("n")
-    """n for n-step SARSA"""
-    planning_steps: int = default("planning_steps")
-    """Dyna's planning updates per real step"""
-    theta: float = default("theta")
-    """prioritized sweeping's queue threshold"""
-    lam: float = default("lam")
-    """the traces' lambda (the key ``lambda``: a Python keyword cannot be a field)"""
-    trace: str = default("trace")
-    """replacing or accumulating traces"""
-    kappa: float = default("kappa")
-    """Dyna-Q+'s exploration bonus weight"""
     init_value: float = default("init_value")
     """initial Q values (optimistic when above the returns)"""
+
+    if TYPE_CHECKING:  # (the algorithms' own settings, fields of AgentSettings)
+        def __getattr__(self, name: str) -> Any: ...
 
     def __post_init__(self) -> None:
         for setting in AGENT_SETTINGS:
@@ -86,19 +79,24 @@ class AgentSettings:
                                f"decaying schedule's floor is at most its start")
 
     @classmethod
-    def from_keys(cls, values: Mapping[str, Any], base: AgentSettings | None = None) -> AgentSettings:
+    def from_keys(cls, values: Mapping[str, Any], base: _Settings | None = None) -> AgentSettings:
         """``base`` (or the defaults) with the settings named by key (``epsilon-min``)."""
         changes = {BY_KEY[key].field: value for key, value in values.items() if key in BY_KEY}
-        return replace(base or cls(), **changes)
+        return replace(base or AgentSettings(), **changes)
 
     def by_key(self) -> dict[str, Any]:
         """Every setting, by key, in the table's order."""
         return {s.key: getattr(self, s.field) for s in AGENT_SETTINGS}
 
+    def by_field(self) -> dict[str, Any]:
+        """Every setting, by Python name."""
+        return {s.field: getattr(self, s.field) for s in AGENT_SETTINGS}
+
     def relevant(self, algorithm: str) -> dict[str, Any]:
         """The settings this algorithm actually uses, by field name (as ``train`` has
         always reported them): epsilon only for epsilon-greedy, rate only for a linear
-        schedule, n only for n-step SARSA, init_value only when it is not 0."""
+        schedule, n only for the algorithms that take it, init_value only when it is not
+        0."""
         p: dict[str, Any] = {"alpha": self.alpha, "gamma": self.gamma,
                              "exploration": self.exploration, "schedule": self.schedule}
         strength = {"epsilon": "epsilon", "boltzmann": "temperature", "ucb": "c"}[self.exploration]
@@ -107,18 +105,9 @@ class AgentSettings:
             p["epsilon_min"] = self.epsilon_min
             shape = {"exponential": "decay", "linear": "rate", "step": "k"}[self.schedule]
             p[shape] = getattr(self, shape)
-        if algorithm == "n-step-sarsa":
-            p["n"] = self.n
-        if algorithm in PLANNERS:
-            p["planning_steps"] = self.planning_steps
-        if algorithm == "prioritized-sweeping":
-            p["theta"] = self.theta
-        if algorithm == "dyna-q-plus":
-            p["kappa"] = self.kappa
-        if algorithm in TRACE_AGENTS:
-            p["lam"] = self.lam
-        if algorithm in ("sarsa-lambda", "q-lambda"):
-            p["trace"] = self.trace
+        entry = BY_NAME.get(algorithm)
+        for key in entry.params if entry is not None else ():
+            p[PARAMS[key].field] = getattr(self, PARAMS[key].field)
         if self.init_value:
             p["init_value"] = self.init_value
         return p
@@ -137,13 +126,20 @@ class AgentSettings:
                              decay=self.decay, k=self.k)
 
     def make_agent(self, algorithm: str, n_states: int, n_actions: int) -> TDAgent:
+        own = {p.field: getattr(self, p.field) for p in PARAMS.values()}
         return agents.make_agent(
             algorithm, n_states, n_actions, alpha=self.alpha, gamma=self.gamma,
             epsilon=self.epsilon, exploration=self.exploration, temperature=self.temperature,
-            c=self.c, schedule=self.schedule_for(), n=self.n, init_value=self.init_value,
-            planning_steps=self.planning_steps, kappa=self.kappa, lam=self.lam, trace=self.trace,
-            theta=self.theta,
-        )
+            c=self.c, schedule=self.schedule_for(), init_value=self.init_value, **own)
+
+
+if TYPE_CHECKING:
+    AgentSettings = _Settings
+else:
+    AgentSettings = make_dataclass(
+        "AgentSettings", [(p.field, Any, field(default=p.default)) for p in PARAMS.values()],
+        bases=(_Settings,), frozen=True,
+        namespace={"__module__": __name__, "__doc__": _Settings.__doc__})
 
 
 @dataclass(frozen=True)
@@ -207,14 +203,15 @@ class ResolvedAgent:
         if self.algorithm == FILE and self.settings.alpha == "adaptive":
             raise SettingError("alpha", "your own agent takes a fixed alpha in (0, 1], not "
                                "'adaptive' (it is handed alpha as a number)", sep=": ")
-        if self.algorithm in TRACE_AGENTS and self.settings.alpha == "adaptive":
+        entry = BY_NAME.get(self.algorithm)
+        if entry is not None and entry.fixed_alpha and self.settings.alpha == "adaptive":
             raise SettingError("alpha", f"{self.algorithm} takes a fixed alpha in (0, 1], not "
                                f"'adaptive' (a trace update moves every pair at once)",
                                sep=": ")
-        if self.algorithm == "prioritized-sweeping" and self.settings.planning_steps < 1:
-            raise SettingError("planning-steps", "prioritized-sweeping takes planning_steps of "
-                               "at least 1 (its real steps update nothing: every update is a "
-                               "planning one)", sep=": ")
+        if entry is not None and self.settings.planning_steps < entry.least_planning:
+            raise SettingError("planning-steps", f"{self.algorithm} takes planning_steps of "
+                               f"at least {entry.least_planning} (its real steps update "
+                               f"nothing: every update is a planning one)", sep=": ")
 
     def make_agent(self, n_states: int, n_actions: int) -> TDAgent:
         if self.file is not None:
@@ -251,15 +248,17 @@ def file_label(target: str) -> str:
 
 
 def base_label(algorithm: str, settings: AgentSettings) -> str:
-    """The algorithm's own name; n-step SARSA names its n (3-step SARSA)."""
-    if algorithm == "n-step-sarsa":
-        return f"{settings.n}-step SARSA"
-    if algorithm in PLANNERS:
-        return f"{agents.AGENTS[algorithm].label} ({settings.planning_steps} planning)"
-    if algorithm in TRACE_AGENTS:
-        kind = f", {settings.trace}" if algorithm != "true-online-sarsa" else ""
-        return f"{agents.AGENTS[algorithm].label.replace('λ', f'λ {settings.lam:g}{kind}')}"
-    return agents.AGENTS[algorithm].label
+    """The algorithm's own name, with the settings its entry names it by (3-step SARSA,
+    Dyna-Q (5 planning))."""
+    return BY_NAME[algorithm].describe(settings.by_field())
+
+
+def _named_by(algorithm: str) -> set[str]:
+    """The keys the algorithm's label names (n in "3-step SARSA")."""
+    entry = BY_NAME.get(algorithm)
+    if entry is None:
+        return set()
+    return {key for key in entry.params if "{" + PARAMS[key].field in entry.label_format}
 
 
 @dataclass(frozen=True)
@@ -321,11 +320,9 @@ class ExperimentConfig:
         """The algorithm's name plus what differs from the shared options."""
         shared = self.shared.by_key()
         mine = settings.by_key()
+        named = _named_by(spec.algorithm)
         differs = [f"{key}={format_value(mine[key])}" for key in spec.overrides
-                   if key in shared and mine[key] != shared[key]
-                   and not (key == "n" and spec.algorithm == "n-step-sarsa")
-                   and not (key == "planning-steps" and spec.algorithm in PLANNERS)
-                   and not (key in ("lambda", "trace") and spec.algorithm in TRACE_AGENTS)]
+                   if key in shared and mine[key] != shared[key] and key not in named]
         if env != self.env or spec.env_args:
             differs.append(f"env={env}")
         name = file_label(spec.file) if spec.file is not None else base_label(spec.algorithm,

@@ -17,6 +17,8 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Any
 
+from agents.algorithms import BY_NAME, taking
+from agents.params import PARAMS, Param
 from agents.schedules import SCHEDULES
 
 EPISODE_CAP = 100_000
@@ -110,6 +112,12 @@ def _real(low: float | None = None, high: float | None = None, **kw: bool) -> Ra
     return Range(low, high, **kw)
 
 
+def _from_param(p: Param) -> Setting:
+    """An algorithm's own setting (agents.params), as the table keeps every setting."""
+    limits = None if p.kind == "choice" else Range(p.low, p.high, low_open=p.low_open)
+    return Setting(p.key, p.field, p.kind, p.default, p.help, limits, p.choices)
+
+
 #: the learning settings every agent has (shared defaults, overridden per agent)
 AGENT_SETTINGS: tuple[Setting, ...] = (
     Setting("alpha", "alpha", "alpha", 0.5, "step size in (0, 1], or 'adaptive' for 1/(1+N(s,a))",
@@ -132,21 +140,7 @@ AGENT_SETTINGS: tuple[Setting, ...] = (
             _real(0.0, None)),
     Setting("k", "k", "real", 100.0, "step schedule: start / (1 + t / k), k > 0",
             _real(0.0, None, low_open=True)),
-    Setting("n", "n", "int", 3, "n for n-step SARSA, at most 100,000", Range(1.0, 100_000.0)),
-    Setting("planning-steps", "planning_steps", "int", 5,
-            "Dyna's planning updates per real step (prioritized sweeping's budget: at "
-            "least 1), at most 10,000", Range(0.0, 10_000.0)),
-    Setting("theta", "theta", "real", 1e-4,
-            "prioritized sweeping queues a pair whose |delta| is above theta, >= 0",
-            _real(0.0, 1e6)),
-    Setting("lambda", "lam", "real", 0.9, "the traces' decay lambda in [0, 1] (0: one-step)",
-            _real(0.0, 1.0)),
-    Setting("trace", "trace", "choice", "replacing",
-            "SARSA(lambda), Q(lambda): set the pair's trace to 1, or add 1 to it",
-            choices=("replacing", "accumulating")),
-    Setting("kappa", "kappa", "real", 1e-3,
-            "Dyna-Q+'s bonus weight: kappa sqrt(tau) on a recalled reward, >= 0",
-            _real(0.0, 1e6)),
+    *(_from_param(p) for p in PARAMS.values()),  # (the algorithms' own: agents.params)
     Setting("init-value", "init_value", "real", 0.0,
             "initial Q values (optimistic if high), |value| <= 1e12", _real(-1e12, 1e12)),
 )
@@ -271,22 +265,12 @@ def relevant(key: str, algorithm: str, exploration: str, schedule: str) -> bool:
         wanted = {"epsilon-min": ("linear", "exponential", "step"), "decay": ("exponential",),
                   "rate": ("linear",), "k": ("step",)}[key]
         return exploration != "ucb" and schedule in wanted
-    if key == "n":
-        return algorithm == "n-step-sarsa"
-    if key == "planning-steps":
-        return algorithm in PLANNERS
-    if key == "theta":
-        return algorithm == "prioritized-sweeping"
-    if key == "kappa":
-        return algorithm == "dyna-q-plus"
-    if key == "lambda":
-        return algorithm in TRACE_AGENTS
-    if key == "trace":
-        return algorithm in ("sarsa-lambda", "q-lambda")
+    if key in PARAMS:  # an algorithm's own setting: its entry says whether it takes it
+        return algorithm in BY_NAME and BY_NAME[algorithm].takes(key)
     return True
 
 
 #: the agents that plan with a learned model (planning-steps)
-PLANNERS = ("dyna-q", "dyna-q-plus", "prioritized-sweeping")
+PLANNERS = tuple(a.name for a in taking("planning-steps"))
 #: the agents with eligibility traces (lambda)
-TRACE_AGENTS = ("sarsa-lambda", "q-lambda", "true-online-sarsa")
+TRACE_AGENTS = tuple(a.name for a in taking("lambda"))
