@@ -57,6 +57,11 @@ class Algorithm:
     queue: bool = False
     pending: bool = False
     """it keeps the last n steps (the n-step methods)"""
+    teach: str = ""
+    """its update in words, for a learner writing it (``new-agent``'s docstring of
+    ``update``): what to compute, in the order the lab's step computes it"""
+    opens: bool = False
+    """one of the agents the lab opens with when none is named"""
 
     @property
     def label(self) -> str:
@@ -95,45 +100,117 @@ QSigmaAgent = _agent(NStepSARSAAgent, "q-sigma", "Q(σ)", steps.q_sigma, ("n", "
 
 ALGORITHMS: tuple[Algorithm, ...] = (
     Algorithm("q-learning", QLearningAgent, "off-policy TD control: the target bootstraps "
-              "on the best next action", "6.5", ("q", "qlearning")),
+              "on the best next action", "6.5", ("q", "qlearning"),
+              teach=("Q(s,a) <- Q(s,a) + alpha [r + gamma max_a' Q(s',a') - Q(s,a)];\n"
+                     'no bootstrap when done (the episode terminated).'), opens=True),
     Algorithm("sarsa", SARSAAgent, "on-policy TD control: the target bootstraps on the "
-              "action taken next", "6.4", form="sarsa"),
+              "action taken next", "6.4", form="sarsa",
+              teach=("Q(s,a) <- Q(s,a) + alpha [r + gamma Q(s',a') - Q(s,a)];\n"
+                     'next_action is None and there is no bootstrap when done.'), opens=True),
     Algorithm("expected-sarsa", ExpectedSARSAAgent, "the next value as its expectation under "
-              "the behaviour policy", "6.6", ("expected", "expectedsarsa")),
+              "the behaviour policy", "6.6", ("expected", "expectedsarsa"),
+              teach=("Q(s,a) <- Q(s,a) + alpha [r + gamma sum_a' pi(a'|s') Q(s',a') - Q(s,a)],\n"
+                     'pi epsilon-greedy (every action epsilon / n_actions, the greedy\n'
+                     'ones sharing 1 - epsilon); no bootstrap when done.')),
     Algorithm("double-q", DoubleQLearningAgent, "two tables, each valuing the other's greedy "
               "choice: no maximization bias", "6.7", ("double", "doubleq", "double-q-learning"),
-              double=True),
+              double=True,
+              teach=('With probability 1/2 update Q1:\n'
+                     "Q1(s,a) <- Q1(s,a) + alpha [r + gamma Q2(s', argmax_a Q1(s',a)) - Q1(s,a)],\n"
+                     'otherwise Q2 the same way with the tables swapped; no bootstrap when\n'
+                     'done. (select_action acts on Q1 + Q2.)')),
     Algorithm("n-step-sarsa", NStepSARSAAgent, "n rewards, then Q(S_n, A_n)", "7.2",
               ("nstep", "n-step", "nstep-sarsa"), ("n",), "{n}-step SARSA", form="sarsa",
-              pending=True),
+              pending=True,
+              teach=('Called after every step. Keep the last n (state, action, reward);\n'
+                     'once n are pending update the oldest towards\n'
+                     'G = r_1 + gamma r_2 + ... + gamma^(n-1) r_n\n'
+                     '    + gamma^n Q(next_state, next_action);\n'
+                     'when done, update every pending one with the rewards it has (no\n'
+                     'bootstrap) and start the next episode with none pending.')),
     Algorithm("dyna-q", DynaQAgent, "Q-learning plus planning updates from a learned model",
               "8.2", ("dyna", "dynaq"), ("planning-steps",), "Dyna-Q ({planning_steps} planning)",
-              model=True),
+              model=True,
+              teach=("Q-learning's update on the real transition; then, if planning_steps\n"
+                     '> 0, the model learns it (model[(s,a)] = (reward, next_state, done),\n'
+                     'the latest outcome; a pair new to the model is appended to\n'
+                     'self.pairs, the list planning draws from) and planning_steps times:\n'
+                     '    k = self.pick(len(self.pairs))   # the lab hands you pick(n),\n'
+                     '    s_, a_ = self.pairs[k]           # a uniform index in [0, n)\n'
+                     '    r_, s2_, done_ = model[(s_, a_)]\n'
+                     '    Q(s_,a_) <- Q(s_,a_) + alpha [r_ + gamma max Q(s2_,.) - Q(s_,a_)]\n'
+                     '(no bootstrap where done_).')),
     Algorithm("dyna-q-plus", DynaQPlusAgent, "Dyna-Q with a bonus for pairs not tried for "
               "long", "8.3", ("dyna-q+", "dynaq+", "dynaqplus"), ("planning-steps", "kappa"),
-              "Dyna-Q+ ({planning_steps} planning)", model=True),
+              "Dyna-Q+ ({planning_steps} planning)", model=True,
+              teach=('Dyna-Q (see new-agent dyna-q) with two changes. Count real steps\n'
+                     '(self.steps += 1 as the model learns each one) and note\n'
+                     'tried[(s,a)] = self.steps. When the model first meets a state, every\n'
+                     'action of it joins self.pairs (in action order) as a stay in that state\n'
+                     "with reward 0 and tried 0, before the real pair's outcome is written.\n"
+                     'A planning update adds kappa sqrt(self.steps - tried[(s_,a_)]) to the\n'
+                     'recalled reward.')),
     Algorithm("prioritized-sweeping", PrioritizedSweepingAgent, "planning updates where values "
               "would change most, predecessors first", "8.4",
               ("prioritized", "sweeping", "prioritised-sweeping", "ps"),
               ("planning-steps", "theta"), "prioritized sweeping ({planning_steps} planning)",
-              least_planning=1, model=True, queue=True),
+              least_planning=1, model=True, queue=True,
+              teach=('The model learns the real transition (no update of Q yet); its pair\n'
+                     "is queued at P = |r + gamma max Q(s',.) - Q(s,a)| (0 where done) if P > theta.\n"
+                     'self.queue is an n_states x n_actions array of priorities (0: not\n'
+                     'queued; a pair queued again keeps the larger). Then up to\n'
+                     'planning_steps times: take the pair of the highest priority (the first\n'
+                     'in state, then action order among equals) off the queue (set it to 0),\n'
+                     'update it from the model as Q-learning does, and for every pair (x,b),\n'
+                     'in state then action order, that the model says leads to its state,\n'
+                     'queue it at |r_xb + gamma max Q(state,.) - Q(x,b)| if above theta.')),
     Algorithm("sarsa-lambda", SarsaLambdaAgent, "SARSA with eligibility traces", "12.7",
               ("sarsa(lambda)", "sarsalambda"), ("lambda", "trace"),
-              "SARSA(λ {lam:g}, {trace})", form="sarsa", fixed_alpha=True, traces=True),
+              "SARSA(λ {lam:g}, {trace})", form="sarsa", fixed_alpha=True, traces=True,
+              teach=("delta = r + gamma Q(s',a') - Q(s,a) (r - Q(s,a) when done);\n"
+                     'E(s,a) <- 1 (replacing traces) or E(s,a) + 1 (accumulating);\n'
+                     'every pair: Q <- Q + alpha delta E; then E <- gamma lambda E, or\n'
+                     "E <- 0 when done. self.E is compared with the lab's after every step.")),
     Algorithm("q-lambda", QLambdaAgent, "Watkins's Q(λ): traces cut after a non-greedy "
               "action", "12.10", ("qlambda", "q(lambda)", "watkins"), ("lambda", "trace"),
-              "Q(λ {lam:g}, {trace})", form="sarsa", fixed_alpha=True, traces=True),
+              "Q(λ {lam:g}, {trace})", form="sarsa", fixed_alpha=True, traces=True,
+              teach=("Watkins's Q(lambda): delta = r + gamma max_b Q(s',b) - Q(s,a)\n"
+                     '(r - Q(s,a) when done); E(s,a) <- 1 (replacing) or E(s,a) + 1;\n'
+                     "every pair: Q <- Q + alpha delta E; then, if Q(s',a') ties the max\n"
+                     "(a' greedy), E <- gamma lambda E, else E <- 0 (and E <- 0 when done).\n"
+                     "self.E is compared with the lab's after every step.")),
     Algorithm("true-online-sarsa", TrueOnlineSarsaAgent, "true online SARSA(λ): dutch traces",
               "12.8", ("true-online", "trueonlinesarsa"), ("lambda",),
-              "true online SARSA(λ {lam:g})", form="sarsa", fixed_alpha=True, traces=True),
+              "true online SARSA(λ {lam:g})", form="sarsa", fixed_alpha=True, traces=True,
+              teach=('True online SARSA(lambda), tabular (S&B 12.8): q = Q(s,a),\n'
+                     "q' = Q(s',a') (0 when done), delta = r + gamma q' - q;\n"
+                     'e0 = E(s,a); E <- gamma lambda E; E(s,a) += 1 - alpha gamma lambda e0;\n'
+                     'every pair: Q <- Q + alpha (delta + q - q_old) E;\n'
+                     "Q(s,a) <- Q(s,a) - alpha (q - q_old); q_old <- q'.\n"
+                     'When done: E <- 0, q_old <- 0. (self.q_old starts at 0.)')),
     Algorithm("tree-backup", TreeBackupAgent, "off-policy n-step control without importance "
               "sampling: each step's target weighs the actions not taken by the greedy "
               "policy", "7.5", ("treebackup", "n-step-tree-backup", "tb"), ("n",),
-              "{n}-step tree backup", pending=True),
+              "{n}-step tree backup", pending=True,
+              teach=('n-step tree backup (S&B 7.5): keep the last n (state, action, reward);\n'
+                     'once n are pending update the oldest towards its return, built from\n'
+                     'the newest step back: G = r_n + gamma max Q(next_state,.) (r_n when\n'
+                     'done); then for each earlier pending step k (state s_k, its action a_k,\n'
+                     'the reward r before it): G <- r + gamma [sum_{b != a_k} pi(b|s_k)\n'
+                     'Q(s_k,b) + pi(a_k|s_k) G], pi greedy in Q (tied best actions share\n'
+                     'it). Q(s,a) <- Q(s,a) + alpha [G - Q(s,a)]. When done, every pending one.')),
     Algorithm("q-sigma", QSigmaAgent, "n-step Q(σ): each step samples (σ 1, SARSA) or expects "
               "(σ 0, tree backup) its action's value, or mixes the two", "7.6",
               ("qsigma", "q(sigma)", "n-step-q-sigma"), ("n", "sigma"),
-              "{n}-step Q(σ {sigma:g})", form="sarsa", pending=True),
+              "{n}-step Q(σ {sigma:g})", form="sarsa", pending=True,
+              teach=('n-step Q(sigma) (S&B 7.6), the target policy the epsilon-greedy one:\n'
+                     'keep the last n (state, action, reward); once n are pending update\n'
+                     'the oldest towards G, built from the back: G = Q(next_state,\n'
+                     'next_action) (or, when done, G = r_n and start one step earlier); then\n'
+                     'for each step (s_k, a_k) after the oldest, r the reward before it:\n'
+                     'G <- r + gamma [(sigma + (1 - sigma) pi(a_k|s_k)) (G - Q(s_k,a_k))\n'
+                     '        + sum_b pi(b|s_k) Q(s_k,b)].\n'
+                     'Q(s,a) <- Q(s,a) + alpha [G - Q(s,a)]. When done, every pending one.')),
 )
 
 BY_NAME: dict[str, Algorithm] = {a.name: a for a in ALGORITHMS}

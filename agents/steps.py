@@ -420,12 +420,15 @@ def sarsa_lambda(ctx: Any, s: int, a: int, r: float, s2: int, term: bool, trunc:
 
 def q_lambda(ctx: Any, s: int, a: int, r: float, s2: int, term: bool, trunc: bool) -> int:
     """Watkins's Q(lambda): choose A', delta on max Q(S',.), bump e(S,A), move every pair;
-    then decay the traces if A' is greedy (it ties for the max), else cut them all."""
+    then decay the traces if A' was greedy (it tied for the max before the update), else
+    cut them all."""
     best = 0.0
     a2 = -1
+    greedy = False
     if not term:
         a2 = act(ctx, s2)
         best, _ties, _choice = argmax_ties(row(ctx, ONLY, s2), valid(ctx, s2), n_valid(ctx, s2))
+        greedy = value(ctx, ONLY, s2, a2) == best  # (A' ties for the max, before the update)
     discount = 0.0 if term else gamma(ctx)
     delta = r + discount * best - value(ctx, ONLY, s, a)
     bumped = 1.0 if replacing(ctx) else trace(ctx, s, a) + 1.0
@@ -436,7 +439,7 @@ def q_lambda(ctx: Any, s: int, a: int, r: float, s2: int, term: bool, trunc: boo
     if term or trunc:
         decay(ctx, 0.0)
         return -1
-    factor = gamma(ctx) * lam(ctx) if value(ctx, ONLY, s2, a2) == best else 0.0
+    factor = gamma(ctx) * lam(ctx) if greedy else 0.0
     decay(ctx, factor)
     return a2
 

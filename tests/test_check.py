@@ -14,6 +14,9 @@ from pathlib import Path
 
 import pytest
 
+from agents.algorithms import BY_NAME
+from agents.params import PARAMS
+
 LEARNERS = Path(__file__).with_name("learners")
 #: the chapter's text: beside the checkout (../shared), or where this machine keeps it (a
 #: clean clone for CI sits elsewhere)
@@ -246,8 +249,7 @@ def test_missing_files_and_classes_and_styles(tmp_path: Path) -> None:
 
 
 # -- new-agent ---------------------------------------------------------------------------
-@pytest.mark.parametrize("algorithm", ["q-learning", "sarsa", "expected-sarsa", "double-q",
-                                       "n-step-sarsa"])
+@pytest.mark.parametrize("algorithm", list(BY_NAME))
 def test_new_agent_writes_a_start_with_no_solution_that_check_reads(tmp_path: Path,
                                                                     algorithm: str) -> None:
     out = subprocess.run([sys.executable, "-m", "tui", "new-agent", algorithm],
@@ -257,16 +259,116 @@ def test_new_agent_writes_a_start_with_no_solution_that_check_reads(tmp_path: Pa
     path.write_text(out.stdout)
     assert "def update(self, " in out.stdout and "NotImplementedError" in out.stdout
     assert "+= self.alpha" not in out.stdout  # the update is the learner's to write
+    entry = BY_NAME[algorithm]
+    # what it keeps, and the settings it takes, as its entry says
+    for param in entry.params:
+        field = PARAMS[param].field
+        assert f"{field}={PARAMS[param].default!r}" in out.stdout and f"self.{field} = " in out.stdout
+    assert ("self.E = np.zeros" in out.stdout) == entry.traces
+    assert ("self.pick = " in out.stdout) == entry.model
+    assert ("self.queue = np.zeros" in out.stdout) == entry.queue
+    assert ("self.Q1 = " in out.stdout) == entry.double
     result = _check(str(path), "--against", algorithm)
     # the class loads, its signature fits the algorithm; the unwritten update says so
     assert result.returncode == 2 and "NotImplementedError" in result.stderr, result.stderr
+
+
+# -- every algorithm of the table --------------------------------------------------------
+@pytest.mark.parametrize(("target", "against", "env", "extra"), [
+    ("traces.py:SarsaLambda", "sarsa-lambda", "frozenlake", ("--trace", "accumulating")),
+    ("traces.py:SarsaLambda", "sarsa-lambda", "maxbias", ()),
+    ("traces.py:QLambda", "q-lambda", "cliff", ("--lambda", "0.8")),
+    ("traces.py:TrueOnline", "true-online-sarsa", "frozenlake", ()),
+    ("planning.py:DynaQ", "dyna-q", "cliff", ("--planning-steps", "10")),
+    ("planning.py:DynaQPlus", "dyna-q-plus", "dyna-maze", ("--kappa", "0.01")),
+    ("planning.py:PrioritizedSweeping", "prioritized-sweeping", "cliff", ()),
+    ("returns.py:TreeBackup", "tree-backup", "cliff", ("--n", "4")),
+    ("returns.py:QSigma", "q-sigma", "frozenlake", ("--sigma", "0.3")),
+])
+def test_every_algorithm_is_checked_step_by_step(target: str, against: str, env: str,
+                                                 extra: tuple[str, ...]) -> None:
+    code, report = _json(str(LEARNERS / target), "--against", against, "--env", env,
+                         "--steps", "3000", *extra)
+    assert code == 0 and report["ok"] and report["difference"] is None, report
+    assert report["updates_checked"] == 3000 and report["episodes"] >= 1
+    text = _check(str(LEARNERS / target), "--against", against, "--env", env, *extra).stdout
+    head = text.splitlines()[0]
+    for param in BY_NAME[against].params:  # the settings checked with, in the first line
+        assert f", {param} " in head, head
+
+
+def _edited(tmp_path: Path, file: str, old: str, new: str) -> Path:
+    source = (LEARNERS / file).read_text()
+    assert old in source
+    path = tmp_path / f"wrong_{file}"
+    path.write_text(source.replace(old, new))
+    return path
+
+
+def test_traces_left_at_the_episodes_end_are_caught_there(tmp_path: Path) -> None:
+    path = _edited(tmp_path, "traces.py", "self.E *= 0.0 if done else self.gamma * self.lam",
+                   "self.E *= self.gamma * self.lam")
+    code, report = _json(f"{path}:SarsaLambda", "--against", "sarsa-lambda", "--env",
+                         "frozenlake")
+    diff = report["difference"]
+    assert code == 1 and diff["table"] == "E" and diff["transition"].endswith("done=True")
+    assert diff["ours"] == 0.0 and diff["yours"] > 0.0
+
+
+def test_watkins_asking_greedy_after_the_update_is_caught(tmp_path: Path) -> None:
+    path = _edited(tmp_path, "traces.py",
+                   "        greedy = not done and self.Q[next_state, next_action] == best"
+                   "  # (before the update)\n",
+                   "")
+    path.write_text(path.read_text().replace(
+        "        self.E *= self.gamma * self.lam if greedy else 0.0",
+        "        greedy = not done and self.Q[next_state, next_action] == self.Q[next_state].max()\n"
+        "        self.E *= self.gamma * self.lam if greedy else 0.0"))
+    code, report = _json(f"{path}:QLambda", "--against", "q-lambda", "--env", "cliff")
+    assert code == 1 and report["difference"]["table"] == "E"
+
+
+def test_a_model_that_lists_a_pair_twice_is_caught_at_its_draw(tmp_path: Path) -> None:
+    path = _edited(tmp_path, "planning.py", "            else:\n                self.pairs.append((s, a))",
+                   "            else:\n                self.pairs.append((s, a))\n"
+                   "        else:\n            self.pairs.append((s, a))")
+    code, report = _json(f"{path}:DynaQ", "--against", "dyna-q", "--env", "cliff")
+    diff = report["difference"]
+    assert code == 1 and diff["table"] == "planning"
+    assert "pairs to draw from" in diff["message"] and "ours lists" in diff["message"]
+    text = _check(f"{path}:DynaQ", "--against", "dyna-q", "--env", "cliff").stdout
+    assert "your model lists" in text
+
+
+def test_planning_on_the_wrong_target_is_caught_with_our_planning_updates(tmp_path: Path) -> None:
+    path = _edited(tmp_path, "planning.py", "            self._q_update(s, a, r, s2, end)\n\n\nclass",
+                   "            self._q_update(s, a, r, s2, False)\n\n\nclass")
+    code, report = _json(f"{path}:DynaQ", "--against", "dyna-q", "--env", "cliff")
+    diff = report["difference"]
+    assert code == 1 and diff["table"] == "Q"
+    assert any("target" in line for line in diff["our_update"])
+
+
+def test_a_queue_without_its_threshold_is_caught(tmp_path: Path) -> None:
+    path = _edited(tmp_path, "planning.py", "if priority > self.theta and priority",
+                   "if priority")
+    code, report = _json(f"{path}:PrioritizedSweeping", "--against", "prioritized-sweeping",
+                         "--env", "dyna-maze", "--theta", "0.5")
+    assert code == 1 and report["difference"]["table"] == "queue"
+
+
+def test_a_tree_backup_on_the_behaviour_policy_is_caught(tmp_path: Path) -> None:
+    path = _edited(tmp_path, "returns.py", "p = self._greedy(s)", "p = self._pi(s)")
+    code, report = _json(f"{path}:TreeBackup", "--against", "tree-backup", "--env", "cliff")
+    assert code == 1 and report["difference"]["table"] == "Q"
 
 
 @pytest.mark.parametrize(("args", "message"), [
     (("--against", "q-learning", "--steps", "0"), "--steps must be in [1, 1e+07], got 0"),
     (("--against", "q-learning", "--alpha", "2"), "--alpha must be in [1e-12, 1], got 2"),
     (("--against", "q-learning", "--gamma", "x"), "--gamma must be a number in [0, 1], got 'x'"),
-    (("--against", "dyna-q",), "argument --against: invalid choice: 'dyna-q'"),
+    (("--against", "dyna-z",), "argument --against: unknown agent 'dyna-z'"),
+    (("--against", "sarsa-lambda", "--lambda", "2"), "--lambda must be in [0, 1], got 2"),
     (("--against", "sarsa", "--env", "nope"), "--env: unknown env 'nope'"),
     (("--against", "sarsa", "--env", "map:nope.toml"), "--env: nope.toml: no such map file"),
     ((), "the following arguments are required: --against"),
@@ -278,7 +380,7 @@ def test_bad_check_options_are_one_line_exit_2(args: tuple[str, ...], message: s
     assert len(lines) == 1 and message in lines[0], out.stderr
 
 
-def test_new_agent_refuses_an_algorithm_it_has_no_start_for() -> None:
-    out = subprocess.run([sys.executable, "-m", "tui", "new-agent", "dyna-q"],
+def test_new_agent_refuses_an_algorithm_it_does_not_know() -> None:
+    out = subprocess.run([sys.executable, "-m", "tui", "new-agent", "dyna-z"],
                          capture_output=True, text=True, timeout=60)
-    assert out.returncode == 2 and out.stdout == "" and "invalid choice" in out.stderr
+    assert out.returncode == 2 and out.stdout == "" and "unknown agent 'dyna-z'" in out.stderr

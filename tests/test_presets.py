@@ -149,3 +149,81 @@ def test_traces(capsys: pytest.CaptureFixture[str]) -> None:
         assert first[label] < one / 2, (label, first)
     assert first["SARSA(λ 0.9, replacing)"] < first["3-step SARSA"] < one
     assert rows["SARSA"]["metric"]["name"] == "length"
+
+
+# -- the two methods added through the table: calibrated by a few numpy lines of our own ---
+def _cliff_step(s: int, a: int) -> tuple[int, float, bool]:
+    """Cliff Walking (4 x 12, start (3,0), goal (3,11)): -1 a step, -100 and back to the
+    start off the cliff; actions up, right, down, left."""
+    r, c = divmod(s, 12)
+    r, c = min(max(r + (-1, 0, 1, 0)[a], 0), 3), min(max(c + (0, 1, 0, -1)[a], 0), 11)
+    if r == 3 and 0 < c < 11:
+        return 36, -100.0, False
+    return r * 12 + c, -1.0, r == 3 and c == 11
+
+
+def _act(rng: np.random.Generator, row: np.ndarray) -> int:
+    if rng.random() < 0.1:
+        return int(rng.integers(row.size))
+    return int(rng.choice(np.flatnonzero(row == row.max())))
+
+
+def _independent_cliff(method: str, runs: int, episodes: int, n: int = 3) -> np.ndarray:
+    """Returns per run and episode of Q-learning or n-step tree backup (greedy target,
+    ties sharing its probability), alpha 0.5, gamma 1, epsilon 0.1."""
+    out = np.zeros((runs, episodes))
+    for run in range(runs):
+        rng = np.random.default_rng(1000 + run)
+        q = np.zeros((48, 4))
+        for ep in range(episodes):
+            s, done, total, pending = 36, False, 0.0, []
+            a = _act(rng, q[s])
+            while not done:
+                s2, r, done = _cliff_step(s, a)
+                total += r
+                a2 = _act(rng, q[s2])
+                if method == "q":
+                    q[s, a] += 0.5 * (r + (0.0 if done else q[s2].max()) - q[s, a])
+                else:
+                    pending.append((s, a, r))
+                    while pending and (len(pending) == n or done):
+                        g = pending[-1][2] + (0.0 if done else q[s2].max())
+                        for k in range(len(pending) - 1, 0, -1):
+                            sk, ak, _ = pending[k]
+                            best = np.flatnonzero(q[sk] == q[sk].max())
+                            p = np.where(np.isin(np.arange(4), best), 1.0 / best.size, 0.0)
+                            g = pending[k - 1][2] + (p @ q[sk] - p[ak] * q[sk, ak] + p[ak] * g)
+                        s0, a0, _ = pending.pop(0)
+                        q[s0, a0] += 0.5 * (g - q[s0, a0])
+                        if not done:
+                            break
+                s, a = s2, a2
+            out[run, ep] = total
+    return out
+
+
+def test_tree_backup(capsys: pytest.CaptureFixture[str]) -> None:
+    rows = _train(capsys, "tree-backup")
+    tree, sarsa, q = rows["3-step tree backup"], rows["3-step SARSA"], rows["Q-learning"]
+    first = {k: _mean(r, "returns_mean", slice(0, 100)) for k, r in rows.items()}
+    assert first["3-step tree backup"] > first["Q-learning"] + 10
+    assert first["3-step tree backup"] > first["3-step SARSA"]
+    assert tree["greedy"]["reached_goal"] == tree["greedy"]["episodes"] == 100
+    # it learns the greedy policy's values, as Q-learning does (V* = -13), where 3-step
+    # SARSA values its exploring policy
+    assert -17 < tree["start_value"] < -13 and sarsa["start_value"] < -22
+    assert q["start_value"] == -13.0
+    # an implementation of our own, 20 runs of the first 100 episodes: the same gap
+    ours = {m: _independent_cliff(m, 20, 100).mean() for m in ("tree", "q")}
+    assert ours["tree"] > ours["q"] + 10
+    assert abs(first["3-step tree backup"] - ours["tree"]) < 8
+    assert abs(first["Q-learning"] - ours["q"]) < 8
+
+
+def test_q_sigma(capsys: pytest.CaptureFixture[str]) -> None:
+    rows = _train(capsys, "q-sigma")
+    zero, half, one = (rows[f"3-step Q(σ {s})"] for s in ("0", "0.5", "1"))
+    assert _mean(zero, "returns_mean", slice(0, 50)) > _mean(one, "returns_mean", slice(0, 50)) + 5
+    assert half["mean_return_last_100"] > one["mean_return_last_100"] + 5
+    for row in (zero, half, one):  # every one of them learns to reach the goal
+        assert -75 < row["mean_return_last_100"] < -45

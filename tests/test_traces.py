@@ -74,6 +74,19 @@ def test_watkins_cuts_the_traces_after_an_exploratory_action_and_only_then() -> 
     assert seen == {0, 1}
 
 
+def test_watkins_asks_whether_the_next_action_is_greedy_before_the_update_moves_it() -> None:
+    # a step from state 1 back to itself: A' = 0 ties for the max of Q(1,.) = [1, -1] when
+    # it is chosen; the update then moves Q(1,0) (its own trace is 1) to 1.5. A' was
+    # greedy, so the trace decays by gamma lambda = 0.5 (asked after the update, Q(1,0)
+    # 1.5 is no longer the max found before it, and the trace was cut)
+    agent = QLambdaAgent(3, 2, alpha=0.5, gamma=1.0, lam=0.5, epsilon=0.0, seed=0)
+    agent.Q[1] = [1.0, -1.0]
+    assert agent.begin_episode(1) == 0
+    out = agent.step(1.0, 1, False)  # delta = 1 + 1 - 1 = 1: Q(1,0) = 1 + 0.5 * 1 * 1
+    assert out.action == 0 and agent.Q[1, 0] == 1.5
+    assert agent.E[1, 0] == 0.5
+
+
 @pytest.mark.parametrize("exploration", ["epsilon", "boltzmann", "ucb"])
 def test_lambda_0_is_one_step_sarsa_to_the_bit(exploration: str) -> None:
     env = envs.make("cliff")

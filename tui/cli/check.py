@@ -15,6 +15,8 @@ import sys
 from collections.abc import Sequence
 from typing import NoReturn
 
+from agents.algorithms import BY_NAME, Algorithm, resolve
+from agents.params import PARAMS
 from tui.cli.options import PROG
 from tui.lab.check import AGAINST, Report, check_file, report_json
 from tui.lab.compare import ROUNDING
@@ -48,11 +50,22 @@ def _number(low: float, high: float, name: str, whole: bool = False) -> object:
     return parse
 
 
+def _algorithm(text: str) -> Algorithm:
+    try:
+        return resolve(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def _shown(value: object) -> str:
+    return f"{value:g}" if isinstance(value, float) else str(value)
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog=CHECK, description="Run your agent class beside ours on the same "
                 "transitions and say, step by step, where it differs.")
     p.add_argument("target", metavar="PATH[:Class]", help="your Python file (and its class)")
-    p.add_argument("--against", required=True, choices=AGAINST, metavar="ALGORITHM",
+    p.add_argument("--against", required=True, type=_algorithm, metavar="ALGORITHM",
                    help=f"the algorithm it implements: {', '.join(AGAINST)}")
     p.add_argument("--env", default="cliff", help="the world (default cliff)")
     p.add_argument("--steps", type=_number(1, 10_000_000, "--steps", True), default=2000,  # type: ignore[arg-type]
@@ -62,8 +75,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--gamma", type=_number(0, 1, "--gamma"), default=0.9,  # type: ignore[arg-type]
                    help="the discount (default 0.9: below 1, so a missing gamma shows)")
     p.add_argument("--epsilon", type=_number(0, 1, "--epsilon"), default=0.1)  # type: ignore[arg-type]
-    p.add_argument("--n", type=_number(1, 1000, "--n", True), default=3,  # type: ignore[arg-type]
-                   help="n-step SARSA's n (default 3)")
+    for param in PARAMS.values():  # (each algorithm's own settings: the one it is checked
+        flag = f"--{param.key}"      # against takes its own, the others are left alone)
+        if param.kind == "choice":
+            p.add_argument(flag, choices=param.choices, default=param.default, dest=param.field,
+                           help=f"{param.help} (default {param.default})")
+        else:
+            p.add_argument(flag, type=_number(float(param.low or 0), float(param.high or 1e6),  # type: ignore[arg-type]
+                                              flag, param.kind == "int"),
+                           default=param.default, dest=param.field, metavar=param.key.upper(),
+                           help=f"{param.help} (default {param.default:g})")
     p.add_argument("--atol", type=_number(0, 1e6, "--atol"), default=ROUNDING,  # type: ignore[arg-type]
                    help=f"how far two values may differ (default {ROUNDING:g}: the last bits "
                         f"of the same sums in another order)")
@@ -91,9 +112,10 @@ def check_main(argv: Sequence[str]) -> None:
     if not path.exists():
         _fail(f"{path}: no such file")
     try:  # (the learner's code in a child process: nothing it does reaches this one)
+        own = {PARAMS[k].field: getattr(args, PARAMS[k].field) for k in args.against.params}
         options = dict(steps=args.steps, seed=args.seed, alpha=args.alpha, gamma=args.gamma,
-                       epsilon=args.epsilon, n=args.n, atol=args.atol, strict=args.strict)
-        report = run(check_file, args.target, args.against, args.env, options,
+                       epsilon=args.epsilon, atol=args.atol, strict=args.strict, **own)
+        report = run(check_file, args.target, args.against.name, args.env, options,
                      what=str(path), limit=args.time_limit)
     except LearnerError as exc:
         _fail(str(exc))
@@ -109,10 +131,10 @@ def check_main(argv: Sequence[str]) -> None:
 
 
 def _print(report: Report, args: argparse.Namespace) -> None:
+    own = "".join(f", {PARAMS[k].key} {_shown(getattr(args, PARAMS[k].field))}"
+                  for k in args.against.params)
     head = (f"{report.file} against {report.against} on {report.env} (alpha {args.alpha:g}, "
-            f"gamma {args.gamma:g}, epsilon {args.epsilon:g}"
-            + (f", n {args.n}" if report.against == "n-step-sarsa" else "")
-            + f", seed {args.seed})")
+            f"gamma {args.gamma:g}, epsilon {args.epsilon:g}{own}, seed {args.seed})")
     print(head)
     if report.difference is None:
         print(f"updates   ✓ the same tables after every one of {report.steps:,} updates "
@@ -145,7 +167,7 @@ import numpy as np
 
 
 class {cls}:
-    """{title}{what}"""
+    """{what}"""
 
     def __init__(self, n_states, n_actions, alpha=0.1, gamma=0.99, epsilon=0.1,
                  epsilon_decay=1.0, epsilon_min=0.01{extra_params}):
@@ -174,44 +196,15 @@ class {cls}:
         self.epsilon = max(self.epsilon_min, self.epsilon * self.epsilon_decay)
 '''
 
-_TEMPLATES = {
-    "q-learning": dict(
-        title="Q-learning", cls="MyQLearningAgent",
-        what=": off-policy TD control, bootstrapping on the best next action.",
-        signature="state, action, reward, next_state, done",
-        update_doc="Q(s,a) <- Q(s,a) + alpha [r + gamma max_a' Q(s',a') - Q(s,a)];\n"
-                   "        no bootstrap when done (the episode terminated)."),
-    "sarsa": dict(
-        title="SARSA", cls="MySARSAAgent",
-        what=": on-policy TD control, bootstrapping on the action taken next.",
-        signature="state, action, reward, next_state, next_action, done",
-        update_doc="Q(s,a) <- Q(s,a) + alpha [r + gamma Q(s',a') - Q(s,a)];\n"
-                   "        next_action is None and there is no bootstrap when done."),
-    "expected-sarsa": dict(
-        title="Expected SARSA", cls="MyExpectedSARSAAgent",
-        what=": the next value as its expectation under the epsilon-greedy policy.",
-        signature="state, action, reward, next_state, done",
-        update_doc="Q(s,a) <- Q(s,a) + alpha [r + gamma sum_a' pi(a'|s') Q(s',a') - Q(s,a)],\n"
-                   "        pi epsilon-greedy (every action epsilon / n_actions, the greedy\n"
-                   "        ones sharing 1 - epsilon); no bootstrap when done."),
-    "double-q": dict(
-        title="Double Q-learning", cls="MyDoubleQAgent",
-        what=": two tables, each valuing the other's greedy choice.",
-        signature="state, action, reward, next_state, done",
-        update_doc="With probability 1/2 update Q1:\n"
-                   "        Q1(s,a) <- Q1(s,a) + alpha [r + gamma Q2(s', argmax_a Q1(s',a)) - Q1(s,a)],\n"
-                   "        otherwise Q2 the same way with the tables swapped; no bootstrap when\n"
-                   "        done. (select_action acts on Q1 + Q2.)"),
-    "n-step-sarsa": dict(
-        title="n-step SARSA", cls="MyNStepSARSAAgent",
-        what=": the target is n rewards and then Q(S_n, A_n).",
-        signature="state, action, reward, next_state, next_action, done",
-        update_doc="Called after every step. Keep the last n (state, action, reward);\n"
-                   "        once n are pending update the oldest towards\n"
-                   "        G = r_1 + gamma r_2 + ... + gamma^(n-1) r_n\n"
-                   "            + gamma^n Q(next_state, next_action);\n"
-                   "        when done, update every pending one with the rewards it has (no\n"
-                   "        bootstrap) and start the next episode with none pending."),
+#: what a class of each kind keeps beside its Q, as its template starts it
+_KEEPS = {
+    "pending": "        self.pending = []  # the last n (state, action, reward)\n",
+    "traces": "        self.E = np.zeros((n_states, n_actions))  # eligibility traces\n",
+    "model": ("        self.model = {}  # (state, action) -> (reward, next_state, done)\n"
+              "        self.pairs = []  # the model's pairs, in the order they joined it\n"
+              "        # a uniform index in [0, n) for planning: check hands you its own\n"
+              "        self.pick = lambda n: int(np.random.randint(n))\n"),
+    "queue": "        self.queue = np.zeros((n_states, n_actions))  # priorities (0: not queued)\n",
 }
 
 
@@ -219,23 +212,34 @@ def new_agent_main(argv: Sequence[str]) -> None:
     p = _Parser(prog=f"{PROG} new-agent", description="Print a starting file for your own "
                 "agent, in the chapter's shape: the class, its signatures and docstrings, "
                 "the update left for you to write.")
-    p.add_argument("algorithm", choices=AGAINST, metavar="ALGORITHM",
-                   help=f"one of {', '.join(AGAINST)}")
+    p.add_argument("algorithm", type=_algorithm, metavar="ALGORITHM",
+                   help=f"one of {', '.join(BY_NAME)}")
     args = p.parse_args(argv)
-    sys.stdout.write(template(args.algorithm))
+    sys.stdout.write(template(args.algorithm.name))
 
 
 def template(algorithm: str) -> str:
-    """The starting file for ``algorithm`` (no solution in it)."""
-    t = dict(_TEMPLATES[algorithm])
-    double = algorithm == "double-q"
-    t["algorithm"] = algorithm
-    t["extra_params"] = ", n=3" if algorithm == "n-step-sarsa" else ""
-    tables = "        self.Q1 = np.zeros((n_states, n_actions))\n" \
-             "        self.Q2 = np.zeros((n_states, n_actions))\n" if double else \
-             "        self.Q = np.zeros((n_states, n_actions))\n"
-    if algorithm == "n-step-sarsa":
-        tables += "        self.n = n\n        self.pending = []  # (state, action, reward)\n"
-    t["tables"] = tables
-    t["values"] = "self.Q1[state] + self.Q2[state]" if double else "self.Q[state]"
-    return _HEAD.format(**t)
+    """The starting file for ``algorithm`` (no solution in it), from its entry in the
+    table of algorithms: its update in words, the settings it takes, what it keeps."""
+    entry = BY_NAME[algorithm]
+    title = entry.agent.label
+    own = [PARAMS[k] for k in entry.params]
+    extra = "".join(f", {p.field}={p.default!r}" for p in own)
+    tables = ("        self.Q1 = np.zeros((n_states, n_actions))\n"
+              "        self.Q2 = np.zeros((n_states, n_actions))\n") if entry.double else \
+        "        self.Q = np.zeros((n_states, n_actions))\n"
+    tables += "".join(f"        self.{p.field} = {p.field}\n" for p in own)
+    for kind, text in _KEEPS.items():
+        if getattr(entry, kind):
+            tables += text
+    doc = entry.teach.replace("\n", "\n        ")
+    words = "".join(w[:1].upper() + w[1:] for w in "".join(
+        c if c.isascii() and c.isalnum() else " " for c in title).split())
+    what = entry.summary if entry.summary.startswith(title) else f"{title}: {entry.summary}"
+    return _HEAD.format(
+        title=title, cls=f"My{words}Agent", what=what + ".", algorithm=entry.name,
+        extra_params=extra, tables=tables,
+        signature="state, action, reward, next_state, next_action, done"
+        if entry.form == "sarsa" else "state, action, reward, next_state, done",
+        update_doc=doc, values="self.Q1[state] + self.Q2[state]" if entry.double
+        else "self.Q[state]")

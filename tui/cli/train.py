@@ -377,7 +377,8 @@ def run(study: Study, args: argparse.Namespace, world_of: Worlds | None = None,
 
     def note(task: Task) -> None:
         job = task.job
-        what = job.label + "".join(f" {k}={used_value(job, k)}" for k in varied)
+        what = job.label + "".join(f" {k}={used_value(job, k)}" for k in varied
+                                   if used_value(job, k) is not None)  # (one it does not take)
         progress.note(what + (": your class runs in Python, uncompiled" if job.file else ""))
 
     with Progress(len(jobs) * runs) as progress:

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field, make_dataclass, replace
 from typing import TYPE_CHECKING, Any
 
 import agents
-from agents.algorithms import BY_NAME
+from agents.algorithms import ALGORITHMS, BY_NAME, Algorithm
 from agents.base import TDAgent
 from agents.params import PARAMS
 from agents.schedules import Schedule, make_schedule
@@ -30,7 +30,7 @@ from tui.lab.settings import (
     normal_key,
 )
 
-DEFAULT_AGENTS = ("q-learning", "sarsa")
+DEFAULT_AGENTS = tuple(a.name for a in ALGORITHMS if a.opens)
 APP_MAX_AGENTS = 4
 
 
@@ -309,12 +309,12 @@ class ExperimentConfig:
         whose update() has its form (its steps are then checked against that one's)."""
         if spec.file is None:
             return None
-        from tui.lab.check import AGAINST, STYLE
         from tui.lab.learner import info
 
         style = info(spec.file).style
-        return next((a.algorithm for a in self.agents
-                     if a.algorithm in AGAINST and STYLE[a.algorithm] == style), None)
+        return next((a.algorithm for a in self.agents if a.file is None
+                     and _comparable(BY_NAME[a.algorithm]) and BY_NAME[a.algorithm].form == style),
+                    None)
 
     def _default_label(self, spec: AgentSpec, settings: AgentSettings, env: str) -> str:
         """The algorithm's name plus what differs from the shared options."""
@@ -328,6 +328,13 @@ class ExperimentConfig:
         name = file_label(spec.file) if spec.file is not None else base_label(spec.algorithm,
                                                                                 settings)
         return name + (" · " + ", ".join(differs) if differs else "")
+
+
+def _comparable(entry: Algorithm) -> bool:
+    """Whether the app can set our agent of ``entry`` beside a learner's and compare each
+    update (its tables are all it keeps between steps, or its pending steps): not a traces
+    or a planning method (``tabrl-tui check`` compares those, traces and model included)."""
+    return not (entry.traces or entry.model)
 
 
 def _unique_labels(resolved: Sequence[ResolvedAgent]) -> list[ResolvedAgent]:

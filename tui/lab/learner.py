@@ -29,10 +29,13 @@ from typing import Any
 
 import numpy as np
 
+from agents.params import PARAMS as ALGORITHM_PARAMS
 from tui.lab.sandbox import LearnerError, learner_call
 
-#: the settings a learner's constructor may take, by their parameter names
-PARAMS = ("alpha", "gamma", "epsilon", "epsilon_decay", "epsilon_min", "n")
+#: the settings a learner's constructor may take, by their parameter names: every agent's,
+#: then each algorithm's own (agents.params: n, planning_steps, theta, lam, trace ...)
+PARAMS = ("alpha", "gamma", "epsilon", "epsilon_decay", "epsilon_min",
+          *(p.field for p in ALGORITHM_PARAMS.values()))
 
 _COUNTER = itertools.count()
 
@@ -209,9 +212,20 @@ class Learner:
         names = ("Q1", "Q2") if self.double else ("Q",)
         return {n: getattr(self.agent, n) for n in names}
 
-    def check_tables(self, when: str) -> None:
+    def extras(self, names: tuple[str, ...]) -> dict[str, np.ndarray]:
+        """The learner's other arrays the check compares (its traces ``E``, its queue), as
+        they are (LearnerError where one is missing)."""
+        out = {}
+        for name in names:
+            if not hasattr(self.agent, name):
+                raise LearnerError(f"{self.loaded.where}: this algorithm keeps self.{name} (an "
+                                   f"n_states x n_actions array), and this class has none")
+            out[name] = getattr(self.agent, name)
+        return out
+
+    def check_tables(self, when: str, extras: tuple[str, ...] = ()) -> None:
         shape = (self.n_states, self.n_actions)
-        for name, table in self.tables().items():
+        for name, table in {**self.tables(), **self.extras(extras)}.items():
             if not isinstance(table, np.ndarray):
                 raise LearnerError(f"{self.loaded.where}: self.{name} is a "
                                    f"{type(table).__name__}, not a numpy array ({when})")

@@ -45,7 +45,7 @@ PRESET_DIR = Path(__file__).with_name("presets")
 #: the presets, in the order `tabrl-tui presets` lists them
 PRESETS = ("cliff", "frozenlake", "windy", "windy-moves", "maxbias", "epsilon-schedules",
            "double-q", "n-step", "adaptive-alpha", "exploration", "dyna-maze", "blocking-maze",
-           "shortcut-maze", "sweeping", "traces", "figure-6.3")
+           "shortcut-maze", "sweeping", "traces", "tree-backup", "q-sigma", "figure-6.3")
 #: presets for `tabrl-tui train` alone (parameter studies over many runs)
 TRAIN_ONLY = ("sweeping", "figure-6.3")
 #: keys that may hold a list of values (a study, in train)

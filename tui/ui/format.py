@@ -199,7 +199,7 @@ def format_differs(lane: Lane) -> list[str]:
     if differs is None:
         return []
     step, ours, theirs = differs
-    name = agents_label(lane.spec.compare or "q-learning")
+    name = agents_label(lane.spec.compare) if lane.spec.compare else "our agent"
     lines = [f"differs      at step {step:,}, {name}'s update of the same transition and yours:"]
     for u in ours:
         target, change = format_update(u, lane.layout)
