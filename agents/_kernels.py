@@ -786,7 +786,7 @@ def _run_batch(model: Any, settings: Any, tables: Any, work: Any, out: Any,
 
 def _make_kernel(algorithm: int, kind: int) -> Any:
     namespace = dict(globals())
-    from agents.algorithms import ENGINE_STEPS, of_code
+    from agents.algorithms import of_code
 
     entry = of_code(algorithm)
 
@@ -810,7 +810,14 @@ def _make_kernel(algorithm: int, kind: int) -> Any:
         elif isinstance(value, types.FunctionType) and value.__module__ == steps.__name__ \
                 and name not in steps.PRIMITIVES:
             namespace[name] = own(value.__code__, name)
-    namespace["STEP"] = namespace[ENGINE_STEPS[algorithm].__name__]
+    step = entry.step
+    if not entry.builtin:  # a learner's step: its own file's functions and names too
+        for name, value in step.__globals__.items():
+            if isinstance(value, types.FunctionType) and value.__module__ == step.__module__:
+                namespace[name] = own(value.__code__, name)  # (its copy of a helper wins)
+            elif name not in namespace and not name.startswith("__"):
+                namespace[name] = value  # (its constants, math ...)
+    namespace["STEP"] = namespace[step.__name__]
     # (after the steps' constants: DOUBLE there names Double Q's kind of bootstrap)
     namespace["TWO_TABLES"], namespace["QUEUED"] = entry.double, entry.queue
     namespace["KIND"] = kind
@@ -818,9 +825,14 @@ def _make_kernel(algorithm: int, kind: int) -> Any:
     name = kernel_name(algorithm, kind)
     batch = types.FunctionType(_run_batch.__code__, namespace, name)
     batch.__qualname__ = name
-    dispatcher = njit(cache=_kernel_cache.cacheable(), nogil=True, error_model="numpy",
+    # (a learner's step is compiled in each process that runs it: never cached, its file
+    # may change under the same name)
+    dispatcher = njit(cache=_kernel_cache.cacheable() and entry.builtin, nogil=True,
+                      error_model="numpy",
                       _nrt=False)(batch)
     _kernel_cache.keep_quietly(dispatcher)
+    if not entry.builtin:
+        dispatcher._tabrl_step = step  # (a compile that fails names its file and line)
     return dispatcher
 
 
@@ -855,9 +867,49 @@ def prepare(dispatcher: Any, args: tuple[Any, ...]) -> None:
         fresh = not _kernel_cache.on_disk(dispatcher)
         started = time.perf_counter()
         with optimised():
-            dispatcher.compile(signature)
+            try:
+                dispatcher.compile(signature)
+            except Exception as exc:  # noqa: BLE001 - a learner's step that numba refuses
+                step = getattr(dispatcher, "_tabrl_step", None)
+                if step is None:
+                    raise
+                raise StepCompileError(_where_it_failed(exc, step)) from None
         if fresh:
             _kernel_cache.note_time(dispatcher.py_func.__name__, time.perf_counter() - started)
+
+
+class StepCompileError(ValueError):
+    """A learner's step the engine cannot compile: the message names its file and line."""
+
+
+def _where_it_failed(exc: BaseException, step: Any) -> str:
+    """"PATH:LINE: the engine cannot compile this step: WHY", from numba's error: the
+    last place in the step's file it names (where typing or lowering stopped), and what
+    stopped it, in a line."""
+    import re
+
+    text = re.sub(r"\x1b\[[0-9;]*m", "", str(exc))
+    path = step.__code__.co_filename
+    name = os.path.basename(path)
+    places = [int(n) for f, n in re.findall(r'File "([^"]+)", line (\d+)', text)
+              + re.findall(r"at (\S+) \((\d+)\)", text) if os.path.basename(f) == name]
+    line = places[-1] if places else step.__code__.co_firstlineno
+    found = {key: next((x.strip() for x in text.splitlines() if key in x), "")
+             for key in ("Untyped global name", "Unknown attribute", "NRT required",
+                         "No implementation of function", "Cannot", "Invalid use")}
+    if found["Untyped global name"]:
+        why = found["Untyped global name"].split(":")[0] + " (not a primitive, a number or a " \
+            "function of this file)"
+    elif found["Unknown attribute"]:
+        why = found["Unknown attribute"]
+    elif found["NRT required"]:
+        why = "it makes a new list, dict or array (the engine's loop allocates nothing: " \
+              "keep numbers, and the arrays the primitives give)"
+    else:
+        why = next((v for v in found.values() if v), "") or \
+            next((x.strip() for x in text.splitlines() if x.strip()
+                  and not x.startswith(("Failed in", "- Resolution"))), type(exc).__name__)
+    return f"{path}:{line}: the engine cannot compile this step: {why[:160]}"
 
 
 def on_disk(algorithm: int, kind: int) -> bool:

@@ -12,7 +12,7 @@ its step needs, with the step as its rule).
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 from agents import steps
@@ -70,6 +70,11 @@ class Algorithm:
     @property
     def step(self) -> Any:
         return self.agent.rule
+
+    @property
+    def builtin(self) -> bool:
+        """One of the table's (not a learner's own step, :func:`learner_step`)."""
+        return self.name in BY_NAME and BY_NAME[self.name] is self
 
     def takes(self, key: str) -> bool:
         return key in self.params
@@ -220,13 +225,38 @@ BY_AGENT: dict[type, Algorithm] = {a.agent: a for a in ALGORITHMS}
 ENGINE_STEPS: tuple[Any, ...] = tuple(dict.fromkeys(a.step for a in ALGORITHMS))
 
 
+#: learners' own steps (``--agent step:PATH``), each run as the algorithm it is based on
+#: runs (its tables, model, settings), with its own step; their kernels follow the table's
+LEARNER_STEPS: list[Algorithm] = []
+
+
+def learner_step(function: Any, based_on: Algorithm, label: str) -> Algorithm:
+    """The entry of a learner's step ``function``: ``based_on``'s, its agent running
+    ``function`` as its rule (and the engine compiling it as a kernel of its own). The
+    same function twice is the same entry."""
+    for entry in LEARNER_STEPS:
+        if entry.step is function:
+            return entry
+    agent = _agent(based_on.agent, based_on.name, label, function, based_on.params)
+    entry = replace(based_on, agent=agent, summary=f"{label}: a learner's step, run as "
+                    f"{based_on.name} runs", aliases=(), label_format="")
+    LEARNER_STEPS.append(entry)
+    BY_AGENT[agent] = entry
+    return entry
+
+
 def engine_code(algorithm: Algorithm) -> int:
-    """The number of the algorithm's kernel (its step's place in :data:`ENGINE_STEPS`)."""
-    return ENGINE_STEPS.index(algorithm.step)
+    """The number of the algorithm's kernel (its step's place in :data:`ENGINE_STEPS`; a
+    learner's step's after them)."""
+    if algorithm.step in ENGINE_STEPS:
+        return ENGINE_STEPS.index(algorithm.step)
+    return len(ENGINE_STEPS) + LEARNER_STEPS.index(algorithm)
 
 
 def of_code(code: int) -> Algorithm:
     """The first algorithm whose kernel is ``code``."""
+    if code >= len(ENGINE_STEPS):
+        return LEARNER_STEPS[code - len(ENGINE_STEPS)]
     step = ENGINE_STEPS[code]
     return next(a for a in ALGORITHMS if a.step is step)
 

@@ -119,7 +119,7 @@ def _load() -> Any:
 def supports(template: TDAgent) -> bool:
     """Whether the batch engine runs this agent (the built-in agents; not, say, a
     learner's own class behind the agent protocol)."""
-    return type(template) in _ALGORITHMS and type(template.exploration) in _EXPLORATION
+    return type(template) in BY_AGENT and type(template.exploration) in _EXPLORATION
 
 
 def _entry(template: TDAgent) -> Algorithm:
@@ -128,7 +128,8 @@ def _entry(template: TDAgent) -> Algorithm:
 
 
 def _pair(template: TDAgent) -> tuple[int, int]:
-    algorithm = _ALGORITHMS.get(type(template))
+    entry = BY_AGENT.get(type(template))
+    algorithm = None if entry is None else engine_code(entry)
     kind = _EXPLORATION.get(type(template.exploration))
     if algorithm is None or kind is None:
         raise ValueError(f"the batch engine knows the built-in agents only, not {template!r}")

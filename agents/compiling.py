@@ -63,10 +63,9 @@ def kernel_of(template: Any) -> Kernel | None:
 
 
 def _label(algorithm: int) -> str:
-    from agents.batch import _ALGORITHMS
+    from agents.algorithms import of_code
 
-    return str(next(getattr(cls, "label", "") for cls, code in _ALGORITHMS.items()
-                    if code == algorithm))
+    return str(of_code(algorithm).label)
 
 
 def every_kernel() -> list[Kernel]:
@@ -100,9 +99,10 @@ def estimate(kernel: Kernel) -> float:
 
 def template(kernel: Kernel) -> Any:
     """An agent that runs on ``kernel`` (for :func:`agents.batch.warm_up`)."""
-    from agents.batch import _ALGORITHMS, _EXPLORATION
+    from agents.algorithms import of_code
+    from agents.batch import _EXPLORATION
 
-    cls = next(c for c, code in _ALGORITHMS.items() if code == kernel.algorithm)
+    cls = of_code(kernel.algorithm).agent
     strategy = next(c for c, code in _EXPLORATION.items() if code == kernel.kind)
     return cls(1, 1, exploration=strategy())
 

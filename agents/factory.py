@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from agents.algorithms import ALGORITHMS, resolve
+from agents.algorithms import ALGORITHMS, Algorithm, resolve
 from agents.base import TDAgent
 from agents.exploration import ExplorationStrategy, make_exploration
 from agents.params import PARAMS
@@ -23,7 +23,7 @@ def resolve_agent_name(name: str) -> str:
     return resolve(name).name
 
 
-def make_agent(name: str, n_states: int, n_actions: int, **params: Any) -> TDAgent:
+def make_agent(name: str | Algorithm, n_states: int, n_actions: int, **params: Any) -> TDAgent:
     """Build an agent by name.
 
     ``params`` are the agent's own (alpha, gamma, epsilon, epsilon_decay, epsilon_min,
@@ -32,7 +32,7 @@ def make_agent(name: str, n_states: int, n_actions: int, **params: Any) -> TDAge
     of :mod:`agents.params` the algorithm takes (n, planning_steps, kappa, theta, lam,
     trace, sigma, by their Python names); the others are ignored.
     """
-    algorithm = resolve(name)
+    algorithm = name if isinstance(name, Algorithm) else resolve(name)
     exploration = params.pop("exploration", None)
     temperature = params.pop("temperature", 1.0)
     c = params.pop("c", 2.0)

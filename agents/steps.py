@@ -268,11 +268,13 @@ def q_learning_update(ctx: Any, s: int, a: int, r: float, s2: int,
     """Q(S,A) += alpha [R + gamma max_a Q(S',a) - Q(S,A)] (no bootstrap once terminated);
     returns ``argmax_ties`` of Q(S', ·) (0.0, 0, -1 after termination)."""
     if term:
-        update(ctx, ONLY, s, a, r, 0.0, 0.0, TERMINAL, -1, -1, 1)
+        update(ctx, ONLY, s, a, reward=r, discount=0.0, bootstrap=0.0, how=TERMINAL, s2=-1,
+               a2=-1, steps=1)
         return 0.0, 0, -1
     values = row(ctx, ONLY, s2)
     best, ties, choice = argmax_ties(values, valid(ctx, s2), n_valid(ctx, s2))
-    update(ctx, ONLY, s, a, r, gamma(ctx), best, MAX, s2, -1, 1)
+    update(ctx, ONLY, s, a, reward=r, discount=gamma(ctx), bootstrap=best, how=MAX, s2=s2,
+           a2=-1, steps=1)
     return best, ties, choice
 
 
@@ -281,15 +283,17 @@ def q_learning(ctx: Any, s: int, a: int, r: float, s2: int, term: bool, trunc: b
     best, ties, choice = q_learning_update(ctx, s, a, r, s2, term)
     if term or trunc:
         return -1
-    return act_known(ctx, s2, s2 != s, best, ties, choice)
+    return act_known(ctx, s2, fresh=s2 != s, best=best, ties=ties, choice=choice)
 
 
 def sarsa_update(ctx: Any, s: int, a: int, r: float, s2: int, a2: int, term: bool) -> None:
     """Q(S,A) += alpha [R + gamma Q(S',A') - Q(S,A)] (no bootstrap once terminated)."""
     if term:
-        update(ctx, ONLY, s, a, r, 0.0, 0.0, TERMINAL, -1, -1, 1)
+        update(ctx, ONLY, s, a, reward=r, discount=0.0, bootstrap=0.0, how=TERMINAL, s2=-1,
+               a2=-1, steps=1)
     else:
-        update(ctx, ONLY, s, a, r, gamma(ctx), value(ctx, ONLY, s2, a2), SAMPLE, s2, a2, 1)
+        update(ctx, ONLY, s, a, reward=r, discount=gamma(ctx),
+               bootstrap=value(ctx, ONLY, s2, a2), how=SAMPLE, s2=s2, a2=a2, steps=1)
 
 
 def sarsa(ctx: Any, s: int, a: int, r: float, s2: int, term: bool, trunc: bool) -> int:
@@ -305,9 +309,11 @@ def sarsa(ctx: Any, s: int, a: int, r: float, s2: int, term: bool, trunc: bool) 
 def expected_sarsa_update(ctx: Any, s: int, a: int, r: float, s2: int, term: bool) -> None:
     """Q(S,A) += alpha [R + gamma sum_a pi(a|S') Q(S',a) - Q(S,A)]."""
     if term:
-        update(ctx, ONLY, s, a, r, 0.0, 0.0, TERMINAL, -1, -1, 1)
+        update(ctx, ONLY, s, a, reward=r, discount=0.0, bootstrap=0.0, how=TERMINAL, s2=-1,
+               a2=-1, steps=1)
     else:
-        update(ctx, ONLY, s, a, r, gamma(ctx), expected(ctx, s2), EXPECTED, s2, -1, 1)
+        update(ctx, ONLY, s, a, reward=r, discount=gamma(ctx), bootstrap=expected(ctx, s2),
+               how=EXPECTED, s2=s2, a2=-1, steps=1)
 
 
 def expected_sarsa(ctx: Any, s: int, a: int, r: float, s2: int, term: bool,
@@ -324,11 +330,13 @@ def double_q_update(ctx: Any, s: int, a: int, r: float, s2: int, term: bool) -> 
     else:
         upd, other = SECOND, FIRST
     if term:
-        update(ctx, upd, s, a, r, 0.0, 0.0, TERMINAL, -1, -1, 1)
+        update(ctx, upd, s, a, reward=r, discount=0.0, bootstrap=0.0, how=TERMINAL, s2=-1,
+               a2=-1, steps=1)
     else:
         best, bootstrap = double_q_bootstrap(row(ctx, upd, s2), row(ctx, other, s2),
                                              valid(ctx, s2), n_valid(ctx, s2), stream(ctx))
-        update(ctx, upd, s, a, r, gamma(ctx), bootstrap, DOUBLE, s2, best, 1)
+        update(ctx, upd, s, a, reward=r, discount=gamma(ctx), bootstrap=bootstrap, how=DOUBLE,
+               s2=s2, a2=best, steps=1)
 
 
 def double_q(ctx: Any, s: int, a: int, r: float, s2: int, term: bool, trunc: bool) -> int:
@@ -357,10 +365,11 @@ def n_step_flush(ctx: Any, s2: int, a2: int, term: bool, trunc: bool) -> None:
         steps = pos[1]
         g, discount = n_step_return(ring_r, head, steps, gamma(ctx))
         if term:
-            update(ctx, ONLY, ring_s[head], ring_a[head], g, 0.0, 0.0, TERMINAL, -1, -1, steps)
+            update(ctx, ONLY, ring_s[head], ring_a[head], reward=g, discount=0.0, bootstrap=0.0,
+                   how=TERMINAL, s2=-1, a2=-1, steps=steps)
         else:
-            update(ctx, ONLY, ring_s[head], ring_a[head], g, discount,
-                   value(ctx, ONLY, s2, a2), SAMPLE, s2, a2, steps)
+            update(ctx, ONLY, ring_s[head], ring_a[head], reward=g, discount=discount,
+                   bootstrap=value(ctx, ONLY, s2, a2), how=SAMPLE, s2=s2, a2=a2, steps=steps)
         pos[0] = (head + 1) % n
         pos[1] = steps - 1
         if not (term or trunc):
@@ -387,15 +396,17 @@ def dyna_q(ctx: Any, s: int, a: int, r: float, s2: int, term: bool, trunc: bool)
         for _ in range(n):
             ps, pa, pr, ps2, pend = recall(ctx)
             if pend:
-                update(ctx, ONLY, ps, pa, pr, 0.0, 0.0, PLANNED, -1, -1, 1)
+                update(ctx, ONLY, ps, pa, reward=pr, discount=0.0, bootstrap=0.0, how=PLANNED,
+                       s2=-1, a2=-1, steps=1)
             else:
                 pbest, _ties, _choice = argmax_ties(row(ctx, ONLY, ps2), valid_in(ctx, ps2),
                                                     n_valid_in(ctx, ps2))
-                update(ctx, ONLY, ps, pa, pr, gamma(ctx), pbest, PLANNED, ps2, -1, 1)
+                update(ctx, ONLY, ps, pa, reward=pr, discount=gamma(ctx), bootstrap=pbest,
+                       how=PLANNED, s2=ps2, a2=-1, steps=1)
     if term or trunc:
         return -1
     if n == 0:
-        return act_known(ctx, s2, s2 != s, best, ties, choice)
+        return act_known(ctx, s2, fresh=s2 != s, best=best, ties=ties, choice=choice)
     return act(ctx, s2)
 
 
@@ -410,7 +421,8 @@ def sarsa_lambda(ctx: Any, s: int, a: int, r: float, s2: int, term: bool, trunc:
     set_trace(ctx, s, a, bumped)
     how = TERMINAL if term else SAMPLE  # (numba: no conditionals inside a call)
     to = -1 if term else s2
-    sweep(ctx, s, a, r, discount, bootstrap, how, to, a2, alpha(ctx) * delta)
+    sweep(ctx, s, a, reward=r, discount=discount, bootstrap=bootstrap, how=how, s2=to, a2=a2,
+          step=alpha(ctx) * delta)
     if term or trunc:
         decay(ctx, 0.0)  # (the next episode starts without traces)
         return -1
@@ -435,7 +447,8 @@ def q_lambda(ctx: Any, s: int, a: int, r: float, s2: int, term: bool, trunc: boo
     set_trace(ctx, s, a, bumped)
     how = TERMINAL if term else MAX
     to = -1 if term else s2
-    sweep(ctx, s, a, r, discount, best, how, to, -1, alpha(ctx) * delta)
+    sweep(ctx, s, a, reward=r, discount=discount, bootstrap=best, how=how, s2=to, a2=-1,
+          step=alpha(ctx) * delta)
     if term or trunc:
         decay(ctx, 0.0)
         return -1
@@ -464,7 +477,8 @@ def true_online_sarsa(ctx: Any, s: int, a: int, r: float, s2: int, term: bool,
     q_old = kept[0]
     how = TERMINAL if term else SAMPLE
     to = -1 if term else s2
-    sweep(ctx, s, a, r, discount, q_next, how, to, a2, step * (delta + q_here - q_old))
+    sweep(ctx, s, a, reward=r, discount=discount, bootstrap=q_next, how=how, s2=to, a2=a2,
+          step=step * (delta + q_here - q_old))
     shift(ctx, s, a, -step * (q_here - q_old))
     kept[0] = q_next
     if term or trunc:
@@ -494,11 +508,13 @@ def prioritized_sweeping(ctx: Any, s: int, a: int, r: float, s2: int, term: bool
         fresh = fresh and ps != s2
         pr, ps2, pend = predicted(ctx, ps, pa)
         if pend:
-            update(ctx, ONLY, ps, pa, pr, 0.0, 0.0, PLANNED, -1, -1, 1)
+            update(ctx, ONLY, ps, pa, reward=pr, discount=0.0, bootstrap=0.0, how=PLANNED,
+                   s2=-1, a2=-1, steps=1)
         else:
             pbest, _ties, _choice = argmax_ties(row(ctx, ONLY, ps2), valid_in(ctx, ps2),
                                                 n_valid_in(ctx, ps2))
-            update(ctx, ONLY, ps, pa, pr, gamma(ctx), pbest, PLANNED, ps2, -1, 1)
+            update(ctx, ONLY, ps, pa, reward=pr, discount=gamma(ctx), bootstrap=pbest,
+                   how=PLANNED, s2=ps2, a2=-1, steps=1)
         here, _ties, _choice = argmax_ties(row(ctx, ONLY, ps), valid_in(ctx, ps),
                                            n_valid_in(ctx, ps))
         bs, ba = before(ctx, ps, 0, -1)
@@ -509,7 +525,7 @@ def prioritized_sweeping(ctx: Any, s: int, a: int, r: float, s2: int, term: bool
             bs, ba = before(ctx, ps, bs, ba)
     if term or trunc:
         return -1
-    return act_known(ctx, s2, fresh, best, ties, choice)
+    return act_known(ctx, s2, fresh=fresh, best=best, ties=ties, choice=choice)
 
 
 def n_step_ready(ctx: Any, term: bool, trunc: bool) -> bool:
@@ -551,7 +567,8 @@ def tree_backup(ctx: Any, s: int, a: int, r: float, s2: int, term: bool, trunc: 
     while n_step_ready(ctx, term, trunc):
         head, count = pos[0], pos[1]
         g = tree_backup_return(ctx, s2, term)
-        update(ctx, ONLY, ring_s[head], ring_a[head], g, 0.0, 0.0, TREE, -1, -1, count)
+        update(ctx, ONLY, ring_s[head], ring_a[head], reward=g, discount=0.0, bootstrap=0.0,
+               how=TREE, s2=-1, a2=-1, steps=count)
         pos[0] = (head + 1) % len(ring_s)
         pos[1] = count - 1
         if not (term or trunc):
@@ -600,7 +617,8 @@ def q_sigma(ctx: Any, s: int, a: int, r: float, s2: int, term: bool, trunc: bool
     while n_step_ready(ctx, term, trunc):
         head, count = pos[0], pos[1]
         g = q_sigma_return(ctx, s2, a2, term)
-        update(ctx, ONLY, ring_s[head], ring_a[head], g, 0.0, 0.0, SIGMA_RETURN, -1, -1, count)
+        update(ctx, ONLY, ring_s[head], ring_a[head], reward=g, discount=0.0, bootstrap=0.0,
+               how=SIGMA_RETURN, s2=-1, a2=-1, steps=count)
         pos[0] = (head + 1) % len(ring_s)
         pos[1] = count - 1
         if not (term or trunc):

@@ -2,8 +2,9 @@
 
 Every value is checked before the terminal is touched: a bad one prints a single line
 naming the option (or the agent spec, or the scenario file and place) and its valid range,
-and exits with status 2. ``tabrl-tui train``, ``presets``, ``check``, ``new-agent`` and
-``serve`` are dispatched from here; the options both commands share live in :mod:`tui.cli.options`.
+and exits with status 2. ``tabrl-tui train``, ``presets``, ``check``, ``new-agent``,
+``new-step`` and ``serve`` are dispatched from here; the options both commands share
+live in :mod:`tui.cli.options`.
 """
 
 from __future__ import annotations
@@ -141,6 +142,11 @@ def _command(argv: list[str]) -> None:
         from tui.cli.check import new_agent_main
 
         new_agent_main(argv[1:])
+        return
+    if argv[:1] == ["new-step"]:
+        from tui.cli.new_step import new_step_main
+
+        new_step_main(argv[1:])
         return
     if argv[:1] == ["serve"]:
         from tui.cli.serve import serve_main

@@ -111,6 +111,8 @@ def add_experiment_options(parser: argparse.ArgumentParser, *, study: bool = Fal
                    help=f"repeatable: {', '.join(agents.agent_names())}, each with its own "
                         "settings (sarsa:alpha=0.1,label=slow); or your own class: "
                         "file:PATH[:Class][,KEY=VALUE...] (tabrl-tui new-agent starts one); "
+                        "step:PATH[:name][,KEY=VALUE...], your own step, compiled "
+                        "(tabrl-tui new-step starts one); "
                         "default: q-learning and sarsa")
     for setting in AGENT_SETTINGS:
         default = setting.default
@@ -193,6 +195,12 @@ def parse_agent(text: str, prog: str = PROG) -> AgentSpec:
     where = f"--agent {text!r}"
     if text.startswith("file:"):  # a learner's own agent: file:PATH[:Class][,KEY=VALUE...]
         return _file_agent(text, where, prog)
+    step = None
+    if text.startswith("step:"):  # a learner's own step: step:PATH[:name][,KEY=VALUE...]
+        step, comma, rest = text[len("step:"):].partition(",")
+        if not step.strip():
+            fail(f"{where}: step: needs a path, as in step:my_step.py[:name]", prog)
+        text = "step:" + rest if comma else "step"
     name, colon, rest = text.partition(":")
     if colon and not rest.strip():
         fail(f"{where}: nothing after ':'; write NAME:KEY=VALUE", prog)
@@ -213,9 +221,9 @@ def parse_agent(text: str, prog: str = PROG) -> AgentSpec:
         except SettingError as exc:
             fail(f"{where}: {exc}", prog)
     try:
-        spec = AgentSpec(name.strip(), overrides)
+        spec = AgentSpec(name.strip(), overrides, step=None if step is None else step.strip())
     except SettingError as exc:
-        fail(f"{where}: {exc.detail if exc.key == 'algorithm' else exc}", prog)
+        fail(f"{where}: {exc.detail if exc.key in ('algorithm', 'step') else exc}", prog)
     # (scenario files and lab files may name any setting for any agent: a lab file writes
     # every setting of every agent, and n waits there for a change of algorithm)
     entry = BY_NAME.get(spec.algorithm)

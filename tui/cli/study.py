@@ -138,19 +138,31 @@ def ready_engine(templates: list[Any], say: Callable[[str], None]) -> None:
     machine is seconds of silence otherwise); several at once in child processes, one per
     CPU. Ctrl-C stops a compile at once."""
     from agents import _kernel_cache
+    from agents.algorithms import of_code
     from agents.batch import warm_up
     from agents.compiling import compile_many, estimate, kernel_of, load, loaded, on_disk
 
     kernels = list(dict.fromkeys(k for k in map(kernel_of, templates) if k is not None))
     missing = [k for k in kernels if not loaded(k) and not on_disk(k)]
     for kernel in missing:
-        say(f"compiling the engine for {kernel.describe()} (first use on this machine, "
-            f"about {estimate(kernel):.0f} s)")
-    if len(missing) > 1 and _kernel_cache.cacheable():
-        compile_many(missing, lambda kernel, seconds: None)  # (each CPU one at a time)
-    for kernel in kernels:
-        load(kernel)
-    warm_up(*templates)
+        first = "first use on this machine" if of_code(kernel.algorithm).builtin else \
+            "a learner's step: compiled in each run"
+        say(f"compiling the engine for {kernel.describe()} ({first}, about "
+            f"{estimate(kernel):.0f} s)")
+    # (the table's in child processes, each CPU one at a time; a learner's step here: it is
+    # never cached, and only this process has loaded its file)
+    ahead = [k for k in missing if of_code(k.algorithm).builtin]
+    if len(ahead) > 1 and _kernel_cache.cacheable():
+        compile_many(ahead, lambda kernel, seconds: None)
+    from agents._kernels import StepCompileError
+
+    try:
+        for kernel in kernels:
+            load(kernel)
+        warm_up(*templates)
+    except StepCompileError as exc:  # (a learner's step: one line, its file and line)
+        sys.stderr.write(f"{PROG} train: error: {exc}\n")
+        raise SystemExit(2) from None
 
 
 def count_cut(lengths: np.ndarray, max_steps: int, time_limit: int | None) -> int:

@@ -240,7 +240,8 @@ def _outputs(args: argparse.Namespace, study: Study, *, csv: str | None = None,
     from tui.cli.outputs import output_path, read_by
 
     jobs = study_jobs(study)
-    inputs = read_by(args.scenario, (job.env for job in jobs), (job.file for job in jobs))
+    inputs = read_by(args.scenario, (job.env for job in jobs),
+                     (job.file or job.step for job in jobs))
     text = args.csv if csv is None else csv
     csv_path = None if text is None else output_path(text, "--csv", _fail, inputs=inputs)
     q_path = None
@@ -710,7 +711,8 @@ def cluster_for(args: argparse.Namespace, study: Study, worlds: Worlds) -> Any:
 
     if args.ray is None:
         return nullcontext(None)
-    mine = [job.label for job in study_jobs(study) if job.file is not None]
+    mine = [job.label for job in study_jobs(study) if job.file is not None
+            or job.step is not None]
     if mine:
         _fail(f"--ray: {', '.join(mine)} is your own Python file; it runs here, never on a "
               f"cluster: drop --ray")

@@ -60,6 +60,9 @@ def average_runs(job: AverageJob, runs: int, episodes: int,
     if spec.file is not None:
         raise ValueError("your own agent runs in Python: it is not averaged in the background "
                          "(tabrl-tui train averages it)")
+    if spec.step is not None:
+        raise ValueError("your step compiles in the process that runs it, and the lab keeps "
+                         "that free: tabrl-tui train --agent step:... averages it, compiled")
     env = envs.make(spec.env, **spec.env_args)
     model = envs.transition_model(env)
     if not model.exact:

@@ -125,7 +125,7 @@ class _Settings:
         return make_schedule(self.schedule, start, minimum=self.epsilon_min, rate=self.rate,
                              decay=self.decay, k=self.k)
 
-    def make_agent(self, algorithm: str, n_states: int, n_actions: int) -> TDAgent:
+    def make_agent(self, algorithm: str | Algorithm, n_states: int, n_actions: int) -> TDAgent:
         own = {p.field: getattr(self, p.field) for p in PARAMS.values()}
         return agents.make_agent(
             algorithm, n_states, n_actions, alpha=self.alpha, gamma=self.gamma,
@@ -154,8 +154,19 @@ class AgentSpec:
     file: str | None = None
     """a learner's own agent: ``PATH[:Class]`` of its Python file (the algorithm is then
     ``file``); loaded, and checked, when the spec is made"""
+    step: str | None = None
+    """a learner's own step: ``PATH[:name]`` of its Python file (the algorithm is then the
+    one it is based on); loaded, and checked, when the spec is made"""
 
     def __post_init__(self) -> None:
+        if self.step is not None:
+            from tui.lab.own_step import load_step
+            from tui.lab.sandbox import LearnerError
+
+            try:
+                object.__setattr__(self, "algorithm", load_step(self.step).based_on)
+            except LearnerError as exc:
+                raise SettingError("step", str(exc), sep=": ") from None
         if self.file is not None:
             from tui.lab.learner import LearnerError, info
 
@@ -198,6 +209,8 @@ class ResolvedAgent:
     compare: str | None = None
     """the algorithm a learner's agent is compared with, step by step (the first agent
     beside it of the chapter's algorithms whose update has its form)"""
+    step: str | None = None
+    """a learner's own step's ``PATH[:name]`` (algorithm: the one it is based on)"""
 
     def __post_init__(self) -> None:
         if self.algorithm == FILE and self.settings.alpha == "adaptive":
@@ -222,6 +235,10 @@ class ResolvedAgent:
                 s.make_agent(self.compare, n_states, n_actions)
             return learner_agent(self.file, n_states, n_actions, float(s.alpha), s.gamma,
                                  s.epsilon, n=s.n, compare_with=reference)
+        if self.step is not None:
+            from tui.lab.own_step import load_step
+
+            return self.settings.make_agent(load_step(self.step).entry, n_states, n_actions)
         return self.settings.make_agent(self.algorithm, n_states, n_actions)
 
     def spec(self) -> dict[str, Any]:
@@ -230,6 +247,8 @@ class ResolvedAgent:
         out: dict[str, Any] = {"algorithm": self.algorithm, "label": self.label, "env": self.env}
         if self.file is not None:
             out = {"file": self.file, "label": self.label, "env": self.env}
+        if self.step is not None:
+            out = {"step": self.step, "label": self.label, "env": self.env}
         if self.env_args:
             out["env-args"] = dict(self.env_args)
         out.update(self.settings.by_key())
@@ -301,7 +320,7 @@ class ExperimentConfig:
             env_args = dict(spec.env_args or {}) if "env" in spec.overrides else dict(self.env_kwargs)
             label = spec.overrides.get("label") or self._default_label(spec, settings, env)
             out.append(ResolvedAgent(spec.algorithm, label, env, env_args, settings,
-                                     spec.file, self._compare(spec)))
+                                     spec.file, self._compare(spec), spec.step))
         return tuple(_unique_labels(out))
 
     def _compare(self, spec: AgentSpec) -> str | None:
@@ -312,7 +331,7 @@ class ExperimentConfig:
         from tui.lab.learner import info
 
         style = info(spec.file).style
-        return next((a.algorithm for a in self.agents if a.file is None
+        return next((a.algorithm for a in self.agents if a.file is None and a.step is None
                      and _comparable(BY_NAME[a.algorithm]) and BY_NAME[a.algorithm].form == style),
                     None)
 
@@ -325,8 +344,13 @@ class ExperimentConfig:
                    if key in shared and mine[key] != shared[key] and key not in named]
         if env != self.env or spec.env_args:
             differs.append(f"env={env}")
-        name = file_label(spec.file) if spec.file is not None else base_label(spec.algorithm,
-                                                                                settings)
+        if spec.step is not None:
+            from tui.lab.own_step import load_step
+
+            name = load_step(spec.step).label
+        else:
+            name = file_label(spec.file) if spec.file is not None else \
+                base_label(spec.algorithm, settings)
         return name + (" · " + ", ".join(differs) if differs else "")
 
 

@@ -58,7 +58,7 @@ MEASURE_REQUIRED = ("name", "runs", "episodes")
 UNTIL = ("near-optimal",)
 #: a measure's runs x episodes may not exceed this (the engine keeps every return in memory)
 MAX_MEASURE_EPISODES = 10_000_000
-AGENT_KEYS = ("algorithm", "file", "env-args", *SPEC_KEYS)
+AGENT_KEYS = ("algorithm", "file", "step", "env-args", *SPEC_KEYS)
 
 
 class ScenarioError(ValueError):
@@ -69,9 +69,9 @@ class UntrustedFile(ScenarioError):
     """A scenario read from a data file names a learner's Python file (``target``): it is
     never run from there."""
 
-    def __init__(self, target: str) -> None:
+    def __init__(self, target: str, kind: str = "file") -> None:
         super().__init__(f"this lab names a Python file ({target}); open it with --agent "
-                         f"file:{target} if you trust it")
+                         f"{kind}:{target} if you trust it")
         self.target = target
 
 
@@ -423,6 +423,17 @@ def _agents(value: Any, name: str, trusted: bool = True,
                 raise UntrustedFile(file.strip())
             file = _relative_to(file.strip(), folder)
             table["algorithm"] = "file"
+        step = table.pop("step", None)
+        if step is not None:  # a learner's own step (the scenario's reader named the file)
+            if "algorithm" in table or file is not None:
+                raise ScenarioError(f"{where}: give algorithm, file or step, one of them")
+            if not isinstance(step, str) or not step.strip():
+                raise ScenarioError(f"{where}: step must be a path, as in \"my_step.py\" or "
+                                    f"\"my_step.py:my_step\"")
+            if not trusted:
+                raise UntrustedFile(step.strip(), "step")
+            step = _relative_to(step.strip(), folder)
+            table["algorithm"] = "step"
         if "algorithm" not in table:
             raise ScenarioError(f"{where}: algorithm is missing (q-learning, sarsa, ...)")
         algorithm = table.pop("algorithm")
@@ -434,9 +445,9 @@ def _agents(value: Any, name: str, trusted: bool = True,
                 raise ScenarioError(f"{where}: {key} must be one value; a list runs a study "
                                     f"in the shared settings")
         try:
-            specs.append(AgentSpec(str(algorithm), table, env_args, file=file))
+            specs.append(AgentSpec(str(algorithm), table, env_args, file=file, step=step))
         except SettingError as exc:
-            detail = exc.detail if exc.key in ("algorithm", "file") else str(exc)
+            detail = exc.detail if exc.key in ("algorithm", "file", "step") else str(exc)
             raise ScenarioError(f"{where}: {detail}") from None
         origins.append(where)
     return specs, origins
@@ -502,8 +513,9 @@ def dump(draft: Draft) -> str:
         lines += ["", "[env-args]"]
         lines += [f"{_toml_key(k)} = {toml_value(v)}" for k, v in draft.env_args.items()]
     for spec in draft.agents or []:
-        lines += ["", "[[agent]]", f"algorithm = {toml_value(spec.algorithm)}"
-                  if spec.file is None else f"file = {toml_value(spec.file)}"]
+        lines += ["", "[[agent]]", f"file = {toml_value(spec.file)}" if spec.file is not None
+                  else f"step = {toml_value(spec.step)}" if spec.step is not None
+                  else f"algorithm = {toml_value(spec.algorithm)}"]
         lines += [f"{k} = {toml_value(v)}" for k, v in spec.overrides.items()]
         if spec.env_args is not None:
             lines.append(f"env-args = {toml_value(dict(spec.env_args))}")

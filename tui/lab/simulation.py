@@ -750,7 +750,7 @@ def agent_spec(agent: ResolvedAgent, config: ExperimentConfig) -> AgentSpec:
     if own_env:
         overrides["env"] = agent.env
     return AgentSpec(agent.algorithm, overrides, dict(agent.env_args) if own_env else None,
-                     file=agent.file if agent.algorithm == "file" else None)
+                     file=agent.file if agent.algorithm == "file" else None, step=agent.step)
 
 
 def changed_settings(old: ResolvedAgent, new: ResolvedAgent) -> str:

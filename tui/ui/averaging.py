@@ -79,7 +79,7 @@ class Averager:
     def _wait_for_engine(self, generation: int, job: AverageJob, worker: Any) -> bool:
         """The job's kernel ready (compiled in a child process if it is not in the cache:
         the curves' title says so meanwhile); False if the average was cancelled first."""
-        if self._engine is None or job.spec.file is not None:
+        if self._engine is None or job.spec.file is not None or job.spec.step is not None:
             return not worker.is_cancelled
         from envs import make, transition_model
 

@@ -176,11 +176,13 @@ class AgentSettingsScreen(ModalScreen[SettingsResult | None]):
         settings = AgentSettings(**values)
         label = self.query_one("#field-label", Input).value.strip()
         mine = algorithm == "file"
+        # (a learner's step stays the lane's while its algorithm does)
+        step = self.agent.step if algorithm == self.agent.algorithm else None
         if not label:
-            label = self.agent.label if mine else base_label(algorithm, settings)
+            label = self.agent.label if mine or step else base_label(algorithm, settings)
         return ResolvedAgent(algorithm, label, self.agent.env, self.agent.env_args, settings,
                              self.agent.file if mine else None,
-                             self.agent.compare if mine else None)
+                             self.agent.compare if mine else None, step)
 
     def _close(self, action: str) -> None:
         try:

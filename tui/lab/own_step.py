@@ -1,0 +1,114 @@
+"""A learner's own step: ``--agent step:PATH[:name]``, a Python file with one step function
+in the shape of :mod:`agents.steps` (``tabrl-tui new-step ALGORITHM`` writes one).
+
+The file names the algorithm it is written for (``BASED_ON = "q-learning"``): the lab keeps
+for it what it keeps for that one (its tables, model, traces, the settings it takes), and
+runs the learner's function as its step, both ways a built-in step runs: as Python in the
+app (step by step, the inspector's updates), and compiled into a kernel of its own in the
+engine (``train``, the app's averages). The function calls the primitives of
+:mod:`agents.steps` by name, as the built-in ones do, so the engine binds each to its
+compiled twin; a copy of one of our helpers in the file is the file's own.
+
+The file is code that runs: it is loaded only when the person at the machine names it
+(``--agent step:PATH``, a scenario they run), never from a lab file or a browser
+(:class:`tui.lab.scenario.UntrustedFile`).
+"""
+
+from __future__ import annotations
+
+import itertools
+import sys
+import types
+from dataclasses import dataclass
+from pathlib import Path
+
+from agents.algorithms import Algorithm, learner_step, resolve
+from tui.lab.learner import _learner_frames, _what_it_did, split_target
+from tui.lab.sandbox import LearnerError, learner_call
+
+#: what a step takes: ctx, the pair, the reward, the next state, terminated, truncated
+ARGUMENTS = ("ctx", "s", "a", "r", "s2", "term", "trunc")
+_COUNTER = itertools.count()
+
+
+@dataclass(frozen=True)
+class StepFile:
+    path: Path
+    name: str
+    entry: Algorithm
+    """its entry: the based-on algorithm's, with this step"""
+
+    @property
+    def based_on(self) -> str:
+        return self.entry.name
+
+    @property
+    def label(self) -> str:
+        return self.entry.label
+
+
+_LOADED: dict[tuple[str, float], StepFile] = {}
+
+
+def load_step(target: str) -> StepFile:
+    """The step of ``PATH[:name]`` (``step`` where no name is given), once per file and
+    modification time in a process; LearnerError, one line naming the file, for anything
+    unusable."""
+    path, wanted = split_target(target)
+    try:
+        stamp = path.stat().st_mtime
+    except OSError:
+        stamp = -1.0
+    key = (target, stamp)
+    if key not in _LOADED:
+        _LOADED[key] = _load(path, wanted or "step")
+    return _LOADED[key]
+
+
+def _load(path: Path, wanted: str) -> StepFile:
+    if not path.exists():
+        raise LearnerError(f"{path}: no such file")
+    if not path.is_file():
+        raise LearnerError(f"{path}: not a regular file")
+    if path.suffix != ".py":
+        raise LearnerError(f"{path}: not a Python file: your step is a function in a .py file "
+                           f"(tabrl-tui new-step starts one)")
+    try:
+        source = path.read_text(encoding="utf-8-sig")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise LearnerError(f"{path}: cannot read it: {exc}") from None
+    try:
+        code = compile(source, str(path.resolve()), "exec")
+    except SyntaxError as exc:
+        raise LearnerError(f"{path}:{exc.lineno}:{exc.offset}: syntax error: {exc.msg}") from None
+    name = f"tabrl_step_{next(_COUNTER)}"
+    module = types.ModuleType(name)
+    module.__file__ = str(path.resolve())
+    sys.modules[name] = module
+    try:
+        with learner_call("loading the file"):
+            exec(code, module.__dict__)
+    except (Exception, SystemExit, KeyboardInterrupt) as exc:
+        del sys.modules[name]
+        raise LearnerError(f"{path}: running the file {_what_it_did(exc)}:\n"
+                           + _learner_frames(exc, path)) from None
+    function = getattr(module, wanted, None)
+    if not isinstance(function, types.FunctionType) or function.__module__ != name:
+        known = [k for k, v in vars(module).items()
+                 if isinstance(v, types.FunctionType) and v.__module__ == name]
+        raise LearnerError(f"{path}: no function {wanted} in it (functions: "
+                           f"{', '.join(known) or 'none'}); name one: {path}:NAME")
+    arguments = function.__code__.co_varnames[:function.__code__.co_argcount]
+    if len(arguments) != len(ARGUMENTS):
+        raise LearnerError(f"{path}:{function.__code__.co_firstlineno}: {wanted} takes "
+                           f"({', '.join(arguments)}); a step takes ({', '.join(ARGUMENTS)})")
+    based_on = getattr(module, "BASED_ON", None)
+    if not isinstance(based_on, str):
+        raise LearnerError(f"{path}: no BASED_ON = \"ALGORITHM\" in it: the algorithm whose "
+                           f"tables and settings the step uses (tabrl-tui new-step writes it)")
+    try:
+        base = resolve(based_on)
+    except ValueError as exc:
+        raise LearnerError(f"{path}: BASED_ON: {exc}") from None
+    label = f"{path.name} (your step)" if wanted == "step" else f"{wanted} of {path.name}"
+    return StepFile(path, wanted, learner_step(function, base, label))
