@@ -3,8 +3,8 @@
 numba's own cache sits beside the source (``agents/__pycache__``) or under a folder named
 by the source's path, so every fresh clone, virtual environment or wheel install compiled
 every kernel again. Here the folder is ``$XDG_CACHE_HOME/tabrl/numba/DIGEST``
-(``~/.cache/...`` by default), where DIGEST is the sha256 of ``rules.py``, ``steps.py`` and
-``_kernels.py`` together with the numba, llvmlite and Python versions and the optimisation
+(``~/.cache/...`` by default), where DIGEST is the sha256 of the files compiled into the
+kernels (:data:`SOURCES`) together with the numba, llvmlite and Python versions and the optimisation
 level: the same code finds its kernels wherever it is installed; a change to any of them
 (numba itself only watches the file that holds the jitted function), or another numba,
 gets a folder of its own (two virtual environments with two numbas do not overwrite each
@@ -32,7 +32,7 @@ from typing import Any
 from numba.core import caching
 
 _HERE = Path(__file__).resolve().parent
-SOURCES = ("rules.py", "steps.py", "_kernels.py")
+SOURCES = ("rules.py", "primitives.py", "steps.py", "_compiled.py", "_kernels.py")
 #: a first compile's estimate where this machine has compiled nothing yet (seconds; 5-8 s
 #: a kernel here, benchmarks/bench_compile.py)
 FIRST_ESTIMATE = 8.0

@@ -115,16 +115,20 @@ def test_run_zero_is_the_seed_itself() -> None:
 def test_the_kernel_cache_is_the_users_and_follows_the_code(tmp_path: Path,
                                                             monkeypatch: pytest.MonkeyPatch) -> None:
     # numba's own cache watches _kernels.py only, and sits beside the installed source: the
-    # kernels live in the user's cache folder under a digest of rules.py, steps.py and
-    # _kernels.py (the three files compiled into them) and of numba's and Python's versions
-    from agents import _kernel_cache, _kernels, rules, steps
+    # kernels live in the user's cache folder under a digest of the files compiled into
+    # them (rules, primitives' constants, steps, _compiled, _kernels) and of numba's and
+    # Python's versions
+    from agents import _kernel_cache, _kernels, rules
 
-    texts = tuple(Path(module.__file__).read_bytes() for module in (rules, steps, _kernels))
+    assert set(_kernel_cache.SOURCES) == {"rules.py", "primitives.py", "steps.py",
+                                          "_compiled.py", "_kernels.py"}
+    folder = Path(_kernels.__file__).parent
+    texts = tuple((folder / name).read_bytes() for name in _kernel_cache.SOURCES)
     assert _kernel_cache.DIGEST == _kernel_cache.code_digest(texts)
-    for i in range(3):  # an edit to any of them is a new digest
+    for i in range(len(texts)):  # an edit to any of them is a new digest
         edited = tuple(text + b"# edited" if j == i else text for j, text in enumerate(texts))
         assert _kernel_cache.code_digest(edited) != _kernel_cache.DIGEST
-    assert _kernel_cache.code_digest((texts[0] + texts[1], b"", texts[2])) != \
+    assert _kernel_cache.code_digest((texts[0] + texts[1], b"", *texts[2:])) != \
         _kernel_cache.DIGEST
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
     monkeypatch.setattr(_kernel_cache, "_FOLDER", False)  # (looked for afresh)
