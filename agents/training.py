@@ -1,10 +1,9 @@
 """Driving agents through episodes: ``train`` for results, ``stream`` for step-by-step views.
 
-Both seed once, at the top: ``seed`` is split into one stream for the env and one for the
-agent, so the same seed gives the same numbers. ``train`` steps through the env's
-transition table when sampling from it is exactly what ``env.step`` would do (the
-toy_text envs and ours, behind gymnasium's standard wrappers); otherwise it calls
-``env.step``. The agent's random stream is the same either way.
+Both seed once: ``seed`` is split into a stream for the env and one for the agent, so the
+same seed gives the same numbers. ``train`` steps through the env's transition table where
+sampling it is what ``env.step`` would do (the toy_text envs and ours, behind gymnasium's
+standard wrappers), else calls ``env.step``; the agent's stream is the same either way.
 """
 
 from __future__ import annotations
