@@ -30,8 +30,7 @@ class TrainingResult:
 
     returns: np.ndarray
     lengths: np.ndarray
-    elapsed: float
-    """seconds spent"""
+    elapsed: float  # seconds spent
     used_table: bool
     """whether the run stepped through the transition table rather than env.step"""
     greedy_return: float | None = None
