@@ -187,7 +187,7 @@ async def test_i_tells_what_the_experiment_is_about_and_the_header_names_it() ->
         await pilot.press("escape")
         assert "the claim" not in screen_text(app)
         # another preset from the palette brings its own words
-        await app.lab.open_preset("maxbias")
+        await app.lab.changes.open_preset("maxbias")
         await pilot.pause()
         assert "tabrl · Example 6.7: Q-learning and Double Q-learning" in screen_text(app)
     plain = make_app()  # no preset: the world's id, and i says where the book's are
@@ -297,7 +297,7 @@ async def test_a_lab_on_another_world_is_saved_under_that_worlds_name(tmp_path: 
     app = preset_app("cliff")
     app.folder = tmp_path
     async with app.run_test(size=SIZE) as pilot:
-        await app.lab.switch_env("windy")
+        await app.lab.changes.switch_env("windy")
         await pilot.pause()
         assert "tabrl · tabrl/WindyGridworld-v0 · seed 0" in screen_text(app)  # not the cliff's
         await pilot.press("ctrl+s")
@@ -343,15 +343,15 @@ async def test_the_average_beside_the_live_run_is_trains_mean(
         curves = app.screen.query_one(LearningCurves)
         for _ in range(600):  # (the first call may load the compiled kernels)
             await pilot.pause(0.05)
-            if len(app.lab.averages) == 2:
+            if len(app.lab.plots.averages) == 2:
                 break
         await pilot.pause()
         assert curves.border_title.endswith("· mean of 20 runs, 95% band")
         assert "▀▀ mean · ┈ 95% band" in screen_text(app)  # the legend under the plot
-        averaged = {i: runs.returns.mean(axis=0) for i, runs in app.lab.averages.items()}
+        averaged = {i: runs.returns.mean(axis=0) for i, runs in app.lab.plots.averages.items()}
         await pilot.press("A")  # off
         await pilot.pause()
-        assert app.lab.averages == {} and "mean of" not in str(curves.border_title)
+        assert app.lab.plots.averages == {} and "mean of" not in str(curves.border_title)
     main(["train", "--scenario", str(scenario), "--runs", "20", "--json"])
     rows = json.loads(capsys.readouterr().out)["results"]
     for i, row in enumerate(rows):  # the same numbers, to the last bit
@@ -368,9 +368,9 @@ async def test_a_presets_claim_is_checked_on_its_averaged_curves(preset: str) ->
         lanes = len(app.simulation.lanes)
         for _ in range(2400):
             await pilot.pause(0.05)
-            if len(app.lab.averages) == lanes and app.lab.claims:
+            if len(app.lab.plots.averages) == lanes and app.lab.plots.claims:
                 break
-        claims = app.lab.claims
+        claims = app.lab.plots.claims
         assert claims and all(c.holds for c in claims), [c.text for c in claims]
         curves = app.screen.query_one(LearningCurves)
         assert f"✓ the claim ({len(claims)}/{len(claims)}: i)" in str(curves.border_title)

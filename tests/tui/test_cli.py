@@ -205,11 +205,13 @@ def test_agents_on_different_envs_get_their_own_grids() -> None:
 def test_presets_command_lists_every_preset() -> None:
     out = _run("presets")
     assert out.returncode == 0
-    lines = out.stdout.splitlines()[:16]
+    lines = out.stdout.splitlines()[:18]
     names = [line.split()[0] for line in lines]
     assert names == ["cliff", "frozenlake", "windy", "windy-moves", "maxbias", "epsilon-schedules",
                      "double-q", "n-step", "adaptive-alpha", "exploration", "dyna-maze",
-                     "blocking-maze", "shortcut-maze", "sweeping", "traces", "figure-6.3"]
+                     "blocking-maze", "shortcut-maze", "sweeping", "traces", "tree-backup",
+                     "q-sigma", "figure-6.3"]
+    assert "7.5: 3-step tree backup" in out.stdout and "7.6: 3-step Q(σ)" in out.stdout
     assert "Figure 8.2" in out.stdout and "Figure 8.5" in out.stdout
     assert "Example 6.6" in out.stdout
     assert "[tabrl-tui train only] Figure 6.3" in lines[-1]

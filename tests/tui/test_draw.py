@@ -100,7 +100,7 @@ async def test_edit_as_map_turns_the_cliff_into_a_map_to_draw_on(tmp_path: Path)
     app = make_app("cliff")
     app.folder = tmp_path
     async with app.run_test(size=SIZE) as pilot:
-        await app.lab.edit_as_map()
+        await app.lab.painter.edit_as_map()
         await pilot.pause()
         path = next(tmp_path.glob("cliff-walking-*.toml"))
         assert app.simulation.config.env == f"map:{path}"

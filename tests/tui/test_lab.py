@@ -280,7 +280,7 @@ async def test_opening_a_bad_file_in_the_app_leaves_the_lab_untouched(tmp_path: 
     async with app.run_test(size=SIZE) as pilot:
         advance(app, steps=5)
         before = app.simulation
-        app.lab.open_lab_file()
+        app.lab.changes.open_lab_file()
         await pilot.pause()
         app.screen.query_one("#prompt", Input).value = "broken.npz"
         await pilot.press("enter")
@@ -288,7 +288,7 @@ async def test_opening_a_bad_file_in_the_app_leaves_the_lab_untouched(tmp_path: 
         assert app.simulation is before and before.lanes[0].total_steps == 5
         notes = list(app.notices)
         assert any("broken.npz: not a tabrl lab or Q-table file" in n for n in notes), notes
-        app.lab.open_lab_file()
+        app.lab.changes.open_lab_file()
         await pilot.pause()
         app.screen.query_one("#prompt", Input).value = "windy.npz"
         await pilot.press("enter")

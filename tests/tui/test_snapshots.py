@@ -72,7 +72,7 @@ def test_average_beside_the_live_run(snap_compare: Callable) -> None:
         app = pilot.app
         for _ in range(1200):
             await pilot.pause(0.05)
-            if len(app.lab.averages) == 2:  # type: ignore[attr-defined]
+            if len(app.lab.plots.averages) == 2:  # type: ignore[attr-defined]
                 break
         advance(app, 100, 3)  # type: ignore[arg-type]
         await pilot.pause()

@@ -37,19 +37,20 @@ def lab_commands(screen: Any) -> list[LabCommand]:
             await method(name)
         return call
 
-    out = [LabCommand(a.title, f"key {a.shown_key}", run(a.action)) for a in actions.palette()]
+    out = [LabCommand(a.title, f"key {a.shown_key}", run(a.target)) for a in actions.palette()]
     out += [LabCommand(f"Switch env: {name}", f"{description} (every agent restarts)",
-                       with_name(screen.switch_env, name), discover=False)
+                       with_name(screen.changes.switch_env, name), discover=False)
             for name, description in envs.available().items()]
     out += [LabCommand(f"Open preset: {name}", "in place of this lab",
-                       with_name(screen.open_preset, name), discover=False)
+                       with_name(screen.changes.open_preset, name), discover=False)
             for name in PRESETS if name not in TRAIN_ONLY]
-    out.append(LabCommand("Change the seed", "every agent restarts from it", screen.change_seed))
+    out.append(LabCommand("Change the seed", "every agent restarts from it",
+                          screen.changes.change_seed))
     if not screen.files.web:  # (served: nobody names a path on the server)
         out.append(LabCommand("Open a lab file", "a saved lab (ctrl+s) or train's --save-q "
-                              "file, in place of this one", screen.open_lab_file))
+                              "file, in place of this one", screen.changes.open_lab_file))
     out.append(LabCommand("Edit as map", "the focused agent's env written as a map file (every "
-                          "agent restarts on it), to draw on with d", screen.edit_as_map))
+                          "agent restarts on it), to draw on with d", screen.painter.edit_as_map))
     return out
 
 

@@ -1,0 +1,1 @@
+"""The lab screen's parts (see :mod:`tui.ui.parts.base`)."""

@@ -1,0 +1,59 @@
+"""Files: the whole lab (ctrl+s), the curves as CSV, the screen as SVG, under timestamped
+names in the app's folder (served: downloads)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from tui.lab.exports import write_curves
+from tui.ui.parts.base import Part, needs_simulation
+
+
+class Saving(Part):
+    """Files: the lab, the curves, the screen."""
+
+
+    def file(self, suffix: str) -> Path:
+        """A new file's name in the lab's folder (never one that exists)."""
+        return self.lab.files.new_file(self.lab.lab_name, suffix)
+
+    def written(self, path: Path, said: str = "") -> None:
+        self.lab.files.deliver(self.lab.app, path, said)
+
+    @needs_simulation
+    def save_lab(self) -> None:
+        """The whole lab to NAME-TIMESTAMP.npz (tabrl-tui --load FILE resumes it); in draw
+        mode, the map as drawn to a map file."""
+        from tui.lab.labfile import save
+
+        if self.lab.drawing:
+            self.lab.painter.save_map()
+            return
+        app = {"speed": self.lab.speed, "view": self.lab.view, "focused": self.lab.focused_lane}
+        try:  # (between fast-forward chunks: the file holds whole episodes)
+            path = save(self.lab.simulation, self.file(".npz"), app)
+        except (OSError, ValueError) as exc:
+            self.lab.notify(f"not saved: {exc}", severity="error")
+            return
+        self.written(path, f"saved {path} (tabrl-tui --load {path.name})")
+
+    @needs_simulation
+    def export_curves(self) -> None:
+        """Every agent's episode returns and lengths as CSV."""
+        path = self.file("-curves.csv")
+        try:
+            write_curves(path, self.lab.simulation)
+        except OSError as exc:
+            self.lab.notify(f"not written: {exc}", severity="error")
+            return
+        self.written(path)
+
+    def export_screen(self) -> None:
+        """The screen as SVG (Textual's screenshot)."""
+        path = self.file(".svg")
+        try:
+            self.lab.app.save_screenshot(path.name, str(path.parent))
+        except OSError as exc:
+            self.lab.notify(f"not written: {exc}", severity="error")
+        else:
+            self.written(path)
