@@ -183,13 +183,18 @@ def untried(counts: Any, valid: Any, n_valid: int) -> int:
     return count
 
 
+def ucb_bonus(log_t: float, count: int, c: float) -> float:
+    """UCB's exploration bonus c sqrt(ln t / N(s,a)) of a tried action (``log_t``: ln t)."""
+    return c * math.sqrt(log_t / count)
+
+
 def ucb_scores(values: Any, counts: Any, valid: Any, n_valid: int, total_steps: int, c: float,
                scores: Any) -> None:
     """Q(s,a) + c sqrt(ln t / N(s,a)) into ``scores[a]`` for every valid action (all tried)."""
     log_t = math.log(max(total_steps, 1))
     for i in range(n_valid):
         a = valid[i]
-        scores[a] = values[a] + c * math.sqrt(log_t / counts[a])
+        scores[a] = values[a] + ucb_bonus(log_t, counts[a], c)
 
 
 def ucb(values: Any, counts: Any, valid: Any, n_valid: int, total_steps: int, c: float,

@@ -40,6 +40,8 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from envs.layout import Layout, layout, moves_glyphs
+from envs.outcomes import sample_outcome
 from envs.windy import action_moves
 
 if sys.version_info >= (3, 11):
@@ -444,18 +446,20 @@ class GridMapEnv(gym.Env[int, int]):
             self.phase += 1
             self._build()
 
+    def layout(self) -> Layout:
+        """Its geometry, as it is now (a timed change redraws it)."""
+        world = self.current
+        glyphs, names = moves_glyphs(self.moves)
+        return Layout(world.name, self.nS, self.nA,
+                      world.rows, world.cols, tuple(CELLS[ch] for row in world.grid for ch in row),
+                      glyphs, names, self.moves, wind=world.wind or None,
+                      stochastic_wind=world.stochastic_wind,
+                      slippery=world.slip > 0 or world.stochastic_wind)
+
     def step(self, action: int) -> tuple[int, float, bool, bool, dict[str, Any]]:
         self._due()
         outcomes = self.P[self.s][int(action)]
-        i = 0
-        if len(outcomes) > 1:
-            u = self.np_random.random()
-            acc = 0.0
-            for i, outcome in enumerate(outcomes):  # noqa: B007
-                acc += outcome[0]
-                if u < acc:
-                    break
-        prob, nxt, reward, terminated = outcomes[i]
+        prob, nxt, reward, terminated = outcomes[sample_outcome(outcomes, self.np_random)]
         self.s = int(nxt)
         self.lastaction = int(action)
         self.total_steps += 1
@@ -559,3 +563,32 @@ def timed_models(env: Any) -> tuple[tuple[int, dict[int, dict[int, list[Transiti
         return ()
     return tuple((at, transitions(u.current.with_grid(grid)), start_distribution(grid))
                  for at, grid in u.world.changes[u.phase:])
+
+
+def as_map(env: Any) -> GridMap:
+    """A grid env as a map (CliffWalking, FrozenLake, Windy Gridworld): the palette's
+    "edit as map"; ValueError for an env that is not a plain grid."""
+    from envs.limits import time_limit_of
+
+    u = env.unwrapped
+    if isinstance(u, GridMapEnv):
+        return u.current
+    lay = layout(env)
+    if not lay.is_grid or lay.taxi is not None:
+        raise ValueError(f"{lay.title} is not a plain grid: it cannot be drawn as a map")
+    assert lay.rows is not None and lay.cols is not None
+    glyph = {"open": ".", "start": "S", "goal": "G", "hole": "H", "cliff": "C", "wall": "#"}
+    grid = tuple("".join(glyph[lay.cell_kind(r, c)] for c in range(lay.cols))
+                 for r in range(lay.rows))
+    step, goal, cliff, hole, slip = -1.0, -1.0, -100.0, 0.0, 0.0
+    name = lay.title
+    if type(u).__name__ == "FrozenLakeEnv":
+        step, goal, hole = 0.0, 1.0, 0.0
+        slip = 2 / 3 if lay.slippery else 0.0
+    elif type(u).__name__ == "CliffWalkingEnv" and lay.slippery:
+        slip = 2 / 3
+    king = bool(getattr(u, "king_moves", False))  # (Windy Gridworld's variants)
+    stay = bool(getattr(u, "stop_action", False))
+    # (FrozenLake's actions come in another order; the map has the usual one)
+    return GridMap(grid, name, step, goal, cliff, hole, tuple(lay.wind or ()),
+                   lay.stochastic_wind, slip, king, stay, time_limit_of(env))

@@ -7,13 +7,10 @@ env's own action order, Windy Gridworld's wind, Taxi's walls, depots and state d
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
-
-if TYPE_CHECKING:
-    from envs.gridmap import GridMap
 
 # cell kinds
 OPEN, START, GOAL, HOLE, CLIFF, DEPOT, WALL = (
@@ -148,7 +145,7 @@ class Layout:
         return row * self.cols + col
 
 
-def _moves_glyphs(moves: tuple[tuple[int, int], ...]) -> tuple[tuple[str, ...], tuple[str, ...]]:
+def moves_glyphs(moves: tuple[tuple[int, int], ...]) -> tuple[tuple[str, ...], tuple[str, ...]]:
     return tuple(ARROWS[m] for m in moves), tuple(NAMES[m] for m in moves)
 
 
@@ -159,81 +156,70 @@ def _stochastic(u: object) -> bool:
 
 
 def layout(env: gym.Env) -> Layout:
-    """The geometry of ``env`` (any Discrete env; unknown ones get a plain state list)."""
-    from gymnasium.envs.toy_text.cliffwalking import CliffWalkingEnv
-    from gymnasium.envs.toy_text.frozen_lake import FrozenLakeEnv
-    from gymnasium.envs.toy_text.taxi import TaxiEnv
-
-    from envs.gridmap import CELLS, GridMapEnv
-    from envs.maxbias import MaximizationBiasEnv
-    from envs.windy import WindyGridworldEnv
-
+    """The geometry of ``env`` (any Discrete env; unknown ones get a plain state list): our
+    worlds answer for themselves (their ``layout()``), gymnasium's toy_text worlds through
+    :data:`TOY_TEXT`, one function each (their classes are not ours to give a method)."""
     u = env.unwrapped
+    own = getattr(u, "layout", None)
+    if callable(own):
+        return own()
+    of = TOY_TEXT.get(f"{type(u).__module__}.{type(u).__name__}")
+    if of is not None:
+        return of(u)
     n_states = int(u.observation_space.n)  # type: ignore[attr-defined]
     n_actions = int(u.action_space.n)  # type: ignore[attr-defined]
-    if isinstance(u, FrozenLakeEnv):
-        desc = np.asarray(u.desc).astype(str)
-        rows, cols = desc.shape
-        kinds = {"S": START, "G": GOAL, "H": HOLE, "F": OPEN}
-        glyphs, names = _moves_glyphs(FROZENLAKE_MOVES)
-        return Layout(
-            f"FrozenLake {rows}x{cols}", n_states, n_actions, rows, cols,
-            tuple(kinds[c] for c in desc.ravel()), glyphs, names, FROZENLAKE_MOVES,
-            slippery=_stochastic(u),
-        )
-    if isinstance(u, CliffWalkingEnv):
-        rows, cols = u.shape
-        cells = [OPEN] * (rows * cols)
-        for c in range(1, cols - 1):
-            cells[(rows - 1) * cols + c] = CLIFF
-        cells[(rows - 1) * cols] = START
-        cells[rows * cols - 1] = GOAL
-        glyphs, names = _moves_glyphs(CLIFF_MOVES)
-        return Layout("Cliff Walking", n_states, n_actions, rows, cols, tuple(cells), glyphs,
-                      names, CLIFF_MOVES, slippery=_stochastic(u))
-    if isinstance(u, GridMapEnv):
-        world = u.current
-        kinds_of = tuple(CELLS[ch] for row in world.grid for ch in row)
-        glyphs, names = _moves_glyphs(u.moves)
-        return Layout(world.name, n_states, n_actions, world.rows, world.cols, kinds_of, glyphs,
-                      names, u.moves, wind=world.wind or None,
-                      stochastic_wind=world.stochastic_wind,
-                      slippery=world.slip > 0 or world.stochastic_wind)
-    if isinstance(u, WindyGridworldEnv):
-        rows, cols = u.shape
-        cells = [OPEN] * (rows * cols)
-        cells[u.start_state] = START
-        cells[u.goal_state] = GOAL
-        glyphs, names = _moves_glyphs(u.moves)
-        title = "Windy Gridworld" + (" (king's moves)" if u.king_moves else "")
-        return Layout(title, n_states, n_actions, rows, cols, tuple(cells), glyphs, names,
-                      u.moves, wind=u.wind, stochastic_wind=u.stochastic_wind,
-                      slippery=u.stochastic_wind)
-    if isinstance(u, TaxiEnv):
-        desc = np.asarray(u.desc).astype(str)
-        walls = frozenset(
-            (r, c) for r in range(5) for c in range(4) if desc[r + 1, 2 * c + 2] == "|"
-        )
-        depots = tuple((int(r), int(c)) for r, c in u.locs)
-        cells = [OPEN] * 25
-        for r, c in depots:
-            cells[r * 5 + c] = DEPOT
-        glyphs = _moves_glyphs(TAXI_MOVES)[0] + ("P", "D")
-        names = ("south", "north", "east", "west", "pickup", "dropoff")
-        return Layout("Taxi", n_states, n_actions, 5, 5, tuple(cells), glyphs, names,
-                      TAXI_MOVES + (None, None), taxi=TaxiGeometry(depots, walls),
-                      slippery=_stochastic(u))
-    if isinstance(u, MaximizationBiasEnv):
-        glyphs = tuple(str(a) for a in range(n_actions))
-        names = ("left (A) / b1", "right (A) / b2") + tuple(f"b{a + 1}" for a in range(2, n_actions))
-        in_b = tuple(f"b{a + 1}" for a in range(u.n_actions_b))
-        return Layout("Maximization bias", n_states, n_actions, None, None, (), glyphs,
-                      names[:n_actions], (None,) * n_actions, state_names=("A", "B", "end"),
-                      state_actions=(("left", "right"), in_b, ()))
     title = env.spec.id if env.spec else type(u).__name__
     return Layout(title, n_states, n_actions, None, None, (),
                   tuple(str(a) for a in range(n_actions)), tuple(f"a{a}" for a in range(n_actions)),
                   (None,) * n_actions, state_names=tuple(str(s) for s in range(n_states)))
+
+
+def _sizes(u: Any) -> tuple[int, int]:
+    return int(u.observation_space.n), int(u.action_space.n)
+
+
+def _frozen_lake(u: Any) -> Layout:
+    desc = np.asarray(u.desc).astype(str)
+    rows, cols = desc.shape
+    kinds = {"S": START, "G": GOAL, "H": HOLE, "F": OPEN}
+    glyphs, names = moves_glyphs(FROZENLAKE_MOVES)
+    return Layout(f"FrozenLake {rows}x{cols}", *_sizes(u), rows, cols,
+                  tuple(kinds[c] for c in desc.ravel()), glyphs, names, FROZENLAKE_MOVES,
+                  slippery=_stochastic(u))
+
+
+def _cliff_walking(u: Any) -> Layout:
+    rows, cols = u.shape
+    cells = [OPEN] * (rows * cols)
+    for c in range(1, cols - 1):
+        cells[(rows - 1) * cols + c] = CLIFF
+    cells[(rows - 1) * cols] = START
+    cells[rows * cols - 1] = GOAL
+    glyphs, names = moves_glyphs(CLIFF_MOVES)
+    return Layout("Cliff Walking", *_sizes(u), rows, cols, tuple(cells), glyphs, names,
+                  CLIFF_MOVES, slippery=_stochastic(u))
+
+
+def _taxi(u: Any) -> Layout:
+    desc = np.asarray(u.desc).astype(str)
+    walls = frozenset((r, c) for r in range(5) for c in range(4) if desc[r + 1, 2 * c + 2] == "|")
+    depots = tuple((int(r), int(c)) for r, c in u.locs)
+    cells = [OPEN] * 25
+    for r, c in depots:
+        cells[r * 5 + c] = DEPOT
+    glyphs = moves_glyphs(TAXI_MOVES)[0] + ("P", "D")
+    names = ("south", "north", "east", "west", "pickup", "dropoff")
+    return Layout("Taxi", *_sizes(u), 5, 5, tuple(cells), glyphs, names,
+                  TAXI_MOVES + (None, None), taxi=TaxiGeometry(depots, walls),
+                  slippery=_stochastic(u))
+
+
+#: gymnasium's toy_text worlds, by their class's module and name: the layout of each
+TOY_TEXT = {
+    "gymnasium.envs.toy_text.frozen_lake.FrozenLakeEnv": _frozen_lake,
+    "gymnasium.envs.toy_text.cliffwalking.CliffWalkingEnv": _cliff_walking,
+    "gymnasium.envs.toy_text.taxi.TaxiEnv": _taxi,
+}
 
 
 def goal_states(env: gym.Env) -> np.ndarray | None:
@@ -249,34 +235,3 @@ def goal_states(env: gym.Env) -> np.ndarray | None:
     if not lay.is_grid or GOAL not in lay.cells:
         return None
     return np.array([kind == GOAL for kind in lay.cells], dtype=bool)
-
-
-def as_map(env: Any) -> GridMap:
-    """A grid env as a map (CliffWalking, FrozenLake, Windy Gridworld): the palette's
-    "edit as map"; ValueError for an env that is not a plain grid."""
-    from envs.gridmap import GridMap, GridMapEnv
-    from envs.model import time_limit_of
-    from envs.windy import WindyGridworldEnv
-
-    u = env.unwrapped
-    if isinstance(u, GridMapEnv):
-        return u.current
-    lay = layout(env)
-    if not lay.is_grid or lay.taxi is not None:
-        raise ValueError(f"{lay.title} is not a plain grid: it cannot be drawn as a map")
-    assert lay.rows is not None and lay.cols is not None
-    glyph = {"open": ".", "start": "S", "goal": "G", "hole": "H", "cliff": "C", "wall": "#"}
-    grid = tuple("".join(glyph[lay.cell_kind(r, c)] for c in range(lay.cols))
-                 for r in range(lay.rows))
-    step, goal, cliff, hole, slip = -1.0, -1.0, -100.0, 0.0, 0.0
-    name = lay.title
-    if type(u).__name__ == "FrozenLakeEnv":
-        step, goal, hole = 0.0, 1.0, 0.0
-        slip = 2 / 3 if lay.slippery else 0.0
-    elif type(u).__name__ == "CliffWalkingEnv" and lay.slippery:
-        slip = 2 / 3
-    king = isinstance(u, WindyGridworldEnv) and u.king_moves
-    stay = isinstance(u, WindyGridworldEnv) and u.stop_action
-    # (FrozenLake's actions come in another order; the map has the usual one)
-    return GridMap(grid, name, step, goal, cliff, hole, tuple(lay.wind or ()),
-                   lay.stochastic_wind, slip, king, stay, time_limit_of(env))

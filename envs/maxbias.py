@@ -14,6 +14,8 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from envs.layout import Layout
+
 A, B, TERMINAL = 0, 1, 2
 LEFT, RIGHT = 0, 1
 MEAN_B, STD_B = -0.1, 1.0
@@ -71,6 +73,16 @@ class MaximizationBiasEnv(gym.Env[int, int]):
         else:
             mask[:] = 1
         return mask
+
+    def layout(self) -> Layout:
+        """No grid: the states A, B and the end, and each one's actions."""
+        n_actions = self.nA
+        glyphs = tuple(str(a) for a in range(n_actions))
+        names = ("left (A) / b1", "right (A) / b2") + tuple(f"b{a + 1}" for a in range(2, n_actions))
+        in_b = tuple(f"b{a + 1}" for a in range(self.n_actions_b))
+        return Layout("Maximization bias", self.nS, n_actions, None,
+                      None, (), glyphs, names[:n_actions], (None,) * n_actions,
+                      state_names=("A", "B", "end"), state_actions=(("left", "right"), in_b, ()))
 
     def step(self, action: int) -> tuple[int, float, bool, bool, dict[str, Any]]:
         action = int(action)

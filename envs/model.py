@@ -8,6 +8,8 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from envs.limits import time_limit_of as time_limit_of  # (where the lab looks for it)
+
 
 @dataclass(frozen=True)
 class TransitionModel:
@@ -55,16 +57,6 @@ class TransitionModel:
         single = self.n_outcomes == 1
         stays = self.next_states[:, :, 0] == s
         return np.asarray((single & stays & self.terminals[:, :, 0]).all(axis=1))
-
-
-def time_limit_of(env: gym.Env) -> int | None:
-    """The max_episode_steps of the innermost TimeLimit wrapper, or None."""
-    current: object = env
-    while isinstance(current, gym.Wrapper):
-        if isinstance(current, gym.wrappers.TimeLimit):
-            return int(current._max_episode_steps)
-        current = current.env
-    return None
 
 
 def _inexact_reason(unwrapped: gym.Env) -> str:

@@ -13,6 +13,12 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from envs.layout import GOAL as GOAL_CELL
+from envs.layout import OPEN as OPEN_CELL
+from envs.layout import START as START_CELL
+from envs.layout import Layout, moves_glyphs
+from envs.outcomes import sample_outcome
+
 ROWS, COLS = 7, 10
 START = (3, 0)
 GOAL = (3, 7)
@@ -86,15 +92,21 @@ class WindyGridworldEnv(gym.Env[int, int]):
             merged[nxt] = merged.get(nxt, 0.0) + prob
         return [(p, nxt, -1.0, nxt == self.goal_state) for nxt, p in merged.items()]
 
+    def layout(self) -> Layout:
+        """Its geometry: the grid, the start and goal, the wind."""
+        rows, cols = self.shape
+        cells = [OPEN_CELL] * (rows * cols)
+        cells[self.start_state] = START_CELL
+        cells[self.goal_state] = GOAL_CELL
+        glyphs, names = moves_glyphs(self.moves)
+        title = "Windy Gridworld" + (" (king's moves)" if self.king_moves else "")
+        return Layout(title, self.nS, self.nA, rows,
+                      cols, tuple(cells), glyphs, names, self.moves, wind=self.wind,
+                      stochastic_wind=self.stochastic_wind, slippery=self.stochastic_wind)
+
     def step(self, action: int) -> tuple[int, float, bool, bool, dict[str, Any]]:
         outcomes = self.P[self.s][int(action)]
-        if len(outcomes) == 1:
-            i = 0
-        else:
-            cumulative = np.cumsum([t[0] for t in outcomes])
-            i = int(np.searchsorted(cumulative, self.np_random.random(), side="right"))
-            i = min(i, len(outcomes) - 1)
-        prob, nxt, reward, terminated = outcomes[i]
+        prob, nxt, reward, terminated = outcomes[sample_outcome(outcomes, self.np_random)]
         self.s = nxt
         self.lastaction = int(action)
         return nxt, reward, terminated, False, {"prob": prob}

@@ -11,8 +11,7 @@ import pytest
 import agents
 import envs
 from agents.batch import run_batch, run_seed
-from envs.gridmap import MAP_DIR, GridMapEnv, MapError, goal_reachable, paint, parse
-from envs.layout import as_map
+from envs.gridmap import MAP_DIR, GridMapEnv, MapError, as_map, goal_reachable, paint, parse
 
 
 def _error(text: str) -> str:

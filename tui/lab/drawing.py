@@ -11,8 +11,7 @@ from __future__ import annotations
 from dataclasses import replace
 from pathlib import Path
 
-from envs.gridmap import GridMapEnv, MapError, goal_reachable, paint
-from envs.layout import as_map
+from envs.gridmap import GridMapEnv, MapError, as_map, goal_reachable, paint
 from tui.lab.files import new_path, replacing, unstamped
 from tui.lab.simulation import Lane, Simulation
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from agents.base import UpdateRecord
@@ -112,6 +114,7 @@ def format_policy(lane: Lane, state: int, width: int = 100) -> str:
     probability, under the exploration value now; for UCB also each action's bonus
     c sqrt(ln t / N(s, a)) (∞ untried) and the action the rule takes (◀)."""
     from agents.exploration import UCBExploration
+    from agents.rules import ucb_bonus
 
     layout, agent = lane.layout, lane.agent
     if terminal(layout, state) or getattr(agent, "name", "") == "file":
@@ -133,7 +136,7 @@ def format_policy(lane: Lane, state: int, width: int = 100) -> str:
         if ucb:
             n = agent.action_counts[state, a]
             t = max(agent.total_steps + 1, 1)
-            bonus = "∞" if n == 0 else f"{c * np.sqrt(np.log(t) / n):.2f}"
+            bonus = "∞" if n == 0 else f"{ucb_bonus(math.log(t), int(n), c):.2f}"
             text += f" +{bonus}" + ("◀" if probs[a] == max(probs) else "")
         parts.append(text)
     return head + "  " + " ".join(parts)
