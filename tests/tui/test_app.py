@@ -219,7 +219,7 @@ async def test_m_cycles_the_measure_the_curves_show_and_a_preset_opens_with_its_
                         "episodes completed against time steps",
                         "cumulative reward against time steps"]
         # the curve itself: its last point is the episodes done, at the steps taken
-        from tui.lab.series import history_curve
+        from tui.lab.measures import history_curve
 
         lane = app.simulation.lanes[0]
         x, returns, lengths = lane.history.series()
@@ -728,7 +728,7 @@ def test_the_td_line_reads_as_the_formula_with_the_numbers_it_used() -> None:
 async def test_maxbias_opens_on_its_own_measure_the_share_of_left_from_a() -> None:
     # Figure 6.5 is "% left actions from A": the lanes watch A and the curves draw it
     from tests.tui.helpers import preset_app
-    from tui.lab.series import episode_curve
+    from tui.lab.measures import episode_curve
 
     app = preset_app("maxbias")
     async with app.run_test(size=SIZE) as pilot:

@@ -86,14 +86,14 @@ class Check:
         if step is not None and (isinstance(step, bool) or not isinstance(step, int)
                                  or step < 0):
             raise CheckError(f"{where}: step must be an integer >= 0, got {step!r}")
-        from tui.lab.measures import MEASURES, MeasureError, check_name
+        from tui.lab.measures import KINDS, MeasureError, check_name
 
         name = table["measure"].strip()
         try:
             base = check_name(name)
         except MeasureError as exc:
             raise CheckError(f"{where}: measure: {exc}") from None
-        per_step = MEASURES[base][1] == "time step"
+        per_step = KINDS[base].per_step
         if per_step and step is None:
             raise CheckError(f"{where}: {name} is against time steps: give step = N, not "
                              f"episodes")

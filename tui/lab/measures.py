@@ -33,25 +33,119 @@ from typing import Any
 
 import numpy as np
 
+from tui.lab.series import APP_MEASURES, moving_average
+
 Z95 = 1.959963984540054
 
-#: name: (what one run gives, the x axis, whether it is a share shown as %)
-MEASURES: dict[str, tuple[str, str, bool]] = {
-    "return": ("return per episode", "episode", False),
-    "length": ("steps per episode", "episode", False),
-    "success": ("episodes reaching the goal", "episode", True),
-    "action-share": ("share of an action at a state", "episode", True),
-    "value": ("max_a Q(s, a) at the episode's end", "episode", False),
-    "episodes": ("episodes completed", "time step", False),
-    "cumulative-reward": ("cumulative reward", "time step", False),
-}
-NAMES = tuple(MEASURES)
-#: what a curve of each measure without a state is called
-LABELS = {"return": "return per episode", "length": "steps per episode",
-          "success": "% of episodes reaching the goal", "episodes": "episodes completed",
-          "cumulative-reward": "cumulative reward"}
-#: the measures plotted against time steps
-PER_STEP = tuple(name for name, (_, x, _) in MEASURES.items() if x == "time step")
+@dataclass(frozen=True)
+class Kind:
+    """One kind of measure, once: its name, what one run gives, its axis and unit, and how
+    it is read from what was recorded per episode (a batch's :class:`Runs`, a lane's
+    history in the app). ``train``, the app's curves and the claims' checks all ask it."""
+
+    name: str
+    gives: str
+    """what one run gives, per episode or time step ("return per episode")"""
+    x: str = "episode"
+    """its axis: episode or time step"""
+    share: bool = False
+    """a share shown as a % (0 to 100)"""
+    curve_label: str = ""
+    """what its curve is called where it probes no state"""
+    column: str = ""
+    """the per-episode record it reads (Runs' and the lane history's column)"""
+    scale: float = 1.0
+
+    @property
+    def per_step(self) -> bool:
+        return self.x == "time step"
+
+    def per_run(self, runs: Runs) -> tuple[np.ndarray, np.ndarray | None]:
+        """(R, E) per-episode values, and which of them count (None: all)."""
+        return getattr(runs, self.column).astype(float) * self.scale, None
+
+    def at_steps(self, runs: Runs, grid: np.ndarray) -> np.ndarray:
+        """(R, len(grid)) its value at each time step of ``grid`` (a time-step measure)."""
+        raise ValueError(f"{self.name} is a per-episode measure")
+
+    def points(self, history: Any, width: int) -> tuple[np.ndarray, np.ndarray]:
+        """A lane's history in this measure: (each point's value, the trailing average
+        over ``width`` points)."""
+        y = history.column(self.column) * self.scale
+        return y, moving_average(y, width)
+
+    def from_history(self, x: np.ndarray, returns: np.ndarray, lengths: np.ndarray,
+                     stride: int) -> tuple[np.ndarray, np.ndarray]:
+        """A lane's curve from its history's points (each the mean of ``stride`` episodes,
+        centred on episode ``x``): per episode, or against the time step each point's
+        last episode ended at."""
+        return x, returns if self.column == "returns" else lengths
+
+
+class ActionShare(Kind):
+    """The probed action's share among the actions taken at the probed state: a ratio of
+    sums, over the episodes that visited it."""
+
+    def per_run(self, runs: Runs) -> tuple[np.ndarray, np.ndarray | None]:
+        assert runs.visits is not None and runs.hits is not None
+        visited = runs.visits > 0
+        with np.errstate(invalid="ignore", divide="ignore"):
+            share = np.where(visited, 100.0 * runs.hits / np.maximum(runs.visits, 1), np.nan)
+        return share, visited
+
+    def points(self, history: Any, width: int) -> tuple[np.ndarray, np.ndarray]:
+        visits, hits = history.column("visits"), history.column("hits")
+        with np.errstate(invalid="ignore", divide="ignore"):
+            y = np.where(visits > 0, 100.0 * hits / np.maximum(visits, 1e-300), np.nan)
+            seen = moving_average(visits, width)
+            avg = np.where(seen > 0, 100.0 * moving_average(hits, width)
+                           / np.maximum(seen, 1e-300), np.nan)
+        return y, avg
+
+
+class AgainstSteps(Kind):
+    """A time-step measure: the episodes completed by each step, or the reward they
+    brought (``column``: "" or "returns")."""
+
+    def per_run(self, runs: Runs) -> tuple[np.ndarray, np.ndarray | None]:
+        raise ValueError(f"{self.name} is a time-step measure")
+
+    def at_steps(self, runs: Runs, grid: np.ndarray) -> np.ndarray:
+        ends = np.cumsum(runs.lengths, axis=1)
+        out = np.zeros((ends.shape[0], grid.size))
+        for r in range(ends.shape[0]):
+            done = np.searchsorted(ends[r], grid, side="right")  # episodes ended by step t
+            if not self.column:
+                out[r] = done
+            else:
+                out[r] = np.concatenate([[0.0], np.cumsum(runs.returns[r])])[done]
+        return out
+
+    def points(self, history: Any, width: int) -> tuple[np.ndarray, np.ndarray]:
+        raise ValueError(f"{self.name} is drawn against time steps, not per episode")
+
+    def from_history(self, x: np.ndarray, returns: np.ndarray, lengths: np.ndarray,
+                     stride: int) -> tuple[np.ndarray, np.ndarray]:
+        steps = np.concatenate([[0.0], np.cumsum(lengths * stride)])  # (from step 0: none yet)
+        if not self.column:
+            return steps, np.arange(x.size + 1, dtype=float) * stride
+        return steps, np.concatenate([[0.0], np.cumsum(returns * stride)])
+
+
+#: every measure, by name
+KINDS: dict[str, Kind] = {k.name: k for k in (
+    Kind("return", "return per episode", curve_label="return per episode", column="returns"),
+    Kind("length", "steps per episode", curve_label="steps per episode", column="lengths"),
+    Kind("success", "episodes reaching the goal", share=True, column="successes", scale=100.0,
+         curve_label="% of episodes reaching the goal"),
+    ActionShare("action-share", "share of an action at a state", share=True),
+    Kind("value", "max_a Q(s, a) at the episode's end", column="values"),
+    AgainstSteps("episodes", "episodes completed", "time step",
+                 curve_label="episodes completed"),
+    AgainstSteps("cumulative-reward", "cumulative reward", "time step",
+                 curve_label="cumulative reward", column="returns"),
+)}
+NAMES = tuple(KINDS)
 #: at most this many time steps are sampled for a time-step measure's curve
 TIME_POINTS = 1000
 
@@ -73,17 +167,21 @@ class Measure:
     """what the curve shows, with the state and action named: "% left from A" """
 
     @property
+    def kind(self) -> Kind:
+        return KINDS[self.name]
+
+    @property
     def per_step(self) -> bool:
         """Whether it is plotted against time steps (else against episodes)."""
-        return MEASURES[self.name][1] == "time step"
+        return self.kind.per_step
 
     @property
     def share(self) -> bool:
-        return MEASURES[self.name][2]
+        return self.kind.share
 
     @property
     def x_label(self) -> str:
-        return MEASURES[self.name][1]
+        return self.kind.x
 
     @property
     def spec(self) -> str:
@@ -161,7 +259,7 @@ def action_name(layout: object, action: int) -> str:
 def check_name(text: str) -> str:
     """``text``'s measure name, checked (MeasureError names the known ones)."""
     name = text.split(":", 1)[0].strip()
-    if name not in MEASURES:
+    if name not in KINDS:
         raise MeasureError(f"unknown measure {name!r}; known: {', '.join(NAMES)}")
     return name
 
@@ -187,7 +285,7 @@ def resolve(text: str, layout: object, start: int, n_states: int, n_actions: int
         raise MeasureError(f"{text}: {name} takes no state or action")
     if name == "success" and not has_goal:
         raise MeasureError("success: this world has no goal (use return, or action-share)")
-    return Measure(name, None, None, LABELS[name])
+    return Measure(name, None, None, KINDS[name].curve_label)
 
 
 def resolve_on(text: str, layout: object, model: Any, has_goal: bool) -> Measure:
@@ -299,23 +397,7 @@ class Runs:
 
 def per_run(measure: Measure, runs: Runs) -> tuple[np.ndarray, np.ndarray | None]:
     """(R, E) per-episode values of a per-episode measure, and which count (None: all)."""
-    name = measure.name
-    if name == "return":
-        return runs.returns, None
-    if name == "length":
-        return runs.lengths.astype(float), None
-    if name == "success":
-        return 100.0 * runs.successes.astype(float), None
-    if name == "action-share":
-        assert runs.visits is not None and runs.hits is not None
-        visited = runs.visits > 0
-        with np.errstate(invalid="ignore", divide="ignore"):
-            share = np.where(visited, 100.0 * runs.hits / np.maximum(runs.visits, 1), np.nan)
-        return share, visited
-    if name == "value":
-        assert runs.values is not None
-        return runs.values, None
-    raise ValueError(f"{name} is a time-step measure")
+    return measure.kind.per_run(runs)
 
 
 def time_grid(lengths: np.ndarray, points: int = TIME_POINTS) -> np.ndarray:
@@ -329,16 +411,7 @@ def time_grid(lengths: np.ndarray, points: int = TIME_POINTS) -> np.ndarray:
 def per_step(measure: Measure, runs: Runs, grid: np.ndarray) -> np.ndarray:
     """(R, len(grid)) a time-step measure at each time step of ``grid``: the episodes
     completed by then, or the reward those episodes brought."""
-    ends = np.cumsum(runs.lengths, axis=1)
-    out = np.zeros((ends.shape[0], grid.size))
-    for r in range(ends.shape[0]):
-        done = np.searchsorted(ends[r], grid, side="right")  # episodes ended by step t
-        if measure.name == "episodes":
-            out[r] = done
-        else:
-            reward = np.concatenate([[0.0], np.cumsum(runs.returns[r])])
-            out[r] = reward[done]
-    return out
+    return measure.kind.at_steps(runs, grid)
 
 
 def series(measure: Measure, runs: Runs) -> Series:
@@ -389,3 +462,25 @@ def summary(measure: Measure, runs: Runs, last: int = 100) -> tuple[float, float
     mean, _std, low, high = (float(x[0]) for x in band(per[:, None]))
     return mean, low, high, f"last {min(last, values.shape[1])}"
 
+
+def episode_curve(history: Any, name: str, window: int) -> tuple[np.ndarray, ...]:
+    """A lane's per-episode curve in measure ``name`` from its history (a
+    :class:`tui.lab.lane.EpisodeHistory`): (x, each point's value, its trailing moving
+    average over about ``window`` episodes), as the measure reads it."""
+    kind = KINDS.get(name)
+    if kind is None:
+        raise ValueError(f"{name} is not a per-episode measure of the app's curves")
+    x = history.x()
+    y, avg = kind.points(history, max(1, window // history.stride))
+    return x, y, avg
+
+
+def history_curve(x: np.ndarray, returns: np.ndarray, lengths: np.ndarray, stride: int,
+                  measure: str) -> tuple[np.ndarray, np.ndarray]:
+    """A lane's curve in ``measure`` from its history's points (each the mean of
+    ``stride`` episodes, centred on episode ``x``): per episode (return, length), or
+    against the time step each point's last episode ended at (episodes completed,
+    cumulative reward)."""
+    if measure not in APP_MEASURES:
+        raise ValueError(f"history_curve draws {', '.join(APP_MEASURES)}, not {measure!r}")
+    return KINDS[measure].from_history(x, returns, lengths, stride)

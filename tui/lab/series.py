@@ -3,8 +3,6 @@ averages, decimation, and the colour each agent is plotted in."""
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 
 #: one colour per agent, as (r, g, b), in the curves of the app and of ``train --plot``
@@ -77,44 +75,3 @@ def app_measures(watching: str, has_goal: bool) -> tuple[str, ...]:
     if name == "action-share":
         out.append(watching)
     return tuple(out)
-
-
-def episode_curve(history: Any, name: str, window: int) -> tuple[np.ndarray, ...]:
-    """A lane's per-episode curve in measure ``name`` from its history (a
-    :class:`tui.lab.simulation.EpisodeHistory`): (x, each point's value, its trailing
-    moving average over about ``window`` episodes). An action's share is a ratio of sums
-    (a point whose episodes never visited the state has none: NaN)."""
-    x = history.x()
-    width = max(1, window // history.stride)
-    if name == "action-share":
-        visits, hits = history.column("visits"), history.column("hits")
-        with np.errstate(invalid="ignore", divide="ignore"):
-            y = np.where(visits > 0, 100.0 * hits / np.maximum(visits, 1e-300), np.nan)
-            seen = moving_average(visits, width)
-            avg = np.where(seen > 0, 100.0 * moving_average(hits, width)
-                           / np.maximum(seen, 1e-300), np.nan)
-        return x, y, avg
-    column = {"return": "returns", "length": "lengths", "success": "successes",
-              "value": "values"}.get(name)
-    if column is None:
-        raise ValueError(f"{name} is not a per-episode measure of the app's curves")
-    y = history.column(column) * (100.0 if name == "success" else 1.0)
-    return x, y, moving_average(y, width)
-
-
-def history_curve(x: np.ndarray, returns: np.ndarray, lengths: np.ndarray, stride: int,
-                  measure: str) -> tuple[np.ndarray, np.ndarray]:
-    """A lane's curve in ``measure`` from its history's points (each the mean of
-    ``stride`` episodes, centred on episode ``x``): per episode (return, length), or
-    against the time step each point's last episode ended at (episodes completed,
-    cumulative reward)."""
-    if measure == "return":
-        return x, returns
-    if measure == "length":
-        return x, lengths
-    steps = np.concatenate([[0.0], np.cumsum(lengths * stride)])  # (from step 0: none yet)
-    if measure == "episodes":
-        return steps, np.arange(x.size + 1, dtype=float) * stride
-    if measure == "cumulative-reward":
-        return steps, np.concatenate([[0.0], np.cumsum(returns * stride)])
-    raise ValueError(f"history_curve draws {', '.join(APP_MEASURES)}, not {measure!r}")

@@ -8,8 +8,8 @@ import numpy as np
 from rich.markup import escape
 from textual_plotext import PlotextPlot
 
-from tui.lab.measures import LABELS, MEASURES, PER_STEP, Measure, Runs, Series, series
-from tui.lab.series import average_window, decimate, episode_curve, history_curve, nice_ticks
+from tui.lab.measures import KINDS, Measure, Runs, Series, episode_curve, history_curve, series
+from tui.lab.series import average_window, decimate, nice_ticks
 from tui.lab.simulation import Lane
 from tui.ui import colors
 
@@ -29,8 +29,9 @@ SPANS = ("all", "first", "last")
 def curves_title(window: int, measure: str = "return", span: str = "all", first: int = 1,
                  last: int = 0, label: str = "") -> str:
     name = measure.split(":", 1)[0]
-    label = label or LABELS.get(name, measure)
-    if name in PER_STEP:
+    kind = KINDS.get(name)
+    label = label or (kind.curve_label if kind is not None and kind.curve_label else measure)
+    if kind is not None and kind.per_step:
         where = {"all": "", "first": f" · steps 0–{last:,}",
                  "last": f" · steps {first:,}–{last:,}"}[span]
         return f"{label} against time steps{where}"
@@ -76,7 +77,7 @@ class LearningCurves(PlotextPlot):
         plt.clear_data()
         plt.clear_figure()
         name = measure.split(":", 1)[0]
-        per_step = name in PER_STEP
+        per_step = name in KINDS and KINDS[name].per_step
         if not self.has_class("short"):  # (a short screen: the title says what x is)
             plt.xlabel("time step" if per_step else "episode")
         drawn = False
@@ -137,7 +138,7 @@ class LearningCurves(PlotextPlot):
                 margin = 0.02 * (hi - lo)
                 floor = lo if per_step else lo - margin
                 ceiling = hi + min(margin, 0.1 * abs(hi) + 0.5)
-                if MEASURES.get(name, ("", "", False))[2]:  # a share: 0 to 100 %
+                if name in KINDS and KINDS[name].share:  # a share: 0 to 100 %
                     floor, ceiling = 0.0, 100.0
                 plt.ylim(floor, ceiling)
                 bottom = lo
