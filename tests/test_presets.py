@@ -16,6 +16,12 @@ from tui.lab.scenario import PRESET_DIR, PRESETS, TRAIN_ONLY, presets
 def _train(capsys: pytest.CaptureFixture[str], name: str) -> dict[str, dict]:
     main(["train", "--preset", name, "--json"])
     out = json.loads(capsys.readouterr().out)
+    # the preset's own claims ([[check]] tables), checked by train on these runs as the app
+    # checks them on its average: each holds (the ranges below are this test's own)
+    checks = (PRESET_DIR / f"{name}.toml").read_text().count("[[check]]")
+    claims = out.get("claims", [])
+    assert len(claims) == checks, (name, claims)
+    assert all(c["holds"] for c in claims), claims
     return {row["label"]: row for row in out["results"]}
 
 
@@ -227,3 +233,11 @@ def test_q_sigma(capsys: pytest.CaptureFixture[str]) -> None:
     assert half["mean_return_last_100"] > one["mean_return_last_100"] + 5
     for row in (zero, half, one):  # every one of them learns to reach the goal
         assert -75 < row["mean_return_last_100"] < -45
+
+
+def test_train_prints_the_claims_verdicts_under_its_table(capsys: pytest.CaptureFixture[str]) -> None:
+    main(["train", "--preset", "cliff"])
+    out = capsys.readouterr().out
+    verdict = out.strip().splitlines()[-1]
+    assert verdict.startswith("✓ SARSA ") and "above Q-learning" in verdict
+    assert "(return per episode, last 100 episodes, 100 runs)" in verdict

@@ -50,6 +50,8 @@ class Task:
     within: float = 0.0
     runs: int = 0
     """the row's runs (all of them, not only this slice's)"""
+    keep_runs: bool = False
+    """send every run's episodes back (the study's claims are checked on them)"""
 
     @property
     def size(self) -> int:
@@ -168,7 +170,7 @@ def _row_part(task: Task, world: World, progress: Callable[[int], None] | None) 
         reached=g.reached, reached_steps=g.reached_steps, loops=g.loops,
         cut=count_cut(result.lengths, task.max_steps, model.time_limit),
         updates=result.updates, cost=_cost(job, result.updates), elapsed=result.elapsed,
-        runs=runs if measure.per_step else None,
+        runs=runs if measure.per_step or task.keep_runs else None,
         tables=result.tables if task.save_q else None)
 
 

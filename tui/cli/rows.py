@@ -7,6 +7,7 @@ from __future__ import annotations
 import csv
 import math
 import sys
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -255,7 +256,8 @@ def _measure_json(row: Row) -> dict[str, Any] | None:
     return out
 
 
-def to_json(rows: list[Row], env: str, runs: int, episodes: int, seed: int) -> str:
+def to_json(rows: list[Row], env: str, runs: int, episodes: int, seed: int,
+            claims: Sequence[Any] = ()) -> str:
     results = []
     for row in rows:
         lo, hi = row.ci_last()
@@ -281,8 +283,11 @@ def to_json(rows: list[Row], env: str, runs: int, episodes: int, seed: int) -> s
             "updates_per_second": row.updates_per_second,
         })
     envs_ = list(dict.fromkeys(row.env_id for row in rows))
-    return strict_json({"env": envs_[0] if len(envs_) == 1 else env, "episodes": episodes,
-                        "runs": runs, "seed": seed, "results": results})
+    out = {"env": envs_[0] if len(envs_) == 1 else env, "episodes": episodes, "runs": runs,
+           "seed": seed, "results": results}
+    if claims:  # (the scenario's [[check]] tables, checked on these runs)
+        out["claims"] = [{"holds": c.holds, "text": c.text} for c in claims]
+    return strict_json(out)
 
 
 def _stat_names(name: str) -> list[str]:

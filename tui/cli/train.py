@@ -235,7 +235,8 @@ def run(study: Study, args: argparse.Namespace, world_of: Worlds | None = None,
     firsts = [pilot(Task(row=index, job=job, kind=ROW, seed=row_seed(seed, index), lo=0,
                          hi=runs, episodes=episodes, max_steps=max_steps,
                          use_mask=not args.no_mask, metric=metric,
-                         save_q=getattr(args, "save_q", None) is not None, runs=runs))
+                         save_q=getattr(args, "save_q", None) is not None, runs=runs,
+                         keep_runs=bool(draft.checks)))
               for index, job in enumerate(jobs)]
 
     def note(task: Task) -> None:
@@ -263,8 +264,12 @@ def _row(first: Task, parts: list[Any], world: World, varied: list[str]) -> Row:
     cat = np.concatenate
     step_runs = None
     if parts[0].runs is not None:
-        step_runs = Runs(cat([p.runs.returns for p in parts]), cat([p.runs.lengths for p in parts]),
-                         cat([p.runs.successes for p in parts]))
+        def joined(name: str) -> Any:
+            kept = [getattr(p.runs, name) for p in parts]
+            return None if any(k is None for k in kept) else cat(kept)
+
+        step_runs = Runs(*(joined(name) for name in ("returns", "lengths", "successes",
+                                                     "visits", "hits", "values")))
     tables = None
     if parts[0].tables is not None:
         tables = {name: cat([p.tables[name] for p in parts]) for name in parts[0].tables}
@@ -330,11 +335,14 @@ def train_main(argv: Sequence[str]) -> None:
             written(q_path, "--save-q", lambda: save_q(q_path, rows, draft))
             sys.stderr.write(f"{TRAIN}: wrote {q_path} (open a run: {PROG} --load {q_path} "
                              f"--run K)\n")
+        claims = study_claims(draft, rows)
         if args.json:
             env = ",".join(map(str, draft.get("env")))
-            print(to_json(rows, env, runs, episodes, seed))
+            print(to_json(rows, env, runs, episodes, seed, claims))
         else:
             print_table(rows, runs, episodes, seed)
+            for outcome in claims:
+                print(f"{'✓' if outcome.holds else '✗'} {outcome.text}")
         report_cuts(rows, draft.get("max-steps"))
         if args.plot:
             plot(rows, sys.stderr if args.json else sys.stdout)
@@ -342,6 +350,19 @@ def train_main(argv: Sequence[str]) -> None:
         _ending()
         sys.stderr.write(f"{TRAIN}: interrupted\n")
         raise SystemExit(130) from None
+
+
+def study_claims(draft: Any, rows: list[Row]) -> list[Any]:
+    """The scenario's claims ([[check]] tables) checked on the study's runs, as the app
+    checks them on its averaged curves (one experiment: a study of several settings
+    checks none, its rows' labels are not the claims')."""
+    from tui.lab.average import check_claims
+
+    kept = {i: row.step_runs for i, row in enumerate(rows) if row.step_runs is not None}
+    labels = [row.label for row in rows]
+    if not draft.checks or len(kept) != len(rows) or len(set(labels)) != len(labels):
+        return []
+    return check_claims(draft.checks, [row.spec for row in rows], kept)
 
 
 def _ending() -> None:
