@@ -157,7 +157,10 @@ def test_a_check_says_whether_it_holds_with_its_numbers() -> None:
     out = evaluate(check, m, {"A": low, "B": high})
     # last episode: B (-10 - 20) / 2 = -15, A (-40 - 30) / 2 = -35: above by 20 > 10
     assert out.holds and out.text == ("B -15.0 above A -35.0 by more than 10 (return per "
-                                      "episode, last 1 episodes, 2 runs)")
+                                      "episode, the last episode, 2 runs)")
+    # the numbers in the precision of the check's threshold
+    fine = evaluate(Check("return", "all", "A", at_least=-45.125), m, {"A": low})
+    assert fine.text.startswith("A -45.000, at least -45.125") and fine.holds
     out = evaluate(Check("return", "first 1", "A", at_least=-50), m, {"A": low})
     assert not out.holds and out.text.startswith("A -55.0, at least -50")
     episodes = resolve("episodes", None, 0, 3, 2)  # 9 steps an episode: 1 done by step 9

@@ -176,21 +176,32 @@ def evaluate(check: Check, measure: Measure, runs_by_label: dict[str, Runs]) -> 
     count = runs.returns.shape[0]
     span = f"step {check.step:,}" if measure.per_step else _span(check.episodes)
     where = f"({measure.label}, {span}, {count:,} runs)"
+    # the numbers in the precision of the check's own (0.0125: four decimals)
+    digits = max([1, *(_decimals(x) for x in (check.by, check.at_least, check.at_most)
+                       if x is not None)])
     if check.above is not None:
         other = value_over(measure, runs_by_label[check.above], check.episodes, check.step)
         holds = mine > other + check.by
         margin = f" by more than {check.by:g}" if check.by else ""
-        text = (f"{check.agent} {mine:.1f}{unit} above {check.above} {other:.1f}{unit}"
-                f"{margin} {where}")
+        text = (f"{check.agent} {mine:.{digits}f}{unit} above {check.above} "
+                f"{other:.{digits}f}{unit}{margin} {where}")
         return Outcome(holds, text)
     holds = (check.at_least is None or mine >= check.at_least) and \
         (check.at_most is None or mine <= check.at_most)
     bound = " and ".join(x for x in (
         f"at least {check.at_least:g}{unit}" if check.at_least is not None else "",
         f"at most {check.at_most:g}{unit}" if check.at_most is not None else "") if x)
-    return Outcome(holds, f"{check.agent} {mine:.1f}{unit}, {bound} {where}")
+    return Outcome(holds, f"{check.agent} {mine:.{digits}f}{unit}, {bound} {where}")
 
 
 def _span(episodes: str) -> str:
     kind, n = _window(episodes)
-    return "all episodes" if kind == "all" else f"{kind} {n} episodes"
+    if kind == "all":
+        return "all episodes"
+    return f"the {kind} episode" if n == 1 else f"{kind} {n} episodes"
+
+
+def _decimals(x: float) -> int:
+    """How many decimals ``x`` is written with (0.0125: 4; 95: 0), at most 6."""
+    text = f"{x:.6f}".rstrip("0")
+    return len(text.split(".")[1]) if "." in text else 0
