@@ -40,6 +40,15 @@ def curves_title(window: int, measure: str = "return", span: str = "all", first:
     return f"{label} (moving average of {window:,}){where}"
 
 
+def _y(values: np.ndarray, log: bool) -> np.ndarray:
+    """Values as the axis draws them: as they are, or their log10 on a log axis (a value
+    at or below 0 goes to the axis' floor)."""
+    if not log:
+        return values
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(values > 0, np.log10(np.maximum(values, 1e-300)), -np.inf)
+
+
 class LearningCurves(PlotextPlot):
     """Drawn with plotext through textual-plotext; redrawn only when asked."""
 
@@ -86,6 +95,13 @@ class LearningCurves(PlotextPlot):
         episodes = max([len(lane.history) for lane in lanes]
                        + [c.x.size for c in mean_curves.values() if not per_step], default=0)
         first, last = 1.0, float(max(episodes, 1))  # the episodes in view
+        # the figure mode: while an average is shown (span all), the curves are its figure:
+        # the experiment's own episodes or steps on x, its means and bands setting y, the
+        # live run clipped to them (h shows the live run whole)
+        figure = bool(mean_curves) and span == "all" and any(
+            c.x.size for c in mean_curves.values())
+        if figure and not per_step:
+            last = float(max(c.x.size for c in mean_curves.values()))
         if not per_step and span == "first":
             last = float(min(episodes, SPAN_EPISODES))
         elif not per_step and span == "last":
@@ -93,6 +109,9 @@ class LearningCurves(PlotextPlot):
         # the moving average follows the episodes in view (10 up to a thousand, then 1%)
         window = average_window(int(last - first + 1))
         steps_in_view = (0.0, np.inf)  # a time-step measure's window (h: first, last)
+        if figure and per_step:
+            steps_in_view = (0.0, max(float(c.x[-1]) for c in mean_curves.values()
+                                      if c.x.size))
         if per_step and span != "all":
             end = max([float(lane.history.steps) for lane in lanes]
                       + [float(c.x[-1]) for c in mean_curves.values() if c.x.size], default=0.0)
@@ -122,38 +141,66 @@ class LearningCurves(PlotextPlot):
             keep = (curve.x >= steps_in_view[0]) & (curve.x <= steps_in_view[1]) if per_step \
                 else (curve.x >= first) & (curve.x <= last)
             means[i] = (curve.x[keep], curve.mean[keep], curve.low[keep], curve.high[keep])
-        parts = [y[np.isfinite(y)] for _, y, _ in shown] \
-            + [m[np.isfinite(m)] for _, m, _, _ in means.values()]
+        if figure:  # (y: the average's means and bands alone)
+            parts = [v[np.isfinite(v)] for _x, mean, band_low, band_high in means.values()
+                     for v in (mean, band_low, band_high)]
+        else:
+            parts = [y[np.isfinite(y)] for _, y, _ in shown] \
+                + [m[np.isfinite(m)] for _, m, _, _ in means.values()]
         everything = np.concatenate(parts) if parts else np.zeros(0)
+        kind = KINDS.get(name)
+        # what the measure can never be below: no negative steps, episodes or shares
+        least = 0.0 if kind is not None and (kind.share or name in ("length", "episodes")) \
+            else -np.inf
         bottom = None
         floor, ceiling = -np.inf, np.inf
+        log = False  # (a log axis: every y drawn as its log10)
         if everything.size:
             # the first random episodes can be a hundred times worse than the rest: keep the
             # scale for the part of the curve worth reading
-            low = 0 if per_step else 5  # (a time-step curve starts at 0 and only climbs)
+            # (a time-step curve only climbs; a figure's means leave out their first few
+            # episodes' values, which can be tenfold the rest: the book's figures clip so)
+            low = 0 if per_step else 2 if figure else 5
             lo, hi = float(np.percentile(everything, low)), float(everything.max())
-            if hi > lo:
-                # the axis spans the data (no legend inside): a small margin, and none
-                # that would take a return of -13 above 0
-                margin = 0.02 * (hi - lo)
-                floor = lo if per_step else lo - margin
-                ceiling = hi + min(margin, 0.1 * abs(hi) + 0.5)
-                if name in KINDS and KINDS[name].share:  # a share: 0 to 100 %
-                    floor, ceiling = 0.0, 100.0
-                plt.ylim(floor, ceiling)
-                bottom = lo
+            if not hi > lo:  # (one point, or a flat curve: an axis around it, upright)
+                lo, hi = lo - max(abs(lo) * 0.1, 0.5), hi + max(abs(hi) * 0.1, 0.5)
+            # the axis spans the data (no legend inside): a small margin, and none that
+            # would take a return of -13 above 0
+            margin = 0.02 * (hi - lo)
+            floor = max(lo if per_step else lo - margin, least)
+            ceiling = hi + min(margin, 0.1 * abs(hi) + 0.5)
+            if kind is not None and kind.share:  # a share: 0 to 100 %
+                floor, ceiling = 0.0, 100.0
+            # steps per episode spanning decades (a maze's first episodes against its last):
+            # the figure on a log axis, labelled in steps
+            positive = everything[everything > 0]
+            if figure and name == "length" and positive.size and \
+                    float(positive.max()) >= 20 * float(positive.min()):
+                log = True
+                floor, ceiling = float(np.log10(positive.min() * 0.9)), \
+                    float(np.log10(positive.max() * 1.1))  # (the whole range: decades)
+                marks = [m * 10 ** k for k in range(int(floor) - 1, int(ceiling) + 2)
+                         for m in (1, 2, 5) if floor <= np.log10(m * 10 ** k) <= ceiling]
+                plt.yticks([float(np.log10(m)) for m in marks], [f"{m:,g}" for m in marks])
+            plt.ylim(floor, ceiling)
+            bottom = max(lo, floor) if not log else floor
             if per_step:
                 end = max([float(x[-1]) for x, _, _ in shown if x.size]
                           + [float(m[0][-1]) for m in means.values() if m[0].size], default=1.0)
                 ticks = nice_ticks(int(end))
                 ticks[0] = 0  # time steps count from 0
+                if figure:  # (the average's steps)
+                    end = steps_in_view[1]
+                    ticks = nice_ticks(int(end))
+                    ticks[0] = 0
+                    plt.xlim(0.0, max(float(end), 1.0))
                 if span == "last":  # (the window's own start, then round steps in it)
                     start = int(steps_in_view[0])
                     ticks = [start] + [start + t for t in nice_ticks(int(end) - start)[1:]]
                     plt.xlim(float(start), max(float(end), start + 1.0))
             else:
                 ticks = [int(first)] + [t for t in nice_ticks(int(last))[1:] if t > first]
-                if span != "all":
+                if span != "all" or figure:
                     plt.xlim(first, max(last, first + 1))
             plt.xticks([float(t) for t in ticks], [f"{t:,}" for t in ticks])
         for lane, (x, y, avg) in zip(lanes, shown, strict=True):
@@ -161,16 +208,16 @@ class LearningCurves(PlotextPlot):
                 continue
             color = colors.PLOT_COLORS[lane.index % len(colors.PLOT_COLORS)]
             if per_step:  # a line that only climbs: no scatter, no average
-                xa, ya = decimate(x, np.clip(y, floor, ceiling), MAX_POINTS)
+                xa, ya = decimate(x, np.clip(_y(y, log), floor, ceiling), MAX_POINTS)
                 plt.plot(xa.tolist(), ya.tolist(), color=color, marker="braille")
                 drawn = True
                 continue
             # outliers sit on the floor of the scale (plotext drops points outside it)
             ok = np.isfinite(y)  # (an action's share where its state was not visited)
-            xr, yr = decimate(x[ok], np.clip(y[ok], floor, ceiling), MAX_POINTS)
+            xr, yr = decimate(x[ok], np.clip(_y(y[ok], log), floor, ceiling), MAX_POINTS)
             plt.scatter(xr.tolist(), yr.tolist(), color=color, marker="dot")
             ok = np.isfinite(avg)
-            xa, ya = decimate(x[ok], np.clip(avg[ok], floor, ceiling), MAX_POINTS)
+            xa, ya = decimate(x[ok], np.clip(_y(avg[ok], log), floor, ceiling), MAX_POINTS)
             plt.plot(xa.tolist(), ya.tolist(), color=color, marker="braille")
             drawn = True
         for lane in lanes:  # the average beside the live run: its band, then its mean
@@ -183,11 +230,11 @@ class LearningCurves(PlotextPlot):
             for band in (band_low, band_high):
                 ok = np.isfinite(band)
                 if ok.any():
-                    xb, yb = decimate(mx[ok], np.clip(band[ok], floor, ceiling),
+                    xb, yb = decimate(mx[ok], np.clip(_y(band[ok], log), floor, ceiling),
                                       MAX_POINTS // 3)  # (a light band: the mean reads)
                     plt.plot(xb.tolist(), yb.tolist(), color=color, marker="dot")
             ok = np.isfinite(mean)
-            xm, ym = decimate(mx[ok], np.clip(mean[ok], floor, ceiling), MAX_POINTS)
+            xm, ym = decimate(mx[ok], np.clip(_y(mean[ok], log), floor, ceiling), MAX_POINTS)
             plt.plot(xm.tolist(), ym.tolist(), color=color, marker="hd")
             drawn = True
         for lane in lanes if not per_step else ():  # where an agent's settings changed
