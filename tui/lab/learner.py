@@ -86,27 +86,30 @@ def _what_it_did(exc: BaseException) -> str:
     return "raised an error"
 
 
-def load(text: str) -> LearnerClass:
-    """The agent class of ``PATH[:Class]`` (LearnerError for anything unusable)."""
-    path, wanted = split_target(text)
+def run_file(path: Path, not_python: str, prefix: str,
+             filename: str | None = None) -> types.ModuleType:
+    """The learner's Python file ``path`` run as a module of its own (named ``prefix`` and
+    a counter; ``filename``: the name its code objects carry, default ``path``), every way
+    it can fail a LearnerError naming the file: missing, not a .py file (``not_python``
+    says what goes in one), unreadable, a syntax error, or an exception (its own traceback
+    lines) while it runs."""
     if not path.exists():
         raise LearnerError(f"{path}: no such file")
     if not path.is_file():
         raise LearnerError(f"{path}: not a regular file")
     if path.suffix != ".py":
-        raise LearnerError(f"{path}: not a Python file: your agent's class is in a .py file "
-                           f"(tabrl-tui new-agent starts one)")
+        raise LearnerError(f"{path}: not a Python file: {not_python}")
     try:
         source = path.read_text(encoding="utf-8-sig")
     except (OSError, UnicodeDecodeError) as exc:
         raise LearnerError(f"{path}: cannot read it: {exc}") from None
     try:
-        code = compile(source, str(path), "exec")
+        code = compile(source, filename or str(path), "exec")
     except SyntaxError as exc:
         raise LearnerError(f"{path}:{exc.lineno}:{exc.offset}: syntax error: {exc.msg}") from None
-    name = f"tabrl_learner_{next(_COUNTER)}"
+    name = f"{prefix}_{next(_COUNTER)}"
     module = types.ModuleType(name)
-    module.__file__ = str(path)
+    module.__file__ = filename or str(path)
     sys.modules[name] = module  # (dataclasses and pickling look a class's module up)
     try:
         with learner_call("loading the file"):
@@ -115,6 +118,25 @@ def load(text: str) -> LearnerClass:
         del sys.modules[name]
         raise LearnerError(f"{path}: running the file {_what_it_did(exc)}:\n"
                            + _learner_frames(exc, path)) from None
+    return module
+
+
+def file_key(target: str) -> tuple[str, float]:
+    """``PATH[:NAME]`` with its file's modification time (-1 where it cannot be read): a
+    process loads each file once per version of it."""
+    path, _ = split_target(target)
+    try:
+        return target, path.stat().st_mtime
+    except OSError:
+        return target, -1.0
+
+
+def load(text: str) -> LearnerClass:
+    """The agent class of ``PATH[:Class]`` (LearnerError for anything unusable)."""
+    path, wanted = split_target(text)
+    module = run_file(path, "your agent's class is in a .py file (tabrl-tui new-agent starts "
+                            "one)", "tabrl_learner")
+    name = module.__name__
     classes = {k: v for k, v in vars(module).items()
                if isinstance(v, type) and v.__module__ == name}
     if wanted is not None:
@@ -313,11 +335,7 @@ def info(target: str) -> LearnerInfo:
     from tui.lab.sandbox import run
 
     path, _ = split_target(target)
-    try:
-        stamp = path.stat().st_mtime
-    except OSError:
-        stamp = -1.0
-    key = (target, stamp)
+    key = file_key(target)
     if key not in _INFO:
         if not path.exists():  # (said at once, as load() says it, without a child)
             raise LearnerError(f"{path}: no such file")
@@ -332,12 +350,7 @@ _LOADED: dict[tuple[str, float], LearnerClass] = {}
 def load_cached(target: str) -> LearnerClass:
     """:func:`load`, once per file and modification time in a process (a lab resolves its
     agents' labels many times; the file is run once)."""
-    path, _ = split_target(target)
-    try:
-        stamp = path.stat().st_mtime
-    except OSError:
-        stamp = -1.0
-    key = (target, stamp)
+    key = file_key(target)
     if key not in _LOADED:
         _LOADED[key] = load(target)
     return _LOADED[key]

@@ -16,19 +16,16 @@ The file is code that runs: it is loaded only when the person at the machine nam
 
 from __future__ import annotations
 
-import itertools
-import sys
 import types
 from dataclasses import dataclass
 from pathlib import Path
 
 from agents.algorithms import Algorithm, learner_step, resolve
-from tui.lab.learner import _learner_frames, _what_it_did, split_target
-from tui.lab.sandbox import LearnerError, learner_call
+from tui.lab.learner import file_key, run_file, split_target
+from tui.lab.sandbox import LearnerError
 
 #: what a step takes: ctx, the pair, the reward, the next state, terminated, truncated
 ARGUMENTS = ("ctx", "s", "a", "r", "s2", "term", "trunc")
-_COUNTER = itertools.count()
 
 
 @dataclass(frozen=True)
@@ -55,43 +52,17 @@ def load_step(target: str) -> StepFile:
     modification time in a process; LearnerError, one line naming the file, for anything
     unusable."""
     path, wanted = split_target(target)
-    try:
-        stamp = path.stat().st_mtime
-    except OSError:
-        stamp = -1.0
-    key = (target, stamp)
+    key = file_key(target)
     if key not in _LOADED:
         _LOADED[key] = _load(path, wanted or "step")
     return _LOADED[key]
 
 
 def _load(path: Path, wanted: str) -> StepFile:
-    if not path.exists():
-        raise LearnerError(f"{path}: no such file")
-    if not path.is_file():
-        raise LearnerError(f"{path}: not a regular file")
-    if path.suffix != ".py":
-        raise LearnerError(f"{path}: not a Python file: your step is a function in a .py file "
-                           f"(tabrl-tui new-step starts one)")
-    try:
-        source = path.read_text(encoding="utf-8-sig")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise LearnerError(f"{path}: cannot read it: {exc}") from None
-    try:
-        code = compile(source, str(path.resolve()), "exec")
-    except SyntaxError as exc:
-        raise LearnerError(f"{path}:{exc.lineno}:{exc.offset}: syntax error: {exc.msg}") from None
-    name = f"tabrl_step_{next(_COUNTER)}"
-    module = types.ModuleType(name)
-    module.__file__ = str(path.resolve())
-    sys.modules[name] = module
-    try:
-        with learner_call("loading the file"):
-            exec(code, module.__dict__)
-    except (Exception, SystemExit, KeyboardInterrupt) as exc:
-        del sys.modules[name]
-        raise LearnerError(f"{path}: running the file {_what_it_did(exc)}:\n"
-                           + _learner_frames(exc, path)) from None
+    # (its code objects carry the whole path: numba's messages name the file by it)
+    module = run_file(path, "your step is a function in a .py file (tabrl-tui new-step "
+                            "starts one)", "tabrl_step", str(path.resolve()))
+    name = module.__name__
     function = getattr(module, wanted, None)
     if not isinstance(function, types.FunctionType) or function.__module__ != name:
         known = [k for k, v in vars(module).items()
