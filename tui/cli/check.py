@@ -31,7 +31,9 @@ def _fail(message: str, prog: str = CHECK) -> NoReturn:
     raise SystemExit(2)
 
 
-class _Parser(argparse.ArgumentParser):
+class OneLineParser(argparse.ArgumentParser):
+    """argparse whose errors are one line and exit 2 (check, new-agent, new-step)."""
+
     def error(self, message: str) -> NoReturn:  # one line, exit 2
         _fail(message, self.prog)
 
@@ -50,7 +52,8 @@ def _number(low: float, high: float, name: str, whole: bool = False) -> object:
     return parse
 
 
-def _algorithm(text: str) -> Algorithm:
+def algorithm_arg(text: str) -> Algorithm:
+    """An ``ALGORITHM`` argument: any name or alias of the table of algorithms."""
     try:
         return resolve(text)
     except ValueError as exc:
@@ -62,10 +65,10 @@ def _shown(value: object) -> str:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = _Parser(prog=CHECK, description="Run your agent class beside ours on the same "
+    p = OneLineParser(prog=CHECK, description="Run your agent class beside ours on the same "
                 "transitions and say, step by step, where it differs.")
     p.add_argument("target", metavar="PATH[:Class]", help="your Python file (and its class)")
-    p.add_argument("--against", required=True, type=_algorithm, metavar="ALGORITHM",
+    p.add_argument("--against", required=True, type=algorithm_arg, metavar="ALGORITHM",
                    help=f"the algorithm it implements: {', '.join(AGAINST)}")
     p.add_argument("--env", default="cliff", help="the world (default cliff)")
     p.add_argument("--steps", type=_number(1, 10_000_000, "--steps", True), default=2000,  # type: ignore[arg-type]
@@ -209,10 +212,10 @@ _KEEPS = {
 
 
 def new_agent_main(argv: Sequence[str]) -> None:
-    p = _Parser(prog=f"{PROG} new-agent", description="Print a starting file for your own "
+    p = OneLineParser(prog=f"{PROG} new-agent", description="Print a starting file for your own "
                 "agent, in the chapter's shape: the class, its signatures and docstrings, "
                 "the update left for you to write.")
-    p.add_argument("algorithm", type=_algorithm, metavar="ALGORITHM",
+    p.add_argument("algorithm", type=algorithm_arg, metavar="ALGORITHM",
                    help=f"one of {', '.join(BY_NAME)}")
     args = p.parse_args(argv)
     sys.stdout.write(template(args.algorithm.name))

@@ -8,15 +8,15 @@ compiled in the engine as the built-in one is; edited, it is the learner's algor
 
 from __future__ import annotations
 
-import argparse
 import inspect
 import sys
 import types
 from collections.abc import Sequence
-from typing import Any, NoReturn
+from typing import Any
 
 from agents import steps
-from agents.algorithms import BY_NAME, Algorithm, resolve
+from agents.algorithms import BY_NAME
+from tui.cli.check import OneLineParser, algorithm_arg
 from tui.cli.options import PROG
 
 _HEAD = '''"""{label}'s step, as the lab runs it{book}: yours to change.
@@ -39,19 +39,6 @@ primitives, functions of this file.
 #: the algorithm whose tables, settings and model this step uses
 BASED_ON = "{name}"
 '''
-
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> NoReturn:  # one line, exit 2
-        sys.stderr.write(f"{self.prog}: error: {message}\n")
-        raise SystemExit(2)
-
-
-def _algorithm(text: str) -> Algorithm:
-    try:
-        return resolve(text)
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def _names(code: types.CodeType) -> set[str]:
@@ -101,10 +88,10 @@ def template(algorithm: str, file: str = "my_step.py") -> str:
 
 
 def new_step_main(argv: Sequence[str]) -> None:
-    p = _Parser(prog=f"{PROG} new-step", description="Print an algorithm's step as a file "
+    p = OneLineParser(prog=f"{PROG} new-step", description="Print an algorithm's step as a file "
                 "of your own, to change and run with --agent step:FILE (compiled, as the "
                 "lab's own steps are).")
-    p.add_argument("algorithm", type=_algorithm, metavar="ALGORITHM",
+    p.add_argument("algorithm", type=algorithm_arg, metavar="ALGORITHM",
                    help=f"one of {', '.join(BY_NAME)}")
     args = p.parse_args(argv)
     try:
