@@ -226,7 +226,6 @@ class Draws:
 
 def _updates(ref: Any, learner: Learner, entry: Algorithm, env: Any, layout: Any, steps: int,
              seed: np.random.SeedSequence, atol: float) -> tuple[int, Difference | None, int]:
-    from tui.lab.words import act, format_update, state_label
 
     double, extras = entry.double, watched(entry)
     draws = Draws() if entry.model and not entry.queue else None
@@ -252,21 +251,16 @@ def _updates(ref: Any, learner: Learner, entry: Algorithm, env: Any, layout: Any
             draws.give(ref, out.updates)
         learner.update(s, a, reward, nxt, None if term else next_action, term)
         learner.check_tables(f"after update at step {k:,}", extras)
-        transition = (f"s={state_label(layout, s)} a={act(layout, s, a)} r={reward:g} "
-                      f"s'={state_label(layout, nxt)}"
-                      + ("" if learner.style == "q" else
-                         f" a'={act(layout, nxt, None if term else next_action)}")
-                      + f" done={term}")
-        lines = [part for u in out.updates for part in format_update(u, layout) if part] or [
-            f"(no update at this step: {entry.label}'s pending steps wait for n rewards)"
-            if entry.pending else "(no update at this step)"]
+        step = (s, a, reward, nxt, term, next_action)  # (worded only where the two part)
         if draws is not None and draws.after():
+            transition, lines = _said(layout, learner, entry, out, step)
             return k - 1, Difference(k, episode, t, transition, "planning", "", 0.0, 0.0, 0.0,
                                      lines, message=draws.problem), episode
         if double:
             miss = double_q_miss(ref, learner, before, s, a, reward, nxt, term, atol)
             if miss is not None:
                 table, pair, old, ours, theirs, qlines = miss
+                transition, _ = _said(layout, learner, entry, out, step)
                 return k - 1, Difference(k, episode, t, transition, table,
                                          _pair(layout, *pair), old, ours, theirs,
                                          qlines), episode
@@ -279,6 +273,7 @@ def _updates(ref: Any, learner: Learner, entry: Algorithm, env: Any, layout: Any
                 off = np.abs(theirs - ours) > atol
                 if off.any():
                     x, y = (int(v) for v in np.argwhere(off)[0])
+                    transition, lines = _said(layout, learner, entry, out, step)
                     return k - 1, Difference(k, episode, t, transition, name,
                                              _pair(layout, x, y), float(before[name][x, y]),
                                              float(ours[x, y]), float(theirs[x, y]),
@@ -300,6 +295,24 @@ def _updates(ref: Any, learner: Learner, entry: Algorithm, env: Any, layout: Any
         else:
             state, action = nxt, out.action
     return steps, None, episode
+
+
+def _said(layout: Any, learner: Learner, entry: Algorithm, out: Any,
+          step: tuple[int, int, float, int, bool, int | None]) -> tuple[str, list[str]]:
+    """The transition (s, a, r, s', done, a') where the two parted, and our updates of it,
+    in words (worded only there, not at every step compared)."""
+    from tui.lab.words import act, format_update, state_label
+
+    s, a, reward, nxt, term, next_action = step
+    transition = (f"s={state_label(layout, s)} a={act(layout, s, a)} r={reward:g} "
+                  f"s'={state_label(layout, nxt)}"
+                  + ("" if learner.style == "q" else
+                     f" a'={act(layout, nxt, None if term else next_action)}")
+                  + f" done={term}")
+    lines = [part for u in out.updates for part in format_update(u, layout) if part] or [
+        f"(no update at this step: {entry.label}'s pending steps wait for n rewards)"
+        if entry.pending else "(no update at this step)"]
+    return transition, lines
 
 
 def _pair(layout: Any, s: int, a: int) -> str:
