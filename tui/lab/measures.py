@@ -55,6 +55,10 @@ class Kind:
     column: str = ""
     """the per-episode record it reads (Runs' and the lane history's column)"""
     scale: float = 1.0
+    least: float = -math.inf
+    """what it can never be below (a count of steps or episodes, a share: 0)"""
+    log_axis: bool = False
+    """a figure of it spanning decades is drawn on a log axis (steps per episode)"""
 
     @property
     def per_step(self) -> bool:
@@ -135,13 +139,14 @@ class AgainstSteps(Kind):
 #: every measure, by name
 KINDS: dict[str, Kind] = {k.name: k for k in (
     Kind("return", "return per episode", curve_label="return per episode", column="returns"),
-    Kind("length", "steps per episode", curve_label="steps per episode", column="lengths"),
+    Kind("length", "steps per episode", curve_label="steps per episode", column="lengths",
+         least=0.0, log_axis=True),
     Kind("success", "episodes reaching the goal", share=True, column="successes", scale=100.0,
-         curve_label="% of episodes reaching the goal"),
-    ActionShare("action-share", "share of an action at a state", share=True),
+         curve_label="% of episodes reaching the goal", least=0.0),
+    ActionShare("action-share", "share of an action at a state", share=True, least=0.0),
     Kind("value", "max_a Q(s, a) at the episode's end", column="values"),
     AgainstSteps("episodes", "episodes completed", "time step",
-                 curve_label="episodes completed"),
+                 curve_label="episodes completed", least=0.0),
     AgainstSteps("cumulative-reward", "cumulative reward", "time step",
                  curve_label="cumulative reward", column="returns"),
 )}

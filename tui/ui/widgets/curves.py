@@ -86,7 +86,8 @@ class LearningCurves(PlotextPlot):
         plt.clear_data()
         plt.clear_figure()
         name = measure.split(":", 1)[0]
-        per_step = name in KINDS and KINDS[name].per_step
+        kind = KINDS.get(name)
+        per_step = kind is not None and kind.per_step
         if not self.has_class("short"):  # (a short screen: the title says what x is)
             plt.xlabel("time step" if per_step else "episode")
         drawn = False
@@ -148,10 +149,8 @@ class LearningCurves(PlotextPlot):
             parts = [y[np.isfinite(y)] for _, y, _ in shown] \
                 + [m[np.isfinite(m)] for _, m, _, _ in means.values()]
         everything = np.concatenate(parts) if parts else np.zeros(0)
-        kind = KINDS.get(name)
         # what the measure can never be below: no negative steps, episodes or shares
-        least = 0.0 if kind is not None and (kind.share or name in ("length", "episodes")) \
-            else -np.inf
+        least = kind.least if kind is not None else -np.inf
         bottom = None
         floor, ceiling = -np.inf, np.inf
         log = False  # (a log axis: every y drawn as its log10)
@@ -174,7 +173,7 @@ class LearningCurves(PlotextPlot):
             # steps per episode spanning decades (a maze's first episodes against its last):
             # the figure on a log axis, labelled in steps
             positive = everything[everything > 0]
-            if figure and name == "length" and positive.size and \
+            if figure and kind is not None and kind.log_axis and positive.size and \
                     float(positive.max()) >= 20 * float(positive.min()):
                 log = True
                 floor, ceiling = float(np.log10(positive.min() * 0.9)), \
