@@ -356,6 +356,17 @@ def n_step_ready(ctx: Any, term: bool, trunc: bool) -> bool:
     return pos[1] > 0 and (pos[1] == len(ring_s) or term or trunc)
 
 
+def n_step_settle(ctx: Any, g: float, how: int) -> None:
+    """The oldest pending pair updated towards the return ``g`` (built whole: ``how`` says
+    how), and taken off the pending steps."""
+    ring_s, ring_a, _ring_r, pos = ring(ctx)
+    head, count = pos[0], pos[1]
+    update(ctx, ONLY, ring_s[head], ring_a[head], reward=g, discount=0.0, bootstrap=0.0,
+           how=how, s2=-1, a2=-1, steps=count)
+    pos[0] = (head + 1) % len(ring_s)
+    pos[1] = count - 1
+
+
 def tree_backup_return(ctx: Any, s2: int, term: bool) -> float:
     """The n-step tree-backup return of the oldest pending pair (S&B 7.5), from the last
     step back: R_T where the episode terminated there, else R + gamma sum_a pi(a|S')
@@ -385,14 +396,8 @@ def tree_backup(ctx: Any, s: int, a: int, r: float, s2: int, term: bool, trunc: 
     policy's values, with no importance sampling."""
     n_step_push(ctx, s, a, r)
     a2 = -1 if term else act(ctx, s2)
-    ring_s, ring_a, _ring_r, pos = ring(ctx)
     while n_step_ready(ctx, term, trunc):
-        head, count = pos[0], pos[1]
-        g = tree_backup_return(ctx, s2, term)
-        update(ctx, ONLY, ring_s[head], ring_a[head], reward=g, discount=0.0, bootstrap=0.0,
-               how=TREE, s2=-1, a2=-1, steps=count)
-        pos[0] = (head + 1) % len(ring_s)
-        pos[1] = count - 1
+        n_step_settle(ctx, tree_backup_return(ctx, s2, term), TREE)
         if not (term or trunc):
             break
     return -1 if term or trunc else a2
@@ -435,14 +440,8 @@ def q_sigma(ctx: Any, s: int, a: int, r: float, s2: int, term: bool, trunc: bool
     the behaviour policy)."""
     n_step_push(ctx, s, a, r)
     a2 = -1 if term else act(ctx, s2)
-    ring_s, ring_a, _ring_r, pos = ring(ctx)
     while n_step_ready(ctx, term, trunc):
-        head, count = pos[0], pos[1]
-        g = q_sigma_return(ctx, s2, a2, term)
-        update(ctx, ONLY, ring_s[head], ring_a[head], reward=g, discount=0.0, bootstrap=0.0,
-               how=SIGMA_RETURN, s2=-1, a2=-1, steps=count)
-        pos[0] = (head + 1) % len(ring_s)
-        pos[1] = count - 1
+        n_step_settle(ctx, q_sigma_return(ctx, s2, a2, term), SIGMA_RETURN)
         if not (term or trunc):
             break
     return -1 if term or trunc else a2
