@@ -35,7 +35,6 @@ from agents.kernel_args import (
     BatchResult,
     Greedy,
     Outputs,
-    Probe,
     Settings,
     Tables,
     Work,
@@ -46,6 +45,7 @@ from agents.kernel_args import (
 )
 from agents.kernel_args import run_seed as run_seed  # (the library's: agents.run_seed)
 from agents.qlearning import QLearningAgent
+from agents.records import Episodes
 from agents.rng import sfc64_state
 from agents.training import GREEDY_LIMIT, split_seed
 from agents.validation import check_int
@@ -155,7 +155,7 @@ def run_batch(
     terminations count as successes. ``progress`` is called with the number of runs
     finished after each chunk of ``chunk_runs`` runs. ``clock``: the env's steps so far,
     for a map's timed changes (default: the model's ``steps_taken``, 0 for a fresh env).
-    ``probe=(state, action)`` watches that state through every episode (``result.probe``:
+    ``probe=(state, action)`` watches that state through every episode (``result.episodes``:
     its visits, the action's share of them, its value); the numbers learned are the same.
     ``first_run``: the runs are ``first_run`` .. ``first_run + runs - 1`` of ``seed`` (a
     slice of a bigger study, with the very streams the whole study gives them).
@@ -279,7 +279,7 @@ def advance(
     handed over: the same numbers), leaving its UpdateRecords in ``agent.last_updates``.
     ``clock``: the env's steps so far (a map's timed changes; see :func:`run_batch`).
     ``watch`` (an :class:`agents.training.Watch`): its goals give ``successes``, and its
-    state (if any) is probed (``result.probe``), as :func:`agents.train` watches them.
+    state (if any) is probed (``result.episodes``), as :func:`agents.train` watches them.
     """
     model = _model_of(env_or_model)
     env_state = sfc64_state(split_seed(seed)[0])
@@ -295,7 +295,7 @@ def _advance_recording(model: Any, agent: TDAgent, episodes: int, env_state: np.
                        max_steps: int | None, use_action_mask: bool,
                        clock: int, watch: Any = None) -> BatchResult:
     from agents.rng import RandomStream
-    from agents.training import EnvTable, Watched, _run_table
+    from agents.training import EnvTable, _run_table
 
     parts = []
     if episodes > 1:
@@ -305,33 +305,21 @@ def _advance_recording(model: Any, agent: TDAgent, episodes: int, env_state: np.
         clock += first.updates
     env_stream = RandomStream(0)
     env_stream.resume(env_state)
-    returns, lengths = np.zeros(1), np.zeros(1, dtype=np.int64)
-    last = Watched.empty(-1 if watch is None else watch.state,
-                         0 if watch is None else watch.action, 1)
+    last = Episodes.empty(1, *((-1, 0) if watch is None else (watch.state, watch.action)))
     recording = agent.record_updates
     started = time.perf_counter()
     try:
         table = _cached(("table", use_action_mask), model, None,
                         lambda: EnvTable.of(model, use_action_mask))
-        _run_table(table, agent, returns, lengths, max_steps, env_stream, record_last=True,
+        _run_table(table, agent, last.returns, last.lengths, max_steps, env_stream, record_last=True,
                    clock=clock, watch=None if watch is None else (watch, last))
     finally:
         agent.record_updates = recording
     elapsed = time.perf_counter() - started
 
-    def joined(name: str, own: np.ndarray) -> np.ndarray:
-        return np.concatenate([getattr(p, name) for p in parts] + [own[None]], axis=1)
-
-    def probed(name: str, own: np.ndarray) -> np.ndarray:
-        return np.concatenate([getattr(p.probe, name) for p in parts] + [own[None]], axis=1)
-
-    probe = None
-    if watch is not None and watch.state >= 0:
-        probe = Probe(watch.state, watch.action, probed("visits", last.visits),
-                      probed("hits", last.hits), probed("values", last.values))
-    return BatchResult(joined("returns", returns), joined("lengths", lengths),
-                       joined("successes", last.successes), np.zeros(1), None,
-                       sum(p.elapsed for p in parts) + elapsed, probe=probe)
+    own = last.each(lambda column: column[None])
+    return BatchResult(Episodes.joined([p.episodes for p in parts] + [own]), np.zeros(1), None,
+                       sum(p.elapsed for p in parts) + elapsed)
 
 
 def _advance(model: Any, agent: TDAgent, episodes: int, env_state: np.ndarray,
@@ -455,11 +443,8 @@ def _run(
         elapsed += time.perf_counter() - started
         if progress is not None:
             progress(hi)
-    probed = None if probe is None else Probe(probe[0], probe[1], out.visits, out.hits,
-                                              out.values)
     greedy = Greedy(int(eval_episodes), out.greedy_reached, out.greedy_steps, out.greedy_loops)
-    return BatchResult(out.returns, out.lengths, out.successes, out.greedy, None, elapsed,
-                       probe=probed, greedy=greedy)
+    return BatchResult(out.episodes(probe), out.greedy, None, elapsed, greedy=greedy)
 
 
 def engine_threads() -> int:

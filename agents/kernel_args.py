@@ -12,23 +12,9 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from agents.records import Episodes
 from agents.rng import sfc64_state
 from agents.training import cumulative, split_seed
-
-
-@dataclass(frozen=True)
-class Probe:
-    """One state watched through every episode (``run_batch(..., probe=(s, a))``)."""
-
-    state: int
-    action: int
-    visits: np.ndarray
-    """(R, E) int64: the actions taken in ``state`` during each episode"""
-    hits: np.ndarray
-    """(R, E) int64: how many of them were ``action``"""
-    values: np.ndarray
-    """(R, E) max over the valid actions of Q(state, ·) at each episode's end (Double Q:
-    of the mean of its two tables)"""
 
 
 @dataclass(frozen=True)
@@ -46,14 +32,11 @@ class Greedy:
 
 @dataclass(frozen=True)
 class BatchResult:
-    """Per run and episode: returns, lengths and whether the episode reached a goal."""
+    """What each run's episodes recorded (:class:`agents.records.Episodes`, (R, E)), and
+    the greedy evaluation and final tables after training."""
 
-    returns: np.ndarray
-    """(R, E) undiscounted return of each episode"""
-    lengths: np.ndarray
-    """(R, E) steps (= updates) of each episode"""
-    successes: np.ndarray
-    """(R, E) bool: the episode terminated in a goal state"""
+    episodes: Episodes
+    """(R, E) per run and episode; the probed state's columns with ``probe``"""
     greedy_returns: np.ndarray
     """(R,) return of the greedy policy after training (mean over evaluation episodes)"""
     q: np.ndarray | None
@@ -62,15 +45,27 @@ class BatchResult:
     """seconds in the compiled loops"""
     tables: dict[str, np.ndarray] | None = None
     """(R, S, A) each final table by name (Q, or Q1 and Q2), when ``q`` was asked for"""
-    probe: Probe | None = None
-    """with ``probe``: per run and episode, the probed state's visits, the probed action's
-    share of them, and max_a Q(state, a) at the episode's end"""
     greedy: Greedy | None = None
     """how the greedy evaluation after training went, per run"""
 
     @property
+    def returns(self) -> np.ndarray:
+        """(R, E) undiscounted return of each episode"""
+        return self.episodes.returns
+
+    @property
+    def lengths(self) -> np.ndarray:
+        """(R, E) steps (= updates) of each episode"""
+        return self.episodes.lengths
+
+    @property
+    def successes(self) -> np.ndarray:
+        """(R, E) bool: the episode terminated in a goal state"""
+        return self.episodes.successes
+
+    @property
     def updates(self) -> int:
-        return int(self.lengths.sum())
+        return self.episodes.updates
 
     @property
     def updates_per_second(self) -> float:
@@ -223,6 +218,10 @@ class Work(NamedTuple):
 
 
 class Outputs(NamedTuple):
+    """The kernel's output buffers: the columns of :class:`Episodes` (numba reads a named
+    tuple, not the record; :meth:`episodes` makes the record of them) and the greedy
+    evaluation's."""
+
     returns: np.ndarray  # (R, E)
     lengths: np.ndarray  # (R, E) int64
     successes: np.ndarray  # (R, E) bool
@@ -245,6 +244,13 @@ class Outputs(NamedTuple):
 
     def chunk(self, lo: int, hi: int) -> Outputs:
         return Outputs(*(x[lo:hi] for x in self))
+
+    def episodes(self, probe: tuple[int, int] | None) -> Episodes:
+        """What the kernel wrote, as the one per-episode record."""
+        if probe is None:
+            return Episodes(self.returns, self.lengths, self.successes)
+        return Episodes(self.returns, self.lengths, self.successes, self.visits, self.hits,
+                        self.values, state=probe[0], action=probe[1])
 
 
 _CACHE: dict[tuple[Any, ...], tuple[Any, Any]] = {}

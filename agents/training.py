@@ -18,6 +18,7 @@ import numpy as np
 
 from agents import rules
 from agents.base import TDAgent, UpdateRecord
+from agents.records import Episodes
 from agents.rng import RandomStream
 from agents.validation import check_int
 
@@ -26,46 +27,29 @@ _PLAIN_WRAPPERS = {"TimeLimit", "OrderEnforcing", "PassiveEnvChecker"}
 
 @dataclass(frozen=True)
 class TrainingResult:
-    """Per-episode returns and lengths of one training run."""
+    """One training run: what each episode recorded (:class:`agents.records.Episodes`;
+    whether it reached a goal and the watched state's columns only with ``watch``)."""
 
-    returns: np.ndarray
-    lengths: np.ndarray
+    episodes: Episodes
     elapsed: float  # seconds spent
     used_table: bool
     """whether the run stepped through the transition table rather than env.step"""
     greedy_return: float | None = None
     """with ``greedy_episodes``: the mean return of the greedy policy after training"""
-    watched: Watched | None = None
-    """with ``watch``: per episode, what the app's measures read (see :class:`Watched`)"""
+
+    @property
+    def returns(self) -> np.ndarray:
+        """Each episode's undiscounted return."""
+        return self.episodes.returns
+
+    @property
+    def lengths(self) -> np.ndarray:
+        """Each episode's steps (= updates)."""
+        return self.episodes.lengths
 
     @property
     def updates(self) -> int:
-        return int(self.lengths.sum())
-
-
-@dataclass(frozen=True)
-class Watched:
-    """Per episode: whether it ended in a goal, and one watched state's visits, the watched
-    action's share of them and max_a Q(state, a) at the episode's end (the batch engine's
-    ``probe``, in Python; Double Q: the mean of its tables)."""
-
-    state: int
-    action: int
-    successes: np.ndarray
-    visits: np.ndarray
-    hits: np.ndarray
-    values: np.ndarray
-
-    @classmethod
-    def empty(cls, state: int, action: int, episodes: int) -> Watched:
-        return cls(state, action, np.zeros(episodes, dtype=bool),
-                   np.zeros(episodes, dtype=np.int64), np.zeros(episodes, dtype=np.int64),
-                   np.zeros(episodes))
-
-    def head(self, n: int) -> Watched:
-        """The first ``n`` episodes' records."""
-        return Watched(self.state, self.action, self.successes[:n], self.visits[:n],
-                       self.hits[:n], self.values[:n])
+        return self.episodes.updates
 
 
 @dataclass(frozen=True)
@@ -273,15 +257,16 @@ def train(
     the start, each at most the time limit or ``max_steps`` (1,000 with neither), learning
     nothing; their mean return is ``greedy_return``. On an env with a table this is the
     batch engine's evaluation, to the last bit (the same streams go on). ``watch``: a state
-    and the goals to record per episode (``result.watched``; the numbers do not change).
+    and the goals to record per episode (``result.episodes``' successes and watched
+    columns; the numbers do not change).
     """
     _check_run(n_episodes, max_steps)
     env_seed, agent_seed = split_seed(seed)
     if agent_seed is not None and not keep_agent_stream:
         agent.reseed(agent_seed)
-    returns = np.zeros(n_episodes)
-    lengths = np.zeros(n_episodes, dtype=np.int64)
-    watched = None if watch is None else Watched.empty(watch.state, watch.action, n_episodes)
+    record = Episodes.empty(n_episodes, *((-1, 0) if watch is None else (watch.state,
+                                                                         watch.action)))
+    returns, lengths = record.returns, record.lengths
     recording, agent.record_updates = agent.record_updates, False
     started = time.perf_counter()
     try:
@@ -292,7 +277,7 @@ def train(
             env_stream = RandomStream(env_seed)
             end, done = _run_table(table, agent, returns, lengths, max_steps, env_stream,
                                    record_last, clock=clock, stop=stop,
-                                   watch=None if watch is None else (watch, watched))
+                                   watch=None if watch is None else (watch, record))
             tick_clock(env, int(lengths.sum()))
             if greedy_episodes:
                 greedy = greedy_return(table, agent, env_stream, greedy_episodes,
@@ -300,7 +285,7 @@ def train(
         else:
             done = _run_env(env, agent, returns, lengths, max_steps, env_seed, use_action_mask,
                             record_last, stop,
-                            watch=None if watch is None else (watch, watched))
+                            watch=None if watch is None else (watch, record))
             if greedy_episodes:
                 from envs.model import time_limit_of
 
@@ -308,9 +293,8 @@ def train(
                                      _eval_limit(time_limit_of(env), max_steps))
     finally:
         agent.record_updates = recording
-    return TrainingResult(returns[:done], lengths[:done], time.perf_counter() - started,
-                          table is not None, greedy,
-                          None if watched is None else watched.head(done))
+    return TrainingResult(record.head(done), time.perf_counter() - started, table is not None,
+                          greedy)
 
 
 GREEDY_LIMIT = 1000
@@ -370,7 +354,7 @@ def _run_table(
     table: EnvTable, agent: TDAgent, returns: np.ndarray, lengths: np.ndarray,
     max_steps: int | None, rng: RandomStream, record_last: bool = False, clock: int = 0,
     stop: Callable[[], bool] | None = None,
-    watch: tuple[Watch, Watched | None] | None = None,
+    watch: tuple[Watch, Episodes | None] | None = None,
 ) -> tuple[int, int]:
     """The env sampled from its table with ``rng``: the batch engine's episode loop, in
     Python. ``record_last`` keeps the UpdateRecords of the last episode's last step in
@@ -447,13 +431,14 @@ def _run_table(
     return clock, episodes
 
 
-def _write_down(watch: tuple[Watch, Watched | None], episode: int, agent: TDAgent,
+def _write_down(watch: tuple[Watch, Episodes | None], episode: int, agent: TDAgent,
                 terminated: bool, last_state: int, seen: int, hit: int,
                 valid: Sequence[Sequence[int]]) -> None:
     what, out = watch
     assert out is not None
     out.successes[episode] = what.reached(terminated, last_state)
     if what.state >= 0:
+        assert out.visits is not None and out.hits is not None and out.values is not None
         out.visits[episode], out.hits[episode] = seen, hit
         out.values[episode] = watched_value(agent, what.state, valid[what.state])
 
@@ -462,7 +447,7 @@ def _run_env(
     env: Any, agent: TDAgent, returns: np.ndarray, lengths: np.ndarray,
     max_steps: int | None, env_seed: int | None, use_action_mask: bool,
     record_last: bool = False, stop: Callable[[], bool] | None = None,
-    watch: tuple[Watch, Watched | None] | None = None,
+    watch: tuple[Watch, Episodes | None] | None = None,
 ) -> int:
     last: tuple[UpdateRecord, ...] = ()
     seen_state, seen_action = (watch[0].state, watch[0].action) if watch else (-1, 0)

@@ -279,14 +279,13 @@ def test_the_watch_records_the_same_episodes_in_python_compiled_and_recording(
                                   seed=3)
         if way == "python":
             r = agents.train(env, agent, 150, seed=5, keep_agent_stream=True, watch=watch)
-            w = r.watched
-            assert w is not None
+            w = r.episodes
             got.append((r.returns, w.successes, w.visits, w.hits, w.values))
         else:
             b = advance(model, agent, 150, seed=5, watch=watch, record_last=way == "recording")
-            assert b.probe is not None
-            got.append((b.returns[0], b.successes[0], b.probe.visits[0], b.probe.hits[0],
-                        b.probe.values[0]))
+            p = b.episodes
+            assert p.visits is not None and p.hits is not None and p.values is not None
+            got.append((b.returns[0], b.successes[0], p.visits[0], p.hits[0], p.values[0]))
     for other in got[1:]:
         for ours, theirs in zip(got[0], other, strict=True):
             np.testing.assert_array_equal(ours, theirs)

@@ -12,14 +12,15 @@ import pytest
 import agents
 import envs
 from agents.batch import run_batch
+from agents.records import Episodes
 from tui.cli import main
-from tui.lab.measures import MeasureError, Runs, resolve, series, summary
+from tui.lab.measures import MeasureError, resolve, series, summary
 
 
-def _runs(returns: list[list[float]], lengths: list[list[int]], **extra: object) -> Runs:
+def _runs(returns: list[list[float]], lengths: list[list[int]], **extra: object) -> Episodes:
     r = np.array(returns, dtype=float)
-    return Runs(r, np.array(lengths, dtype=np.int64), np.zeros(r.shape, dtype=bool),
-                **extra)  # type: ignore[arg-type]
+    return Episodes(r, np.array(lengths, dtype=np.int64), np.zeros(r.shape, dtype=bool),
+                    **extra)  # type: ignore[arg-type]
 
 
 def test_episodes_and_cumulative_reward_against_time_steps_by_hand() -> None:
@@ -84,8 +85,9 @@ def test_a_probe_changes_no_number_learned_and_counts_what_it_says() -> None:
     probed = run_batch(env, agent, runs=20, episodes=40, seed=3, return_q=True, probe=(0, 0))
     np.testing.assert_array_equal(plain.returns, probed.returns)
     np.testing.assert_array_equal(plain.q, probed.q)
-    p = probed.probe
-    assert p is not None and (p.visits == 1).all()  # every episode starts in A, once
+    p = probed.episodes
+    assert p.visits is not None and p.hits is not None and p.values is not None
+    assert (p.visits == 1).all() and p.state == 0 and p.action == 0  # every episode starts in A, once
     np.testing.assert_array_equal(p.hits == 1, probed.lengths == 2)  # left: B next
     assert probed.q is not None
     np.testing.assert_array_equal(p.values[:, -1], probed.q[:, 0].max(axis=1))

@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from agents.records import Episodes
 from tests.tui.helpers import advance, make_app, screen_text, until_free
 from tui.ui.widgets.curves import LearningCurves
 from tui.ui.widgets.grid import GridView
@@ -436,7 +437,7 @@ def test_episode_history_stays_bounded_and_keeps_totals() -> None:
     history = EpisodeHistory(capacity=100)
     returns = np.arange(1000, dtype=float)
     for chunk in np.array_split(returns, 37):  # uneven chunks, as fast-forward delivers them
-        history.extend(chunk, np.full(chunk.size, 2))
+        history.extend(Episodes.plain(chunk, np.full(chunk.size, 2)))
     assert len(history) == 1000 and history.steps == 2000 and history.last_return == 999.0
     x, y, lengths = history.series()
     assert len(y) <= 100 and history.stride == 16
@@ -548,8 +549,8 @@ async def test_curves_survive_an_agent_whose_every_point_is_below_the_scale() ->
     app = make_app()
     async with app.run_test(size=SIZE) as pilot:
         lanes = app.simulation.lanes
-        lanes[0].history.extend(np.array([-2432.0]), np.array([650]))
-        lanes[1].history.extend(-np.linspace(13.0, 40.0, 40), np.full(40, 13))
+        lanes[0].history.extend(Episodes.plain(np.array([-2432.0]), np.array([650])))
+        lanes[1].history.extend(Episodes.plain(-np.linspace(13.0, 40.0, 40), np.full(40, 13)))
         app.lab.redraw_curves()
         await pilot.pause()
         assert app.query_one(LearningCurves).plt.build()  # (plotext draws both, clipped)

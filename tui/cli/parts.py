@@ -19,9 +19,10 @@ from typing import Any
 
 import numpy as np
 
+from agents.records import Episodes
 from tui.cli.study import World, Worlds, count_cut, python_runs
 from tui.lab.config import ResolvedAgent
-from tui.lab.measures import Runs, Stats, per_run, per_run_kept
+from tui.lab.measures import Stats, per_run, per_run_kept
 
 #: the engine steps (real steps times one plus the planning steps) a task aims at: about
 #: a second on one core of this machine for the one-step methods
@@ -90,7 +91,7 @@ class RowPart:
     cost: int
     """real steps times one plus the planning steps: what sizes the next tasks"""
     elapsed: float
-    runs: Runs | None = None
+    runs: Episodes | None = None
     """the runs' episodes, only for a time-step measure (its grid is every run's)"""
     tables: dict[str, np.ndarray] | None = None
 
@@ -147,10 +148,7 @@ def _row_part(task: Task, world: World, progress: Callable[[int], None] | None) 
                            progress=progress,
                            return_q=True, probe=probe)
     assert result.q is not None and result.greedy is not None
-    p = result.probe
-    runs = Runs(result.returns, result.lengths, result.successes,
-                None if p is None else p.visits, None if p is None else p.hits,
-                None if p is None else p.values)
+    runs = result.episodes
     stats = {"return": Stats.of(result.returns),
              "length": Stats.of(result.lengths.astype(float))}
     if not measure.per_step and measure.name not in stats:

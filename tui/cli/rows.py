@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from agents.records import Episodes
 from tui.cli.study import (
     TRAIN,
     ci95,
@@ -24,7 +25,6 @@ from tui.lab.config import ResolvedAgent
 from tui.lab.files import replacing
 from tui.lab.measures import (
     Measure,
-    Runs,
     Series,
     Stats,
     band,
@@ -71,7 +71,7 @@ class Row:
     """every run's final tables by name (R, S, A), with --save-q"""
     measure: Measure | None = None
     """the measure reported (--metric), resolved on this row's world"""
-    step_runs: Runs | None = None
+    step_runs: Episodes | None = None
     """every run's episodes, kept only for a time-step measure (its grid is every run's)"""
     greedy_runs: Any = None
     """how the greedy episodes after training went (agents.batch.Greedy)"""

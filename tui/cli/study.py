@@ -272,15 +272,12 @@ def python_runs(world: World, job: ResolvedAgent, runs: int, episodes: int, seed
     ``agents.train(..., seed=run_seed(seed, r))`` in Python, as a BatchResult: the same
     rows, tables and measures as the engine's (its greedy episode: one, ties at random)."""
     import envs
-    from agents.batch import BatchResult, Greedy, Probe, run_seed
+    from agents.batch import BatchResult, Greedy, run_seed
     from agents.planning import greedy_path
+    from agents.records import Episodes
     from agents.training import Watch, train
 
-    returns = np.zeros((runs, episodes))
-    lengths = np.zeros((runs, episodes), dtype=np.int64)
-    successes = np.zeros((runs, episodes), dtype=bool)
-    visits, hits, values = (np.zeros((runs, episodes), dtype=np.int64),
-                            np.zeros((runs, episodes), dtype=np.int64), np.zeros((runs, episodes)))
+    record = Episodes.empty((runs, episodes), *((-1, 0) if probe is None else probe))
     greedy = np.zeros(runs)
     reached, reached_steps, loops = (np.zeros(runs, dtype=np.int64) for _ in range(3))
     q = np.zeros((runs, world.model.n_states, world.model.n_actions))
@@ -295,13 +292,8 @@ def python_runs(world: World, job: ResolvedAgent, runs: int, episodes: int, seed
                        use_action_mask=use_action_mask, greedy_episodes=1, watch=watch)
         elapsed += time.perf_counter() - started
         done = len(result.returns)
-        returns[r, :done], lengths[r, :done] = result.returns, result.lengths
-        seen = result.watched
-        assert seen is not None
-        successes[r, :done] = seen.successes
-        if probe is not None:
-            visits[r, :done], hits[r, :done], values[r, :done] = seen.visits, seen.hits, \
-                seen.values
+        for name, column in result.episodes.columns().items():
+            record.columns()[name][r, :done] = column
         greedy[r] = result.greedy_return or 0.0
         q[r] = agent.Q
         if world.goal is not None:  # the greedy path (first of tied actions, likeliest moves)
@@ -312,9 +304,7 @@ def python_runs(world: World, job: ResolvedAgent, runs: int, episodes: int, seed
                 loops[r] = 1
         if progress is not None:
             progress(r + 1)
-    return BatchResult(returns, lengths, successes, greedy, q, elapsed, tables={"Q": q},
-                       probe=None if probe is None else Probe(probe[0], probe[1], visits, hits,
-                                                             values),
+    return BatchResult(record, greedy, q, elapsed, tables={"Q": q},
                        greedy=None if world.goal is None else Greedy(1, reached, reached_steps,
                                                                      loops))
 

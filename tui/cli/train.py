@@ -16,6 +16,7 @@ from typing import Any, NoReturn
 
 import numpy as np
 
+from agents.records import Episodes
 from tui.cli.options import (
     PROG,
     Parser,
@@ -44,7 +45,6 @@ from tui.lab.average import row_seed
 from tui.lab.files import new_path
 from tui.lab.measures import (
     MeasureError,
-    Runs,
     merged,
 )
 
@@ -264,12 +264,7 @@ def _row(first: Task, parts: list[Any], world: World, varied: list[str]) -> Row:
     cat = np.concatenate
     step_runs = None
     if parts[0].runs is not None:
-        def joined(name: str) -> Any:
-            kept = [getattr(p.runs, name) for p in parts]
-            return None if any(k is None for k in kept) else cat(kept)
-
-        step_runs = Runs(*(joined(name) for name in ("returns", "lengths", "successes",
-                                                     "visits", "hits", "values")))
+        step_runs = Episodes.joined([p.runs for p in parts if p.runs is not None], axis=0)
     tables = None
     if parts[0].tables is not None:
         tables = {name: cat([p.tables[name] for p in parts]) for name in parts[0].tables}

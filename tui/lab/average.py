@@ -12,9 +12,10 @@ from dataclasses import dataclass
 import numpy as np
 
 import envs
+from agents.records import Episodes
 from tui.lab.checks import Check, Outcome, evaluate
 from tui.lab.config import ResolvedAgent
-from tui.lab.measures import Measure, Runs, resolve_on
+from tui.lab.measures import Measure, resolve_on
 from tui.lab.settings import EPISODE_CAP
 
 
@@ -49,7 +50,7 @@ def measure_on(spec: ResolvedAgent, text: str) -> Measure:
 
 
 def average_runs(job: AverageJob, runs: int, episodes: int,
-                 stop: Callable[[], bool] = lambda: False, watch: str | None = None) -> Runs:
+                 stop: Callable[[], bool] = lambda: False, watch: str | None = None) -> Episodes:
     """``runs`` runs of ``episodes`` episodes of the job's agent, as train runs its row
     (ValueError where the world has no table the engine can run; Cancelled once ``stop``
     says so, checked between chunks of runs). ``watch``: a measure with a state
@@ -83,14 +84,11 @@ def average_runs(job: AverageJob, runs: int, episodes: int,
     result = run_batch(model, template, runs=runs, episodes=episodes, seed=job.seed,
                        max_steps=EPISODE_CAP, goal_states=envs.goal_states(env),
                        chunk_runs=max(1, runs // 20), progress=progress, probe=probe)
-    p = result.probe
-    return Runs(result.returns, result.lengths, result.successes,
-                None if p is None else p.visits, None if p is None else p.hits,
-                None if p is None else p.values)
+    return result.episodes
 
 
 def check_claims(checks: tuple[Check, ...], specs: list[ResolvedAgent],
-                 results: dict[int, Runs]) -> list[Outcome]:
+                 results: dict[int, Episodes]) -> list[Outcome]:
     """Each check on the averaged runs (by lane index, labels from ``specs``)."""
     by_label = {specs[i].label: runs for i, runs in results.items() if i < len(specs)}
     out = []

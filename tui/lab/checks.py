@@ -26,7 +26,8 @@ from typing import Any
 
 import numpy as np
 
-from tui.lab.measures import Measure, Runs, per_run_over, per_step
+from agents.records import Episodes
+from tui.lab.measures import Measure, per_run_over, per_step
 
 KEYS = ("measure", "episodes", "step", "agent", "above", "by", "at-least", "at-most")
 
@@ -144,7 +145,7 @@ def _window(text: str, where: str = "check") -> tuple[str, int]:
     raise CheckError(f"{where}: episodes must be 'all', 'first N' or 'last N', got {text!r}")
 
 
-def value_over(measure: Measure, runs: Runs, episodes: str, step: int | None = None) -> float:
+def value_over(measure: Measure, runs: Episodes, episodes: str, step: int | None = None) -> float:
     """The measure's mean over the window of episodes, per run, averaged over runs (as
     :func:`~tui.lab.measures.summary` averages); a
     time-step measure's mean over runs at ``step`` (a run that ended before it counts
@@ -165,7 +166,7 @@ class Outcome:
     text: str
 
 
-def evaluate(check: Check, measure: Measure, runs_by_label: dict[str, Runs]) -> Outcome:
+def evaluate(check: Check, measure: Measure, runs_by_label: dict[str, Episodes]) -> Outcome:
     """Whether the check holds on these runs, said with its numbers."""
     if check.agent not in runs_by_label or (check.above and check.above not in runs_by_label):
         missing = check.agent if check.agent not in runs_by_label else check.above

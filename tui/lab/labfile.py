@@ -33,6 +33,7 @@ from typing import Any
 
 import numpy as np
 
+from agents.records import FIELDS
 from tui.lab import scenario
 from tui.lab.config import AgentSettings, ExperimentConfig
 from tui.lab.files import replacing
@@ -323,14 +324,14 @@ def load(path: str | Path, run: int | None = None) -> tuple[Simulation, dict[str
 def _lane_arrays(arrays: Archive, i: int, lane: Any) -> dict[str, np.ndarray]:
     """Lane ``i``'s entries: its agent's tables (states x actions each) and its history
     (one column each), nothing else of the file."""
-    from tui.lab.simulation import COLUMNS, MAX_HISTORY
+    from tui.lab.simulation import MAX_HISTORY
 
     shape = (lane.agent.n_states, lane.agent.n_actions)
     out = {}
     for key in lane.agent.tables():
         if f"agent{i}/{key}" in arrays:
             out[key] = arrays.get_checked(f"agent{i}/{key}", shape)
-    for key in COLUMNS:
+    for key in FIELDS:
         if f"agent{i}/{key}" in arrays:
             column = arrays.get_checked(f"agent{i}/{key}", (None,))
             if column.size > MAX_HISTORY:

@@ -16,6 +16,7 @@ import agents
 import agents.batch
 import envs
 from agents.base import TDAgent, UpdateRecord
+from agents.records import FIELDS, Episodes
 from agents.training import EpisodeRunner, StepRecord, Watch, env_clock, split_seed, tick_clock, watched_value
 from envs.layout import Layout
 from envs.state import snapshot as snapshot_env
@@ -24,9 +25,6 @@ from tui.lab.learner import LearnerError
 from tui.lab.measures import Measure
 from tui.lab.settings import EPISODE_CAP
 
-#: what the history keeps of each episode (a point holds the mean of its episodes; the
-#: watched action's share of a point is hits / visits, a ratio of means)
-COLUMNS = ("returns", "lengths", "successes", "visits", "hits", "values")
 #: the most points an episode history keeps (a lab file asking for more is refused)
 MAX_HISTORY = 10_000_000
 
@@ -45,7 +43,7 @@ class EpisodeHistory:
         self.clear()
 
     def clear(self) -> None:
-        self._points = np.zeros((self.capacity, len(COLUMNS)))
+        self._points = np.zeros((self.capacity, len(FIELDS)))
         self._n = 0  # points stored
         self._stride = 1  # episodes per point
         self._partial: list[tuple[float, ...]] = []  # episodes not yet a whole point
@@ -56,21 +54,17 @@ class EpisodeHistory:
     def __len__(self) -> int:
         return self.episodes
 
-    def extend(self, returns: np.ndarray, lengths: np.ndarray,
-               watched: dict[str, np.ndarray] | None = None) -> None:
-        """Episodes' returns and lengths, and ``watched``'s columns (successes, visits,
-        hits, values; zeros where not given)."""
-        returns = np.ravel(returns).astype(float)
-        lengths = np.ravel(lengths).astype(float)
+    def extend(self, episodes: Episodes) -> None:
+        """Episodes' records, one after another (a column not recorded: zeros)."""
+        returns = np.ravel(episodes.returns).astype(float)
         if returns.size == 0:
             return
         self.episodes += returns.size
-        self.steps += int(lengths.sum())
+        self.steps += episodes.updates
         self.last_return = float(returns[-1])
-        rows = np.zeros((returns.size, len(COLUMNS)))
-        rows[:, 0], rows[:, 1] = returns, lengths
-        for name, values in (watched or {}).items():
-            rows[:, COLUMNS.index(name)] = np.ravel(values)
+        rows = np.zeros((returns.size, len(FIELDS)))
+        for name, values in episodes.columns().items():
+            rows[:, FIELDS.index(name)] = np.ravel(values)
         pending = self._partial + [tuple(row) for row in rows.tolist()]
         self._partial = []
         while pending:
@@ -82,16 +76,11 @@ class EpisodeHistory:
                 return
             room = (self.capacity - self._n) * self._stride
             take = min(take, room)
-            block = np.array(pending[:take]).reshape(-1, self._stride, len(COLUMNS)).mean(axis=1)
+            block = np.array(pending[:take]).reshape(-1, self._stride, len(FIELDS)).mean(axis=1)
             k = block.shape[0]
             self._points[self._n:self._n + k] = block
             self._n += k
             pending = pending[take:]
-
-    def append(self, episode_return: float, length: int,
-               watched: dict[str, float] | None = None) -> None:
-        self.extend(np.array([episode_return]), np.array([length]),
-                    {k: np.array([v]) for k, v in (watched or {}).items()})
 
     def _compact(self) -> None:
         half = self._n // 2
@@ -108,8 +97,9 @@ class EpisodeHistory:
         return (np.arange(self._n) * self._stride + (self._stride + 1) / 2).astype(float)
 
     def column(self, name: str) -> np.ndarray:
-        """Each point's mean of one of :data:`COLUMNS`."""
-        return self._points[: self._n, COLUMNS.index(name)].copy()
+        """Each point's mean of one of the record's columns (:data:`agents.records.FIELDS`;
+        the watched action's share of a point is hits / visits, a ratio of means)."""
+        return self._points[: self._n, FIELDS.index(name)].copy()
 
     @property
     def stride(self) -> int:
@@ -117,7 +107,7 @@ class EpisodeHistory:
 
     def state(self) -> tuple[dict[str, np.ndarray], dict[str, object]]:
         """Everything it holds: (arrays, JSON-ready values), for the lab file."""
-        arrays = {name: self.column(name) for name in COLUMNS}
+        arrays = {name: self.column(name) for name in FIELDS}
         return arrays, {"capacity": self.capacity, "stride": self._stride,
                         "partial": [list(p) for p in self._partial], "episodes": self.episodes,
                         "steps": self.steps, "last_return": self.last_return}
@@ -128,10 +118,10 @@ class EpisodeHistory:
         try:
             returns = np.asarray(arrays["returns"], dtype=float)
             columns = [np.asarray(arrays[name], dtype=float) if name in arrays
-                       else np.zeros(returns.shape) for name in COLUMNS]
+                       else np.zeros(returns.shape) for name in FIELDS]
             capacity = int(values["capacity"])  # type: ignore[call-overload]
             stride = int(values["stride"])  # type: ignore[call-overload]
-            partial = [tuple(float(x) for x in p) + (0.0,) * (len(COLUMNS) - len(p))
+            partial = [tuple(float(x) for x in p) + (0.0,) * (len(FIELDS) - len(p))
                        for p in values["partial"]]  # type: ignore[attr-defined]
             episodes = int(values["episodes"])  # type: ignore[call-overload]
             steps = int(values["steps"])  # type: ignore[call-overload]
@@ -143,9 +133,9 @@ class EpisodeHistory:
                              f"{MAX_HISTORY:,})")
         if returns.ndim != 1 or any(c.shape != returns.shape for c in columns) \
                 or returns.size > capacity or stride < 1 or len(partial) >= stride \
-                or any(len(p) != len(COLUMNS) for p in partial):
+                or any(len(p) != len(FIELDS) for p in partial):
             raise ValueError("bad episode history: its arrays do not fit together")
-        table = np.stack(columns, axis=1) if columns else np.zeros((0, len(COLUMNS)))
+        table = np.stack(columns, axis=1) if columns else np.zeros((0, len(FIELDS)))
         if not np.isfinite(table).all() or (table[:, 1] < 0).any() or min(episodes, steps) < 0:
             raise ValueError("bad episode history: NaN, infinity or a negative count in it")
         self.capacity = capacity - capacity % 2
@@ -244,15 +234,17 @@ class Lane:
         return Watch(measure.state, measure.action or 0,
                      envs.goal_states(self.env))  # type: ignore[arg-type]
 
-    def watched(self) -> dict[str, float]:
+    def ended(self, episode_return: float) -> Episodes:
         """The record of the episode just ended (the last step's), for the history."""
         last = self.last
         assert last is not None and last.done
         valid = self.agent._all_actions if self.action_mask is None else \
             np.flatnonzero(self.action_mask[self.watch.state]).tolist()
-        return {"successes": float(self.watch.reached(last.terminated, last.next_state)),
-                "visits": float(self.seen[0]), "hits": float(self.seen[1]),
-                "values": watched_value(self.agent, self.watch.state, valid)}
+        return Episodes(np.array([episode_return]), np.array([self.t]),
+                        np.array([self.watch.reached(last.terminated, last.next_state)]),
+                        np.array([self.seen[0]]), np.array([self.seen[1]]),
+                        np.array([watched_value(self.agent, self.watch.state, valid)]),
+                        state=self.watch.state, action=self.watch.action)
 
     @property
     def label(self) -> str:
@@ -301,7 +293,7 @@ class Lane:
         self.episode_return = record.episode_return
         self.total_steps += 1
         if record.done:
-            self.history.append(record.episode_return, self.t, self.watched())
+            self.history.extend(self.ended(record.episode_return))
             self.episode += 1
         return record
 
@@ -413,12 +405,7 @@ class Lane:
                 model, self.agent, n, seed=self._next_seed(), max_steps=FAST_EPISODE_CAP,
                 record_last=record_last, clock=clock, watch=self.watch)
             tick_clock(self.env, batch.updates)
-            probe = batch.probe
-            assert probe is not None
-            returns, lengths, watched = batch.returns, batch.lengths, {
-                "successes": batch.successes, "visits": probe.visits, "hits": probe.hits,
-                "values": probe.values}
-            updates = batch.updates
+            record, updates = batch.episodes, batch.updates
         else:
             # the agent's own stream goes on, as advance() does: on an env with a table the
             # two give the same numbers, compiled or not
@@ -429,18 +416,14 @@ class Lane:
             except LearnerError as exc:  # (the episodes of this call are not counted)
                 self.failed = str(exc)
                 return steps
-            seen = result.watched
-            assert seen is not None
-            returns, lengths, updates = result.returns, result.lengths, result.updates
-            watched = {"successes": seen.successes, "visits": seen.visits, "hits": seen.hits,
-                       "values": seen.values}
+            record, updates = result.episodes, result.updates
         if record_last and self.agent.last_updates:  # the inspector shows the last update
             self._note_updates(self.agent.last_updates)
         if record_last:
             self._note_queue()
         self.refresh()  # a timed change may have come
-        self.history.extend(returns, lengths, watched)
-        self.episode += int(lengths.size)  # (fewer than n where it was stopped)
+        self.history.extend(record)
+        self.episode += int(record.lengths.size)  # (fewer than n where it was stopped)
         self.total_steps += updates
         self.runner = None  # the next step starts a fresh, freshly seeded episode
         self.trail = []

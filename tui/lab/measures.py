@@ -33,6 +33,7 @@ from typing import Any
 
 import numpy as np
 
+from agents.records import Episodes
 from tui.lab.series import APP_MEASURES, moving_average
 
 Z95 = 1.959963984540054
@@ -40,7 +41,7 @@ Z95 = 1.959963984540054
 @dataclass(frozen=True)
 class Kind:
     """One kind of measure, once: its name, what one run gives, its axis and unit, and how
-    it is read from what was recorded per episode (a batch's :class:`Runs`, a lane's
+    it is read from what was recorded per episode (a batch's :class:`Episodes`, a lane's
     history in the app). ``train``, the app's curves and the claims' checks all ask it."""
 
     name: str
@@ -53,7 +54,7 @@ class Kind:
     curve_label: str = ""
     """what its curve is called where it probes no state"""
     column: str = ""
-    """the per-episode record it reads (Runs' and the lane history's column)"""
+    """the per-episode record it reads (Episodes' and the lane history's column)"""
     scale: float = 1.0
     least: float = -math.inf
     """what it can never be below (a count of steps or episodes, a share: 0)"""
@@ -64,11 +65,11 @@ class Kind:
     def per_step(self) -> bool:
         return self.x == "time step"
 
-    def per_run(self, runs: Runs) -> tuple[np.ndarray, np.ndarray | None]:
+    def per_run(self, runs: Episodes) -> tuple[np.ndarray, np.ndarray | None]:
         """(R, E) per-episode values, and which of them count (None: all)."""
         return getattr(runs, self.column).astype(float) * self.scale, None
 
-    def at_steps(self, runs: Runs, grid: np.ndarray) -> np.ndarray:
+    def at_steps(self, runs: Episodes, grid: np.ndarray) -> np.ndarray:
         """(R, len(grid)) its value at each time step of ``grid`` (a time-step measure)."""
         raise ValueError(f"{self.name} is a per-episode measure")
 
@@ -90,7 +91,7 @@ class ActionShare(Kind):
     """The probed action's share among the actions taken at the probed state: a ratio of
     sums, over the episodes that visited it."""
 
-    def per_run(self, runs: Runs) -> tuple[np.ndarray, np.ndarray | None]:
+    def per_run(self, runs: Episodes) -> tuple[np.ndarray, np.ndarray | None]:
         assert runs.visits is not None and runs.hits is not None
         visited = runs.visits > 0
         with np.errstate(invalid="ignore", divide="ignore"):
@@ -111,10 +112,10 @@ class AgainstSteps(Kind):
     """A time-step measure: the episodes completed by each step, or the reward they
     brought (``column``: "" or "returns")."""
 
-    def per_run(self, runs: Runs) -> tuple[np.ndarray, np.ndarray | None]:
+    def per_run(self, runs: Episodes) -> tuple[np.ndarray, np.ndarray | None]:
         raise ValueError(f"{self.name} is a time-step measure")
 
-    def at_steps(self, runs: Runs, grid: np.ndarray) -> np.ndarray:
+    def at_steps(self, runs: Episodes, grid: np.ndarray) -> np.ndarray:
         ends = np.cumsum(runs.lengths, axis=1)
         out = np.zeros((ends.shape[0], grid.size))
         for r in range(ends.shape[0]):
@@ -385,22 +386,7 @@ def merged(parts: list[Stats]) -> Stats:
     return out
 
 
-@dataclass(frozen=True)
-class Runs:
-    """What the batch engine gives per run and episode, for the measures to read."""
-
-    returns: np.ndarray
-    lengths: np.ndarray
-    successes: np.ndarray
-    visits: np.ndarray | None = None
-    """(R, E) visits to the probed state (action-share)"""
-    hits: np.ndarray | None = None
-    """(R, E) times the probed action was taken there"""
-    values: np.ndarray | None = None
-    """(R, E) max_a Q(probed state, a) at each episode's end"""
-
-
-def per_run(measure: Measure, runs: Runs) -> tuple[np.ndarray, np.ndarray | None]:
+def per_run(measure: Measure, runs: Episodes) -> tuple[np.ndarray, np.ndarray | None]:
     """(R, E) per-episode values of a per-episode measure, and which count (None: all)."""
     return measure.kind.per_run(runs)
 
@@ -413,13 +399,13 @@ def time_grid(lengths: np.ndarray, points: int = TIME_POINTS) -> np.ndarray:
     return np.unique(np.linspace(0, end, points + 1).round().astype(np.int64))
 
 
-def per_step(measure: Measure, runs: Runs, grid: np.ndarray) -> np.ndarray:
+def per_step(measure: Measure, runs: Episodes, grid: np.ndarray) -> np.ndarray:
     """(R, len(grid)) a time-step measure at each time step of ``grid``: the episodes
     completed by then, or the reward those episodes brought."""
     return measure.kind.at_steps(runs, grid)
 
 
-def series(measure: Measure, runs: Runs) -> Series:
+def series(measure: Measure, runs: Episodes) -> Series:
     """The measure's mean curve over runs, with its 95% band."""
     count = runs.returns.shape[0]
     if measure.per_step:
@@ -432,7 +418,7 @@ def series(measure: Measure, runs: Runs) -> Series:
     return Series(x, mean, low, high, std, count)
 
 
-def per_run_kept(measure: Measure, runs: Runs, part: slice) -> np.ndarray:
+def per_run_kept(measure: Measure, runs: Episodes, part: slice) -> np.ndarray:
     """Each run's mean of a per-episode measure over the episodes ``part`` picks (for
     action-share, over the episodes that visited its state; NaN for a run with none)."""
     values, counted = per_run(measure, runs)
@@ -446,13 +432,13 @@ def per_run_kept(measure: Measure, runs: Runs, part: slice) -> np.ndarray:
                         np.nan)
 
 
-def per_run_over(measure: Measure, runs: Runs, part: slice) -> np.ndarray:
+def per_run_over(measure: Measure, runs: Episodes, part: slice) -> np.ndarray:
     """:func:`per_run_kept`, a run without a counted episode left out."""
     per = per_run_kept(measure, runs, part)
     return per[np.isfinite(per)]
 
 
-def summary(measure: Measure, runs: Runs, last: int = 100) -> tuple[float, float, float, str]:
+def summary(measure: Measure, runs: Episodes, last: int = 100) -> tuple[float, float, float, str]:
     """(mean, ci low, ci high, what it is): the last ``last`` episodes' mean per run,
     averaged (a time-step measure: its value at the last common step)."""
     if measure.per_step:

@@ -17,7 +17,6 @@ from agents.base import TDAgent, UpdateRecord
 from agents.training import EpisodeRunner
 from envs.state import restore as restore_env
 from tui.lab.config import AgentSpec, ExperimentConfig, ResolvedAgent, base_label
-from tui.lab.lane import COLUMNS as COLUMNS
 from tui.lab.lane import FINISH_STEPS as FINISH_STEPS
 from tui.lab.lane import MAX_HISTORY as MAX_HISTORY
 from tui.lab.lane import EpisodeHistory as EpisodeHistory

@@ -9,9 +9,9 @@ from typing import Any
 
 from textual.worker import get_current_worker
 
+from agents.records import Episodes
 from tui.lab.average import AverageJob, Cancelled, average_jobs, average_runs, check_claims
 from tui.lab.checks import Outcome
-from tui.lab.measures import Runs
 from tui.lab.scenario import About
 from tui.lab.simulation import Simulation
 
@@ -29,7 +29,7 @@ class Averager:
         self._generation = 0
         self._lanes = 0
         self._runs = 0
-        self.results: dict[int, Runs] = {}
+        self.results: dict[int, Episodes] = {}
         """each lane's averaged runs, by lane index, as far as they are done"""
         self.claims: list[Outcome] = []
         """the experiment's checks on the average, once every agent's is done"""
@@ -58,7 +58,7 @@ class Averager:
     def _work(self, generation: int, jobs: list[AverageJob], runs: int, about: About,
               watch: str | None) -> None:
         worker = get_current_worker()
-        results: dict[int, Runs] = {}
+        results: dict[int, Episodes] = {}
         app = self._screen.app
         for job in jobs:
             if not self._wait_for_engine(generation, job, worker):
@@ -108,7 +108,7 @@ class Averager:
                              f"averaging {self._runs:,} runs… {done}/{self._lanes}")
         self._changed()
 
-    def _done(self, generation: int, index: int, result: Runs, claims: list[Outcome]) -> None:
+    def _done(self, generation: int, index: int, result: Episodes, claims: list[Outcome]) -> None:
         if generation != self._generation:
             return  # (an average of settings since changed)
         self.results[index] = result

@@ -3,8 +3,8 @@ run (computed in the background: tui/ui/averaging.py), with the claim checked on
 
 from __future__ import annotations
 
+from agents.records import Episodes
 from tui.lab.checks import Outcome
-from tui.lab.measures import Runs
 from tui.lab.series import app_measures, watched_spec
 from tui.ui.parts.base import DEFAULT_AVERAGE, Part
 from tui.ui.widgets.curves import SPANS
@@ -50,7 +50,7 @@ class Plots(Part):
         self.lab.averager.restart(self.lab.average, self.lab.simulation, self.lab.about)
 
     @property
-    def averages(self) -> dict[int, Runs]:
+    def averages(self) -> dict[int, Episodes]:
         """Each lane's averaged runs, by lane index, as far as they are done."""
         return self.lab.averager.results
 

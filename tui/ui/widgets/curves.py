@@ -8,7 +8,8 @@ import numpy as np
 from rich.markup import escape
 from textual_plotext import PlotextPlot
 
-from tui.lab.measures import KINDS, Measure, Runs, Series, episode_curve, history_curve, series
+from agents.records import Episodes
+from tui.lab.measures import KINDS, Measure, Series, episode_curve, history_curve, series
 from tui.lab.series import average_window, decimate, nice_ticks
 from tui.lab.simulation import Lane
 from tui.ui import colors
@@ -59,7 +60,7 @@ class LearningCurves(PlotextPlot):
     #: how many episodes each agent's curve holds, as last drawn
     points: dict[str, int]
 
-    def _mean(self, runs: Runs, measure: str) -> Series:
+    def _mean(self, runs: Episodes, measure: str) -> Series:
         """An average's curve in ``measure``, computed once (its runs may be many)."""
         key = (id(runs), measure)
         if key not in self._means or self._means[key][0] is not runs:
@@ -69,12 +70,12 @@ class LearningCurves(PlotextPlot):
         return self._means[key][1]
 
     def on_mount(self) -> None:
-        self._means: dict[tuple[int, str], tuple[Runs, Series]] = {}
+        self._means: dict[tuple[int, str], tuple[Episodes, Series]] = {}
         self.points = {}
         self.border_title = curves_title(average_window(0))
 
     def redraw(self, lanes: list[Lane], measure: str = "return", span: str = "all",
-               averages: dict[int, Runs] | None = None, note: str = "",
+               averages: dict[int, Episodes] | None = None, note: str = "",
                label: str = "") -> None:
         """Each lane's curve in ``measure`` (``action-share:A:left``: the lanes watch
         that state; ``label`` names it on the world); ``span``: all its episodes, the
