@@ -26,6 +26,11 @@ from agents.qlearning import QLearningAgent
 from agents.sarsa import SARSAAgent
 from agents.traces import QLambdaAgent, SarsaLambdaAgent, TrueOnlineSarsaAgent
 
+#: the two forms of a learner's ``update()``: without the action taken next (Q-learning's)
+#: and with it (SARSA's)
+PLAIN = "plain"
+NEXT_ACTION = "next-action"
+
 
 @dataclass(frozen=True)
 class Algorithm:
@@ -43,9 +48,9 @@ class Algorithm:
     """the settings of :mod:`agents.params` it takes"""
     label_format: str = ""
     """its label from its settings (``{n}-step SARSA``); "" is the agent's label"""
-    form: str = "q"
-    """the chapter's ``update()`` a learner's class of it has: "q" (state, action, reward,
-    next_state, done) or "sarsa" (..., next_action, done)"""
+    form: str = "plain"
+    """the chapter's ``update()`` a learner's class of it has: :data:`PLAIN` (state,
+    action, reward, next_state, done) or :data:`NEXT_ACTION` (..., next_action, done)"""
     fixed_alpha: bool = False
     """its step moves many pairs at once: alpha is a number, never 'adaptive'"""
     least_planning: int = 0
@@ -109,7 +114,7 @@ ALGORITHMS: tuple[Algorithm, ...] = (
               teach=("Q(s,a) <- Q(s,a) + alpha [r + gamma max_a' Q(s',a') - Q(s,a)];\n"
                      'no bootstrap when done (the episode terminated).'), opens=True),
     Algorithm("sarsa", SARSAAgent, "on-policy TD control: the target bootstraps on the "
-              "action taken next", "6.4", form="sarsa",
+              "action taken next", "6.4", form=NEXT_ACTION,
               teach=("Q(s,a) <- Q(s,a) + alpha [r + gamma Q(s',a') - Q(s,a)];\n"
                      'next_action is None and there is no bootstrap when done.'), opens=True),
     Algorithm("expected-sarsa", ExpectedSARSAAgent, "the next value as its expectation under "
@@ -125,7 +130,7 @@ ALGORITHMS: tuple[Algorithm, ...] = (
                      'otherwise Q2 the same way with the tables swapped; no bootstrap when\n'
                      'done. (select_action acts on Q1 + Q2.)')),
     Algorithm("n-step-sarsa", NStepSARSAAgent, "n rewards, then Q(S_n, A_n)", "7.2",
-              ("nstep", "n-step", "nstep-sarsa"), ("n",), "{n}-step SARSA", form="sarsa",
+              ("nstep", "n-step", "nstep-sarsa"), ("n",), "{n}-step SARSA", form=NEXT_ACTION,
               pending=True,
               teach=('Called after every step. Keep the last n (state, action, reward);\n'
                      'once n are pending update the oldest towards\n'
@@ -171,14 +176,14 @@ ALGORITHMS: tuple[Algorithm, ...] = (
                      'queue it at |r_xb + gamma max Q(state,.) - Q(x,b)| if above theta.')),
     Algorithm("sarsa-lambda", SarsaLambdaAgent, "SARSA with eligibility traces", "12.7",
               ("sarsa(lambda)", "sarsalambda"), ("lambda", "trace"),
-              "SARSA(λ {lam:g}, {trace})", form="sarsa", fixed_alpha=True, traces=True,
+              "SARSA(λ {lam:g}, {trace})", form=NEXT_ACTION, fixed_alpha=True, traces=True,
               teach=("delta = r + gamma Q(s',a') - Q(s,a) (r - Q(s,a) when done);\n"
                      'E(s,a) <- 1 (replacing traces) or E(s,a) + 1 (accumulating);\n'
                      'every pair: Q <- Q + alpha delta E; then E <- gamma lambda E, or\n'
                      "E <- 0 when done. self.E is compared with the lab's after every step.")),
     Algorithm("q-lambda", QLambdaAgent, "Watkins's Q(λ): traces cut after a non-greedy "
               "action", "12.10", ("qlambda", "q(lambda)", "watkins"), ("lambda", "trace"),
-              "Q(λ {lam:g}, {trace})", form="sarsa", fixed_alpha=True, traces=True,
+              "Q(λ {lam:g}, {trace})", form=NEXT_ACTION, fixed_alpha=True, traces=True,
               teach=("Watkins's Q(lambda): delta = r + gamma max_b Q(s',b) - Q(s,a)\n"
                      '(r - Q(s,a) when done); E(s,a) <- 1 (replacing) or E(s,a) + 1;\n'
                      "every pair: Q <- Q + alpha delta E; then, if Q(s',a') ties the max\n"
@@ -186,7 +191,7 @@ ALGORITHMS: tuple[Algorithm, ...] = (
                      "self.E is compared with the lab's after every step.")),
     Algorithm("true-online-sarsa", TrueOnlineSarsaAgent, "true online SARSA(λ): dutch traces",
               "12.8", ("true-online", "trueonlinesarsa"), ("lambda",),
-              "true online SARSA(λ {lam:g})", form="sarsa", fixed_alpha=True, traces=True,
+              "true online SARSA(λ {lam:g})", form=NEXT_ACTION, fixed_alpha=True, traces=True,
               teach=('True online SARSA(lambda), tabular (S&B 12.8): q = Q(s,a),\n'
                      "q' = Q(s',a') (0 when done), delta = r + gamma q' - q;\n"
                      'e0 = E(s,a); E <- gamma lambda E; E(s,a) += 1 - alpha gamma lambda e0;\n'
@@ -207,7 +212,7 @@ ALGORITHMS: tuple[Algorithm, ...] = (
     Algorithm("q-sigma", QSigmaAgent, "n-step Q(σ): each step samples (σ 1, SARSA) or expects "
               "(σ 0, tree backup) its action's value, or mixes the two", "7.6",
               ("qsigma", "q(sigma)", "n-step-q-sigma"), ("n", "sigma"),
-              "{n}-step Q(σ {sigma:g})", form="sarsa", pending=True,
+              "{n}-step Q(σ {sigma:g})", form=NEXT_ACTION, pending=True,
               teach=('n-step Q(sigma) (S&B 7.6), the target policy the epsilon-greedy one:\n'
                      'keep the last n (state, action, reward); once n are pending update\n'
                      'the oldest towards G, built from the back: G = Q(next_state,\n'

@@ -153,3 +153,19 @@ def test_lab_and_train_import_no_textual_in_a_fresh_interpreter() -> None:
                          cwd=ROOT)
     assert out.stdout.strip() == ""
     assert len(lab) >= 8
+
+
+def test_an_algorithm_is_named_in_one_place() -> None:
+    """No algorithm's name is written as a string in the app's code: each one is an entry
+    of agents.algorithms, and tui/ reads the table (its presets, TOML files, may name the
+    algorithms they run; short aliases such as "q" are words of their own there)."""
+    from agents.algorithms import ALGORITHMS
+
+    names = {entry.name for entry in ALGORITHMS}
+    found = []
+    for path in sorted((ROOT / "tui").rglob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text("utf-8"))):
+            if isinstance(node, ast.Constant) and isinstance(node.value, str) \
+                    and node.value in names:
+                found.append(f"{path.relative_to(ROOT)}:{node.lineno}: {node.value!r}")
+    assert found == []

@@ -15,7 +15,7 @@ import sys
 from collections.abc import Sequence
 from typing import NoReturn
 
-from agents.algorithms import BY_NAME, Algorithm, resolve
+from agents.algorithms import BY_NAME, NEXT_ACTION, Algorithm, resolve
 from agents.params import PARAMS
 from tui.cli.options import PROG
 from tui.lab.check import AGAINST, Report, check_file, report_json
@@ -243,6 +243,6 @@ def template(algorithm: str) -> str:
         title=title, cls=f"My{words}Agent", what=what + ".", algorithm=entry.name,
         extra_params=extra, tables=tables,
         signature="state, action, reward, next_state, next_action, done"
-        if entry.form == "sarsa" else "state, action, reward, next_state, done",
+        if entry.form == NEXT_ACTION else "state, action, reward, next_state, done",
         update_doc=doc, values="self.Q1[state] + self.Q2[state]" if entry.double
         else "self.Q[state]")

@@ -34,7 +34,7 @@ from typing import Any
 
 import numpy as np
 
-from agents.algorithms import BY_NAME, Algorithm
+from agents.algorithms import BY_NAME, NEXT_ACTION, PLAIN, Algorithm
 from agents.params import PARAMS
 from tui.lab.compare import ROUNDING, double_q_miss, sync
 from tui.lab.learner import Learner, LearnerClass, LearnerError, seed_globals
@@ -154,7 +154,7 @@ def run_check(loaded: LearnerClass, against: str, env: Any, env_name: str,
     report = Report(loaded.where, against, env_name, 0)
     if loaded.style != entry.form:
         want = "(state, action, reward, next_state, next_action, done)" \
-            if entry.form == "sarsa" else "(state, action, reward, next_state, done)"
+            if entry.form == NEXT_ACTION else "(state, action, reward, next_state, done)"
         raise LearnerError(f"{loaded.where}: {against}'s update takes {want}; this class's "
                            f"takes the other form")
     seeds = np.random.SeedSequence(seed).spawn(3)
@@ -306,7 +306,7 @@ def _said(layout: Any, learner: Learner, entry: Algorithm, out: Any,
     s, a, reward, nxt, term, next_action = step
     transition = (f"s={state_label(layout, s)} a={act(layout, s, a)} r={reward:g} "
                   f"s'={state_label(layout, nxt)}"
-                  + ("" if learner.style == "q" else
+                  + ("" if learner.style == PLAIN else
                      f" a'={act(layout, nxt, None if term else next_action)}")
                   + f" done={term}")
     lines = [part for u in out.updates for part in format_update(u, layout) if part] or [

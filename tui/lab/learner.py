@@ -29,6 +29,7 @@ from typing import Any
 
 import numpy as np
 
+from agents.algorithms import NEXT_ACTION, PLAIN
 from agents.params import PARAMS as ALGORITHM_PARAMS
 from tui.lab.sandbox import LearnerError, learner_call
 
@@ -47,7 +48,7 @@ class LearnerClass:
     cls: type
     path: Path
     style: str
-    """"q" (update without next_action) or "sarsa" (with it)"""
+    """:data:`agents.algorithms.PLAIN` (update without next_action) or ``NEXT_ACTION``"""
 
     @property
     def name(self) -> str:
@@ -172,9 +173,9 @@ def _style(cls: type, path: Path) -> str:
         raise LearnerError(f"{path}:{cls.__name__}: cannot read update's signature") from None
     params = [p for p in params if p != "self"]
     if "next_action" in params or len(params) == 6:
-        return "sarsa"
+        return NEXT_ACTION
     if len(params) == 5:
-        return "q"
+        return PLAIN
     raise LearnerError(f"{path}:{cls.__name__}: update takes (state, action, reward, "
                        f"next_state, done) or (state, action, reward, next_state, next_action, "
                        f"done), not ({', '.join(params)})")
@@ -281,7 +282,7 @@ class Learner:
     def update(self, state: int, action: int, reward: float, next_state: int,
                next_action: int | None, done: bool) -> None:
         self.steps += 1
-        if self.style == "sarsa":
+        if self.style == NEXT_ACTION:
             self._guard("update", lambda: self.agent.update(state, action, reward, next_state,
                                                             next_action, done))
         else:
@@ -427,7 +428,7 @@ def learner_agent(target: str, n_states: int, n_actions: int, alpha: float, gamm
             s, a = self._state, self._action
             before = {k: np.array(v, dtype=float) for k, v in learner.tables().items()}
             over = terminated or truncated
-            if learner.style == "sarsa":
+            if learner.style == NEXT_ACTION:
                 nxt = None if terminated else learner.select_action(next_state)
                 learner.update(s, a, reward, next_state, nxt, terminated)
             else:
@@ -481,7 +482,7 @@ def learner_agent(target: str, n_states: int, n_actions: int, alpha: float, gamm
                 ok = double_q_matches(ref, learner, before, s, a, r, s2, term, ROUNDING)
                 ours: tuple[Any, ...] = ()
             else:
-                if learner.style == "sarsa":
+                if learner.style == NEXT_ACTION:
                     ref.update(s, a, r, s2, a2, term)
                 else:
                     ref.update(s, a, r, s2, term)

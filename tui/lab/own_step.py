@@ -1,11 +1,12 @@
 """A learner's own step: ``--agent step:PATH[:name]``, a Python file with one step function
 in the shape of :mod:`agents.steps` (``tabrl-tui new-step ALGORITHM`` writes one).
 
-The file names the algorithm it is written for (``BASED_ON = "q-learning"``): the lab keeps
-for it what it keeps for that one (its tables, model, traces, the settings it takes), and
-runs the learner's function as its step, both ways a built-in step runs: as Python in the
-app (step by step, the inspector's updates), and compiled into a kernel of its own in the
-engine (``train``, the app's averages). The function calls the primitives of
+The file names the algorithm it is written for (``BASED_ON``, a name of
+:data:`agents.algorithms.ALGORITHMS`): the lab keeps for it what it keeps for that one
+(its tables, model, traces, the settings it takes), and runs the learner's function as
+its step, both ways a built-in step runs: as Python in the app (step by step, the
+inspector's updates), and compiled into a kernel of its own in the engine (``train``, the
+app's averages). The function calls the primitives of
 :mod:`agents.steps` by name, as the built-in ones do, so the engine binds each to its
 compiled twin; a copy of one of our helpers in the file is the file's own.
 

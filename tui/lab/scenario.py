@@ -42,10 +42,9 @@ else:  # pragma: no cover - Python 3.10
     import tomli as tomllib
 
 PRESET_DIR = Path(__file__).with_name("presets")
-#: the presets, in the order `tabrl-tui presets` lists them
-PRESETS = ("cliff", "frozenlake", "windy", "windy-moves", "maxbias", "epsilon-schedules",
-           "double-q", "n-step", "adaptive-alpha", "exploration", "dyna-maze", "blocking-maze",
-           "shortcut-maze", "sweeping", "traces", "tree-backup", "q-sigma", "figure-6.3")
+#: the presets, in the order `tabrl-tui presets` lists them (the folder's ORDER file)
+PRESETS = tuple(line.strip() for line in (PRESET_DIR / "ORDER").read_text("utf-8").splitlines()
+                if line.strip() and not line.startswith("#"))
 #: presets for `tabrl-tui train` alone (parameter studies over many runs)
 TRAIN_ONLY = ("sweeping", "figure-6.3")
 #: keys that may hold a list of values (a study, in train)
