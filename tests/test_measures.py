@@ -3,6 +3,7 @@ names resolved on real worlds, and bad measures refused in one line."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -174,6 +175,59 @@ def test_a_check_says_whether_it_holds_with_its_numbers() -> None:
                          "unknown key 'x'"),
                         ({"measure": "return", "agent": "A", "above": "B",
                           "episodes": "middle 5"}, "'first N' or 'last N'")]:
+        with pytest.raises(CheckError, match=said):
+            Check.of(table, "t")
+
+
+def test_a_factor_a_greedy_path_and_a_studys_points_checked_by_hand() -> None:
+    from types import SimpleNamespace
+
+    from tui.lab.checks import Check, CheckError, evaluate, evaluate_greedy, evaluate_points
+
+    m = resolve("length", None, 0, 3, 2)
+    slow = _runs([[0.0, 0.0], [0.0, 0.0]], [[300, 100], [200, 100]])  # means 250, 100
+    quick = _runs([[0.0, 0.0], [0.0, 0.0]], [[80, 40], [60, 40]])  # means 70, 40
+    check = Check.of({"measure": "length", "episodes": "first 1", "agent": "slow",
+                      "above": "quick", "times": 3}, "t")
+    out = evaluate(check, m, {"slow": slow, "quick": quick})
+    # the first episode: 250 against 70, 3.57 times it
+    assert out.holds and out.text == ("slow 250.0, 3.6 times quick's 70.0, more than 3 times "
+                                      "(steps per episode, the first episode, 2 runs)")
+    out = evaluate(dataclasses.replace(check, episodes="last 1"), m, {"slow": slow,
+                                                                      "quick": quick})
+    assert not out.holds and out.text.startswith("slow 100.0, 2.5 times quick's 40.0")
+    # greedy: 4 runs of 2 greedy episodes; run 2 reached the goal once only, run 3 in 15
+    # steps on average (30 in all): 2 of 4 runs in at most 13 steps
+    greedy = SimpleNamespace(episodes=2, reached=np.array([2, 2, 1, 2]),
+                             reached_steps=np.array([26, 26, 13, 30]))
+    greedy_table = {"agent": "Q", "greedy-steps": 13}
+    out = evaluate_greedy(Check.of(greedy_table, "t"), greedy)
+    assert not out.holds and out.text == ("Q greedy: a goal in at most 13 steps in 2/4 runs "
+                                          "(median 13 steps, after training)")
+    out = evaluate_greedy(Check.of({**greedy_table, "in-runs": 50}, "t"), greedy)
+    assert out.holds and "in 2/4 runs, at least 50% needed" in out.text
+    assert Check.of({**greedy_table, "in-runs": 50}, "t").table() == {**greedy_table,
+                                                                       "in-runs": 50.0}
+    # a study's points: above at each, and by more at the last
+    point = Check.of({"measure": "updates", "agent": "D", "above": "P", "widening": True},
+                     "t", points=("updates",))
+    mine, theirs = [("47 states", 400.0), ("186 states", 900.0)], [("", 100.0), ("", 300.0)]
+    out = evaluate_points(point, mine, theirs)
+    assert out.holds and out.text == ("D above P at every point, by 300, 600 (more than 0 "
+                                      "each; more at the last than at the first) (updates; "
+                                      "47 states to 186 states)")
+    factor = dataclasses.replace(point, times=2.0)
+    out = evaluate_points(factor, mine, theirs)  # 4.0 then 3.0: never widening
+    assert not out.holds and "by factors of 4.0, 3.0 (more than 2 times each;" in out.text
+    for table, said in [({**greedy_table, "measure": "return"}, "takes agent and in-runs"),
+                        ({"agent": "Q", "greedy-steps": 0}, "integer >= 1"),
+                        ({"agent": "Q", "greedy-steps": 5, "in-runs": 0}, "percentage"),
+                        ({"measure": "return", "agent": "A", "above": "B", "by": 1,
+                          "times": 2}, "not both"),
+                        ({"measure": "return", "agent": "A", "at-least": 1, "times": 2},
+                         "times belongs to a check with above"),
+                        ({"measure": "return", "agent": "A", "above": "B", "widening": True},
+                         "widening belongs")]:
         with pytest.raises(CheckError, match=said):
             Check.of(table, "t")
 

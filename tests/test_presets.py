@@ -238,6 +238,11 @@ def test_q_sigma(capsys: pytest.CaptureFixture[str]) -> None:
 def test_train_prints_the_claims_verdicts_under_its_table(capsys: pytest.CaptureFixture[str]) -> None:
     main(["train", "--preset", "cliff"])
     out = capsys.readouterr().out
-    verdict = out.strip().splitlines()[-1]
+    verdicts = [line for line in out.strip().splitlines() if line[:1] in "✓✗"]
+    assert out.strip().splitlines()[-2:] == verdicts  # (under the table, the last lines)
+    verdict, greedy = verdicts
     assert verdict.startswith("✓ SARSA ") and "above Q-learning" in verdict
     assert "(return per episode, last 100 episodes, 100 runs)" in verdict
+    # the greedy part of the claim, on each run's greedy episodes after training
+    assert greedy == ("✓ Q-learning greedy: a goal in at most 13 steps in 100/100 runs "
+                      "(median 13 steps, after training)")

@@ -211,6 +211,13 @@ def test_example_8_4_prioritized_sweeping_needs_fewer_updates_at_every_size(
     assert [by[(e, "dyna-q")]["states"] for e in sizes] == [47, 186, 417, 740, 1155]
     text = (tmp_path / "p.csv").read_text()
     assert text.splitlines()[0].endswith("unit,runs_there,states")
+    # the preset's own claim, checked by train on the points: the same verdict
+    (claim,) = data["claims"]
+    assert claim["holds"] and claim["text"].startswith(
+        "Dyna-Q (5 planning) above prioritized sweeping (5 planning) at every point, by "
+        f"{excess[0]:,.0f}, ")
+    assert claim["text"].endswith("(more than 0 each; more at the last than at the first) "
+                                  "(updates; 47 states to 1,155 states)")
 
 
 @pytest.mark.parametrize(("env_name", "message"), [

@@ -200,6 +200,28 @@ async def test_i_tells_what_the_experiment_is_about_and_the_header_names_it() ->
             screen_text(plain)
 
 
+async def test_i_says_so_where_a_scenario_states_no_claim(tmp_path: Path) -> None:
+    from tui.cli.app_options import app_about, app_config, build_parser
+    from tui.lab.simulation import Simulation
+    from tui.ui.app import TabrlApp
+
+    path = tmp_path / "mine.toml"
+    path.write_text("# My own look at the cliff.\n"
+                    'description = "two agents on the cliff"\nenv = "cliff"\n'
+                    '[[agent]]\nalgorithm = "q-learning"\n')
+    args = build_parser().parse_args(["--scenario", str(path)])
+    config, speed = app_config(args)
+    app = TabrlApp(Simulation(config), speed=speed, paused=True, show_rates=False,
+                   about=app_about(args))
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.pause()
+        await pilot.press("i")
+        await pilot.pause()
+        text = screen_text(app)
+        assert "two agents on the cliff" in text and "the claim" in text
+        assert "This experiment states no claim: nothing is checked" in text
+
+
 async def test_m_cycles_the_measure_the_curves_show_and_a_preset_opens_with_its_own() -> None:
     from tests.tui.helpers import preset_app
 

@@ -323,7 +323,32 @@ def write_points_csv(path: Path, points: list[Point]) -> None:
                             + ([p.measure.unit, p.reached, p.states] if until else []))
 
 
-def points_json(points: list[Point], seed: int) -> str:
+def point_claims(checks: Any, points: list[Point]) -> list[Any]:
+    """The scenario's checks of its [[measure]] points (``measure`` names a table), each
+    comparing two agents at every setting the study runs, in the study's order."""
+    from tui.lab.checks import evaluate_points
+
+    out = []
+    for check in checks:
+        if not check.point:
+            continue
+
+        def of(label: str, check: Any = check) -> list[tuple[str, float]]:
+            return [(_where(p), p.mean) for p in points
+                    if p.measure.name == check.measure and p.spec.label == label]
+
+        out.append(evaluate_points(check, of(check.agent), of(check.above)))
+    return out
+
+
+def _where(point: Point) -> str:
+    """A point's setting in a few words (its world's states where the world varies)."""
+    if "env" in point.varied and point.states:
+        return f"{point.states:,} states"
+    return ", ".join(f"{k} {show_value(v)}" for k, v in point.varied.items() if v is not None)
+
+
+def points_json(points: list[Point], seed: int, claims: Any = ()) -> str:
     return strict_json({
         "seed": seed,
         "measures": [{"name": m.name, "runs": m.runs, "episodes": m.episodes,
@@ -338,4 +363,5 @@ def points_json(points: list[Point], seed: int) -> str:
             "updates": p.updates, "updates_per_second": p.updates_per_second,
             "episodes_cut": p.cut,
         } for p in points],
+        **({"claims": [{"holds": c.holds, "text": c.text} for c in claims]} if claims else {}),
     })

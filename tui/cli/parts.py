@@ -53,6 +53,9 @@ class Task:
     """the row's runs (all of them, not only this slice's)"""
     keep_runs: bool = False
     """send every run's episodes back (the study's claims are checked on them)"""
+    watch: str | None = None
+    """a measure whose state the engine watches where the metric watches none (a claim's
+    ``value:start``; the numbers learned do not change)"""
 
     @property
     def size(self) -> int:
@@ -135,7 +138,9 @@ def _row_part(task: Task, world: World, progress: Callable[[int], None] | None) 
 
     job = task.job
     measure = world.measure(task.metric)
-    probe = None if measure.state is None else (measure.state, measure.action or 0)
+    watched = measure if measure.state is not None or task.watch is None else \
+        world.measure(task.watch)
+    probe = None if watched.state is None else (watched.state, watched.action or 0)
     model = world.model
     if job.file is not None:  # a learner's own class: its Python, uncompiled, all runs here
         result = python_runs(world, job, task.size, task.episodes, task.seed, task.max_steps,

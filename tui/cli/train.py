@@ -236,7 +236,7 @@ def run(study: Study, args: argparse.Namespace, world_of: Worlds | None = None,
                          hi=runs, episodes=episodes, max_steps=max_steps,
                          use_mask=not args.no_mask, metric=metric,
                          save_q=getattr(args, "save_q", None) is not None, runs=runs,
-                         keep_runs=bool(draft.checks)))
+                         keep_runs=bool(draft.checks), watch=claims_watch(draft)))
               for index, job in enumerate(jobs)]
 
     def note(task: Task) -> None:
@@ -347,6 +347,14 @@ def train_main(argv: Sequence[str]) -> None:
         raise SystemExit(130) from None
 
 
+def claims_watch(draft: Any) -> str | None:
+    """The first measure of the claims with a state to watch (``value:start``), if any."""
+    for check in draft.checks:
+        if ":" in check.measure:
+            return str(check.measure)
+    return None
+
+
 def study_claims(draft: Any, rows: list[Row]) -> list[Any]:
     """The scenario's claims ([[check]] tables) checked on the study's runs, as the app
     checks them on its averaged curves (one experiment: a study of several settings
@@ -357,7 +365,8 @@ def study_claims(draft: Any, rows: list[Row]) -> list[Any]:
     labels = [row.label for row in rows]
     if not draft.checks or len(kept) != len(rows) or len(set(labels)) != len(labels):
         return []
-    return check_claims(draft.checks, [row.spec for row in rows], kept)
+    return check_claims(draft.checks, [row.spec for row in rows], kept,
+                        {i: row.greedy_runs for i, row in enumerate(rows)})
 
 
 def _ending() -> None:
@@ -427,6 +436,7 @@ def _measures_main(study: Study, args: argparse.Namespace, worlds: Worlds) -> No
     from tui.cli.figure import (
         check_until,
         plot_points,
+        point_claims,
         points_json,
         print_points,
         run_measures,
@@ -461,10 +471,13 @@ def _measures_main(study: Study, args: argparse.Namespace, worlds: Worlds) -> No
             points = run_measures(study, draft.get("max-steps"), args.no_mask, worlds, cluster)
         assert csv_path is not None
         written(csv_path, "--csv", lambda: write_points_csv(csv_path, points))
+        claims = point_claims(draft.checks, points)
         if args.json:
-            print(points_json(points, seed))
+            print(points_json(points, seed, claims))
         else:
             print_points(points, seed)
+            for outcome in claims:
+                print(f"{'✓' if outcome.holds else '✗'} {outcome.text}")
         cut = [f"{p.spec.label} ({p.measure.name}) {p.cut}" for p in points if p.cut]
         if cut:
             sys.stderr.write(f"{TRAIN}: episodes cut at {draft.get('max-steps'):,} steps "

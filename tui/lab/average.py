@@ -8,12 +8,13 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 import envs
 from agents.records import Episodes
-from tui.lab.checks import Check, Outcome, evaluate
+from tui.lab.checks import Check, Outcome, evaluate, evaluate_greedy
 from tui.lab.config import ResolvedAgent
 from tui.lab.measures import Measure, resolve_on
 from tui.lab.settings import EPISODE_CAP
@@ -50,8 +51,9 @@ def measure_on(spec: ResolvedAgent, text: str) -> Measure:
 
 
 def average_runs(job: AverageJob, runs: int, episodes: int,
-                 stop: Callable[[], bool] = lambda: False, watch: str | None = None) -> Episodes:
+                 stop: Callable[[], bool] = lambda: False, watch: str | None = None) -> Any:
     """``runs`` runs of ``episodes`` episodes of the job's agent, as train runs its row
+    (a :class:`agents.batch.BatchResult`: the episodes, and the greedy episodes after)
     (ValueError where the world has no table the engine can run; Cancelled once ``stop``
     says so, checked between chunks of runs). ``watch``: a measure with a state
     (``action-share:A:left``) whose state the engine watches (the numbers do not change)."""
@@ -84,15 +86,26 @@ def average_runs(job: AverageJob, runs: int, episodes: int,
     result = run_batch(model, template, runs=runs, episodes=episodes, seed=job.seed,
                        max_steps=EPISODE_CAP, goal_states=envs.goal_states(env),
                        chunk_runs=max(1, runs // 20), progress=progress, probe=probe)
-    return result.episodes
+    return result
 
 
 def check_claims(checks: tuple[Check, ...], specs: list[ResolvedAgent],
-                 results: dict[int, Episodes]) -> list[Outcome]:
-    """Each check on the averaged runs (by lane index, labels from ``specs``)."""
+                 results: dict[int, Episodes], greedy: dict[int, Any] | None = None
+                 ) -> list[Outcome]:
+    """Each check on the averaged runs (by lane index, labels from ``specs``); a
+    greedy-steps check on ``greedy`` (by lane index: each run's greedy episodes after
+    training, :class:`agents.batch.Greedy`)."""
     by_label = {specs[i].label: runs for i, runs in results.items() if i < len(specs)}
+    greedy_by_label = {specs[i].label: g for i, g in (greedy or {}).items()
+                       if i < len(specs) and g is not None}
     out = []
     for check in checks:
+        if check.greedy_steps is not None:
+            if check.agent not in greedy_by_label:
+                out.append(Outcome(False, f"? {check.agent}: no greedy episodes to check"))
+            else:
+                out.append(evaluate_greedy(check, greedy_by_label[check.agent]))
+            continue
         try:
             measure = measure_on(specs[0], check.measure)
         except ValueError as exc:

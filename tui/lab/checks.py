@@ -9,9 +9,18 @@ as ``[[check]]`` tables::
     agent = "SARSA"               # the agent the check is about (its label)
     above = "Q-learning"          # ... whose value is above this agent's ...
     by = 0                        # ... by more than this (default 0)
+    # or "times = 3": above it by a factor (more than three times it)
     # or a range instead of a comparison:
     # at-least = 70
     # at-most = 40
+
+and, of the final tables, where the greedy policy leads (the greedy episodes after
+training, as ``train``'s greedy column runs them; no measure)::
+
+    [[check]]
+    agent = "Q-learning"
+    greedy-steps = 13             # each run's greedy episodes reach a goal in <= 13 steps
+    in-runs = 100                 # ... in at least this % of the runs (default 100)
 
 Evaluated on R runs of each agent (the app's background average), a check reads
 "✓ SARSA -25.9 above Q-learning -50.1 (return, last 100 episodes, 100 runs)". Nothing here
@@ -29,7 +38,10 @@ import numpy as np
 from agents.records import Episodes
 from tui.lab.measures import Measure, per_run_over, per_step
 
-KEYS = ("measure", "episodes", "step", "agent", "above", "by", "at-least", "at-most")
+KEYS = ("measure", "episodes", "step", "agent", "above", "by", "times", "at-least", "at-most",
+        "greedy-steps", "in-runs", "widening")
+GREEDY = "greedy"
+"""the measure of a greedy-steps check: the greedy episodes after training"""
 
 
 class CheckError(ValueError):
@@ -48,21 +60,42 @@ class Check:
     at_most: float | None = None
     step: int | None = None
     """a time-step measure (episodes, cumulative-reward): its value at this step"""
+    times: float | None = None
+    """above ``above`` by this factor (more than ``times`` times its value)"""
+    greedy_steps: int | None = None
+    """a greedy check: the greedy episodes reach a goal in at most this many steps ..."""
+    in_runs: float = 100.0
+    """... in at least this % of the runs"""
+    point: bool = False
+    """a check of a ``[[measure]]`` study (``measure`` names one of its tables): ``above``
+    at every point of it"""
+    widening: bool = False
+    """(a point check) and by more at the last point than at the first"""
 
     @classmethod
-    def of(cls, table: Any, where: str) -> Check:
+    def of(cls, table: Any, where: str, points: tuple[str, ...] = ()) -> Check:
+        """The check a [[check]] table states; ``points``: the names of the scenario's
+        [[measure]] tables (a check naming one is checked at each of its points)."""
         if not isinstance(table, dict):
             raise CheckError(f"{where}: a [[check]] must be a table")
         unknown = [k for k in table if k not in KEYS]
         if unknown:
             raise CheckError(f"{where}: unknown key {unknown[0]!r}; valid: {', '.join(KEYS)}")
+        if "greedy-steps" in table:
+            return cls._greedy(table, where)
+        if "in-runs" in table:
+            raise CheckError(f"{where}: in-runs belongs to a check with greedy-steps")
+        if isinstance(table.get("measure"), str) and table["measure"].strip() in points:
+            return cls._point(table, where)
+        if "widening" in table:
+            raise CheckError(f"{where}: widening belongs to a check of a [[measure]]'s points")
         for key in ("measure", "agent"):
             if not isinstance(table.get(key), str) or not table[key].strip():
                 raise CheckError(f"{where}: {key} must be a non-empty string")
         episodes = str(table.get("episodes", "all"))
         _window(episodes, where)
         numbers = {}
-        for key in ("by", "at-least", "at-most"):
+        for key in ("by", "times", "at-least", "at-most"):
             value = table.get(key)
             if value is not None and (isinstance(value, bool) or not isinstance(value, (int, float))
                                       or not math.isfinite(value)):
@@ -77,8 +110,13 @@ class Check:
         if above is not None and ranged:
             raise CheckError(f"{where}: give above = AGENT or a range (at-least, at-most), not "
                              f"both: write two checks")
-        if above is None and numbers["by"] is not None:
-            raise CheckError(f"{where}: by belongs to a check with above")
+        for key in ("by", "times"):
+            if above is None and numbers[key] is not None:
+                raise CheckError(f"{where}: {key} belongs to a check with above")
+        if numbers["by"] is not None and numbers["times"] is not None:
+            raise CheckError(f"{where}: give by (a difference) or times (a factor), not both")
+        if numbers["times"] is not None and numbers["times"] <= 0:
+            raise CheckError(f"{where}: times must be above 0, got {numbers['times']:g}")
         if numbers["at-least"] is not None and numbers["at-most"] is not None \
                 and numbers["at-least"] > numbers["at-most"]:
             raise CheckError(f"{where}: at-least {numbers['at-least']:g} is above at-most "
@@ -102,10 +140,69 @@ class Check:
             raise CheckError(f"{where}: step belongs to a measure against time steps (episodes, "
                              f"cumulative-reward); {name} is per episode: give episodes")
         return cls(name, episodes, table["agent"].strip(), None if above is None else above.strip(),
-                   numbers["by"] or 0.0, numbers["at-least"], numbers["at-most"], step)
+                   numbers["by"] or 0.0, numbers["at-least"], numbers["at-most"], step,
+                   numbers["times"])
+
+    @classmethod
+    def _point(cls, table: dict[str, Any], where: str) -> Check:
+        others = [k for k in table if k not in ("measure", "agent", "above", "by", "times",
+                                                "widening")]
+        if others:
+            raise CheckError(f"{where}: a check of a [[measure]]'s points takes agent, above, "
+                             f"by or times and widening, not {others[0]}")
+        for key in ("agent", "above"):
+            if not isinstance(table.get(key), str) or not table[key].strip():
+                raise CheckError(f"{where}: {key} must be an agent's label")
+        numbers: dict[str, float | None] = {}
+        for key in ("by", "times"):
+            value = table.get(key)
+            if value is not None and (isinstance(value, bool) or not isinstance(value, (int, float))
+                                      or not math.isfinite(value)):
+                raise CheckError(f"{where}: {key} must be a number, got {value!r}")
+            numbers[key] = None if value is None else float(value)
+        if numbers["by"] is not None and numbers["times"] is not None:
+            raise CheckError(f"{where}: give by (a difference) or times (a factor), not both")
+        widening = table.get("widening", False)
+        if not isinstance(widening, bool):
+            raise CheckError(f"{where}: widening must be true or false, got {widening!r}")
+        return cls(table["measure"].strip(), "all", table["agent"].strip(),
+                   table["above"].strip(), numbers["by"] or 0.0, times=numbers["times"],
+                   point=True, widening=widening)
+
+    @classmethod
+    def _greedy(cls, table: dict[str, Any], where: str) -> Check:
+        others = [k for k in table if k not in ("agent", "greedy-steps", "in-runs")]
+        if others:
+            raise CheckError(f"{where}: a greedy-steps check takes agent and in-runs, not "
+                             f"{others[0]}")
+        if not isinstance(table.get("agent"), str) or not table["agent"].strip():
+            raise CheckError(f"{where}: agent must be a non-empty string")
+        steps = table["greedy-steps"]
+        if isinstance(steps, bool) or not isinstance(steps, int) or steps < 1:
+            raise CheckError(f"{where}: greedy-steps must be an integer >= 1, got {steps!r}")
+        share = table.get("in-runs", 100)
+        if isinstance(share, bool) or not isinstance(share, (int, float)) \
+                or not 0 < share <= 100:
+            raise CheckError(f"{where}: in-runs must be a percentage above 0, at most 100, got "
+                             f"{share!r}")
+        return cls(GREEDY, "all", table["agent"].strip(), greedy_steps=steps,
+                   in_runs=float(share))
 
     def table(self) -> dict[str, Any]:
         """The check as its [[check]] table (what :meth:`of` reads)."""
+        if self.greedy_steps is not None:
+            return {"agent": self.agent, "greedy-steps": self.greedy_steps,
+                    **({"in-runs": self.in_runs} if self.in_runs != 100 else {})}
+        if self.point:
+            made: dict[str, Any] = {"measure": self.measure, "agent": self.agent,
+                                    "above": self.above}
+            if self.by:
+                made["by"] = self.by
+            if self.times is not None:
+                made["times"] = self.times
+            if self.widening:
+                made["widening"] = True
+            return made
         out: dict[str, Any] = {"measure": self.measure}
         if self.step is not None:
             out["step"] = self.step
@@ -116,6 +213,8 @@ class Check:
             out["above"] = self.above
             if self.by:
                 out["by"] = self.by
+            if self.times is not None:
+                out["times"] = self.times
         if self.at_least is not None:
             out["at-least"] = self.at_least
         if self.at_most is not None:
@@ -182,6 +281,12 @@ def evaluate(check: Check, measure: Measure, runs_by_label: dict[str, Episodes])
                        if x is not None)])
     if check.above is not None:
         other = value_over(measure, runs_by_label[check.above], check.episodes, check.step)
+        if check.times is not None:
+            holds = mine > other * check.times
+            ratio = f"{mine / other:.1f}" if other else "∞"
+            text = (f"{check.agent} {mine:.{digits}f}{unit}, {ratio} times {check.above}'s "
+                    f"{other:.{digits}f}{unit}, more than {check.times:g} times {where}")
+            return Outcome(holds, text)
         holds = mine > other + check.by
         margin = f" by more than {check.by:g}" if check.by else ""
         text = (f"{check.agent} {mine:.{digits}f}{unit} above {check.above} "
@@ -193,6 +298,46 @@ def evaluate(check: Check, measure: Measure, runs_by_label: dict[str, Episodes])
         f"at least {check.at_least:g}{unit}" if check.at_least is not None else "",
         f"at most {check.at_most:g}{unit}" if check.at_most is not None else "") if x)
     return Outcome(holds, f"{check.agent} {mine:.{digits}f}{unit}, {bound} {where}")
+
+
+def evaluate_greedy(check: Check, greedy: Any) -> Outcome:
+    """A greedy-steps check on each run's greedy episodes after training
+    (:class:`agents.batch.Greedy`): a run counts where every one of its greedy episodes
+    reached a goal, in at most ``greedy_steps`` steps on average."""
+    assert check.greedy_steps is not None
+    runs = int(greedy.reached.shape[0])
+    every = greedy.reached == greedy.episodes
+    steps = np.where(every, greedy.reached_steps / np.maximum(greedy.reached, 1), np.inf)
+    good = int((steps <= check.greedy_steps + 1e-9).sum())
+    holds = good >= check.in_runs / 100.0 * runs - 1e-9
+    need = "" if check.in_runs == 100 else f", at least {check.in_runs:g}% needed"
+    seen = steps[np.isfinite(steps)]
+    typical = f"median {float(np.median(seen)):g} steps" if seen.size else "no goal reached"
+    return Outcome(holds, f"{check.agent} greedy: a goal in at most {check.greedy_steps} steps "
+                          f"in {good:,}/{runs:,} runs{need} ({typical}, after training)")
+
+
+def evaluate_points(check: Check, mine: list[tuple[str, float]],
+                    theirs: list[tuple[str, float]]) -> Outcome:
+    """A point check on a [[measure]] study's points: ``mine`` and ``theirs`` the two
+    agents' (where, mean) at each setting, in the same order."""
+    if not mine or len(mine) != len(theirs):
+        return Outcome(False, f"? {check.agent} and {check.above}: not the same points")
+    if check.times is not None:
+        margins = [a / b if b else math.inf for (_, a), (_, b) in zip(mine, theirs, strict=True)]
+        every = all(m > check.times for m in margins)
+        said = "by factors of " + ", ".join(f"{m:.1f}" for m in margins)
+        least = f"more than {check.times:g} times each"
+    else:
+        margins = [a - b for (_, a), (_, b) in zip(mine, theirs, strict=True)]
+        every = all(m > check.by for m in margins)
+        said = "by " + ", ".join(f"{m:,.0f}" if abs(m) >= 100 else f"{m:.3g}" for m in margins)
+        least = f"more than {check.by:g} each"
+    holds = every and (not check.widening or margins[-1] > margins[0])
+    grows = "; more at the last than at the first" if check.widening else ""
+    span = f"{mine[0][0]} to {mine[-1][0]}" if len(mine) > 1 else mine[0][0]
+    return Outcome(holds, f"{check.agent} above {check.above} at every point, {said} "
+                          f"({least}{grows}) ({check.measure}; {span})")
 
 
 def _span(episodes: str) -> str:

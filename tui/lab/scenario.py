@@ -219,7 +219,7 @@ def about(path: str | Path, name: str = "", *, preset: bool = True) -> About:
         average = data.get("average", 0)
         if not isinstance(episodes, int) or not isinstance(average, int):
             episodes, average = About.episodes, 0  # (loading the file says what is wrong)
-        checks = _checks(data.get("check", []), str(path))
+        checks = _checks(data.get("check", []), str(path), _point_names(data))
     except (OSError, UnicodeDecodeError, ScenarioError):
         return About(name)
     lines = []
@@ -306,7 +306,7 @@ def from_mapping(data: dict[str, Any], name: str, draft: Draft | None = None, *,
         elif key == "measure":
             draft.measures = _measures(value, name)
         elif key == "check":  # (the app checks them on its average: see about())
-            draft.checks, draft.check_origin = _checks(value, name), name
+            draft.checks, draft.check_origin = _checks(value, name, _point_names(data)), name
         else:
             value = _value(key, value, name)
             if key == "env":
@@ -324,11 +324,18 @@ def beside(env: str, folder: Path | None) -> str:
     return env if path.is_absolute() or not str(path) else f"map:{folder / path}"
 
 
-def _checks(value: Any, name: str) -> tuple[Check, ...]:
+def _point_names(data: dict[str, Any]) -> tuple[str, ...]:
+    """The names of a file's [[measure]] tables (a check naming one checks its points)."""
+    tables = data.get("measure", [])
+    return tuple(t["name"].strip() for t in tables if isinstance(t, dict)
+                 and isinstance(t.get("name"), str)) if isinstance(tables, list) else ()
+
+
+def _checks(value: Any, name: str, points: tuple[str, ...] = ()) -> tuple[Check, ...]:
     """The [[check]] tables (ScenarioError naming the table for a bad one)."""
     tables = value if isinstance(value, list) else [value]
     try:
-        return tuple(Check.of(table, f"{name}: [[check]] {i}") for i, table in
+        return tuple(Check.of(table, f"{name}: [[check]] {i}", points) for i, table in
                      enumerate(tables, 1))
     except CheckError as exc:
         raise ScenarioError(str(exc)) from None

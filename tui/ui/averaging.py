@@ -59,6 +59,7 @@ class Averager:
               watch: str | None) -> None:
         worker = get_current_worker()
         results: dict[int, Episodes] = {}
+        greedy: dict[int, Any] = {}
         app = self._screen.app
         for job in jobs:
             if not self._wait_for_engine(generation, job, worker):
@@ -71,10 +72,10 @@ class Averager:
             except ValueError as exc:
                 app.call_from_thread(self._failure, generation, str(exc))
                 return
-            results[job.index] = result
-            claims = check_claims(about.checks, [j.spec for j in jobs], results) \
+            results[job.index], greedy[job.index] = result.episodes, result.greedy
+            claims = check_claims(about.checks, [j.spec for j in jobs], results, greedy) \
                 if len(results) == len(jobs) else []
-            app.call_from_thread(self._done, generation, job.index, result, claims)
+            app.call_from_thread(self._done, generation, job.index, result.episodes, claims)
 
     def _wait_for_engine(self, generation: int, job: AverageJob, worker: Any) -> bool:
         """The job's kernel ready (compiled in a child process if it is not in the cache:

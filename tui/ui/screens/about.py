@@ -72,6 +72,11 @@ class AboutScreen(Sheet):
                 if about.opened_with:
                     yield _Plain(f"checked over many runs: tabrl-tui train "
                                  f"{about.opened_with}", classes="hint")
+            else:
+                yield _Plain("the claim", classes="heading")
+                yield _Plain("This experiment states no claim: nothing is checked on its "
+                             "averaged curves (a scenario states one in its opening comment "
+                             "and checks it with [[check]] tables).", classes="hint")
             if about.metric != "return":
                 yield _Plain("its measure", classes="heading")
                 how = about.opened_with or "--scenario FILE"
