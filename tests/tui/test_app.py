@@ -467,7 +467,7 @@ def test_episode_history_stays_bounded_and_keeps_totals() -> None:
     np.testing.assert_allclose(y, x - 1)
     np.testing.assert_allclose(lengths, 2.0)
     small = EpisodeHistory()
-    small.append(-13.0, 13)
+    small.extend(Episodes.plain(np.array([-13.0]), np.array([13])))
     assert small.series()[1].tolist() == [-13.0] and small.stride == 1
 
 
