@@ -265,7 +265,7 @@ def test_print_scenario_keeps_the_claims_and_the_opening_comment(
     main(["--preset", "maxbias", "--print-scenario"])
     text = capsys.readouterr().out
     assert text.startswith("# Example 6.7 of Sutton & Barto (maximization bias)")
-    assert text.count("[[check]]") == 2 and 'agent = "Double Q"' in text
+    assert text.count("[[check]]") == 4 and 'agent = "Double Q"' in text
     again = tmp_path / "again.toml"
     again.write_text(text)
     found = about(again, "again", preset=False)
@@ -274,6 +274,20 @@ def test_print_scenario_keeps_the_claims_and_the_opening_comment(
                                                        original.claim)
     assert found.checks == original.checks
     assert found.opened_with == f"--scenario {again}"
+
+
+@pytest.mark.parametrize("preset", ["dyna-maze", "windy", "cliff", "sweeping"])
+def test_print_scenario_keeps_the_figures_axes_greedy_and_point_checks(
+        capsys: pytest.CaptureFixture[str], tmp_path: Path, preset: str) -> None:
+    from tui.lab.scenario import about
+
+    main((["train"] if preset == "sweeping" else []) + ["--preset", preset, "--print-scenario"])
+    again = tmp_path / "again.toml"
+    again.write_text(capsys.readouterr().out)
+    found = about(again, "again", preset=False)
+    original = about(Path(__file__).parents[1] / f"tui/lab/presets/{preset}.toml", preset)
+    assert found.checks == original.checks and found.checks
+    assert (found.figure_from, found.figure_to) == (original.figure_from, original.figure_to)
 
 
 def test_a_map_a_scenario_names_is_found_beside_the_scenario(

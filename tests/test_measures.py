@@ -240,6 +240,8 @@ def test_a_factor_a_greedy_path_and_a_studys_points_checked_by_hand() -> None:
      "step must be an integer >= 0"),
     ('metric = 5\n', "metric must be a non-empty string, got 5"),
     ('average = -3\n', "average must be an integer in [0, 100000], got -3"),
+    ('figure-from = 0\n', "figure-from must be an episode (or time step) number >= 1, got 0"),
+    ('figure-to = "end"\n', "figure-to must be an episode (or time step) number >= 1"),
 ])
 def test_a_scenarios_bad_check_metric_or_average_is_one_line_and_exit_2(
         tmp_path: Path, capsys: pytest.CaptureFixture[str], text: str, said: str) -> None:

@@ -76,7 +76,8 @@ def test_windy(capsys: pytest.CaptureFixture[str]) -> None:
     assert metric["name"] == "episodes" and metric["x"] == "time step"
     steps, curve = np.array(metric["steps"]), np.array(metric["curve"])
     assert steps[0] == 0 and curve[0] == 0 and (np.diff(curve) >= 0).all()
-    assert 7000 < steps[-1] <= 8500 and 140 <= curve[-1] <= 180
+    # (200 episodes: every run passes step 8,000, where the claim is and the figure ends)
+    assert 8000 < steps[-1] <= 9000 and 160 <= curve[-1] <= 200
     at_2000 = curve[np.searchsorted(steps, 2000)]
     assert at_2000 < 15  # the first episodes take most of the first two thousand steps
     assert -19 < row["start_value"] < -15.5 and row["start_value_optimal"] == -15.0

@@ -44,8 +44,8 @@ def test_readme_scenario_example_opens_and_every_preset_is_listed(tmp_path: Path
     from tui.lab.scenario import PRESETS
 
     text = _page("experiments")
-    block, checked, fragment = [b for b in re.findall(r"```toml\n(.*?)```", text, re.S)
-                                if "grid =" not in b]
+    block, checked, greedy, fragment = [b for b in re.findall(r"```toml\n(.*?)```", text, re.S)
+                                        if "grid =" not in b]
     path = tmp_path / "readme.toml"
     path.write_text(block)
     config, _ = app_config(build_parser().parse_args(["--scenario", str(path)]))
@@ -67,6 +67,8 @@ def test_readme_scenario_example_opens_and_every_preset_is_listed(tmp_path: Path
     found = about(path)
     assert (found.metric, found.average) == ("return", 100)
     assert found.checks == (Check("return", "last 100", "SARSA", "Q-learning"),)
+    path.write_text(greedy)  # the greedy-steps check
+    assert about(path).checks == (Check("greedy", "all", "Q-learning", greedy_steps=13),)
 
 
 def test_readme_lab_file_example_reads_a_saved_lab(tmp_path: Path, monkeypatch) -> None:  # type: ignore[no-untyped-def]

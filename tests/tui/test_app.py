@@ -945,3 +945,36 @@ async def test_h_shows_the_first_or_last_ten_thousand_steps_of_a_time_step_measu
         await pilot.press("h")
         await pilot.pause()
         assert f"· steps {end - SPAN_STEPS:,}–{end:,}" in curves.border_title
+
+
+async def _averaged(app: object, pilot: object) -> str:
+    for _ in range(2400):  # (the averages run in the background, on the engine)
+        await pilot.pause(0.05)  # type: ignore[attr-defined]
+        if len(app.lab.plots.averages) == len(app.simulation.lanes):  # type: ignore[attr-defined]
+            break
+    await pilot.pause(0.3)  # type: ignore[attr-defined]
+    return screen_text(app)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize(("preset", "first", "last", "marks"), [
+    ("dyna-maze", "2", "50", ("20", "50", "100", "500")),  # Figure 8.2: a log axis of steps
+    ("windy", "0", "8,000", ("0", "50", "100", "150")),  # Example 6.5's figure
+    ("maxbias", "1", "300", ("0", "20", "40", "60", "80", "100")),  # Figure 6.5: % left
+])
+async def test_the_averaged_figure_is_drawn_in_the_experiments_own_axes(
+        preset: str, first: str, last: str, marks: tuple[str, ...]) -> None:
+    import re
+
+    from tests.tui.helpers import preset_app
+
+    app = preset_app(preset, average=True)
+    async with app.run_test(size=(120, 40)) as pilot:
+        text = await _averaged(app, pilot)
+    lines = text.splitlines()
+    axis = next(i for i, line in enumerate(lines) if "└┬" in line)
+    ticks = lines[axis + 1].strip("│ ").split()
+    assert ticks[0] == first and ticks[-1] == last, ticks
+    labels = [m.group(1) for line in lines[:axis] if (m := re.match(r"│\s*([-\d.,]+)┤", line))]
+    assert list(marks) == [x for x in labels[::-1] if x in marks], labels  # upright, round
+    legend = next(line for line in lines if "95% band" in line and "━━" in line)
+    assert "mean · ░" in legend

@@ -49,7 +49,8 @@ PRESETS = tuple(line.strip() for line in (PRESET_DIR / "ORDER").read_text("utf-8
 TRAIN_ONLY = ("sweeping", "figure-6.3")
 #: keys that may hold a list of values (a study, in train)
 STUDY_KEYS = ("env", *(s.key for s in AGENT_SETTINGS))
-TOP_KEYS = ("description", "env-args", "agent", "measure", "check", *RUN_BY_KEY, *BY_KEY)
+TOP_KEYS = ("description", "figure-from", "figure-to", "env-args", "agent", "measure", "check", *RUN_BY_KEY,
+            *BY_KEY)
 MEASURE_KEYS = ("name", "runs", "episodes", "until", "within")
 #: the keys a [[measure]] must have (until and within are optional)
 MEASURE_REQUIRED = ("name", "runs", "episodes")
@@ -126,6 +127,10 @@ class Draft:
     """the file the checks came from (their errors name it)"""
     comment: str = ""
     """the file's opening comment (what it is about, what to watch for, its claim)"""
+    figure_from: int = 1
+    """the first episode the averaged figure shows (Figure 8.2: 2)"""
+    figure_to: int = 0
+    """the last episode (or time step) it shows (0: all of them)"""
 
     def set(self, key: str, value: Any, origin: str) -> None:
         self.values[key] = value
@@ -182,6 +187,10 @@ class About:
     """the claim, as the app checks it on its average (the file's [[check]] tables)"""
     path: str = ""
     """the scenario file it came from ("" for a preset, or nothing)"""
+    figure_from: int = 1
+    """the first episode its averaged figure shows (the file's ``figure-from``)"""
+    figure_to: int = 0
+    """the last episode or time step it shows (``figure-to``; 0: all)"""
 
     @property
     def opened_with(self) -> str:
@@ -220,6 +229,11 @@ def about(path: str | Path, name: str = "", *, preset: bool = True) -> About:
         if not isinstance(episodes, int) or not isinstance(average, int):
             episodes, average = About.episodes, 0  # (loading the file says what is wrong)
         checks = _checks(data.get("check", []), str(path), _point_names(data))
+        figure_from, figure_to = data.get("figure-from", 1), data.get("figure-to", 0)
+        if not isinstance(figure_from, int) or isinstance(figure_from, bool):
+            figure_from = 1
+        if not isinstance(figure_to, int) or isinstance(figure_to, bool):
+            figure_to = 0
     except (OSError, UnicodeDecodeError, ScenarioError):
         return About(name)
     lines = []
@@ -237,7 +251,8 @@ def about(path: str | Path, name: str = "", *, preset: bool = True) -> About:
         parts[part].append(line)
     joined = {key: " ".join(x for x in value if x) for key, value in parts.items()}
     return About(name, description, joined["story"], joined["watch"], joined["claim"], metric,
-                 episodes, average, checks, "" if preset else str(path))
+                 episodes, average, checks, "" if preset else str(path), figure_from,
+                 figure_to)
 
 
 def load(path: str | Path, draft: Draft | None = None, *, label: str | None = None) -> Draft:
@@ -299,6 +314,11 @@ def from_mapping(data: dict[str, Any], name: str, draft: Draft | None = None, *,
             if not isinstance(value, str):
                 raise ScenarioError(f"{name}: description must be a string, got {value!r}")
             draft.description = value
+        elif key in ("figure-from", "figure-to"):
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise ScenarioError(f"{name}: {key} must be an episode (or time step) "
+                                    f"number >= 1, got {value!r}")
+            setattr(draft, key.replace("-", "_"), value)
         elif key == "env-args":
             draft.env_args = {**draft.env_args, **_env_args(value, name)}
         elif key == "agent":
@@ -505,6 +525,10 @@ def dump(draft: Draft) -> str:
               "# Options on the command line override what is written here."]
     if draft.description:
         lines.append(f"description = {toml_value(draft.description)}")
+    if draft.figure_from != 1:
+        lines.append(f"figure-from = {draft.figure_from}")
+    if draft.figure_to:
+        lines.append(f"figure-to = {draft.figure_to}")
     for setting in RUN_SETTINGS:
         value = draft.get(setting.key)
         if value is None or (draft.measures and setting.key in ("runs", "episodes")):

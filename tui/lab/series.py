@@ -19,6 +19,24 @@ def nice_ticks(n: int, count: int = 6) -> list[int]:
     return [1] + list(range(step, n + 1, step))
 
 
+def round_ticks(low: float, high: float, count: int = 5) -> list[float]:
+    """About ``count`` round values (1, 2, 2.5 or 5 times a power of ten apart) in
+    [``low``, ``high``], for a value axis (-100, -75, -50, -25; 0, 0.05, 0.1)."""
+    if not high > low:
+        return [low]
+    raw = (high - low) / max(count - 1, 1)
+    magnitude = 10.0 ** np.floor(np.log10(raw))
+    steps = [m * magnitude for m in (0.5, 1, 2, 2.5, 5, 10)]
+
+    def ticks_of(step: float) -> int:
+        return int(np.floor(high / step + 1e-9) - np.ceil(low / step - 1e-9)) + 1
+
+    step = min(steps, key=lambda s: (abs(ticks_of(s) - count), -s))
+    first = np.ceil(low / step - 1e-9) * step
+    ticks = np.arange(first, high + step * 1e-9, step)
+    return [0.0 if abs(t) < step * 1e-9 else float(round(t, 10)) for t in ticks]
+
+
 def average_window(episodes: int, smallest: int = 10, per_curve: int = 100) -> int:
     """The moving average's width for a curve of ``episodes``: ``smallest`` up to a
     thousand episodes, then a round number near one hundredth of them (1, 2 or 5 times a

@@ -24,6 +24,18 @@ CURSOR = "#ffffff"
 AGENT_COLORS = ("#ff9f1c", "#4cc9f0", "#f72585", "#80ed99")
 
 
+def band(rgb: tuple[int, int, int], share: float = 0.45) -> tuple[int, int, int]:
+    """An agent's colour as its band's shade: ``share`` of it over the dark background, so
+    the band reads as an area behind the agent's mean (a lighter weight of its colour)."""
+    base = (0x16, 0x1c, 0x24)
+    r, g, b = (round(base[k] + (rgb[k] - base[k]) * share) for k in range(3))
+    return r, g, b
+
+
+def hex_of(rgb: tuple[int, int, int]) -> str:
+    return "#{:02x}{:02x}{:02x}".format(*rgb)
+
+
 def heat(fraction: float) -> str:
     """The palette colour at ``fraction`` in [0, 1], as #rrggbb."""
     if math.isnan(fraction):

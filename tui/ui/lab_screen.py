@@ -246,7 +246,8 @@ class LabScreen(Screen[None]):
         if self.curves.is_mounted:
             self.curves.redraw(self.simulation.lanes, self.measure, self.span,
                                 self.averager.results, self.averager.note,
-                                self.plots.measure_label())
+                                self.plots.measure_label(),
+                                (self.about.figure_from, self.about.figure_to))
 
     def watch_running(self) -> None:
         self.timing.sync_timers()

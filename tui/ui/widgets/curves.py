@@ -10,7 +10,7 @@ from textual_plotext import PlotextPlot
 
 from agents.records import Episodes
 from tui.lab.measures import KINDS, Measure, Series, episode_curve, history_curve, series
-from tui.lab.series import average_window, decimate, nice_ticks
+from tui.lab.series import average_window, decimate, nice_ticks, round_ticks
 from tui.lab.simulation import Lane
 from tui.ui import colors
 
@@ -41,6 +41,15 @@ def curves_title(window: int, measure: str = "return", span: str = "all", first:
     return f"{label} (moving average of {window:,}){where}"
 
 
+def _tick(value: float, marks: list[float]) -> str:
+    """A value axis' label, in as many decimals as its step needs."""
+    step = abs(marks[1] - marks[0]) if len(marks) > 1 else abs(value) or 1.0
+    decimals = 0
+    while decimals < 6 and abs(step * 10 ** decimals - round(step * 10 ** decimals)) > 1e-6:
+        decimals += 1
+    return f"{value:,.{decimals}f}"
+
+
 def _y(values: np.ndarray, log: bool) -> np.ndarray:
     """Values as the axis draws them: as they are, or their log10 on a log axis (a value
     at or below 0 goes to the axis' floor)."""
@@ -48,6 +57,37 @@ def _y(values: np.ndarray, log: bool) -> np.ndarray:
         return values
     with np.errstate(divide="ignore", invalid="ignore"):
         return np.where(values > 0, np.log10(np.maximum(values, 1e-300)), -np.inf)
+
+
+#: the glyph a band's area is drawn with, a cell at a time
+BAND_GLYPH = "░"
+
+
+def band_area(x: np.ndarray, low: np.ndarray, high: np.ndarray, span: tuple[float, float],
+              scale: tuple[float, float], cells: tuple[int, int]) -> tuple[list[float], list[float]]:
+    """The points that fill the area between ``low`` and ``high`` (already on the axis'
+    scale, clipped to it): about one per character cell of a plot ``cells`` (columns, rows)
+    big over x in ``span`` and y in ``scale``."""
+    ok = np.isfinite(low) & np.isfinite(high)
+    if ok.sum() < 1 or not span[1] > span[0] or not scale[1] > scale[0]:
+        return [], []
+    x, low, high = x[ok], low[ok], high[ok]
+    columns, rows = max(cells[0], 2), max(cells[1], 2)
+    lo_x, hi_x = max(span[0], float(x[0])), min(span[1], float(x[-1]))
+    if not hi_x >= lo_x:
+        return [], []
+    grid_x = np.linspace(lo_x, hi_x, max(2, int(columns * (hi_x - lo_x) / (span[1] - span[0]))
+                                         + 1))
+    bottom, top = np.interp(grid_x, x, low), np.interp(grid_x, x, high)
+    dy = (scale[1] - scale[0]) / rows
+    xs: list[float] = []
+    ys: list[float] = []
+    for gx, b, t in zip(grid_x.tolist(), bottom.tolist(), top.tolist(), strict=True):
+        b, t = max(min(b, t), scale[0]), min(max(b, t), scale[1])
+        heights = np.arange(b, t + dy * 0.5, dy) if t > b else np.array([b])
+        xs.extend([gx] * heights.size)
+        ys.extend(heights.tolist())
+    return xs, ys
 
 
 class LearningCurves(PlotextPlot):
@@ -76,12 +116,15 @@ class LearningCurves(PlotextPlot):
 
     def redraw(self, lanes: list[Lane], measure: str = "return", span: str = "all",
                averages: dict[int, Episodes] | None = None, note: str = "",
-               label: str = "") -> None:
+               label: str = "", figure: tuple[int, int] = (1, 0)) -> None:
         """Each lane's curve in ``measure`` (``action-share:A:left``: the lanes watch
         that state; ``label`` names it on the world); ``span``: all its episodes, the
         first or the last SPAN_EPISODES of them (per-episode measures; a time-step one
         shows all); ``averages``: by lane index, runs averaged beside it (their mean, and a
-        95% band); ``note``: what the average is doing, for the title."""
+        95% band); ``note``: what the average is doing, for the title; ``figure``: the
+        first episode the averaged figure shows (Figure 8.2 starts at 2) and its last episode
+        or time step (0: all of them)."""
+        figure_from, figure_to = figure
         averages = averages or {}
         plt = self.plt
         plt.clear_data()
@@ -100,10 +143,13 @@ class LearningCurves(PlotextPlot):
         # the figure mode: while an average is shown (span all), the curves are its figure:
         # the experiment's own episodes or steps on x, its means and bands setting y, the
         # live run clipped to them (h shows the live run whole)
-        figure = bool(mean_curves) and span == "all" and any(
+        in_figure = bool(mean_curves) and span == "all" and any(
             c.x.size for c in mean_curves.values())
-        if figure and not per_step:
+        if in_figure and not per_step:
             last = float(max(c.x.size for c in mean_curves.values()))
+            if figure_to:
+                last = float(min(last, max(figure_to, 2)))
+            first = float(min(max(figure_from, 1), max(last - 1, 1)))
         if not per_step and span == "first":
             last = float(min(episodes, SPAN_EPISODES))
         elif not per_step and span == "last":
@@ -111,9 +157,9 @@ class LearningCurves(PlotextPlot):
         # the moving average follows the episodes in view (10 up to a thousand, then 1%)
         window = average_window(int(last - first + 1))
         steps_in_view = (0.0, np.inf)  # a time-step measure's window (h: first, last)
-        if figure and per_step:
-            steps_in_view = (0.0, max(float(c.x[-1]) for c in mean_curves.values()
-                                      if c.x.size))
+        if in_figure and per_step:
+            end = max(float(c.x[-1]) for c in mean_curves.values() if c.x.size)
+            steps_in_view = (0.0, min(end, float(figure_to)) if figure_to else end)
         if per_step and span != "all":
             end = max([float(lane.history.steps) for lane in lanes]
                       + [float(c.x[-1]) for c in mean_curves.values() if c.x.size], default=0.0)
@@ -143,7 +189,7 @@ class LearningCurves(PlotextPlot):
             keep = (curve.x >= steps_in_view[0]) & (curve.x <= steps_in_view[1]) if per_step \
                 else (curve.x >= first) & (curve.x <= last)
             means[i] = (curve.x[keep], curve.mean[keep], curve.low[keep], curve.high[keep])
-        if figure:  # (y: the average's means and bands alone)
+        if in_figure:  # (y: the average's means and bands alone)
             parts = [v[np.isfinite(v)] for _x, mean, band_low, band_high in means.values()
                      for v in (mean, band_low, band_high)]
         else:
@@ -160,7 +206,7 @@ class LearningCurves(PlotextPlot):
             # scale for the part of the curve worth reading
             # (a time-step curve only climbs; a figure's means leave out their first few
             # episodes' values, which can be tenfold the rest: the book's figures clip so)
-            low = 0 if per_step else 2 if figure else 5
+            low = 0 if per_step else 2 if in_figure else 5
             lo, hi = float(np.percentile(everything, low)), float(everything.max())
             if not hi > lo:  # (one point, or a flat curve: an axis around it, upright)
                 lo, hi = lo - max(abs(lo) * 0.1, 0.5), hi + max(abs(hi) * 0.1, 0.5)
@@ -174,7 +220,7 @@ class LearningCurves(PlotextPlot):
             # steps per episode spanning decades (a maze's first episodes against its last):
             # the figure on a log axis, labelled in steps
             positive = everything[everything > 0]
-            if figure and kind is not None and kind.log_axis and positive.size and \
+            if in_figure and kind is not None and kind.log_axis and positive.size and \
                     float(positive.max()) >= 20 * float(positive.min()):
                 log = True
                 floor, ceiling = float(np.log10(positive.min() * 0.9)), \
@@ -183,13 +229,16 @@ class LearningCurves(PlotextPlot):
                          for m in (1, 2, 5) if floor <= np.log10(m * 10 ** k) <= ceiling]
                 plt.yticks([float(np.log10(m)) for m in marks], [f"{m:,g}" for m in marks])
             plt.ylim(floor, ceiling)
+            if not log:  # (round values on the value axis, as the book labels it)
+                marks = round_ticks(floor, ceiling, max(3, min(6, self.size.height // 3)))
+                plt.yticks(marks, [_tick(m, marks) for m in marks])
             bottom = max(lo, floor) if not log else floor
             if per_step:
                 end = max([float(x[-1]) for x, _, _ in shown if x.size]
                           + [float(m[0][-1]) for m in means.values() if m[0].size], default=1.0)
                 ticks = nice_ticks(int(end))
                 ticks[0] = 0  # time steps count from 0
-                if figure:  # (the average's steps)
+                if in_figure:  # (the average's steps)
                     end = steps_in_view[1]
                     ticks = nice_ticks(int(end))
                     ticks[0] = 0
@@ -200,9 +249,24 @@ class LearningCurves(PlotextPlot):
                     plt.xlim(float(start), max(float(end), start + 1.0))
             else:
                 ticks = [int(first)] + [t for t in nice_ticks(int(last))[1:] if t > first]
-                if span != "all" or figure:
+                if span != "all" or in_figure:
                     plt.xlim(first, max(last, first + 1))
             plt.xticks([float(t) for t in ticks], [f"{t:,}" for t in ticks])
+        plot_cells = (max(self.size.width - 12, 10), max(self.size.height - 5, 3))
+        for lane in lanes:  # the averages' bands first, behind everything: shaded areas
+            if lane.index not in means or not np.isfinite(floor) or not np.isfinite(ceiling):
+                continue
+            mx, mean, band_low, band_high = means[lane.index]
+            if mx.size == 0:
+                continue
+            shade = colors.band(colors.PLOT_COLORS[lane.index % len(colors.PLOT_COLORS)])
+            span_x = (float(steps_in_view[0]), float(min(steps_in_view[1], mx[-1]))) \
+                if per_step else (first, last)
+            xb, yb = band_area(mx, np.clip(_y(band_low, log), floor, ceiling),
+                               np.clip(_y(band_high, log), floor, ceiling), span_x,
+                               (floor, ceiling), plot_cells)
+            if xb:
+                plt.scatter(xb, yb, color=shade, marker=BAND_GLYPH)
         for lane, (x, y, avg) in zip(lanes, shown, strict=True):
             if not y.size:
                 continue
@@ -220,19 +284,13 @@ class LearningCurves(PlotextPlot):
             xa, ya = decimate(x[ok], np.clip(_y(avg[ok], log), floor, ceiling), MAX_POINTS)
             plt.plot(xa.tolist(), ya.tolist(), color=color, marker="braille")
             drawn = True
-        for lane in lanes:  # the average beside the live run: its band, then its mean
+        for lane in lanes:  # the average beside the live run: its mean, over its band
             if lane.index not in means:
                 continue
             color = colors.PLOT_COLORS[lane.index % len(colors.PLOT_COLORS)]
-            mx, mean, band_low, band_high = means[lane.index]
+            mx, mean, _band_low, _band_high = means[lane.index]
             if mx.size == 0:
                 continue
-            for band in (band_low, band_high):
-                ok = np.isfinite(band)
-                if ok.any():
-                    xb, yb = decimate(mx[ok], np.clip(_y(band[ok], log), floor, ceiling),
-                                      MAX_POINTS // 3)  # (a light band: the mean reads)
-                    plt.plot(xb.tolist(), yb.tolist(), color=color, marker="dot")
             ok = np.isfinite(mean)
             xm, ym = decimate(mx[ok], np.clip(_y(mean[ok], log), floor, ceiling), MAX_POINTS)
             plt.plot(xm.tolist(), ym.tolist(), color=color, marker="hd")
@@ -247,21 +305,25 @@ class LearningCurves(PlotextPlot):
                     plt.text(what, x=float(episode), y=bottom, color=color, alignment="left")
         if not drawn:
             plt.title("no episode finished yet")
-        legend = self.legend(lanes, bool(means))
+        legend = self.legend(lanes, [lane.index for lane in lanes if lane.index in means])
         if self.border_subtitle != legend:
             self.border_subtitle = legend
         self.refresh()
 
     @staticmethod
-    def legend(lanes: list[Lane], averaged: bool) -> str:
+    def legend(lanes: list[Lane], averaged: list[int] | None = None) -> str:
         """Which colour is which agent, under the plot (a legend inside it covered points
-        and stretched the axis); ▀ marks an average's mean."""
+        and stretched the axis); with an average, its mean (▀, in each agent's colour) and
+        its 95% band (░, the colour's shade)."""
         items = []
         for lane in lanes:
-            r, g, b = colors.PLOT_COLORS[lane.index % len(colors.PLOT_COLORS)]
-            items.append(f"[#{r:02x}{g:02x}{b:02x}]━━[/] {escape(lane.label)}")
+            rgb = colors.PLOT_COLORS[lane.index % len(colors.PLOT_COLORS)]
+            items.append(f"[{colors.hex_of(rgb)}]━━[/] {escape(lane.label)}")
         if averaged:
-            items.append("▀▀ mean · ┈ 95% band")
+            tones = [colors.PLOT_COLORS[i % len(colors.PLOT_COLORS)] for i in averaged]
+            means = "".join(f"[{colors.hex_of(t)}]▀[/]" for t in tones)
+            bands = "".join(f"[{colors.hex_of(colors.band(t))}]{BAND_GLYPH}[/]" for t in tones)
+            items.append(f"{means} mean · {bands} 95% band")
         return "  ".join(items)
 
     def render(self):  # type: ignore[no-untyped-def]
