@@ -978,3 +978,55 @@ async def test_the_averaged_figure_is_drawn_in_the_experiments_own_axes(
     assert list(marks) == [x for x in labels[::-1] if x in marks], labels  # upright, round
     legend = next(line for line in lines if "95% band" in line and "━━" in line)
     assert "mean · ░" in legend
+
+
+@pytest.mark.parametrize("size", [(80, 24), (100, 30), (120, 40), (160, 50)])
+async def test_the_footer_lists_help_and_quit_first_and_cuts_no_key(size: tuple[int, int]) -> None:
+    from tui.ui.actions import ACTIONS
+
+    app = make_app()
+    async with app.run_test(size=size) as pilot:
+        await pilot.pause()
+        footer = screen_text(app).splitlines()[-1]
+    assert footer.startswith(" ? Help  q Quit  ") and footer.rstrip().endswith("▏^p palette")
+    shown = footer.split("▏")[0].split("  ")
+    names = {a.footer for a in ACTIONS if a.show}
+    for item in (x.strip() for x in shown if x.strip()):
+        assert item.split(" ", 1)[1] in names, (item, footer)  # each key whole, never cut
+
+
+def _app_presets() -> list[str]:
+    from tui.lab.scenario import PRESETS, TRAIN_ONLY
+
+    return [p for p in PRESETS if p not in TRAIN_ONLY]
+
+
+@pytest.mark.parametrize("size", [(80, 24), (100, 30)])
+@pytest.mark.parametrize("preset", _app_presets())
+async def test_a_small_screen_shows_the_focused_grid_whole_and_six_rows_of_curves(
+        preset: str, size: tuple[int, int]) -> None:
+    """Below 100x30 (and at it): the focused agent's grid with every row, the curves with
+    at least 6 rows of plot, read off the screen; tab moves to the next agent, whole too."""
+    import re
+
+    from tests.tui.helpers import preset_app
+
+    app = preset_app(preset)
+    async with app.run_test(size=size) as pilot:
+        advance(app, 5, 2)
+        await pilot.pause()
+        lanes = len(app.simulation.lanes)
+        seen = []
+        for turn in range(min(lanes, 2)):
+            text = screen_text(app)
+            lines = text.splitlines()
+            # every row and column of the focused grid: a grid cut says which are in view
+            assert not re.search(r"rows \d+–\d+/\d+|cols \d+–\d+/\d+", text), (turn, text)
+            top = next(i for i, line in enumerate(lines) if "┌" in line and "┐" in line)
+            bottom = next(i for i, line in enumerate(lines) if "└┬" in line or "└─" in line)
+            assert bottom - top - 1 >= 6, text  # rows of plot
+            assert lines[-1].startswith(" ? Help  q Quit")
+            seen.append(app.lab.focused_lane)
+            await pilot.press("tab")
+            await pilot.pause()
+        assert len(set(seen)) == len(seen)

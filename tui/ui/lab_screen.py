@@ -74,6 +74,8 @@ class LabScreen(Screen[None]):
     """panels on the same world colour on one scale (k: each its own)"""
     zoomed: reactive[bool] = reactive(False, init=False)
     """the focused panel fills the screen (z)"""
+    solo = False
+    """a small screen: the focused panel alone above the curves (tab: the next agent)"""
     average: reactive[int] = reactive(0, init=False)
     """how many runs of each agent the curves average beside the live run (0: none)"""
 
@@ -169,12 +171,30 @@ class LabScreen(Screen[None]):
             self.panel_box.styles.height = "1fr"
             return
         bands = 2 if len(self.simulation.lanes) > 2 else 1  # panels one above the other
-        wanted = [panel.lines_wanted() for panel in self.panels]
+        wanted = [panel.lines_wanted(tight=False) for panel in self.panels]
         least = bands * max((extra + rows for rows, extra in wanted), default=8)
         room = height - 2 - 5 - CURVES_MIN
         compact = height < COMPACT_BELOW or least > room
         if compact:
             room = height - 2 - 2 - CURVES_MIN_SHORT
+        # a small screen: where every panel cannot show its whole grid beside curves of 6
+        # rows, the focused panel alone shows its grid whole (tab moves to the next agent)
+        solo = len(self.panels) > 1 and least > room
+        if solo != self.solo:
+            self.solo = solo
+            self.grids.show_panels()
+        tight = hidden = False
+        if solo or len(self.panels) == 1:  # one panel: its grid whole, if it can be
+            panel = self.panels[min(self.focused_lane, len(self.panels) - 1)]
+            rows, extra = panel.lines_wanted(tight=False)
+            if compact and rows + extra > room:  # its statistics into its frame
+                tight = True
+                if rows + extra - 1 > room:  # and the inspector left out (z shows it)
+                    hidden, room = True, room + 2
+            bands, wanted = 1, [panel.lines_wanted(tight)]
+        for panel in self.panels:
+            panel.tight = tight
+        self._inspector.display = not hidden
         self._inspector.set_class(compact, "compact")
         self.curves.set_class(compact, "short")
         # a band keeps one row of its grid and the line saying which rows are in view

@@ -74,6 +74,7 @@ class Lab(Protocol):
     span: str
     shared_colors: bool
     zoomed: bool
+    solo: bool
     average: int
     # the widgets, and what the screen does with them
     panels: list[AgentPanel]

@@ -79,6 +79,9 @@ class Changes(Part):
         await box.mount_all(self.lab.panels)
         if self.lab.zoomed:
             self.lab.grids.show_zoomed()
+        elif self.lab.solo:
+            self.lab.solo = False  # (fit_panels decides again for the new panels)
+            self.lab.fit_panels()
         self.lab.fit_panels()
         self.lab.focused_lane = min(self.lab.focused_lane if focus is None else focus, len(lanes) - 1)
         for grid in (panel.grid for panel in self.lab.panels):

@@ -105,12 +105,18 @@ class Grids(Part):
 
     def show_zoomed(self) -> None:
         """Zoomed: the focused panel alone, as tall as the screen lets it be; else all."""
-        zoomed = self.lab.zoomed
-        for panel in self.lab.panels:
-            panel.display = not zoomed or panel.index == self.lab.focused_lane
-        self.lab.curves.display = not zoomed
-        self.lab.panel_box.set_class(not zoomed and len(self.lab.simulation.lanes) > 2, "many")
+        self.show_panels()
         self.lab.fit_panels()
+
+    def show_panels(self) -> None:
+        """Which panels show: the focused one alone where zoomed (without the curves) or on a
+        small screen (solo, above the curves), else all of them."""
+        alone = self.lab.zoomed or self.lab.solo
+        for panel in self.lab.panels:
+            panel.display = not alone or panel.index == self.lab.focused_lane
+            panel.solo = len(self.lab.panels) if self.lab.solo and not self.lab.zoomed else 0
+        self.lab.curves.display = not self.lab.zoomed
+        self.lab.panel_box.set_class(not alone and len(self.lab.simulation.lanes) > 2, "many")
 
     def cursor(self, d_row: int, d_col: int) -> None:
         if not self.lab.panels_match():
@@ -145,6 +151,9 @@ class Grids(Part):
     def focused_lane_changed(self) -> None:
         if self.lab.zoomed:
             self.show_zoomed()
+        elif self.lab.solo:
+            self.show_panels()
+            self.lab.fit_panels()
         if self.lab.is_mounted:
             self.lab.refresh_all(curves=False)
 

@@ -59,6 +59,64 @@ def _y(values: np.ndarray, log: bool) -> np.ndarray:
         return np.where(values > 0, np.log10(np.maximum(values, 1e-300)), -np.inf)
 
 
+def fitted_labels(labels: list[str], room: int) -> list[str]:
+    """The labels within ``room`` columns in all: as they are, else without the leading
+    words every one of them shares ("Dyna-Q (0 planning)" … "(0 planning)"), else each
+    cut after its last whole word that fits, with "…"."""
+    if sum(len(x) for x in labels) <= room:
+        return labels
+    words = [label.split(" ") for label in labels]
+    shared = 0
+    while len(labels) > 1 and all(len(w) > shared + 1 for w in words) and \
+            len({w[shared] for w in words}) == 1:
+        shared += 1
+    out = [_balanced(" ".join(w[shared:])) for w in words]
+    if sum(len(x) for x in out) <= room:
+        return out
+    # ... and the trailing words they share ("(0 planning)" … "0")
+    words = [w[shared:] for w in words]
+    end = 0
+    while len(labels) > 1 and all(len(w) > end + 1 for w in words) and \
+            len({w[-1 - end] for w in words}) == 1:
+        end += 1
+    if end:
+        out = [_balanced(" ".join(w[:len(w) - end])) or " ".join(w) for w in words]
+        if sum(len(x) for x in out) <= room:
+            return out
+    # what room there is, shared: a short label keeps all it needs, the rest share the rest
+    budget = [0] * len(out)
+    left = room
+    for k, i in enumerate(sorted(range(len(out)), key=lambda i: len(out[i]))):
+        budget[i] = max(min(len(out[i]), left // (len(out) - k)), 4)
+        left -= budget[i]
+    return [_balanced(_cut(label, each)) for label, each in zip(out, budget, strict=True)]
+
+
+def _balanced(text: str) -> str:
+    """``text`` without a bracket its cut left open or closed ("…replacing)": "…replacing")."""
+    text = text.strip(", ")
+    for opening, closing in ("()", "[]"):
+        if text.endswith(closing) and opening not in text:
+            text = text[:-1]
+        if text.startswith(opening) and closing not in text:
+            text = text[1:]
+        if text.endswith(opening):
+            text = text[:-1]
+    return text.strip(", ")
+
+
+def _cut(label: str, room: int) -> str:
+    """``label`` within ``room`` columns, in whole words: its first and last with "…"
+    between (where the differences are: "SARSA(λ … replacing)"), its last, or its first."""
+    if len(label) <= room:
+        return label
+    words = label.split(" ")
+    for kept in (f"{words[0]} … {words[-1]}", f"…{words[-1]}", f"{words[0]}…"):
+        if len(kept) <= room and len(words) > 1:
+            return kept
+    return words[0] + "…"
+
+
 #: the glyph a band's area is drawn with, a cell at a time
 BAND_GLYPH = "░"
 
@@ -305,26 +363,38 @@ class LearningCurves(PlotextPlot):
                     plt.text(what, x=float(episode), y=bottom, color=color, alignment="left")
         if not drawn:
             plt.title("no episode finished yet")
-        legend = self.legend(lanes, [lane.index for lane in lanes if lane.index in means])
+        legend = self.legend(lanes, [lane.index for lane in lanes if lane.index in means],
+                             max(self.size.width - 6, 20))
         if self.border_subtitle != legend:
             self.border_subtitle = legend
         self.refresh()
 
     @staticmethod
-    def legend(lanes: list[Lane], averaged: list[int] | None = None) -> str:
+    def legend(lanes: list[Lane], averaged: list[int] | None = None, width: int = 1000) -> str:
         """Which colour is which agent, under the plot (a legend inside it covered points
         and stretched the axis); with an average, its mean (▀, in each agent's colour) and
-        its 95% band (░, the colour's shade)."""
-        items = []
-        for lane in lanes:
-            rgb = colors.PLOT_COLORS[lane.index % len(colors.PLOT_COLORS)]
-            items.append(f"[{colors.hex_of(rgb)}]━━[/] {escape(lane.label)}")
+        its 95% band (░, the colour's shade). Within ``width`` columns: the labels lose
+        the words they share, then their last words (never a word cut)."""
+        tail = ""
         if averaged:
             tones = [colors.PLOT_COLORS[i % len(colors.PLOT_COLORS)] for i in averaged]
             means = "".join(f"[{colors.hex_of(t)}]▀[/]" for t in tones)
             bands = "".join(f"[{colors.hex_of(colors.band(t))}]{BAND_GLYPH}[/]" for t in tones)
-            items.append(f"{means} mean · {bands} 95% band")
-        return "  ".join(items)
+            tail = f"{means} mean · {bands} 95% band"
+            tail_width = 2 * len(tones) + len(" mean ·  95% band")
+        else:
+            tail_width = 0
+        names = [lane.label for lane in lanes]
+        room = width - tail_width - (2 if tail else 0) - 5 * len(lanes)
+        if tail and sum(len(x) for x in names) > room:  # (the band's words first)
+            tail, tail_width = f"{means} mean {bands} band", 2 * len(tones) + 10
+            room = width - tail_width - 2 - 5 * len(lanes)
+        labels = fitted_labels(names, room)
+        items = []
+        for lane, label in zip(lanes, labels, strict=True):
+            rgb = colors.PLOT_COLORS[lane.index % len(colors.PLOT_COLORS)]
+            items.append(f"[{colors.hex_of(rgb)}]━━[/] {escape(label)}")
+        return "  ".join(items + ([tail] if tail else []))
 
     def render(self):  # type: ignore[no-untyped-def]
         """The plot; a plotting error is shown in its place (the lab goes on) rather than

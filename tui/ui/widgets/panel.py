@@ -45,6 +45,11 @@ class AgentPanel(Vertical):
         self._caption = TextBox("", classes="caption")
         self._stats = TextBox("", classes="stats")
         self._title: Text | None = None
+        self.solo = 0
+        """on a small screen, shown alone: how many panels there are (0: not alone)"""
+        self.tight = False
+        """a small screen: the caption and the stats line in the bottom of the frame, not
+        lines of their own"""
 
     def compose(self) -> ComposeResult:
         yield self.grid
@@ -58,11 +63,13 @@ class AgentPanel(Vertical):
         layout = self.lane.layout
         return layout.taxi is not None or (layout.slippery and layout.is_grid)
 
-    def lines_wanted(self) -> tuple[int, int]:
+    def lines_wanted(self, tight: bool | None = None) -> tuple[int, int]:
         """(the view's rows of cells, the lines around them: the wind and legend lines,
-        the caption, the stats line, the border)."""
+        the caption, the stats line, the border); ``tight``: with the stats in the frame
+        (default: as the panel is now)."""
         rows, extra = self.grid.lines_wanted()
-        return rows, extra + (1 if self._has_caption() else 0) + 1 + 2
+        tight = self.tight if tight is None else tight
+        return rows, extra + (0 if tight else (1 if self._has_caption() else 0) + 1) + 2
 
     def on_resize(self) -> None:
         self.post_message(self.Resized(self))
@@ -81,15 +88,22 @@ class AgentPanel(Vertical):
             return
         lane = self.lane
         color = colors.AGENT_COLORS[self.index % len(colors.AGENT_COLORS)]
-        title = Text(fmt.lane_title(lane, (self.outer_size.width or 80) - 6))
-        title.stylize(f"bold {color}", 0, len(lane.label))
+        which = f"{self.index + 1}/{self.solo} tab · " if self.solo else ""
+        title = Text(which + fmt.lane_title(lane, (self.outer_size.width or 80) - 6 - len(which)))
+        title.stylize(f"bold {color}", len(which), len(which) + len(lane.label))
         if title != self._title:  # a new title repaints the whole panel: only when it changed
             self.border_title = self._title = title
-        subtitle = "focus" if self.has_class("focused") else ""
-        if subtitle != self.border_subtitle:
-            self.border_subtitle = subtitle
         caption = [text for text in (self.grid.caption(), fmt.format_move(lane)) if text]
         self._caption.show("  ·  ".join(caption))
+        subtitle = "" if self.solo else "focus" if self.has_class("focused") else ""
+        if self.tight:
+            said = " · ".join(caption)
+            room = (self.outer_size.width or 80) - 8 - (len(said) + 3 if said else 0)
+            subtitle = " · ".join(x for x in (said, fmt.lane_stats(lane, room, True)) if x)
+        if subtitle != self.border_subtitle:
+            self.border_subtitle = subtitle
+        self._stats.display = not self.tight
+        self._caption.display = self._has_caption() and not self.tight
         extra = f" · |Q−Q*| {error:.1f}" if self.grid.show_optimal and error is not None else ""
         self.grid.optimal = optimal
         self._stats.show(
