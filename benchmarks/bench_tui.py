@@ -216,7 +216,49 @@ async def keys_during_an_average(runs: int) -> dict[str, float]:
     return figures
 
 
+#: each key the lab answers, measured paused at 120x40: (key, the key that undoes it)
+KEYS = (("n", ""), ("e", ""), ("v", ""), ("m", ""), ("h", ""), ("g", "g"), ("o", "o"),
+        ("tab", ""), ("down", ""), ("k", "k"), ("z", "z"), ("s", "escape"),
+        ("question_mark", "escape"), ("i", "escape"), ("a", "escape"), ("d", "escape"),
+        ("space", "space"), ("plus", "minus"), ("A", "A"), ("r", ""))
+
+
+async def each_key(repeats: int) -> list[tuple[str, float, float]]:
+    """(key, median ms, max ms) from a key pressed to the screen drawn after it, for each
+    of KEYS (and the key that undoes it, not timed), paused on the cliff after 100
+    episodes of Q-learning and SARSA, at 120x40."""
+    from tui.lab.config import ExperimentConfig
+    from tui.lab.simulation import Simulation
+    from tui.ui.app import TabrlApp
+
+    app = TabrlApp(Simulation(ExperimentConfig()), paused=True, show_rates=False)
+    out = []
+    async with app.run_test(size=(120, 40)) as pilot:
+        app.simulation.fast_forward(100)
+        app.lab.refresh_all()
+        await pilot.pause()
+        for key, undo in KEYS:
+            times = []
+            for _ in range(repeats):
+                started = time.perf_counter()
+                await pilot.press(key)
+                await pilot.pause()
+                times.append(time.perf_counter() - started)
+                if undo:
+                    await pilot.press(undo)
+                    await pilot.pause()
+            out.append((key, statistics.median(times) * 1000, max(times) * 1000))
+    return out
+
+
 def main() -> None:
+    keys = asyncio.run(each_key(7))
+    print("each key, paused at 120x40 (Cliff Walking, Q-learning and SARSA): from the key to "
+          "the screen drawn after it, median and max of 7 (target < 100 ms)")
+    for key, median, most in sorted(keys, key=lambda k: -k[1]):
+        print(f"  {key:<14} median {median:6.1f} ms   max {most:6.1f} ms")
+    slowest = max(keys, key=lambda k: k[1])
+    print(f"  the slowest: {slowest[0]}, median {slowest[1]:.1f} ms")
     bare, imports, first = startup(5)
     print("start-up, median of 5 launches")
     print(f"  python -c pass                     {bare * 1000:7.0f} ms")

@@ -1030,3 +1030,20 @@ async def test_a_small_screen_shows_the_focused_grid_whole_and_six_rows_of_curve
             await pilot.press("tab")
             await pilot.pause()
         assert len(set(seen)) == len(seen)
+
+
+async def test_the_compact_inspector_keeps_the_target_whole_with_four_agents() -> None:
+    from tests.tui.helpers import preset_app
+
+    app = preset_app("windy-moves")  # four agents: the inspector is two lines, no border
+    async with app.run_test(size=(120, 40)) as pilot:
+        advance(app, 3, 2)
+        await pilot.pause()
+        lane = app.simulation.lanes[app.lab.focused_lane]
+        assert lane.last_update is not None
+        u = lane.last_update
+        inspector = app.lab._inspector
+        assert inspector.has_class("compact")
+        line = str(inspector.render()).splitlines()[0]
+    # the target, whole: r + gamma * Q(s', a') and its value, as the update used it
+    assert line.startswith("target = r + γ·Q(") and f"= {u.target:.2f}" in line, line

@@ -167,6 +167,7 @@ async def test_exports_write_csv_and_svg(tmp_path: Path) -> None:
     assert len(rows) == 1 + 2 * 12 and rows[1].startswith("Q-learning,1,1,")
     svg = next(tmp_path.glob("lab-*.svg")).read_text()
     assert svg.lstrip().startswith("<svg") and "tabrl" in svg
+    assert "wrote" not in svg  # (the CSV's toast is not in the picture)
     assert not list(tmp_path.glob(".*"))  # no temporary file left
 
 

@@ -364,8 +364,12 @@ class LabScreen(Screen[None]):
         elif lane.last_update is not None:
             target, change = fmt.format_update(lane.last_update, lane.layout)
             head = f"{lane.label}: " if compact else "last update  "
-            if compact:  # (two lines: the update's on one, the cursor's on the other)
-                lines.append(head + change + "   " + target)
+            if compact:  # (two lines: the update's on one, the cursor's on the other):
+                # its target whole first, then the change it made; the agent's name where
+                # there is room (the focused panel says whose it is)
+                room = inspector.content_size.width or 100
+                line = target + ("   " + change if change else "")
+                lines.append(head + line if len(head) + len(line) <= room else line)
             else:
                 lines.append(head + target + (f"  ({move})" if move else ""))
                 if change:

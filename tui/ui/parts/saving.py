@@ -49,11 +49,18 @@ class Saving(Part):
         self.written(path)
 
     def export_screen(self) -> None:
-        """The screen as SVG (Textual's screenshot)."""
+        """The screen as SVG (Textual's screenshot), without the toasts over it (an earlier
+        export's "wrote ..." landed in the next one): they go first, the picture is taken
+        once the screen is drawn without them."""
         path = self.file(".svg")
-        try:
-            self.lab.app.save_screenshot(path.name, str(path.parent))
-        except OSError as exc:
-            self.lab.notify(f"not written: {exc}", severity="error")
-        else:
-            self.written(path)
+
+        def take() -> None:
+            try:
+                self.lab.app.save_screenshot(path.name, str(path.parent))
+            except OSError as exc:
+                self.lab.notify(f"not written: {exc}", severity="error")
+            else:
+                self.written(path)
+
+        self.lab.app.clear_notifications()
+        self.lab.call_after_refresh(take)
