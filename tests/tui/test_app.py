@@ -370,7 +370,7 @@ async def test_the_average_beside_the_live_run_is_trains_mean(
                 break
         await pilot.pause()
         assert curves.border_title.endswith("· mean of 20 runs, 95% band")
-        assert "▀▀ mean · ┈ 95% band" in screen_text(app)  # the legend under the plot
+        assert "▀▀ mean · ░░ 95% band" in screen_text(app)  # the legend under the plot
         averaged = {i: runs.returns.mean(axis=0) for i, runs in app.lab.plots.averages.items()}
         await pilot.press("A")  # off
         await pilot.pause()

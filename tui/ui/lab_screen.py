@@ -38,6 +38,7 @@ from tui.ui.parts.base import (
     CURVES_MIN_SHORT,
     DRAW_ACTIONS,
     MIN_SIZE,
+    SMALL,
 )
 from tui.ui.parts.changes import Changes
 from tui.ui.parts.grids import Grids
@@ -171,29 +172,35 @@ class LabScreen(Screen[None]):
             self.panel_box.styles.height = "1fr"
             return
         bands = 2 if len(self.simulation.lanes) > 2 else 1  # panels one above the other
-        wanted = [panel.lines_wanted(tight=False) for panel in self.panels]
-        least = bands * max((extra + rows for rows, extra in wanted), default=8)
+
+        def most(tight: bool) -> int:  # the lines every panel's whole grid takes
+            return bands * max((sum(p.lines_wanted(tight)) for p in self.panels), default=8)
+
+        least = most(False)
         room = height - 2 - 5 - CURVES_MIN
         compact = height < COMPACT_BELOW or least > room
         if compact:
             room = height - 2 - 2 - CURVES_MIN_SHORT
-        # a small screen: where every panel cannot show its whole grid beside curves of 6
-        # rows, the focused panel alone shows its grid whole (tab moves to the next agent)
-        solo = len(self.panels) > 1 and least > room
+        # where the panels do not fit whole, their captions and statistics go into their
+        # frames; where even then they do not, on a small screen, the focused panel alone
+        # shows its grid whole (tab moves to the next agent)
+        many = len(self.panels) > 1
+        small = (self.size.width or SMALL[0]) <= SMALL[0] or height <= SMALL[1]
+        tight = many and least > room
+        solo = many and small and most(True) > room
         if solo != self.solo:
             self.solo = solo
             self.grids.show_panels()
-        tight = hidden = False
-        if solo or len(self.panels) == 1:  # one panel: its grid whole, if it can be
+        hidden = False
+        if solo or not many:  # one panel: its grid whole, if it can be
             panel = self.panels[min(self.focused_lane, len(self.panels) - 1)]
-            rows, extra = panel.lines_wanted(tight=False)
-            if compact and rows + extra > room:  # its statistics into its frame
-                tight = True
-                if rows + extra - 1 > room:  # and the inspector left out (z shows it)
-                    hidden, room = True, room + 2
-            bands, wanted = 1, [panel.lines_wanted(tight)]
+            tight = compact and sum(panel.lines_wanted(False)) > room
+            if small and tight and sum(panel.lines_wanted(True)) > room:  # the inspector
+                hidden, room = True, room + 2  # steps aside (z shows it with the grid)
+            bands = 1
         for panel in self.panels:
             panel.tight = tight
+        wanted = [panel.lines_wanted(tight) for panel in self.panels]
         self._inspector.display = not hidden
         self._inspector.set_class(compact, "compact")
         self.curves.set_class(compact, "short")

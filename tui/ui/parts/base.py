@@ -31,6 +31,9 @@ from tui.ui.widgets.lane_view import LaneView
 from tui.ui.widgets.panel import AgentPanel
 
 MIN_SIZE = (80, 24)
+#: a screen this size or smaller (in either way) shows the focused panel alone where the
+#: panels cannot all show their whole grids (tab moves between them)
+SMALL = (100, 30)
 #: runs averaged when A turns the average on and the experiment names no number
 DEFAULT_AVERAGE = 100
 #: the curves' lines at least: a border, the plot's frame, its x ticks and label (at 30

@@ -6,6 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+from tui.lab.config import ResolvedAgent
 from tui.lab.files import unstamped
 from tui.lab.scenario import About
 from tui.lab.simulation import Simulation
@@ -43,7 +44,10 @@ class Changes(Part):
         await self.lab.timing.when_free(reset)
 
     def help(self) -> None:
-        self.lab.app.push_screen(HelpScreen())
+        app = self.lab.app  # (one help screen, kept: laying its tables out again took 0.2 s)
+        if not app.is_screen_installed("help"):
+            app.install_screen(HelpScreen(), "help")
+        app.push_screen("help")
 
     def about(self) -> None:
         sim = self.lab.simulation
@@ -91,13 +95,26 @@ class Changes(Part):
         self.lab.plots.average_stale()
         self.lab.refresh_all()
 
+    def form(self, agent: ResolvedAgent, adding: bool, episode: int = 0) -> str:
+        """The settings form for ``agent``, by its installed name: one screen kept for each
+        use (s, a), filled again each time it opens."""
+        name = f"settings-{'add' if adding else 'edit'}-{agent.file is not None}"
+        app = self.lab.app
+        if app.is_screen_installed(name):
+            screen = app.get_screen(name)
+            assert isinstance(screen, AgentSettingsScreen)
+            screen.load(agent, episode)
+        else:
+            app.install_screen(AgentSettingsScreen(agent, adding=adding, episode=episode), name)
+        return name
+
     def settings(self) -> None:
         """The focused agent's settings: apply from its next step, or restart it."""
         self.hold()
         index = self.lab.focused_lane
         lane = self.lab.simulation.lanes[index]
-        self.lab.app.push_screen(AgentSettingsScreen(lane.spec, episode=lane.episode),
-                         lambda result: self.settings_done(index, result))
+        self.lab.app.push_screen(self.form(lane.spec, False, lane.episode),
+                                 lambda result: self.settings_done(index, result))
 
     @needs_simulation
     async def settings_done(self, index: int, result: SettingsResult | None) -> None:
@@ -137,8 +154,8 @@ class Changes(Part):
             return
         self.hold()
         spec = self.lab.simulation.lanes[self.lab.focused_lane].spec
-        self.lab.app.push_screen(AgentSettingsScreen(spec, adding=True),
-                         lambda result: self.settings_done(-1, result))
+        self.lab.app.push_screen(self.form(spec, True),
+                                 lambda result: self.settings_done(-1, result))
 
     def remove_agent(self) -> None:
         if len(self.lab.simulation.lanes) == 1:

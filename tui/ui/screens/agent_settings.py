@@ -94,12 +94,34 @@ class AgentSettingsScreen(ModalScreen[SettingsResult | None]):
         self.episode = episode
 
     # -- the form -------------------------------------------------------------------
+    def heading(self) -> str:
+        return "a new agent" if self.adding else \
+            f"settings of {self.agent.label} (at episode {self.episode})"
+
+    def load(self, agent: ResolvedAgent, episode: int = 0) -> None:
+        """The form again, for ``agent``: the lab keeps one screen and shows it again
+        (composing its forty widgets anew took half a second a key)."""
+        self.agent, self.episode = agent, episode
+        if not self.is_mounted:
+            return  # (compose reads them)
+        values = agent.settings.by_key()
+        self.query_one("#heading", Static).update(self.heading())
+        wanted: dict[str, Any] = {"algorithm": agent.algorithm,
+                                  "label": "" if self.adding else agent.label}
+        for setting in AGENT_SETTINGS:
+            wanted[setting.key] = values[setting.key] if setting.kind == "choice" else \
+                format_value(values[setting.key])
+        for key, value in wanted.items():  # (only what differs: each change redraws)
+            field = self.query_one(f"#field-{key}")
+            if field.value != value:  # type: ignore[attr-defined]
+                field.value = value  # type: ignore[attr-defined]
+        self.query_one("#problem", Static).update("")
+        self.on_mount()
+
     def compose(self) -> ComposeResult:
         values = self.agent.settings.by_key()
         with VerticalScroll():
-            heading = "a new agent" if self.adding else \
-                f"settings of {self.agent.label} (at episode {self.episode})"
-            yield Static(heading, id="heading", markup=False)
+            yield Static(self.heading(), id="heading", markup=False)
             # (a learner's own agent keeps its file, named on the command line; nothing here
             # names another: a browser on the served app must not choose code to run)
             names = agents.agent_names() + (["file"] if self.agent.file is not None else [])
@@ -147,8 +169,11 @@ class AgentSettingsScreen(ModalScreen[SettingsResult | None]):
         chosen = {key: str(self.query_one(f"#field-{key}", Select).value)
                   for key in ("algorithm", "exploration", "schedule")}
         for setting in AGENT_SETTINGS:
-            self.query_one(f"#row-{setting.key}").display = relevant(
-                setting.key, chosen["algorithm"], chosen["exploration"], chosen["schedule"])
+            row = self.query_one(f"#row-{setting.key}")
+            shown = relevant(setting.key, chosen["algorithm"], chosen["exploration"],
+                             chosen["schedule"])
+            if row.display != shown:
+                row.display = shown
 
     @on(Input.Changed)
     def _changed(self, event: Input.Changed) -> None:
