@@ -31,7 +31,7 @@ def round_ticks(low: float, high: float, count: int = 5) -> list[float]:
     def ticks_of(step: float) -> int:
         return int(np.floor(high / step + 1e-9) - np.ceil(low / step - 1e-9)) + 1
 
-    step = min(steps, key=lambda s: (abs(ticks_of(s) - count), -s))
+    step = min(steps, key=lambda s: (abs(ticks_of(s) - count), s))  # (a tie: more ticks)
     first = np.ceil(low / step - 1e-9) * step
     ticks = np.arange(first, high + step * 1e-9, step)
     return [0.0 if abs(t) < step * 1e-9 else float(round(t, 10)) for t in ticks]

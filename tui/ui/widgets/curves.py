@@ -169,6 +169,7 @@ class LearningCurves(PlotextPlot):
 
     def on_mount(self) -> None:
         self._means: dict[tuple[int, str], tuple[Episodes, Series]] = {}
+        self._legend: tuple[list[Lane], list[int]] = ([], [])
         self.points = {}
         self.border_title = curves_title(average_window(0))
 
@@ -363,11 +364,21 @@ class LearningCurves(PlotextPlot):
                     plt.text(what, x=float(episode), y=bottom, color=color, alignment="left")
         if not drawn:
             plt.title("no episode finished yet")
-        legend = self.legend(lanes, [lane.index for lane in lanes if lane.index in means],
-                             max(self.size.width - 6, 20))
+        self._legend = (lanes, [lane.index for lane in lanes if lane.index in means])
+        self._show_legend()
+        self.refresh()
+
+    def _show_legend(self) -> None:
+        """The legend within the widget's width as it is now (again at each resize: a
+        legend fitted before the layout had its width was cut short)."""
+        if not self._legend[0] or not self.size.width:
+            return
+        legend = self.legend(*self._legend, max(self.size.width - 6, 20))
         if self.border_subtitle != legend:
             self.border_subtitle = legend
-        self.refresh()
+
+    def on_resize(self) -> None:
+        self._show_legend()
 
     @staticmethod
     def legend(lanes: list[Lane], averaged: list[int] | None = None, width: int = 1000) -> str:
