@@ -32,6 +32,8 @@ class Changes(Part):
         super().__init__(lab)
         self.was_running = False
         """whether the lab ran when a dialog paused it (it runs on when the dialog closes)"""
+        self._about_said: tuple[Any, ...] | None = None
+        """what the kept about screen says (i shows it again while that holds)"""
 
     async def reset(self) -> None:
         """Fresh tables, the same seed: new lanes, so new panels to draw them."""
@@ -50,9 +52,19 @@ class Changes(Part):
         app.push_screen("help")
 
     def about(self) -> None:
+        """The experiment's own words and its claim's verdicts: the screen of the last
+        time shown again while what it says is the same (composing it took 0.1-0.2 s)."""
         sim = self.lab.simulation
-        self.lab.app.push_screen(AboutScreen(self.lab.about, sim.env_id, [lane.label for lane in sim.lanes],
-                                         self.lab.plots.claims, self.lab.average))
+        said = (self.lab.about, sim.env_id, tuple(lane.label for lane in sim.lanes),
+                tuple(self.lab.plots.claims), self.lab.average)
+        app = self.lab.app
+        if self._about_said != said or not app.is_screen_installed("about"):
+            if app.is_screen_installed("about"):
+                app.uninstall_screen("about")
+            app.install_screen(AboutScreen(said[0], said[1], list(said[2]), list(said[3]),
+                                           said[4]), "about")
+            self._about_said = said
+        app.push_screen("about")
 
     def hold(self) -> None:
         """Stop running and ask for the simulation back (before changing it: the change

@@ -170,6 +170,9 @@ class LearningCurves(PlotextPlot):
     def on_mount(self) -> None:
         self._means: dict[tuple[int, str], tuple[Episodes, Series]] = {}
         self._legend: tuple[list[Lane], list[int]] = ([], [])
+        self._generation = 0
+        """how many times the plot's data was set (redraw): what its built picture is of"""
+        self._built: tuple[tuple[object, ...], object] | None = None
         self.points = {}
         self.border_title = curves_title(average_window(0))
 
@@ -185,6 +188,7 @@ class LearningCurves(PlotextPlot):
         or time step (0: all of them)."""
         figure_from, figure_to = figure
         averages = averages or {}
+        self._generation += 1
         plt = self.plt
         plt.clear_data()
         plt.clear_figure()
@@ -412,8 +416,15 @@ class LearningCurves(PlotextPlot):
         ending the app."""
         from rich.text import Text
 
+        # (the plot is built again only when its data or size changed: a new title or
+        # legend repaints the widget, and building the plot took 70 ms of a key's 100)
+        key = (self._generation, self.size.width, self.size.height, self.app.theme)
+        if self._built is not None and self._built[0] == key:
+            return self._built[1]
         try:
-            return super().render()
+            built = super().render()
         except (IndexError, ValueError, ZeroDivisionError) as exc:
             return Text(f"(the curves cannot be drawn at this size: {type(exc).__name__})",
                         style="italic")
+        self._built = (key, built)
+        return built
