@@ -12,6 +12,7 @@ from gymnasium import spaces
 WINDY_ID = "tabrl/WindyGridworld-v0"
 MAXBIAS_ID = "tabrl/MaximizationBias-v0"
 GRIDMAP_ID = "tabrl/GridMap-v0"
+RANDOM_WALK_ID = "tabrl/RandomWalk-v0"
 
 #: the maps shipped with envs (envs/maps/NAME.toml), opened by name like any env
 MAPS = {
@@ -44,6 +45,10 @@ ENVS: dict[str, EnvSpec] = {
     "windy-stochastic": EnvSpec(WINDY_ID, "king's moves and stochastic wind, Exercise 6.10",
                                 {"king_moves": True, "stochastic_wind": True}),
     "maxbias": EnvSpec(MAXBIAS_ID, "the maximization-bias MDP, Example 6.7"),
+    "random-walk": EnvSpec(RANDOM_WALK_ID, "the random walk A-E of Example 6.2: +1 on the right"),
+    "random-walk-19": EnvSpec(RANDOM_WALK_ID, "the 19-state random walk of chapters 7 and 12: "
+                              "-1 on the left, +1 on the right",
+                              {"n_states": 19, "left_reward": -1.0}),
 }
 
 #: ids the chapter uses that gymnasium 1.x removed
@@ -62,7 +67,8 @@ def register_ids() -> None:
     """Register the tabrl/ ids with gymnasium (once; done when this module is imported)."""
     entry_points = {WINDY_ID: "envs.windy:WindyGridworldEnv",
                     MAXBIAS_ID: "envs.maxbias:MaximizationBiasEnv",
-                    GRIDMAP_ID: "envs.gridmap:GridMapEnv"}
+                    GRIDMAP_ID: "envs.gridmap:GridMapEnv",
+                    RANDOM_WALK_ID: "envs.random_walk:RandomWalkEnv"}
     for env_id, entry_point in entry_points.items():
         if env_id not in gym.registry:
             gym.register(id=env_id, entry_point=entry_point)
