@@ -277,3 +277,102 @@ def test_figures_12_3_12_6_12_8_an_intermediate_lambda_is_best(
         assert best[0.0] == pytest.approx(min(
             rms(learn(w, Settings("td-0", alpha=float(a)), (0, 20)), truth,
                 range(1, 20))[:, 1:].mean() for a in alphas))
+
+
+# -- the prediction presets, in train ---------------------------------------------------
+def _train(capsys: pytest.CaptureFixture[str], *argv: str) -> dict:
+    import json
+
+    from tui.cli import main
+
+    main(["train", *argv, "--json"])
+    return json.loads(capsys.readouterr().out)
+
+
+def test_train_random_walk_gives_example_6_2_with_its_claims(
+        capsys: pytest.CaptureFixture[str], example_6_2: dict[tuple[str, float], np.ndarray]
+) -> None:
+    out = _train(capsys, "--preset", "random-walk")
+    rows = {r["label"]: r for r in out["results"]}
+    assert list(rows) == ["TD(0) α 0.05", "TD(0) α 0.1", "TD(0) α 0.15", "MC α 0.01",
+                          "MC α 0.02", "MC α 0.03", "MC α 0.04"]
+    for (method, alpha), curve in example_6_2.items():  # the very curves of the library
+        name = "TD(0)" if method == "td-0" else "MC"
+        row = rows[f"{name} α {alpha:g}"]
+        assert row["varied"] == {"alpha": alpha} and row["metric"]["name"] == "rms"
+        np.testing.assert_allclose(row["metric"]["curve"], curve)
+        assert row["metric"]["mean"] == pytest.approx(curve[1:].mean())
+    assert len(out["claims"]) == 3 and all(c["holds"] for c in out["claims"]), out["claims"]
+
+
+@pytest.mark.parametrize(("preset", "rows", "varied"), [
+    ("batch-walk", 2, set()),
+    ("n-step-walk", 110, {"alpha", "n"}),
+    ("true-online-walk", 88, {"alpha", "lambda"}),
+])
+def test_the_figures_presets_run_in_train_and_their_claims_hold(
+        capsys: pytest.CaptureFixture[str], preset: str, rows: int, varied: set[str]) -> None:
+    out = _train(capsys, "--preset", preset)
+    assert len(out["results"]) == rows
+    assert {k for r in out["results"] for k in r["varied"]} == varied
+    assert out["claims"] and all(c["holds"] for c in out["claims"]), out["claims"]
+    text = (envs.__file__.replace("envs/__init__.py", f"tui/lab/presets/{preset}.toml"))
+    assert len(out["claims"]) == open(text, encoding="utf-8").read().count("[[check]]")
+
+
+def test_a_prediction_study_plots_the_books_figure_and_writes_its_csv(
+        capsys: pytest.CaptureFixture[str], tmp_path) -> None:
+    from tui.cli import main
+
+    path = tmp_path / "walk.toml"
+    path.write_text('env = "random-walk-19"\nruns = 5\nepisodes = 3\n\n[[predict]]\n'
+                    'method = "td-lambda"\nlambda = [0.0, 0.8]\nalpha = [0.2, 0.4]\n'
+                    'trace = "replacing"\n')
+    main(["train", "--scenario", str(path), "--plot", "--csv", str(tmp_path / "w.csv")])
+    shown = capsys.readouterr().out
+    assert "TD(λ 0.8), replacing α 0.4" in shown and "lambda 0.8" in shown and "alpha" in shown
+    lines = (tmp_path / "w.csv").read_text().splitlines()
+    assert lines[0] == "label,method,alpha,n,lambda,episode,rms" and len(lines) == 1 + 4 * 4
+    # --print-scenario writes the tables back
+    main(["train", "--scenario", str(path), "--print-scenario"])
+    again = tmp_path / "again.toml"
+    again.write_text(capsys.readouterr().out)
+    main(["train", "--scenario", str(again), "--json"])
+    assert len(json_rows := __import__("json").loads(capsys.readouterr().out)["results"]) == 4
+    assert json_rows[0]["settings"]["trace"] == "replacing"
+
+
+@pytest.mark.parametrize(("text", "argv", "said"), [
+    ('[[predict]]\nmethod = "sarsa"\n', (), "method must be one of td-0, mc"),
+    ('[[predict]]\nmethod = "td-0"\nalpha = 2.0\n', (), "alpha and gamma must be in [0, 1]"),
+    ('[[predict]]\nmethod = "n-step-td"\nn = 0.5\n', (), "n must be an integer"),
+    ('[[predict]]\nmethod = "td-0"\nspeed = 3\n', (), "unknown key 'speed'"),
+    ('env = "cliff"\n[[predict]]\nmethod = "td-0"\n', (), "runs on a random walk"),
+    ('env = "random-walk"\n[[predict]]\nmethod = "td-0"\n', ("--alpha", "0.3"),
+     "a prediction study's settings are its [[predict]] tables'"),
+    ('env = "random-walk"\n[[predict]]\nmethod = "td-0"\n[[check]]\nmeasure = "rms"\n'
+     'agent = "TD(0) α 0.7"\nat-most = 1\n', (), "no row 'TD(0) α 0.7' here"),
+])
+def test_a_bad_prediction_study_is_one_line_and_exit_2(
+        tmp_path, capsys: pytest.CaptureFixture[str], text: str, argv: tuple[str, ...],
+        said: str) -> None:
+    from tui.cli import main
+
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    with pytest.raises(SystemExit) as exit_info:
+        main(["train", "--scenario", str(path), "--runs", "2", "--episodes", "2", *argv])
+    assert exit_info.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and said in err[0], err
+
+
+def test_the_app_says_a_prediction_preset_runs_in_train(capsys: pytest.CaptureFixture[str]) -> None:
+    from tui.cli import main
+
+    with pytest.raises(SystemExit) as exit_info:
+        main(["--preset", "random-walk"])
+    assert exit_info.value.code == 2
+    err = capsys.readouterr().err.strip()
+    assert err.endswith("run in tabrl-tui train; the app shows control agents: tabrl-tui train "
+                        "--preset random-walk")

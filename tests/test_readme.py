@@ -44,8 +44,16 @@ def test_readme_scenario_example_opens_and_every_preset_is_listed(tmp_path: Path
     from tui.lab.scenario import PRESETS
 
     text = _page("experiments")
-    block, checked, greedy, fragment = [b for b in re.findall(r"```toml\n(.*?)```", text, re.S)
-                                        if "grid =" not in b]
+    blocks = [b for b in re.findall(r"```toml\n(.*?)```", text, re.S) if "grid =" not in b]
+    predicting = [b for b in blocks if "[[predict]]" in b]
+    block, checked, greedy, fragment = [b for b in blocks if "[[predict]]" not in b]
+    # the prediction study: its rows and its claim read as train reads them
+    from tui.lab.predict import rows_of
+    from tui.lab.scenario import tomllib as toml
+
+    (study,) = predicting
+    rows = rows_of(toml.loads(study)["predict"], "docs")
+    assert len(rows) == 12 and rows[0].label == "1-step TD α 0.2"
     path = tmp_path / "readme.toml"
     path.write_text(block)
     config, _ = app_config(build_parser().parse_args(["--scenario", str(path)]))

@@ -152,6 +152,10 @@ def read_draft(args: argparse.Namespace, *, study: bool, run_keys: Sequence[str]
         where = f"--preset {args.preset}" if args.preset else f"--scenario {args.scenario}"
         fail(f"{where}: its [[measure]] tables are for {PROG} train (a parameter study over "
              f"many runs), not the app: {PROG} train {where}", prog)
+    if draft.predicts and not study:
+        where = f"--preset {args.preset}" if args.preset else f"--scenario {args.scenario}"
+        fail(f"{where}: its [[predict]] tables (a prediction study) run in {PROG} train; the "
+             f"app shows control agents: {PROG} train {where}", prog)
     for setting in (RUN_BY_KEY["env"], *AGENT_SETTINGS):
         text = getattr(args, setting.field, None)
         if text is None:
@@ -315,8 +319,9 @@ def build(draft: Draft, *, study: bool, prog: str,
                     where = draft.agent_origin[index] if own else draft.where("env")
                     fail(f"{where}: {exc}", prog)
         configs.append((combo, config))
-    _check_claims(draft, configs, prog)
-    _check_shared_flags(draft, configs, prog)
+    if not draft.predicts:  # (a prediction study's claims name its rows: tui.cli.predict)
+        _check_claims(draft, configs, prog)
+        _check_shared_flags(draft, configs, prog)
     return Study(configs, varied, draft)
 
 

@@ -307,6 +307,11 @@ def train_main(argv: Sequence[str]) -> None:
     if args.print_scenario:
         print_scenario(draft)
         return
+    if draft.predicts:
+        from tui.cli.predict import predict_main
+
+        predict_main(draft, args)
+        return
     if draft.measures:
         _measures_main(study, args, worlds)
         return

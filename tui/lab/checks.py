@@ -39,7 +39,9 @@ from agents.records import Episodes
 from tui.lab.measures import Measure, per_run_over, per_step
 
 KEYS = ("measure", "episodes", "step", "agent", "above", "by", "times", "at-least", "at-most",
-        "greedy-steps", "in-runs", "widening")
+        "greedy-steps", "in-runs", "widening", "best-of")
+#: measures a prediction study's checks read (tui.lab.predict), not a control measure
+PREDICTION_MEASURES = ("rms",)
 GREEDY = "greedy"
 """the measure of a greedy-steps check: the greedy episodes after training"""
 
@@ -71,6 +73,9 @@ class Check:
     at every point of it"""
     widening: bool = False
     """(a point check) and by more at the last point than at the first"""
+    best_of: str | None = None
+    """a prediction sweep's check: the value of this setting whose best row is lowest, in
+    [at_least, at_most]"""
 
     @classmethod
     def of(cls, table: Any, where: str, points: tuple[str, ...] = ()) -> Check:
@@ -89,6 +94,8 @@ class Check:
             return cls._point(table, where)
         if "widening" in table:
             raise CheckError(f"{where}: widening belongs to a check of a [[measure]]'s points")
+        if "best-of" in table:
+            return cls._best_of(table, where)
         for key in ("measure", "agent"):
             if not isinstance(table.get(key), str) or not table[key].strip():
                 raise CheckError(f"{where}: {key} must be a non-empty string")
@@ -129,10 +136,9 @@ class Check:
 
         name = table["measure"].strip()
         try:
-            base = check_name(name)
+            per_step = False if name in PREDICTION_MEASURES else KINDS[check_name(name)].per_step
         except MeasureError as exc:
             raise CheckError(f"{where}: measure: {exc}") from None
-        per_step = KINDS[base].per_step
         if per_step and step is None:
             raise CheckError(f"{where}: {name} is against time steps: give step = N, not "
                              f"episodes")
@@ -170,6 +176,28 @@ class Check:
                    point=True, widening=widening)
 
     @classmethod
+    def _best_of(cls, table: dict[str, Any], where: str) -> Check:
+        others = [k for k in table if k not in ("measure", "best-of", "at-least", "at-most")]
+        if others:
+            raise CheckError(f"{where}: a best-of check takes measure, at-least and at-most, "
+                             f"not {others[0]}")
+        if table.get("measure") not in PREDICTION_MEASURES:
+            raise CheckError(f"{where}: best-of checks a prediction sweep: measure = \"rms\"")
+        key = table["best-of"]
+        if not isinstance(key, str) or not key.strip():
+            raise CheckError(f"{where}: best-of must name a setting the study varies (n, "
+                             f"lambda, alpha)")
+        bounds: dict[str, float | None] = {}
+        for name in ("at-least", "at-most"):
+            value = table.get(name)
+            if value is not None and (isinstance(value, bool) or
+                                      not isinstance(value, (int, float))):
+                raise CheckError(f"{where}: {name} must be a number, got {value!r}")
+            bounds[name] = None if value is None else float(value)
+        return cls(table["measure"], "all", "", at_least=bounds["at-least"],
+                   at_most=bounds["at-most"], best_of=key.strip())
+
+    @classmethod
     def _greedy(cls, table: dict[str, Any], where: str) -> Check:
         others = [k for k in table if k not in ("agent", "greedy-steps", "in-runs")]
         if others:
@@ -193,6 +221,13 @@ class Check:
         if self.greedy_steps is not None:
             return {"agent": self.agent, "greedy-steps": self.greedy_steps,
                     **({"in-runs": self.in_runs} if self.in_runs != 100 else {})}
+        if self.best_of is not None:
+            best: dict[str, Any] = {"measure": self.measure, "best-of": self.best_of}
+            if self.at_least is not None:
+                best["at-least"] = self.at_least
+            if self.at_most is not None:
+                best["at-most"] = self.at_most
+            return best
         if self.point:
             made: dict[str, Any] = {"measure": self.measure, "agent": self.agent,
                                     "above": self.above}

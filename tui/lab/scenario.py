@@ -46,11 +46,12 @@ PRESET_DIR = Path(__file__).with_name("presets")
 PRESETS = tuple(line.strip() for line in (PRESET_DIR / "ORDER").read_text("utf-8").splitlines()
                 if line.strip() and not line.startswith("#"))
 #: presets for `tabrl-tui train` alone (parameter studies over many runs)
-TRAIN_ONLY = ("sweeping", "figure-6.3")
+TRAIN_ONLY = ("sweeping", "figure-6.3", "random-walk", "batch-walk", "n-step-walk",
+              "lambda-return-walk", "lambda-walk", "true-online-walk")
 #: keys that may hold a list of values (a study, in train)
 STUDY_KEYS = ("env", *(s.key for s in AGENT_SETTINGS))
-TOP_KEYS = ("description", "figure-from", "figure-to", "env-args", "agent", "measure", "check", *RUN_BY_KEY,
-            *BY_KEY)
+TOP_KEYS = ("description", "figure-from", "figure-to", "env-args", "agent", "measure", "predict",
+            "check", *RUN_BY_KEY, *BY_KEY)
 MEASURE_KEYS = ("name", "runs", "episodes", "until", "within")
 #: the keys a [[measure]] must have (until and within are optional)
 MEASURE_REQUIRED = ("name", "runs", "episodes")
@@ -131,6 +132,8 @@ class Draft:
     """the first episode the averaged figure shows (Figure 8.2: 2)"""
     figure_to: int = 0
     """the last episode (or time step) it shows (0: all of them)"""
+    predicts: list[dict[str, Any]] = field(default_factory=list)
+    """the ``[[predict]]`` tables (a prediction study, train alone: tui.lab.predict)"""
 
     def set(self, key: str, value: Any, origin: str) -> None:
         self.values[key] = value
@@ -325,6 +328,14 @@ def from_mapping(data: dict[str, Any], name: str, draft: Draft | None = None, *,
             draft.agents, draft.agent_origin = _agents(value, name, trusted, folder)
         elif key == "measure":
             draft.measures = _measures(value, name)
+        elif key == "predict":
+            from tui.lab.predict import PredictError, rows_of
+
+            try:
+                rows_of(value, name)
+            except PredictError as exc:
+                raise ScenarioError(str(exc)) from None
+            draft.predicts = [dict(table) for table in value]
         elif key == "check":  # (the app checks them on its average: see about())
             draft.checks, draft.check_origin = _checks(value, name, _point_names(data)), name
         else:
@@ -346,6 +357,8 @@ def beside(env: str, folder: Path | None) -> str:
 
 def _point_names(data: dict[str, Any]) -> tuple[str, ...]:
     """The names of a file's [[measure]] tables (a check naming one checks its points)."""
+    if "predict" in data:  # (a prediction study's checks read its rms: tui.lab.predict)
+        return ()
     tables = data.get("measure", [])
     return tuple(t["name"].strip() for t in tables if isinstance(t, dict)
                  and isinstance(t.get("name"), str)) if isinstance(tables, list) else ()
@@ -549,6 +562,8 @@ def dump(draft: Draft) -> str:
         lines += [f"{k} = {toml_value(v)}" for k, v in spec.overrides.items()]
         if spec.env_args is not None:
             lines.append(f"env-args = {toml_value(dict(spec.env_args))}")
+    for table in draft.predicts:
+        lines += ["", "[[predict]]"] + [f"{k} = {toml_value(v)}" for k, v in table.items()]
     for measure in draft.measures:
         lines += ["", "[[measure]]", f"name = {toml_value(measure.name)}",
                   f"runs = {measure.runs}", f"episodes = {measure.episodes}"]
