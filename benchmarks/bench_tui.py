@@ -223,15 +223,28 @@ KEYS = (("n", ""), ("e", ""), ("v", ""), ("m", ""), ("h", ""), ("g", "g"), ("o",
         ("space", "space"), ("plus", "minus"), ("A", "A"), ("r", ""))
 
 
-async def each_key(repeats: int) -> list[tuple[str, float, float]]:
-    """(key, median ms, max ms) from a key pressed to the screen drawn after it, for each
-    of KEYS (and the key that undoes it, not timed), paused on the cliff after 100
-    episodes of Q-learning and SARSA, at 120x40."""
+async def each_key(repeats: int) -> list[tuple[str, float, float, float]]:
+    """(key, first time ms, median ms, max ms) from a key posted to the first frame drawn
+    after it (its first visible effect: Textual's display hooked), for each of KEYS (the
+    key that undoes it between, not timed), paused on the cliff after 100 episodes of
+    Q-learning and SARSA, at 120x40. The first time a dialog opens it is composed; later
+    it is shown again."""
+    from textual import events
+
     from tui.lab.config import ExperimentConfig
     from tui.lab.simulation import Simulation
     from tui.ui.app import TabrlApp
 
     app = TabrlApp(Simulation(ExperimentConfig()), paused=True, show_rates=False)
+    frames: list[float] = []
+    display = app._display
+
+    def timed_display(screen: Any, renderable: Any) -> None:
+        if renderable is not None:
+            frames.append(time.perf_counter())
+        display(screen, renderable)
+
+    app._display = timed_display  # type: ignore[method-assign]
     out = []
     async with app.run_test(size=(120, 40)) as pilot:
         app.simulation.fast_forward(100)
@@ -240,25 +253,30 @@ async def each_key(repeats: int) -> list[tuple[str, float, float]]:
         for key, undo in KEYS:
             times = []
             for _ in range(repeats):
-                started = time.perf_counter()
-                await pilot.press(key)
-                await pilot.pause()
-                times.append(time.perf_counter() - started)
+                await pilot.pause(0.1)
+                frames.clear()
+                sent = time.perf_counter()
+                app.post_message(events.Key(key, key if len(key) == 1 else None))
+                while not frames and time.perf_counter() - sent < 5:
+                    await asyncio.sleep(0.0005)
+                times.append(((frames[0] if frames else time.perf_counter()) - sent) * 1000)
+                await pilot.pause(0.2)
                 if undo:
                     await pilot.press(undo)
                     await pilot.pause()
-            out.append((key, statistics.median(times) * 1000, max(times) * 1000))
+            out.append((key, times[0], statistics.median(times), max(times)))
     return out
 
 
 def main() -> None:
     keys = asyncio.run(each_key(7))
     print("each key, paused at 120x40 (Cliff Walking, Q-learning and SARSA): from the key to "
-          "the screen drawn after it, median and max of 7 (target < 100 ms)")
-    for key, median, most in sorted(keys, key=lambda k: -k[1]):
-        print(f"  {key:<14} median {median:6.1f} ms   max {most:6.1f} ms")
-    slowest = max(keys, key=lambda k: k[1])
-    print(f"  the slowest: {slowest[0]}, median {slowest[1]:.1f} ms")
+          "the first frame drawn after it, 7 times (target < 100 ms)")
+    for key, first_time, median, most in sorted(keys, key=lambda k: -k[2]):
+        print(f"  {key:<14} median {median:6.1f} ms   max {most:6.1f} ms   (first time "
+              f"{first_time:6.1f} ms)")
+    slowest = max(keys, key=lambda k: k[2])
+    print(f"  the slowest: {slowest[0]}, median {slowest[2]:.1f} ms")
     bare, imports, first = startup(5)
     print("start-up, median of 5 launches")
     print(f"  python -c pass                     {bare * 1000:7.0f} ms")

@@ -376,3 +376,52 @@ def test_the_app_says_a_prediction_preset_runs_in_train(capsys: pytest.CaptureFi
     err = capsys.readouterr().err.strip()
     assert err.endswith("run in tabrl-tui train; the app shows control agents: tabrl-tui train "
                         "--preset random-walk")
+
+
+# -- check: a learner's prediction class against ours -----------------------------------
+LEARNERS = str(__import__("pathlib").Path(__file__).parent / "learners" / "prediction.py")
+
+
+@pytest.mark.parametrize(("cls", "against", "env_name", "code", "said"), [
+    ("TD0", "td-0", "random-walk", 0, "✓ the same V after every one of 3,000 updates"),
+    ("TDLambda", "td-lambda", "random-walk-19", 0, "✓ the same V after every one of 3,000"),
+    ("TD0Bootstraps", "td-0", "random-walk", 1, "0 (done)"),
+    ("TDLambdaKeepsTraces", "td-lambda", "random-walk", 1, "differs at step"),
+])
+def test_check_compares_a_learners_v_after_every_update(
+        capsys: pytest.CaptureFixture[str], cls: str, against: str, env_name: str, code: int,
+        said: str) -> None:
+    from tui.cli import main
+
+    with pytest.raises(SystemExit) as exit_info:
+        main(["check", f"{LEARNERS}:{cls}", "--against", against, "--env", env_name,
+              "--steps", "3000"])
+    assert exit_info.value.code == code
+    out = capsys.readouterr().out
+    assert said in out, out
+    if code:  # where it parted: the transition, the value, both results, our update
+        assert "V(" in out and "ours" in out and "yours" in out
+
+
+def test_new_agent_td_0_starts_a_class_check_runs(capsys: pytest.CaptureFixture[str],
+                                                  tmp_path) -> None:
+    from tui.cli import main
+
+    main(["new-agent", "td-0"])
+    text = capsys.readouterr().out
+    assert "class MyTD0:" in text and "def update(self, state, reward, next_state, done):" in text
+    path = tmp_path / "my_td.py"
+    path.write_text(text)
+    with pytest.raises(SystemExit) as exit_info:  # the update is the learner's to write
+        main(["check", str(path), "--against", "td-0"])
+    assert exit_info.value.code == 2
+    err = capsys.readouterr().err
+    assert "update raised an error" in err and "write the TD(0) update here" in err
+    # written, it agrees
+    path.write_text(text.replace('raise NotImplementedError("write the TD(0) update here")',
+                                 "target = reward + (0.0 if done else self.gamma * "
+                                 "self.V[next_state])\n        self.V[state] += self.alpha * "
+                                 "(target - self.V[state])"))
+    with pytest.raises(SystemExit) as exit_info:
+        main(["check", str(path), "--against", "td-0"])
+    assert exit_info.value.code == 0

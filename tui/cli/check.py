@@ -100,7 +100,79 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _against(argv: Sequence[str]) -> str | None:
+    """The --against value as written (a prediction learner's goes its own way)."""
+    argv = list(argv)
+    for i, word in enumerate(argv):
+        if word == "--against" and i + 1 < len(argv):
+            return argv[i + 1]
+        if word.startswith("--against="):
+            return word.split("=", 1)[1]
+    return None
+
+
+def prediction_parser() -> argparse.ArgumentParser:
+    from tui.lab.check_prediction import PREDICTORS
+
+    p = OneLineParser(prog=CHECK, description="Run your prediction class beside ours on the "
+                "same random-walk transitions and say, step by step, where V differs.")
+    p.add_argument("target", metavar="PATH[:Class]", help="your Python file (and its class)")
+    p.add_argument("--against", required=True, choices=tuple(PREDICTORS))
+    p.add_argument("--env", default="random-walk", help="the walk (default random-walk)")
+    p.add_argument("--steps", type=_number(1, 10_000_000, "--steps", True), default=2000)  # type: ignore[arg-type]
+    p.add_argument("--seed", type=_number(0, 2**63, "--seed", True), default=0)  # type: ignore[arg-type]
+    p.add_argument("--alpha", type=_number(1e-12, 1, "--alpha"), default=0.5)  # type: ignore[arg-type]
+    p.add_argument("--gamma", type=_number(0, 1, "--gamma"), default=0.9)  # type: ignore[arg-type]
+    p.add_argument("--lambda", dest="lam", type=_number(0, 1, "--lambda"), default=0.8)  # type: ignore[arg-type]
+    p.add_argument("--atol", type=_number(0, 1e6, "--atol"), default=ROUNDING)  # type: ignore[arg-type]
+    p.add_argument("--json", action="store_true", help="the report as JSON (for a grader)")
+    p.add_argument("--time-limit", type=_number(0.1, 86_400, "--time-limit"), default=TIME_LIMIT,  # type: ignore[arg-type]
+                   metavar="SECONDS")
+    return p
+
+
+def prediction_check_main(argv: Sequence[str]) -> None:
+    """``check FILE --against td-0 | td-lambda``: V compared after every update."""
+    from tui.lab.check_prediction import check_predictor
+
+    args = prediction_parser().parse_args(argv)
+    path, _ = split_target(args.target)
+    if not path.exists():
+        _fail(f"{path}: no such file")
+    options = dict(steps=args.steps, seed=args.seed, alpha=args.alpha, gamma=args.gamma,
+                   lam=args.lam, atol=args.atol)
+    try:
+        report = run(check_predictor, args.target, args.against, args.env, options,
+                     what=str(path), limit=args.time_limit)
+    except LearnerError as exc:
+        _fail(str(exc))
+    except KeyboardInterrupt:
+        sys.stderr.write(f"{CHECK}: interrupted\n")
+        raise SystemExit(130) from None
+    code = 0 if report.ok else 1
+    if args.json:
+        print(json.dumps(report_json(report, code), allow_nan=False))
+        raise SystemExit(code)
+    own = f", lambda {args.lam:g}" if args.against == "td-lambda" else ""
+    print(f"{report.file} against {report.against} on {report.env} (alpha {args.alpha:g}, "
+          f"gamma {args.gamma:g}{own}, seed {args.seed})")
+    if report.difference is None:
+        print(f"updates   ✓ the same V after every one of {report.steps:,} updates "
+              f"({report.episodes:,} episodes ended in them)")
+    else:
+        print(f"updates   ✗ the same for {report.steps:,} updates, then:")
+        for line in report.difference.lines():
+            print(f"  {line}")
+    print("result    " + ("everything agrees" if report.ok else "something differs (exit 1)"))
+    raise SystemExit(code)
+
+
 def check_main(argv: Sequence[str]) -> None:
+    from tui.lab.check_prediction import PREDICTORS
+
+    if _against(argv) in PREDICTORS:
+        prediction_check_main(argv)
+        return
     args = build_parser().parse_args(argv)
     import envs
 
@@ -215,8 +287,15 @@ def new_agent_main(argv: Sequence[str]) -> None:
     p = OneLineParser(prog=f"{PROG} new-agent", description="Print a starting file for your own "
                 "agent, in the chapter's shape: the class, its signatures and docstrings, "
                 "the update left for you to write.")
+    from tui.lab.check_prediction import PREDICTORS
+    from tui.lab.check_prediction import template as prediction_template
+
+    if len(argv) == 1 and argv[0] in PREDICTORS:  # a prediction class (V, not Q)
+        sys.stdout.write(prediction_template(argv[0]))
+        return
     p.add_argument("algorithm", type=algorithm_arg, metavar="ALGORITHM",
-                   help=f"one of {', '.join(BY_NAME)}")
+                   help=f"one of {', '.join(BY_NAME)}, or a prediction learner: "
+                        f"{', '.join(PREDICTORS)}")
     args = p.parse_args(argv)
     sys.stdout.write(template(args.algorithm.name))
 
