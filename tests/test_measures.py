@@ -174,7 +174,7 @@ def test_a_check_says_whether_it_holds_with_its_numbers() -> None:
                         ({"measure": "return", "agent": "A", "above": "B", "x": 1},
                          "unknown key 'x'"),
                         ({"measure": "return", "agent": "A", "above": "B",
-                          "episodes": "middle 5"}, "'first N' or 'last N'")]:
+                          "episodes": "middle 5"}, "'last N' or 'A-B'")]:
         with pytest.raises(CheckError, match=said):
             Check.of(table, "t")
 
@@ -196,6 +196,12 @@ def test_a_factor_a_greedy_path_and_a_studys_points_checked_by_hand() -> None:
     out = evaluate(dataclasses.replace(check, episodes="last 1"), m, {"slow": slow,
                                                                       "quick": quick})
     assert not out.holds and out.text.startswith("slow 100.0, 2.5 times quick's 40.0")
+    # a window of episodes A-B (Figure 8.2's 2-10): here the second alone
+    out = evaluate(dataclasses.replace(check, episodes="2-2"), m, {"slow": slow,
+                                                                   "quick": quick})
+    assert out.text.endswith("(steps per episode, episodes 2-2, 2 runs)") and not out.holds
+    with pytest.raises(CheckError, match="'A-B'"):
+        Check.of({"measure": "length", "episodes": "5-2", "agent": "a", "above": "b"}, "t")
     # greedy: 4 runs of 2 greedy episodes; run 2 reached the goal once only, run 3 in 15
     # steps on average (30 in all): 2 of 4 runs in at most 13 steps
     greedy = SimpleNamespace(episodes=2, reached=np.array([2, 2, 1, 2]),

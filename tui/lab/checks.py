@@ -5,7 +5,7 @@ as ``[[check]]`` tables::
 
     [[check]]
     measure = "return"            # any measure of tui.lab.measures
-    episodes = "last 100"         # or "first 50", or "all"; a time-step measure: step = N
+    episodes = "last 100"         # or "first 50", "2-10", "all"; a time-step measure: step = N
     agent = "SARSA"               # the agent the check is about (its label)
     above = "Q-learning"          # ... whose value is above this agent's ...
     by = 0                        # ... by more than this (default 0)
@@ -270,13 +270,27 @@ class Check:
 
 
 def _window(text: str, where: str = "check") -> tuple[str, int]:
+    """("all", 0), ("first", N), ("last", N) or ("range", B) for "A-B" (episodes A to B,
+    from 1: Figure 8.2's "2-10")."""
     parts = text.split()
     if parts == ["all"]:
         return "all", 0
     if len(parts) == 2 and parts[0] in ("first", "last") and parts[1].isdigit() \
             and int(parts[1]) > 0:
         return parts[0], int(parts[1])
-    raise CheckError(f"{where}: episodes must be 'all', 'first N' or 'last N', got {text!r}")
+    low, dash, high = text.strip().partition("-")
+    if dash and low.isdigit() and high.isdigit() and 1 <= int(low) <= int(high):
+        return "range", int(high)
+    raise CheckError(f"{where}: episodes must be 'all', 'first N', 'last N' or 'A-B' "
+                     f"(episodes A to B), got {text!r}")
+
+
+def window(text: str) -> slice:
+    """The episodes a check's window picks, as a slice of a run's episodes."""
+    kind, n = _window(text)
+    if kind == "range":
+        return slice(int(text.strip().partition("-")[0]) - 1, n)
+    return slice(None) if kind == "all" else slice(0, n) if kind == "first" else slice(-n, None)
 
 
 def value_over(measure: Measure, runs: Episodes, episodes: str, step: int | None = None) -> float:
@@ -288,9 +302,7 @@ def value_over(measure: Measure, runs: Episodes, episodes: str, step: int | None
         if step is None:
             raise CheckError(f"{measure.name} is against time steps: the check needs step = N")
         return float(per_step(measure, runs, np.array([step]))[:, 0].mean())
-    kind, n = _window(episodes)
-    part = slice(None) if kind == "all" else slice(0, n) if kind == "first" else slice(-n, None)
-    per = per_run_over(measure, runs, part)  # (as train's table averages: per run, then runs)
+    per = per_run_over(measure, runs, window(episodes))  # (as train's table averages: per run, then runs)
     return float(per.mean()) if per.size else math.nan
 
 
@@ -379,6 +391,8 @@ def _span(episodes: str) -> str:
     kind, n = _window(episodes)
     if kind == "all":
         return "all episodes"
+    if kind == "range":
+        return f"episodes {episodes.strip()}"
     return f"the {kind} episode" if n == 1 else f"{kind} {n} episodes"
 
 

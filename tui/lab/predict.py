@@ -219,12 +219,9 @@ def check(check_: Any, results: list[Result]) -> Verdict:
 
 
 def _over(result: Result, episodes: str) -> float:
-    from tui.lab.checks import _window
+    from tui.lab.checks import window
 
-    kind, n = _window(episodes)
-    per = result.errors[:, 1:]
-    part = per if kind == "all" else per[:, :n] if kind == "first" else per[:, -n:]
-    return float(part.mean())
+    return float(result.errors[:, 1:][:, window(episodes)].mean())
 
 
 def _span(episodes: str) -> str:
