@@ -43,6 +43,9 @@ METHODS = ("td-0", "mc", "n-step-td", "td-lambda", "lambda-return", "true-online
 TRACES = ("accumulating", "replacing")
 #: the longest episode drawn (a policy that never ends is cut here, truncated)
 MAX_STEPS = 100_000
+#: the most steps a set of walks keeps, and the most cells its padded arrays may have
+MAX_TOTAL_STEPS = 20_000_000
+MAX_CELLS = 60_000_000
 
 
 @dataclass(frozen=True)
@@ -82,7 +85,7 @@ def walks(model: Any, policy: np.ndarray, runs: int, episodes: int, seed: int,
     outcome_cum = np.cumsum(model.probs, axis=2)
     start_cum = np.cumsum(model.start)
     drawn: list[list[tuple[list[int], list[float]]]] = []
-    longest = 0
+    longest = total = 0
     for run in range(runs):
         rng = np.random.default_rng([seed, run])
         mine = []
@@ -103,7 +106,14 @@ def walks(model: Any, policy: np.ndarray, runs: int, episodes: int, seed: int,
                     break
             mine.append((states, rewards))
             longest = max(longest, len(rewards))
+            total += len(rewards)
+            if total > MAX_TOTAL_STEPS:
+                raise ValueError(f"the episodes drawn passed {MAX_TOTAL_STEPS:,} steps in all: "
+                                 f"fewer runs or episodes")
         drawn.append(mine)
+    if runs * episodes * (longest + 1) > MAX_CELLS:
+        raise ValueError(f"{runs:,} runs x {episodes:,} episodes of up to {longest:,} steps "
+                         f"are too many to keep side by side: fewer runs or episodes")
     states_out = np.zeros((runs, episodes, longest + 1), dtype=np.int64)
     rewards_out = np.zeros((runs, episodes, longest))
     lengths = np.zeros((runs, episodes), dtype=np.int64)

@@ -352,6 +352,8 @@ def test_a_prediction_study_plots_the_books_figure_and_writes_its_csv(
      "a prediction study's settings are its [[predict]] tables'"),
     ('env = "random-walk"\n[[predict]]\nmethod = "td-0"\n[[check]]\nmeasure = "rms"\n'
      'agent = "TD(0) α 0.7"\nat-most = 1\n', (), "no row 'TD(0) α 0.7' here"),
+    ('env = "random-walk"\n[[predict]]\nmethod = "td-0"\n', ("--runs", "100000", "--episodes",
+                                                          "100"), "at most 1,000,000 in all"),
 ])
 def test_a_bad_prediction_study_is_one_line_and_exit_2(
         tmp_path, capsys: pytest.CaptureFixture[str], text: str, argv: tuple[str, ...],
@@ -361,7 +363,8 @@ def test_a_bad_prediction_study_is_one_line_and_exit_2(
     path = tmp_path / "bad.toml"
     path.write_text(text)
     with pytest.raises(SystemExit) as exit_info:
-        main(["train", "--scenario", str(path), "--runs", "2", "--episodes", "2", *argv])
+        main(["train", "--scenario", str(path), *(argv if "--runs" in argv else
+                                                  ("--runs", "2", "--episodes", "2", *argv))])
     assert exit_info.value.code == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and said in err[0], err

@@ -21,7 +21,16 @@ from typing import Any
 from tui.cli.options import fail
 from tui.cli.study import TRAIN, strict_json
 from tui.lab.files import replacing
-from tui.lab.predict import CLIP, RMS, PredictError, Result, check, rows_of, run_rows
+from tui.lab.predict import (
+    CLIP,
+    MAX_EPISODES,
+    RMS,
+    PredictError,
+    Result,
+    check,
+    rows_of,
+    run_rows,
+)
 
 
 def predict_main(draft: Any, args: argparse.Namespace) -> None:
@@ -59,6 +68,9 @@ def predict_main(draft: Any, args: argparse.Namespace) -> None:
             fail(f"{draft.check_origin}: [[check]] {i}: no row {missing[0]!r} here (the rows: "
                  f"{', '.join(labels[:8])}{' ...' if len(labels) > 8 else ''})", TRAIN)
     runs, episodes, seed = draft.get("runs"), draft.get("episodes"), draft.get("seed")
+    if runs * episodes > MAX_EPISODES:
+        fail(f"{draft.where('runs')}: {runs:,} runs x {episodes:,} episodes: a prediction "
+             f"study keeps every step of every episode; at most {MAX_EPISODES:,} in all", TRAIN)
     named = args.csv
     csv_path = None if named is None else output_path(
         named, "--csv", lambda message: fail(message, TRAIN),

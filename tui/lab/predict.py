@@ -44,6 +44,8 @@ RMS = "rms"
 #: the book's figures clip their error axis here (Figures 7.2, 12.3, 12.6, 12.8)
 CLIP = 0.55
 MAX_ROWS = 2_000
+#: runs x episodes at most (every step of every episode is kept)
+MAX_EPISODES = 1_000_000
 
 
 class PredictError(ValueError):
@@ -167,7 +169,13 @@ def run_rows(rows: list[Row], env: Any, runs: int, episodes: int, seed: int,
         raise PredictError("a prediction study runs on a random walk (random-walk, "
                            "random-walk-19, or tabrl/RandomWalk-v0 with its arguments)")
     model = envs.transition_model(env)
-    drawn = walks(model, random_walk_policy(model.n_states), runs, episodes, seed)
+    if runs * episodes > MAX_EPISODES:
+        raise PredictError(f"{runs:,} runs x {episodes:,} episodes: a prediction study keeps "
+                           f"every step of every episode; at most {MAX_EPISODES:,} in all")
+    try:
+        drawn = walks(model, random_walk_policy(model.n_states), runs, episodes, seed)
+    except ValueError as exc:
+        raise PredictError(str(exc)) from None
     ends = unwrapped.terminal_states
     row_states = range(1, model.n_states - 1)
     out = []
