@@ -169,3 +169,19 @@ def test_an_algorithm_is_named_in_one_place() -> None:
                     and node.value in names:
                 found.append(f"{path.relative_to(ROOT)}:{node.lineno}: {node.value!r}")
     assert found == []
+
+
+def test_no_source_file_over_600_lines_and_no_class_over_45_methods() -> None:
+    """The rebuild's limits, kept: a file a reader can hold, a class with one job."""
+    long, big = [], []
+    for path in _modules().values():
+        text = path.read_text("utf-8")
+        if text.count("\n") > 600:
+            long.append(f"{path.relative_to(ROOT)}: {text.count(chr(10))} lines")
+        for node in ast.walk(ast.parse(text)):
+            if isinstance(node, ast.ClassDef):
+                methods = sum(isinstance(x, (ast.FunctionDef, ast.AsyncFunctionDef))
+                              for x in node.body)
+                if methods > 45:
+                    big.append(f"{path.relative_to(ROOT)}: {node.name} {methods} methods")
+    assert long == [] and big == []
