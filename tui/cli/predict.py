@@ -38,10 +38,10 @@ def predict_main(draft: Any, args: argparse.Namespace) -> None:
     import envs
     from tui.cli.outputs import output_path, read_by
 
-    for flag in ("save_q", "ray"):
-        if getattr(args, flag, None) is not None:
-            fail(f"--{flag.replace('_', '-')}: a prediction study keeps no tables and runs "
-                 f"here; drop it", TRAIN)
+    if getattr(args, "save_q", None) is not None:
+        fail("--save-q: a prediction study keeps values, not Q-tables; drop --save-q", TRAIN)
+    if getattr(args, "ray", None) is not None:
+        fail("--ray: a prediction study runs here, all its runs at once; drop --ray", TRAIN)
     mine = [k for k, origin in draft.origin.items() if origin.startswith("--")
             and k not in ("runs", "episodes", "seed")]
     if mine:

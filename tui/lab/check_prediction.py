@@ -28,9 +28,9 @@ from tui.lab.sandbox import learner_call
 #: what a learner's prediction class can be checked against, and its update in words
 PREDICTORS = {
     "td-0": "V(s) <- V(s) + alpha [r + gamma V(s') - V(s)]; no bootstrap when done.",
-    "td-lambda": ("e <- gamma lambda e; e(s) <- e(s) + 1; delta = r + gamma V(s') - V(s) (no "
-                  "bootstrap when done);\nV <- V + alpha delta e for every state; e <- 0 after "
-                  "the episode's end."),
+    "td-lambda": ("e <- gamma lambda e; e(s) <- e(s) + 1;\ndelta = r + gamma V(s') - V(s) "
+                  "(no bootstrap when done);\nV <- V + alpha delta e for every state; e <- 0 "
+                  "after the episode's end."),
 }
 
 
