@@ -40,7 +40,7 @@ def presets_main(argv: Sequence[str]) -> None:
         where = f"[{PROG} train only] " if name in TRAIN_ONLY else ""
         print(f"{name:<{width}}  {where}{description}")
     print(f"\nopen one: {PROG} --preset NAME · run it headless: {PROG} train --preset NAME"
-          f" · see its file: {PROG} --preset NAME --print-scenario")
+          f" · see its file: {PROG} train --preset NAME --print-scenario")
 
 
 def main(argv: Sequence[str] | None = None) -> None:
