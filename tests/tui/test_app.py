@@ -591,6 +591,7 @@ async def test_a_plotting_error_shows_a_line_instead_of_ending_the_app() -> None
             raise IndexError("list index out of range")
 
         curves._plot.build = broken  # type: ignore[method-assign]
+        app.lab.redraw_curves()  # (new data: the plot is built again, and fails)
         assert "cannot be drawn at this size: IndexError" in str(curves.render())
         curves.refresh()
         await pilot.press("n")
