@@ -1048,3 +1048,29 @@ async def test_the_compact_inspector_keeps_the_target_whole_with_four_agents() -
         line = str(inspector.render()).splitlines()[0]
     # the target, whole: r + gamma * Q(s', a') and its value, as the update used it
     assert line.startswith("target = r + γ·Q(") and f"= {u.target:.2f}" in line, line
+
+
+async def test_the_plot_is_built_again_only_when_its_data_or_size_changes() -> None:
+    app = make_app()
+    async with app.run_test(size=SIZE) as pilot:
+        advance(app, 5)
+        await pilot.pause()
+        curves = app.query_one(LearningCurves)
+        built = []
+        build = curves._plot.build
+
+        def counted() -> str:
+            built.append(1)
+            return build()
+
+        curves._plot.build = counted  # type: ignore[method-assign]
+        app.lab.redraw_curves()
+        curves.render()
+        assert len(built) == 1
+        curves.border_title = "another title"  # (a repaint, nothing new to plot)
+        curves.render()
+        curves.render()
+        assert len(built) == 1
+        app.lab.redraw_curves()  # new data: built again
+        curves.render()
+        assert len(built) == 2
