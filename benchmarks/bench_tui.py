@@ -47,13 +47,13 @@ def startup(repeats: int) -> tuple[float, float, float]:
 def _time_the_view_key(app: Any) -> list[float]:
     """A list that gets the time each v is handled (its action wrapped)."""
     handled: list[float] = []
-    original = app.lab.action_next_view
+    original = app.lab.grids.next_view  # (v's action: the grids part's next_view)
 
     def timed_view() -> None:
         handled.append(time.perf_counter())
         original()
 
-    app.lab.action_next_view = timed_view
+    app.lab.grids.next_view = timed_view
     return handled
 
 
@@ -194,7 +194,7 @@ async def keys_during_an_average(runs: int) -> dict[str, float]:
         handled = _time_the_view_key(app)
         latencies, lags = [], []
         cpu, wall = time.process_time(), time.perf_counter()
-        while len(app.lab.averages) < 2 and time.perf_counter() - wall < 120:
+        while len(app.lab.plots.averages) < 2 and time.perf_counter() - wall < 120:
             sent = time.perf_counter()
             await pilot.press("v")
             if handled:
@@ -236,7 +236,7 @@ async def each_key(repeats: int) -> list[tuple[str, float, float, float]]:
     from tui.ui.app import TabrlApp
 
     app = TabrlApp(Simulation(ExperimentConfig()), paused=True, show_rates=False)
-    frames: list[float] = []
+    frames: list[float] = []  # (toasts shown: d's answer on the cliff is one)
     display = app._display
 
     def timed_display(screen: Any, renderable: Any) -> None:
@@ -246,7 +246,7 @@ async def each_key(repeats: int) -> list[tuple[str, float, float, float]]:
 
     app._display = timed_display  # type: ignore[method-assign]
     out = []
-    async with app.run_test(size=(120, 40)) as pilot:
+    async with app.run_test(size=(120, 40), notifications=True) as pilot:
         app.simulation.fast_forward(100)
         app.lab.refresh_all()
         await pilot.pause()

@@ -158,10 +158,16 @@ async def test_a_loaded_lab_shows_the_same_screen(tmp_path: Path) -> None:
 async def test_exports_write_csv_and_svg(tmp_path: Path) -> None:
     app = make_app()
     app.folder = tmp_path
-    async with app.run_test(size=SIZE) as pilot:
+    async with app.run_test(size=SIZE, notifications=True) as pilot:  # (toasts shown)
         advance(app, episodes=12)
-        await pilot.press("c", "p")
-        await pilot.pause()
+        await pilot.press("c")
+        await pilot.pause(0.3)
+        assert "wrote" in app.export_screenshot()  # (the CSV's toast is on the screen)
+        await pilot.press("p")
+        for _ in range(100):
+            await pilot.pause(0.02)
+            if list(tmp_path.glob("lab-*.svg")):
+                break
     rows = next(tmp_path.glob("lab-*-curves.csv")).read_text().splitlines()
     assert rows[0] == "agent,episode,episodes_per_point,return,length"
     assert len(rows) == 1 + 2 * 12 and rows[1].startswith("Q-learning,1,1,")

@@ -8,6 +8,9 @@ from pathlib import Path
 from tui.lab.exports import write_curves
 from tui.ui.parts.base import Part, needs_simulation
 
+#: how many times (20 ms apart) an export waits for the toasts to leave the screen
+TOAST_WAITS = 50
+
 
 class Saving(Part):
     """Files: the lab, the curves, the screen."""
@@ -62,5 +65,13 @@ class Saving(Part):
             else:
                 self.written(path)
 
-        self.lab.app.clear_notifications()
-        self.lab.call_after_refresh(take)
+        app = self.lab.app
+        app.clear_notifications()
+
+        def when_clear(tries: int = 0) -> None:  # (the toasts leave a frame or two later)
+            if app.screen.query("Toast") and tries < TOAST_WAITS:
+                self.lab.set_timer(0.02, lambda: when_clear(tries + 1))
+                return
+            take()
+
+        self.lab.call_after_refresh(when_clear)
