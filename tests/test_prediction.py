@@ -303,6 +303,19 @@ def test_train_random_walk_gives_example_6_2_with_its_claims(
         np.testing.assert_allclose(row["metric"]["curve"], curve)
         assert row["metric"]["mean"] == pytest.approx(curve[1:].mean())
     assert len(out["claims"]) == 3 and all(c["holds"] for c in out["claims"]), out["claims"]
+    # the example's left panel: the first run of TD(0) at alpha 0.1, after 0, 1, 10, 100
+    panel = out["values"]
+    assert panel["label"] == "TD(0) α 0.1" and set(panel["after"]) == {"0", "1", "10", "100"}
+    np.testing.assert_allclose(panel["true"], np.arange(1, 6) / 6)
+    assert panel["after"]["0"] == [0.5] * 5
+    # the first episode moves one value only: the last state's, towards 0 (left) or 1 (right)
+    moved = [i for i, v in enumerate(panel["after"]["1"]) if v != 0.5]
+    assert moved in ([0], [4]) and panel["after"]["1"][moved[0]] in (0.45, 0.55)
+
+    def error(values: list[float]) -> float:
+        return float(np.sqrt(np.mean((np.array(values) - np.arange(1, 6) / 6) ** 2)))
+
+    assert error(panel["after"]["100"]) < error(panel["after"]["10"]) < error(panel["after"]["0"])
 
 
 @pytest.mark.parametrize(("preset", "rows", "varied"), [

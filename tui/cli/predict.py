@@ -25,9 +25,11 @@ from tui.lab.predict import (
     CLIP,
     MAX_EPISODES,
     RMS,
+    SNAPSHOTS,
     PredictError,
     Result,
     check,
+    panel_row,
     rows_of,
     run_rows,
 )
@@ -94,6 +96,7 @@ def predict_main(draft: Any, args: argparse.Namespace) -> None:
         print(to_json(results, env_names[0], runs, episodes, seed, claims))
     else:
         print_table(results, runs, episodes, seed)
+        print_values(results)
         for verdict in claims:
             print(f"{'✓' if verdict.holds else '✗'} {verdict.text}")
     if args.plot:
@@ -127,6 +130,13 @@ def to_json(results: list[Result], env: str, runs: int, episodes: int, seed: int
                        "ci95": None if not (math.isfinite(lo) and math.isfinite(hi))
                        else [lo, hi]},
         })
+    shown = panel_row(results)
+    if shown is not None and shown.first_run is not None and shown.truth is not None:
+        after = [e for e in SNAPSHOTS if e < shown.first_run.shape[0]]
+        inner = slice(1, shown.first_run.shape[1] - 1)
+        out["values"] = {"label": shown.row.label, "run": 1,
+                         "true": shown.truth[inner].tolist(),
+                         "after": {str(e): shown.first_run[e, inner].tolist() for e in after}}
     if claims:
         out["claims"] = [{"holds": c.holds, "text": c.text} for c in claims]
     return strict_json(out)
@@ -167,6 +177,26 @@ def print_table(results: list[Result], runs: int, episodes: int, seed: int) -> N
                       "diverges" if wild else f"{r.mean:.3f}",
                       "—" if wild or not math.isfinite(hi - lo) else f"± {(hi - lo) / 2:.3f}")
     Console(width=max(100, min(160, Console().width))).print(table)
+
+
+def print_values(results: list[Result]) -> None:
+    """Example 6.2's left panel in numbers: the first run's values of TD(0) (alpha 0.1)
+    after 0, 1, 10 and 100 episodes, beside the true values (none without a TD(0) row)."""
+    shown = panel_row(results)
+    if shown is None or shown.first_run is None or shown.truth is None:
+        return
+    import envs
+
+    names = envs.random_walk.letters(shown.first_run.shape[1] - 2)
+    after = [e for e in SNAPSHOTS if e < shown.first_run.shape[0]]
+    if len(names) > 26 or len(after) < 2:
+        return
+    print(f"the values of {shown.row.label}'s first run after " + ", ".join(map(str, after))
+          + " episodes, and the true ones")
+    print("  state  " + "".join(f"{n:>7}" for n in names))
+    for e in after:
+        print(f"  {e:>5}  " + "".join(f"{v:7.3f}" for v in shown.first_run[e, 1:-1]))
+    print("   true  " + "".join(f"{v:7.3f}" for v in shown.truth[1:-1]))
 
 
 def plot(results: list[Result], stream: Any) -> None:

@@ -135,6 +135,11 @@ class Result:
     row: Row
     errors: np.ndarray
     seconds: float
+    first_run: np.ndarray | None = None
+    """(E + 1, S) the first run's values before the first episode and after each (Example
+    6.2's left panel)"""
+    truth: np.ndarray | None = None
+    """(S,) the true values"""
 
     @property
     def curve(self) -> np.ndarray:
@@ -187,10 +192,22 @@ def run_rows(rows: list[Row], env: Any, runs: int, episodes: int, seed: int,
             truths[gamma] = unwrapped.true_values(gamma)
         values = learn(drawn, row.settings, ends)
         errors = rms(values, truths[gamma], row_states)
-        out.append(Result(row, errors, time.perf_counter() - started))
+        out.append(Result(row, errors, time.perf_counter() - started, values[0].copy(),
+                          truths[gamma]))
         if progress is not None:
             progress(i + 1)
     return out
+
+
+#: the episodes after which Example 6.2's left panel shows the values
+SNAPSHOTS = (0, 1, 10, 100)
+
+
+def panel_row(results: list[Result]) -> Result | None:
+    """The row whose first run the left panel shows: TD(0) at alpha 0.1 (the example's),
+    else the first TD(0) row, else none."""
+    td = [r for r in results if r.row.settings.method == "td-0" and r.first_run is not None]
+    return next((r for r in td if r.row.settings.alpha == 0.1), td[0] if td else None)
 
 
 # -- the claims ------------------------------------------------------------------------
