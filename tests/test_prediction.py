@@ -367,6 +367,8 @@ def test_a_prediction_study_plots_the_books_figure_and_writes_its_csv(
      'agent = "TD(0) α 0.7"\nat-most = 1\n', (), "no row 'TD(0) α 0.7' here"),
     ('env = "random-walk"\n[[predict]]\nmethod = "td-0"\n', ("--runs", "100000", "--episodes",
                                                           "100"), "at most 1,000,000 in all"),
+    ('[[agent]]\nalgorithm = "sarsa"\n[[check]]\nmeasure = "rms"\nbest-of = "n"\n', (),
+     "measure 'rms' is a prediction study's ([[predict]] tables); this experiment has none"),
 ])
 def test_a_bad_prediction_study_is_one_line_and_exit_2(
         tmp_path, capsys: pytest.CaptureFixture[str], text: str, argv: tuple[str, ...],

@@ -419,8 +419,12 @@ def _check_claims(draft: Draft, configs: list[tuple[dict[str, Any], ExperimentCo
     """The [[check]] tables against the experiment: the agents they name are here, their
     windows fit in the episodes the file runs (given on the command line instead: not
     checked, the claim is the file's)."""
-    from tui.lab.checks import CheckError
+    from tui.lab.checks import PREDICTION_MEASURES, CheckError
 
+    for i, check in enumerate(draft.checks, start=1):
+        if check.measure in PREDICTION_MEASURES:
+            fail(f"{draft.check_origin}: [[check]] {i}: measure {check.measure!r} is a "
+                 f"prediction study's ([[predict]] tables); this experiment has none", prog)
     given = draft.origin.get("episodes", "")
     episodes = None if given.startswith("--") else draft.get("episodes")
     for _, config in configs[:1]:
