@@ -30,6 +30,7 @@ imports textual.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -321,30 +322,41 @@ def evaluate(check: Check, measure: Measure, runs_by_label: dict[str, Episodes])
     runs = runs_by_label[check.agent]
     mine = value_over(measure, runs, check.episodes, check.step)
     count = runs.returns.shape[0]
-    span = f"step {check.step:,}" if measure.per_step else _span(check.episodes)
+    span = f"step {check.step:,}" if measure.per_step else span_of(check.episodes)
     where = f"({measure.label}, {span}, {count:,} runs)"
     # the numbers in the precision of the check's own (0.0125: four decimals)
     digits = max([1, *(_decimals(x) for x in (check.by, check.at_least, check.at_most)
                        if x is not None)])
-    if check.above is not None:
-        other = value_over(measure, runs_by_label[check.above], check.episodes, check.step)
+    other = None if check.above is None else \
+        value_over(measure, runs_by_label[check.above], check.episodes, check.step)
+    return judge(check, mine, other, where, lambda x: f"{x:.{digits}f}{unit}", unit)
+
+
+def judge(check: Check, mine: float, other: float | None, where: str,
+          shown: Callable[[float], str], unit: str = "") -> Outcome:
+    """A comparison (``other``: the ``above`` agent's value; ``by`` or ``times``) or a range
+    check of the value ``mine``, said with the numbers as ``shown`` writes them and
+    ``where`` they come from (a control measure's checks and a prediction study's)."""
+    if other is not None:
         if check.times is not None:
             holds = mine > other * check.times
             ratio = f"{mine / other:.1f}" if other else "∞"
-            text = (f"{check.agent} {mine:.{digits}f}{unit}, {ratio} times {check.above}'s "
-                    f"{other:.{digits}f}{unit}, more than {check.times:g} times {where}")
-            return Outcome(holds, text)
+            return Outcome(holds, f"{check.agent} {shown(mine)}, {ratio} times {check.above}'s "
+                                  f"{shown(other)}, more than {check.times:g} times {where}")
         holds = mine > other + check.by
         margin = f" by more than {check.by:g}" if check.by else ""
-        text = (f"{check.agent} {mine:.{digits}f}{unit} above {check.above} "
-                f"{other:.{digits}f}{unit}{margin} {where}")
-        return Outcome(holds, text)
+        return Outcome(holds, f"{check.agent} {shown(mine)} above {check.above} "
+                              f"{shown(other)}{margin} {where}")
     holds = (check.at_least is None or mine >= check.at_least) and \
         (check.at_most is None or mine <= check.at_most)
-    bound = " and ".join(x for x in (
+    return Outcome(holds, f"{check.agent} {shown(mine)}, {bounds(check, unit)} {where}")
+
+
+def bounds(check: Check, unit: str = "") -> str:
+    """A range check's bounds in words: "at least 145 and at most 180"."""
+    return " and ".join(x for x in (
         f"at least {check.at_least:g}{unit}" if check.at_least is not None else "",
         f"at most {check.at_most:g}{unit}" if check.at_most is not None else "") if x)
-    return Outcome(holds, f"{check.agent} {mine:.{digits}f}{unit}, {bound} {where}")
 
 
 def evaluate_greedy(check: Check, greedy: Any) -> Outcome:
@@ -387,7 +399,7 @@ def evaluate_points(check: Check, mine: list[tuple[str, float]],
                           f"({least}{grows}) ({check.measure}; {span})")
 
 
-def _span(episodes: str) -> str:
+def span_of(episodes: str) -> str:
     kind, n = _window(episodes)
     if kind == "all":
         return "all episodes"

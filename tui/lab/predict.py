@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 
 from agents.prediction import METHODS, TRACES, Settings
+from tui.lab.checks import Outcome, bounds, judge, span_of, window
 
 #: the keys of a [[predict]] table, and the ones that may hold a list
 KEYS = ("method", "alpha", "n", "lambda", "trace", "initial", "gamma", "label")
@@ -211,13 +212,7 @@ def panel_row(results: list[Result]) -> Result | None:
 
 
 # -- the claims ------------------------------------------------------------------------
-@dataclass(frozen=True)
-class Verdict:
-    holds: bool
-    text: str
-
-
-def check(check_: Any, results: list[Result]) -> Verdict:
+def check(check_: Any, results: list[Result]) -> Outcome:
     """A [[check]] on ``rms``: a row's error (averaged over its ``episodes`` window and the
     runs) above another's, in a range, or, with ``best_of``, where a sweep is best."""
     by = {r.row.label: r for r in results}
@@ -225,37 +220,20 @@ def check(check_: Any, results: list[Result]) -> Verdict:
         return _best(check_, results)
     if check_.agent not in by or (check_.above is not None and check_.above not in by):
         missing = check_.agent if check_.agent not in by else check_.above
-        return Verdict(False, f"? no row {missing!r} to check")
-    mine = _over(by[check_.agent], check_.episodes)
-    said = f"{mine:.3f}" if math.isfinite(mine) else "diverged"
-    where = f"(RMS error, {_span(check_.episodes)}, {by[check_.agent].errors.shape[0]:,} runs)"
-    if check_.above is not None:
-        other = _over(by[check_.above], check_.episodes)
-        holds = mine > other + check_.by
-        margin = f" by more than {check_.by:g}" if check_.by else ""
-        return Verdict(holds, f"{check_.agent} {said} above {check_.above} {other:.3f}"
-                              f"{margin} {where}")
-    holds = (check_.at_least is None or mine >= check_.at_least) and \
-        (check_.at_most is None or mine <= check_.at_most)
-    bound = " and ".join(x for x in (
-        f"at least {check_.at_least:g}" if check_.at_least is not None else "",
-        f"at most {check_.at_most:g}" if check_.at_most is not None else "") if x)
-    return Verdict(holds, f"{check_.agent} {said}, {bound} {where}")
+        return Outcome(False, f"? no row {missing!r} to check")
+    runs = by[check_.agent].errors.shape[0]
+    other = None if check_.above is None else _over(by[check_.above], check_.episodes)
+    verdict = judge(check_, _over(by[check_.agent], check_.episodes), other,
+                    f"(RMS error, {span_of(check_.episodes)}, {runs:,} runs)",
+                    lambda x: f"{x:.3f}" if math.isfinite(x) else "diverged")
+    return verdict
 
 
 def _over(result: Result, episodes: str) -> float:
-    from tui.lab.checks import window
-
     return float(result.errors[:, 1:][:, window(episodes)].mean())
 
 
-def _span(episodes: str) -> str:
-    from tui.lab.checks import _span as span
-
-    return span(episodes)
-
-
-def _best(check_: Any, results: list[Result]) -> Verdict:
+def _best(check_: Any, results: list[Result]) -> Outcome:
     key = check_.best_of
     best: dict[Any, tuple[float, str]] = {}
     for result in results:
@@ -266,13 +244,11 @@ def _best(check_: Any, results: list[Result]) -> Verdict:
         if math.isfinite(mean) and (value not in best or mean < best[value][0]):
             best[value] = (mean, result.row.label)
     if not best:
-        return Verdict(False, f"? no row varies {key}")
+        return Outcome(False, f"? no row varies {key}")
     winner = min(best, key=lambda v: best[v][0])
     holds = (check_.at_least is None or winner >= check_.at_least) and \
         (check_.at_most is None or winner <= check_.at_most)
-    bound = " and ".join(x for x in (
-        f"at least {check_.at_least:g}" if check_.at_least is not None else "",
-        f"at most {check_.at_most:g}" if check_.at_most is not None else "") if x)
+    bound = bounds(check_)
     others = ", ".join(f"{key} {v:g}: {best[v][0]:.3f}" for v in sorted(best))
-    return Verdict(holds, f"best {key} {winner:g} ({best[winner][1]}, RMS {best[winner][0]:.3f}), "
+    return Outcome(holds, f"best {key} {winner:g} ({best[winner][1]}, RMS {best[winner][0]:.3f}), "
                           f"{bound}; the best of each: {others}")
