@@ -13,7 +13,7 @@ import argparse
 import json
 import sys
 from collections.abc import Sequence
-from typing import NoReturn
+from typing import Any, NoReturn
 
 from agents.algorithms import BY_NAME, NEXT_ACTION, Algorithm, resolve
 from agents.params import PARAMS
@@ -136,34 +136,57 @@ def prediction_check_main(argv: Sequence[str]) -> None:
     from tui.lab.check_prediction import check_predictor
 
     args = prediction_parser().parse_args(argv)
+    options = dict(steps=args.steps, seed=args.seed, alpha=args.alpha, gamma=args.gamma,
+                   lam=args.lam, atol=args.atol)
+    report = _checked(check_predictor, args, args.against, options)
+    if not args.json:
+        own = f", lambda {args.lam:g}" if args.against == "td-lambda" else ""
+        print(f"{report.file} against {report.against} on {report.env} (alpha "
+              f"{args.alpha:g}, gamma {args.gamma:g}{own}, seed {args.seed})")
+        _print_updates(report, "V")
+        _print_result(report)
+    _end(report, args.json)
+
+
+def _checked(check: Any, args: argparse.Namespace, against: str, options: dict[str, Any]
+             ) -> Report:
+    """``check`` of the learner's file ``args.target`` in a child process (nothing its code
+    does reaches this one); its errors one line, exit 2."""
+    if args.target.endswith(":"):
+        _fail(f"{args.target!r}: nothing after ':'; give PATH, or PATH:Class "
+              f"({args.target.rstrip(':')}:MyAgent)")
     path, _ = split_target(args.target)
     if not path.exists():
         _fail(f"{path}: no such file")
-    options = dict(steps=args.steps, seed=args.seed, alpha=args.alpha, gamma=args.gamma,
-                   lam=args.lam, atol=args.atol)
     try:
-        report = run(check_predictor, args.target, args.against, args.env, options,
-                     what=str(path), limit=args.time_limit)
+        return run(check, args.target, against, args.env, options, what=str(path),
+                   limit=args.time_limit)
     except LearnerError as exc:
         _fail(str(exc))
     except KeyboardInterrupt:
         sys.stderr.write(f"{CHECK}: interrupted\n")
         raise SystemExit(130) from None
-    code = 0 if report.ok else 1
-    if args.json:
-        print(json.dumps(report_json(report, code), allow_nan=False))
-        raise SystemExit(code)
-    own = f", lambda {args.lam:g}" if args.against == "td-lambda" else ""
-    print(f"{report.file} against {report.against} on {report.env} (alpha {args.alpha:g}, "
-          f"gamma {args.gamma:g}{own}, seed {args.seed})")
+
+
+def _print_updates(report: Report, tables: str) -> None:
     if report.difference is None:
-        print(f"updates   ✓ the same V after every one of {report.steps:,} updates "
+        print(f"updates   ✓ the same {tables} after every one of {report.steps:,} updates "
               f"({report.episodes:,} episodes ended in them)")
     else:
         print(f"updates   ✗ the same for {report.steps:,} updates, then:")
         for line in report.difference.lines():
             print(f"  {line}")
+
+
+def _print_result(report: Report) -> None:
     print("result    " + ("everything agrees" if report.ok else "something differs (exit 1)"))
+
+
+def _end(report: Report, as_json: bool) -> NoReturn:
+    """The report as JSON where asked, and the exit status: 0 where everything agrees."""
+    code = 0 if report.ok else 1
+    if as_json:
+        print(json.dumps(report_json(report, code), allow_nan=False))
     raise SystemExit(code)
 
 
@@ -180,29 +203,13 @@ def check_main(argv: Sequence[str]) -> None:
         envs.make(args.env).close()
     except ValueError as exc:
         _fail(f"--env: {exc}")
-    if args.target.endswith(":"):
-        _fail(f"{args.target!r}: nothing after ':'; give PATH, or PATH:Class "
-              f"({args.target.rstrip(':')}:MyAgent)")
-    path, _ = split_target(args.target)
-    if not path.exists():
-        _fail(f"{path}: no such file")
-    try:  # (the learner's code in a child process: nothing it does reaches this one)
-        own = {PARAMS[k].field: getattr(args, PARAMS[k].field) for k in args.against.params}
-        options = dict(steps=args.steps, seed=args.seed, alpha=args.alpha, gamma=args.gamma,
-                       epsilon=args.epsilon, atol=args.atol, strict=args.strict, **own)
-        report = run(check_file, args.target, args.against.name, args.env, options,
-                     what=str(path), limit=args.time_limit)
-    except LearnerError as exc:
-        _fail(str(exc))
-    except KeyboardInterrupt:
-        sys.stderr.write(f"{CHECK}: interrupted\n")
-        raise SystemExit(130) from None
-    code = 0 if report.ok else 1
-    if args.json:
-        print(json.dumps(report_json(report, code), allow_nan=False))
-    else:
+    own = {PARAMS[k].field: getattr(args, PARAMS[k].field) for k in args.against.params}
+    options = dict(steps=args.steps, seed=args.seed, alpha=args.alpha, gamma=args.gamma,
+                   epsilon=args.epsilon, atol=args.atol, strict=args.strict, **own)
+    report = _checked(check_file, args, args.against.name, options)
+    if not args.json:
         _print(report, args)
-    raise SystemExit(code)
+    _end(report, args.json)
 
 
 def _print(report: Report, args: argparse.Namespace) -> None:
@@ -211,13 +218,7 @@ def _print(report: Report, args: argparse.Namespace) -> None:
     head = (f"{report.file} against {report.against} on {report.env} (alpha {args.alpha:g}, "
             f"gamma {args.gamma:g}, epsilon {args.epsilon:g}{own}, seed {args.seed})")
     print(head)
-    if report.difference is None:
-        print(f"updates   ✓ the same tables after every one of {report.steps:,} updates "
-              f"({report.episodes:,} episodes ended in them)")
-    else:
-        print(f"updates   ✗ the same for {report.steps:,} updates, then:")
-        for line in report.difference.lines():
-            print(f"  {line}")
+    _print_updates(report, "tables")
     for p in report.policy:
         mark = "✓" if p.verdict == "ok" else ("!" if p.verdict == "ties-first" else "✗")
         text = "as epsilon-greedy chooses" if p.verdict == "ok" else (
@@ -228,7 +229,7 @@ def _print(report: Report, args: argparse.Namespace) -> None:
     for f in report.failures:
         if not f.startswith("select_action at"):
             print(f"failure   {f}")
-    print("result    " + ("everything agrees" if report.ok else "something differs (exit 1)"))
+    _print_result(report)
 
 
 # -- new-agent ------------------------------------------------------------------------

@@ -22,8 +22,7 @@ import numpy as np
 
 from tui.lab.check import Difference, Report
 from tui.lab.compare import ROUNDING
-from tui.lab.learner import LearnerError, _learner_frames, _what_it_did, run_file, split_target
-from tui.lab.sandbox import learner_call
+from tui.lab.learner import LearnerError, constructor_kwargs, guarded, run_file, split_target
 
 #: what a learner's prediction class can be checked against, and its update in words
 PREDICTORS = {
@@ -64,17 +63,6 @@ def load_predictor(text: str) -> tuple[type, Any]:
     return cls, path
 
 
-def _guard(path: Any, what: str, step: int, call: Any) -> Any:
-    try:
-        with learner_call(what, step):
-            return call()
-    except LearnerError:
-        raise
-    except (Exception, SystemExit, KeyboardInterrupt) as exc:
-        raise LearnerError(f"{path}: {what} {_what_it_did(exc)}:\n"
-                           + _learner_frames(exc, path)) from None
-
-
 def check_predictor(target: str, against: str, env_name: str, options: dict[str, Any]
                     ) -> Report:
     """The check: ``options`` steps, seed, alpha, gamma, lam, atol (what ``tabrl-tui
@@ -93,10 +81,8 @@ def check_predictor(target: str, against: str, env_name: str, options: dict[str,
     cls, path = load_predictor(target)
     n = int(walk.nS)
     settings = {"alpha": alpha, "gamma": gamma, "lam": lam, "lambda_": lam}
-    sig = inspect.signature(cls)
-    open_kwargs = any(p.kind is p.VAR_KEYWORD for p in sig.parameters.values())
-    kwargs = {k: v for k, v in settings.items() if open_kwargs or k in sig.parameters}
-    learner = _guard(path, "__init__", 0, lambda: cls(n, **kwargs))
+    _, kwargs = constructor_kwargs(cls, settings, str(path))
+    learner = guarded(str(path), path, "__init__", 0, lambda: cls(n, **kwargs))
     report = Report(str(target), against, env_name, 0)
     values = getattr(learner, "V", None)
     if not isinstance(values, np.ndarray) or values.shape != (n,):
@@ -131,7 +117,7 @@ def check_predictor(target: str, against: str, env_name: str, options: dict[str,
                     f" - {before[s]:.6g} = {delta:.6g}; V += {alpha:g} x delta x e, e = "
                     + ", ".join(f"{names[k]} {traces[k]:.4g}" for k in np.flatnonzero(traces))]
         call = (int(s), float(r), int(nxt), bool(done))
-        _guard(path, "update", step, lambda call=call: learner.update(*call))
+        guarded(str(path), path, "update", step, lambda call=call: learner.update(*call))
         theirs = np.asarray(learner.V, dtype=float)
         if theirs.shape != (n,) or not np.isfinite(theirs).all():
             raise LearnerError(f"{path}: after update {step}, self.V is not {n} finite values")

@@ -188,6 +188,31 @@ def seed_globals(seed: int | list[int]) -> None:
     random.seed(int(state[1]))
 
 
+def constructor_kwargs(cls: type, settings: dict[str, Any], where: str
+                       ) -> tuple[inspect.Signature, dict[str, Any]]:
+    """The learner's constructor's signature, and those of ``settings`` it takes (all of
+    them where it takes ``**kwargs``); LearnerError where it cannot be read."""
+    try:
+        sig = inspect.signature(cls)
+    except (TypeError, ValueError):
+        raise LearnerError(f"{where}: cannot read its constructor") from None
+    open_kwargs = any(p.kind is p.VAR_KEYWORD for p in sig.parameters.values())
+    return sig, {k: v for k, v in settings.items() if open_kwargs or k in sig.parameters}
+
+
+def guarded(where: str, path: Path, method: str, step: int, call: Any) -> Any:
+    """``call()``, one of the learner's methods: an exception in it, or an exit, is a
+    LearnerError naming ``where``, the method and the learner's own traceback lines."""
+    try:
+        with learner_call(method, step):
+            return call()
+    except LearnerError:
+        raise
+    except (Exception, SystemExit, KeyboardInterrupt) as exc:
+        raise LearnerError(f"{where}: {method} {_what_it_did(exc)}:\n"
+                           + _learner_frames(exc, path)) from None
+
+
 class Learner:
     """One instance of a learner's class, every call into it guarded: an exception, an
     answer that is not an action, a table of the wrong shape or with NaN in it is a
@@ -200,12 +225,7 @@ class Learner:
         self.steps = 0
         """updates made so far (a call that does not return is said with its step)"""
         cls = loaded.cls
-        try:
-            sig = inspect.signature(cls)
-        except (TypeError, ValueError):
-            raise LearnerError(f"{loaded.where}: cannot read its constructor") from None
-        open_kwargs = any(p.kind is p.VAR_KEYWORD for p in sig.parameters.values())
-        kwargs = {k: v for k, v in settings.items() if open_kwargs or k in sig.parameters}
+        sig, kwargs = constructor_kwargs(cls, settings, loaded.where)
         for p in list(sig.parameters.values())[2:]:
             if p.default is p.empty and p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY) \
                     and p.name not in kwargs:
@@ -221,14 +241,7 @@ class Learner:
         return self.loaded.style
 
     def _guard(self, method: str, call: Any) -> Any:
-        try:
-            with learner_call(method, self.steps):
-                return call()
-        except LearnerError:
-            raise
-        except (Exception, SystemExit, KeyboardInterrupt) as exc:
-            raise LearnerError(f"{self.loaded.where}: {method} {_what_it_did(exc)}:\n"
-                               + _learner_frames(exc, self.loaded.path)) from None
+        return guarded(self.loaded.where, self.loaded.path, method, self.steps, call)
 
     def tables(self) -> dict[str, np.ndarray]:
         """The learner's tables by name (Q, or Q1 and Q2), as they are."""
