@@ -12,7 +12,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from agents.records import Episodes
+from agents.records import Episodes, Recorded
 from agents.rng import sfc64_state
 from agents.training import cumulative, split_seed
 
@@ -31,7 +31,7 @@ class Greedy:
 
 
 @dataclass(frozen=True)
-class BatchResult:
+class BatchResult(Recorded):
     """What each run's episodes recorded (:class:`agents.records.Episodes`, (R, E)), and
     the greedy evaluation and final tables after training."""
 
@@ -47,25 +47,6 @@ class BatchResult:
     """(R, S, A) each final table by name (Q, or Q1 and Q2), when ``q`` was asked for"""
     greedy: Greedy | None = None
     """how the greedy evaluation after training went, per run"""
-
-    @property
-    def returns(self) -> np.ndarray:
-        """(R, E) undiscounted return of each episode"""
-        return self.episodes.returns
-
-    @property
-    def lengths(self) -> np.ndarray:
-        """(R, E) steps (= updates) of each episode"""
-        return self.episodes.lengths
-
-    @property
-    def successes(self) -> np.ndarray:
-        """(R, E) bool: the episode terminated in a goal state"""
-        return self.episodes.successes
-
-    @property
-    def updates(self) -> int:
-        return self.episodes.updates
 
     @property
     def updates_per_second(self) -> float:

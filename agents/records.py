@@ -105,3 +105,29 @@ class Episodes:
         assert returns is not None and lengths is not None and successes is not None
         return cls(returns, lengths, successes, **made, state=first.state,
                    action=first.action)
+
+
+class Recorded:
+    """A result that holds an :class:`Episodes` record as ``episodes`` (one training run,
+    a batch of runs) and reads its columns through it."""
+
+    episodes: Episodes
+
+    @property
+    def returns(self) -> np.ndarray:
+        """Each episode's undiscounted return (per run, for a batch)."""
+        return self.episodes.returns
+
+    @property
+    def lengths(self) -> np.ndarray:
+        """Each episode's steps (= updates)."""
+        return self.episodes.lengths
+
+    @property
+    def successes(self) -> np.ndarray:
+        """Whether each episode terminated in a goal state (known where goals were given)."""
+        return self.episodes.successes
+
+    @property
+    def updates(self) -> int:
+        return self.episodes.updates

@@ -18,7 +18,7 @@ import numpy as np
 
 from agents import rules
 from agents.base import TDAgent, UpdateRecord
-from agents.records import Episodes
+from agents.records import Episodes, Recorded
 from agents.rng import RandomStream
 from agents.validation import check_int
 
@@ -26,7 +26,7 @@ _PLAIN_WRAPPERS = {"TimeLimit", "OrderEnforcing", "PassiveEnvChecker"}
 
 
 @dataclass(frozen=True)
-class TrainingResult:
+class TrainingResult(Recorded):
     """One training run: what each episode recorded (:class:`agents.records.Episodes`;
     whether it reached a goal and the watched state's columns only with ``watch``)."""
 
@@ -36,20 +36,6 @@ class TrainingResult:
     """whether the run stepped through the transition table rather than env.step"""
     greedy_return: float | None = None
     """with ``greedy_episodes``: the mean return of the greedy policy after training"""
-
-    @property
-    def returns(self) -> np.ndarray:
-        """Each episode's undiscounted return."""
-        return self.episodes.returns
-
-    @property
-    def lengths(self) -> np.ndarray:
-        """Each episode's steps (= updates)."""
-        return self.episodes.lengths
-
-    @property
-    def updates(self) -> int:
-        return self.episodes.updates
 
 
 @dataclass(frozen=True)
