@@ -247,7 +247,7 @@ def plot_points(points: list[Point], stream: Any) -> None:
         plt.scatter(xs, ys, color=color, marker="●")
     xs = sorted({float(p.varied[x_key]) for p in points})
     plt.xticks(xs, [f"{x:g}" for x in xs])
-    _draw(plt, stream, 28)
+    draw(plt, stream, 28)
     if below:
         below_text = ", ".join(f"{_base_label(p.spec.label, x_key)} ({p.measure.name}) at {x_key} "
                           f"{show_value(p.varied[x_key])}: {p.mean:.1f}" for p in below)
@@ -285,10 +285,10 @@ def _plot_sizes(points: list[Point], stream: Any) -> None:
         lo, hi = math.floor(math.log10(max(min(means), 1.0))), math.ceil(math.log10(max(means)))
         ticks = list(range(lo, max(hi, lo + 1) + 1))
         plt.yticks(ticks, [f"1e{t}" for t in ticks])
-    _draw(plt, stream, 24)
+    draw(plt, stream, 24)
 
 
-def _draw(plt: Any, stream: Any, height: int) -> None:
+def draw(plt: Any, stream: Any, height: int) -> None:
     """The figure built at ``height`` rows, coloured only on a terminal, onto ``stream``."""
     plt.plotsize(min(plt.terminal_width() or 100, 120), height)
     text = plt.build()

@@ -18,6 +18,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from tui.cli.figure import draw
 from tui.cli.options import fail
 from tui.cli.study import TRAIN, strict_json
 from tui.lab.files import replacing
@@ -109,10 +110,6 @@ def predict_main(draft: Any, args: argparse.Namespace) -> None:
 DIVERGED = 100.0
 
 
-def _number(x: float) -> float | None:
-    return x if math.isfinite(x) else None
-
-
 def to_json(results: list[Result], env: str, runs: int, episodes: int, seed: int,
             claims: list[Any]) -> str:
     out: dict[str, Any] = {"env": env, "runs": runs, "episodes": episodes, "seed": seed,
@@ -125,8 +122,8 @@ def to_json(results: list[Result], env: str, runs: int, episodes: int, seed: int
             "settings": {"alpha": s.alpha, "gamma": s.gamma, "n": s.n, "lambda": s.lam,
                          "trace": s.trace, "initial": s.initial},
             "metric": {"name": RMS, "x": "episode",
-                       "curve": [_number(float(x)) for x in r.curve],
-                       "mean": _number(r.mean),
+                       "curve": r.curve.tolist(),  # (strict_json: not finite is null)
+                       "mean": r.mean,
                        "ci95": None if not (math.isfinite(lo) and math.isfinite(hi))
                        else [lo, hi]},
         })
@@ -232,8 +229,4 @@ def plot(results: list[Result], stream: Any) -> None:
             color = PLOT_COLORS[i % len(PLOT_COLORS)]
             ys = [float(x) for x in r.curve]
             plt.plot(list(range(len(ys))), ys, color=color, marker="braille", label=r.row.label)
-    plt.plotsize(min(plt.terminal_width() or 100, 120), 28)
-    text = plt.build()
-    if not getattr(stream, "isatty", lambda: False)():
-        text = plt.uncolorize(text)
-    stream.write(text + "\n")
+    draw(plt, stream, 28)
