@@ -220,22 +220,26 @@ def _returns(rewards: np.ndarray, lengths: np.ndarray, gamma: float) -> np.ndarr
 def _mc(values: np.ndarray, walks_: Walks, e: int, s: Settings, ends: np.ndarray,
         _history: dict[str, Any]) -> None:
     runs, states, rewards, lengths = _episode(walks_, e)
-    returns = _returns(rewards, lengths, s.gamma)
-    for t in range(rewards.shape[1]):
+    _in_order(values, runs, states, lengths, _returns(rewards, lengths, s.gamma), s.alpha)
+
+
+def _in_order(values: np.ndarray, runs: np.ndarray, states: np.ndarray, lengths: np.ndarray,
+              targets: np.ndarray, alpha: float) -> None:
+    """At an episode's end: V(S_t) += alpha [target_t - V(S_t)] for t = 0 .. T-1 in order
+    (a state met twice moves twice, the second time from where the first left it)."""
+    for t in range(targets.shape[1]):
         here = states[:, t]
-        active = t < lengths
-        values[runs, here] += s.alpha * (returns[:, t] - values[runs, here]) * active
+        values[runs, here] += alpha * (targets[:, t] - values[runs, here]) * (t < lengths)
 
 
 def _n_step(values: np.ndarray, walks_: Walks, e: int, s: Settings, ends: np.ndarray,
             _history: dict[str, Any]) -> None:
     runs, states, rewards, lengths = _episode(walks_, e)
     steps = rewards.shape[1]
-    # discounted rewards summed from the start: G_{tau:k} = (D_k - D_tau) / gamma^tau
-    powers = s.gamma ** np.arange(steps + 1)
-    summed = np.concatenate([np.zeros((rewards.shape[0], 1)),
-                             np.cumsum(rewards * powers[:steps], axis=1)], axis=1)
     exact = s.gamma == 1.0
+    if exact:  # the rewards summed from the start: G_{tau:k} = D_k - D_tau
+        summed = np.concatenate([np.zeros((rewards.shape[0], 1)),
+                                 np.cumsum(rewards, axis=1)], axis=1)
     for tau in range(steps):
         active = tau < lengths
         end = np.minimum(tau + s.n, lengths)
@@ -283,10 +287,7 @@ def _lambda_return(values: np.ndarray, walks_: Walks, e: int, s: Settings, ends:
         following = np.where(t < lengths,
                              rewards[:, t] + s.gamma * np.where(last, 0.0, blended), 0.0)
         targets[:, t] = following
-    for t in range(steps):
-        here = states[:, t]
-        active = t < lengths
-        values[runs, here] += s.alpha * (targets[:, t] - values[runs, here]) * active
+    _in_order(values, runs, states, lengths, targets, s.alpha)
 
 
 def _true_online(values: np.ndarray, walks_: Walks, e: int, s: Settings, ends: np.ndarray,
