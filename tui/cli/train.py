@@ -353,11 +353,11 @@ def train_main(argv: Sequence[str]) -> None:
 
 
 def claims_watch(draft: Any) -> str | None:
-    """The first measure of the claims with a state to watch (``value:start``), if any."""
-    for check in draft.checks:
-        if ":" in check.measure:
-            return str(check.measure)
-    return None
+    """The measure with a state the engine watches for the metric or the claims
+    (``value:start``), as the app's lanes watch one; None where none names a state."""
+    from tui.lab.series import state_measure
+
+    return state_measure(str(draft.get("metric")), tuple(c.measure for c in draft.checks))
 
 
 def study_claims(draft: Any, rows: list[Row]) -> list[Any]:

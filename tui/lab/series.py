@@ -73,14 +73,19 @@ def decimate(x: np.ndarray, y: np.ndarray, max_points: int) -> tuple[np.ndarray,
 APP_MEASURES = ("return", "length", "episodes", "cumulative-reward")
 
 
-def watched_spec(metric: str, checks: tuple[str, ...] = ()) -> str:
-    """The measure whose state every lane's episode records watch: the experiment's own
-    measure where it names a state (action-share:A:left), else the first check's that
-    does, else the value at the start."""
+def state_measure(metric: str, checks: tuple[str, ...] = ()) -> str | None:
+    """The experiment's own measure where it names a state (action-share:A:left), else the
+    first check's that does; None where none does."""
     for text in (metric, *checks):
         if text.split(":", 1)[0] in ("action-share", "value"):
             return text
-    return "value:start"
+    return None
+
+
+def watched_spec(metric: str, checks: tuple[str, ...] = ()) -> str:
+    """The measure whose state every lane's episode records watch: :func:`state_measure`,
+    else the value at the start."""
+    return state_measure(metric, checks) or "value:start"
 
 
 def app_measures(watching: str, has_goal: bool) -> tuple[str, ...]:
