@@ -61,8 +61,9 @@ def _y(values: np.ndarray, log: bool) -> np.ndarray:
 
 def fitted_labels(labels: list[str], room: int) -> list[str]:
     """The labels within ``room`` columns in all: as they are, else without the leading
-    words every one of them shares ("Dyna-Q (0 planning)" … "(0 planning)"), else each
-    cut after its last whole word that fits, with "…"."""
+    words every one of them shares ("Dyna-Q (0 planning)" … "0 planning"), else without the
+    trailing ones too ("0", "5", "50"), else each cut to whole words with "…" (its first and
+    last, its last, or its first), a short label keeping all it needs."""
     if sum(len(x) for x in labels) <= room:
         return labels
     words = [label.split(" ") for label in labels]
